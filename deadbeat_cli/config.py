@@ -1,0 +1,385 @@
+"""The whole config tree as frozen dataclasses, loaded from YAML with validation.
+
+Every number of the paper lives in ``configs/paper.yaml``; the defaults below are the same numbers,
+so a partial YAML file is completed from them. Validation rejects unknown keys, wrong types and
+values outside their range with one line naming the field path (``model.thigh.mass``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from .errors import ConfigError
+
+
+def _num(default: float, *, gt: float | None = None, ge: float | None = None,
+         le: float | None = None, lt: float | None = None) -> Any:
+    return field(default=default, metadata={"gt": gt, "ge": ge, "le": le, "lt": lt})
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid link: mass (kg), COM offset from the proximal joint (m), inertia about COM, length."""
+
+    mass: float = _num(1.0, gt=0)
+    com: float = _num(0.5, ge=0)
+    inertia: float = _num(1.0, gt=0)
+    length: float = _num(1.0, gt=0)
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Paper section 2: torso, thighs, calves, gravity."""
+
+    g: float = _num(9.81, gt=0)
+    torso: Link = Link(mass=50.0, com=0.5, inertia=10.0, length=1.0)
+    thigh: Link = Link(mass=7.0, com=0.25, inertia=5.0, length=0.5)
+    calf: Link = Link(mass=5.0, com=0.25, inertia=2.0, length=0.5)
+
+
+@dataclass(frozen=True)
+class PhaseA:
+    """Mid-stance to foot-strike: quintic to [torso, foot placement, stance knee, swing knee]."""
+
+    duration: float = _num(0.2, gt=0, le=5)
+    torso: float = _num(0.0, ge=-math.pi, le=math.pi)
+    stance_knee: float = _num(0.0, ge=-math.pi, le=math.pi)
+    swing_knee: float = _num(0.0, ge=-math.pi, le=math.pi)
+
+
+@dataclass(frozen=True)
+class PhaseB:
+    """Foot-strike to mid-stance: quintic to [torso, swing thigh, stance knee, swing knee]."""
+
+    duration: float = _num(0.2, gt=0, le=5)
+    torso: float = _num(0.0, ge=-math.pi, le=math.pi)
+    swing_thigh: float = _num(0.0, ge=-math.pi, le=math.pi)
+    stance_knee: float = _num(0.0, ge=-math.pi, le=math.pi)
+    swing_knee: float = _num(-0.5, ge=-math.pi, le=math.pi)
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Computed torque control (eqs. 4-8). ``kd`` None means 2 sqrt(kp) (critical damping)."""
+
+    kp: float = _num(100.0, gt=0)
+    kd: float | None = _num(None, gt=0)
+    tracking: Literal["ideal", "computed-torque"] = "ideal"
+    phase_a: PhaseA = PhaseA()
+    phase_b: PhaseB = PhaseB()
+
+    @property
+    def kd_value(self) -> float:
+        return 2.0 * math.sqrt(self.kp) if self.kd is None else float(self.kd)
+
+
+@dataclass(frozen=True)
+class NominalConfig:
+    """Nominal controls (paper 4.1); push-off as a fraction of M sqrt(g L)."""
+
+    foot_placement: float = _num(0.375, gt=0, lt=math.pi / 2)
+    push_off: float = _num(0.18, ge=0, le=10)
+    mid_stance_speed: float = _num(-1.0928, lt=0)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Integrator and failure-detection settings for one step (paper 2.3, 4.2)."""
+
+    method: Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"] = "DOP853"
+    rtol: float = _num(1e-10, gt=0, lt=1e-2)
+    atol: float = _num(1e-10, gt=0, lt=1e-2)
+    max_step: float = _num(0.002, gt=0, le=0.05)
+    max_phase_time: float = _num(2.0, gt=0, le=60)
+    min_swing_time: float = _num(0.2, ge=0, le=5)
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Fixed point search (eq. 16) and the Poincare Jacobian."""
+
+    speed_bracket: tuple[float, float] = (-1.5, -0.7)
+    push_off_bracket: tuple[float, float] = (0.0, 1.0)
+    jacobian_step: float = _num(1e-5, gt=0, lt=0.1)
+    xtol: float = _num(1e-12, gt=0, lt=1e-3)
+    animation_steps: int = _num(4, ge=1, le=50)
+
+
+@dataclass(frozen=True)
+class SampleConfig:
+    """Sampling box and design of the step-to-step map (paper 4.2)."""
+
+    design: Literal["grid", "random", "lhs", "sobol", "points"] = "grid"
+    speed: tuple[float, float] = (-1.5, -0.7)
+    foot_placement: tuple[float, float] = (0.2, 0.6)
+    push_off: tuple[float, float] = (0.0, 1.0)
+    grid_step: tuple[float, float, float] = (0.1, 0.05, 0.1)
+    n: int = _num(1000, ge=1, le=10_000_000)
+    seed: int = _num(0, ge=0)
+    chunk_size: int = _num(32, ge=1, le=100_000)
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Affine + Gaussian-process fit (paper 3.4, eq. 11)."""
+
+    test_fraction: float = _num(0.25, gt=0, lt=1)
+    seed: int = _num(0, ge=0)
+    kernel: Literal["rbf", "matern52"] = "matern52"
+    restarts: int = _num(10, ge=0, le=1000)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
+
+    refinement: Literal["fixed-gain", "secant", "none"] = "fixed-gain"
+    gain: float = _num(0.5, gt=0)
+    tolerance: float = _num(0.001, gt=0)
+    max_iterations: int = _num(50, ge=1, le=100_000)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """Closed-loop scenarios (paper 4.3-4.5)."""
+
+    reference_speed: float = _num(-1.092, lt=0)
+    perturbation_speeds: tuple[float, ...] = (-0.9, -1.3)
+    perturbation_steps: int = _num(10, ge=1, le=10_000)
+    tracking_steps: int = _num(25, ge=1, le=10_000)
+    tracking_amplitude: float = _num(0.08, ge=0)
+    tracking_period: float = _num(10.0, gt=0)
+    stones: int = _num(25, ge=1, le=10_000)
+    stone_foot_placement: tuple[float, float] = (0.375, 0.575)
+    seed: int = _num(0, ge=0)
+
+
+@dataclass(frozen=True)
+class Config:
+    """The root of the config tree."""
+
+    model: ModelConfig = ModelConfig()
+    control: ControlConfig = ControlConfig()
+    nominal: NominalConfig = NominalConfig()
+    simulation: SimulationConfig = SimulationConfig()
+    gait: GaitConfig = GaitConfig()
+    sample: SampleConfig = SampleConfig()
+    fit: FitConfig = FitConfig()
+    controller: ControllerConfig = ControllerConfig()
+    scenarios: ScenarioConfig = ScenarioConfig()
+
+
+# ----------------------------------------------------------------------------------------------
+# building and validating
+
+def _range_text(meta: dict[str, Any]) -> str:
+    parts = []
+    for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+        if meta.get(key) is not None:
+            parts.append(f"{sym} {meta[key]:g}")
+    return " and ".join(parts)
+
+
+def _check_range(value: float, meta: dict[str, Any], path: str, kind: str) -> None:
+    ok = math.isfinite(value)
+    ok = ok and (meta.get("gt") is None or value > meta["gt"])
+    ok = ok and (meta.get("ge") is None or value >= meta["ge"])
+    ok = ok and (meta.get("lt") is None or value < meta["lt"])
+    ok = ok and (meta.get("le") is None or value <= meta["le"])
+    if not ok:
+        rng = _range_text(meta)
+        raise ConfigError(f"{path}: {value!r} is out of range; allowed: a finite {kind}"
+                          + (f" {rng}" if rng else ""))
+
+
+def _coerce_scalar(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{path}: expected a number, got {value!r}")
+        _check_range(float(value), meta, path, "number")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{path}: expected an integer, got {value!r}")
+        _check_range(float(value), meta, path, "integer")
+        return int(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: expected a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported config type {tp!r} at {path}")  # programming error
+
+
+def _coerce(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, path)
+    if origin is Literal:
+        if value not in args:
+            allowed = ", ".join(repr(a) for a in args)
+            raise ConfigError(f"{path}: {value!r} is not allowed; choose one of {allowed}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _coerce(inner[0], value, path, meta)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{path}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            items = tuple(_coerce(args[0], v, f"{path}[{i}]", meta) for i, v in enumerate(value))
+            if not items:
+                raise ConfigError(f"{path}: expected a non-empty list")
+            return items
+        if len(value) != len(args):
+            raise ConfigError(f"{path}: expected a list of {len(args)} numbers, got {value!r}")
+        pairs = enumerate(zip(args, value, strict=True))
+        return tuple(_coerce(a, v, f"{path}[{i}]", meta) for i, (a, v) in pairs)
+    return _coerce_scalar(tp, value, path, meta)
+
+
+def _build(cls: type, data: Any, path: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path or 'config'}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            allowed = ", ".join(fields)
+            where = f"{path}.{key}" if path else str(key)
+            raise ConfigError(f"{where}: unknown key; allowed keys here: {allowed}")
+    defaults = cls()
+    kwargs = {}
+    for name, f in fields.items():
+        sub = f"{path}.{name}" if path else name
+        if name in data:
+            tp = hints[name]
+            if dataclasses.is_dataclass(tp):
+                kwargs[name] = _build(tp, _merge(getattr(defaults, name), data[name], sub), sub)
+            else:
+                kwargs[name] = _coerce(tp, data[name], sub, dict(f.metadata))
+        else:
+            kwargs[name] = getattr(defaults, name)
+    obj = cls(**kwargs)
+    _check_semantics(obj, path)
+    return obj
+
+
+def _merge(default: Any, data: Any, path: str) -> Any:
+    """Complete a partial mapping from a dataclass default."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping, got {data!r}")
+    base = {f.name: getattr(default, f.name) for f in dataclasses.fields(default)}
+    out = {}
+    for k, v in base.items():
+        if k in data:
+            continue
+        out[k] = dataclasses.asdict(v) if dataclasses.is_dataclass(v) else (
+            list(v) if isinstance(v, tuple) else v)
+    out.update(data)
+    return out
+
+
+def _ordered(pair: tuple[float, float], path: str) -> None:
+    if not pair[0] < pair[1]:
+        raise ConfigError(f"{path}: bounds must be ordered (low < high), got {list(pair)}")
+
+
+def _check_semantics(obj: Any, path: str) -> None:
+    """Cross-field checks: COM within its link, ordered boxes, grid steps that divide ranges."""
+    if isinstance(obj, Link):
+        if obj.com > obj.length:
+            raise ConfigError(f"{path}.com: {obj.com:g} lies outside the link; allowed: "
+                              f"0 <= com <= length ({obj.length:g})")
+    elif isinstance(obj, SampleConfig):
+        for name in ("speed", "foot_placement", "push_off"):
+            _ordered(getattr(obj, name), f"{path}.{name}")
+        if obj.speed[1] >= 0:
+            raise ConfigError(f"{path}.speed: mid-stance speeds must be negative (walking forward "
+                              f"is th1dot < 0), got {list(obj.speed)}")
+        if obj.push_off[0] < 0:
+            raise ConfigError(f"{path}.push_off: push-off must be >= 0, got {list(obj.push_off)}")
+        for i, name in enumerate(("speed", "foot_placement", "push_off")):
+            lo, hi = getattr(obj, name)
+            step = obj.grid_step[i]
+            if step <= 0:
+                raise ConfigError(f"{path}.grid_step[{i}]: {step!r} is out of range; allowed: > 0")
+            k = (hi - lo) / step
+            if abs(k - round(k)) > 1e-9 * max(1.0, k):
+                raise ConfigError(f"{path}.grid_step[{i}]: {step:g} does not divide the {name} "
+                                  f"range [{lo:g}, {hi:g}]; allowed: (high - low) / step an integer")
+    elif isinstance(obj, GaitConfig):
+        _ordered(obj.speed_bracket, f"{path}.speed_bracket")
+        _ordered(obj.push_off_bracket, f"{path}.push_off_bracket")
+        if obj.speed_bracket[1] >= 0:
+            raise ConfigError(f"{path}.speed_bracket: must be negative speeds, got "
+                              f"{list(obj.speed_bracket)}")
+    elif isinstance(obj, ScenarioConfig):
+        _ordered(obj.stone_foot_placement, f"{path}.stone_foot_placement")
+        for i, s in enumerate(obj.perturbation_speeds):
+            if s >= 0:
+                raise ConfigError(f"{path}.perturbation_speeds[{i}]: {s:g} is out of range; "
+                                  f"allowed: < 0 (walking forward)")
+    elif isinstance(obj, SimulationConfig):
+        pass
+
+
+def config_from_dict(data: Any) -> Config:
+    """Build and validate a :class:`Config` from a (possibly partial) mapping."""
+    return _build(Config, data, "")
+
+
+def load_config(path: str | Path) -> Config:
+    """Load ``path`` (YAML) into a validated :class:`Config`; raise ConfigError on any problem."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file not found: {p}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        where = f" (line {line + 1})" if line is not None else ""
+        raise ConfigError(f"{p}: not valid YAML{where}") from None
+    return config_from_dict(data)
+
+
+def config_to_dict(cfg: Config) -> dict[str, Any]:
+    """Plain nested dict (lists for tuples), suitable for YAML."""
+
+    def conv(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, tuple):
+            return [conv(x) for x in v]
+        return v
+
+    return conv(cfg)
+
+
+def config_to_yaml(cfg: Config) -> str:
+    """The full config as a YAML string (stored as provenance in every artifact)."""
+    return yaml.safe_dump(config_to_dict(cfg), sort_keys=False)
+
+
+def replace(cfg: Any, **changes: Any) -> Any:
+    """``dataclasses.replace`` with validation of the result (dotted keys allowed)."""
+    data = config_to_dict(cfg)
+    for key, value in changes.items():
+        node = data
+        parts = key.split(".")
+        for p in parts[:-1]:
+            node = node[p]
+        node[parts[-1]] = list(value) if isinstance(value, tuple) else value
+    return _build(type(cfg), data, "")

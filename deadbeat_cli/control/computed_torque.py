@@ -1,0 +1,51 @@
+"""Computed torque control (eqs. 4-8) and the reduced 1-DOF stance dynamics for th1."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.dynamics import B_THETA, stance_dynamics
+from ..model.kinematics import Biped
+
+#: indices of th_c = [th0, th2, th3, th4] in th (S_c) and of th_u = th1 (S_u)
+CONTROLLED = np.array([0, 2, 3, 4])
+UNCONTROLLED = 1
+
+
+def outer_loop(ref: tuple[np.ndarray, np.ndarray, np.ndarray], th: np.ndarray, thd: np.ndarray,
+               kp: float, kd: float) -> np.ndarray:
+    """Eq. 6: ``v = thdd_ref + Kd (thd_ref - thd_c) + Kp (th_ref - th_c)``."""
+    r, rd, rdd = ref
+    return rdd + kd * (rd - thd[CONTROLLED]) + kp * (r - th[CONTROLLED])
+
+
+def control_torques(bp: Biped, th: np.ndarray, thd: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Eq. 7: ``u = (S_c M^-1 B)^-1 (v + S_c M^-1 h)``, torques on th1..th4 (N m)."""
+    Mth, h, _, _ = stance_dynamics(bp, th, thd)
+    Minv = np.linalg.inv(Mth)
+    A = Minv[CONTROLLED] @ B_THETA
+    return np.linalg.solve(A, v + Minv[CONTROLLED] @ h)
+
+
+def closed_loop_acceleration(bp: Biped, th: np.ndarray, thd: np.ndarray,
+                             v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4 under the torques of eq. 7: ``thdd = M^-1 (B u - h)``; returns (thdd, u)."""
+    Mth, h, _, _ = stance_dynamics(bp, th, thd)
+    Minv = np.linalg.inv(Mth)
+    A = Minv[CONTROLLED] @ B_THETA
+    u = np.linalg.solve(A, v + Minv[CONTROLLED] @ h)
+    return Minv @ (B_THETA @ u - h), u
+
+
+def reduced_acceleration(Mth: np.ndarray, h: np.ndarray, v: np.ndarray) -> float:
+    """Eq. 8 as one scalar equation: the unactuated torso row of eq. 2 solved for th1dd.
+
+    ``M[0, 1] th1dd + sum_{j in c} M[0, j] v_j + h[0] = 0``.
+    """
+    row = Mth[0]
+    return float(-(h[0] + row[CONTROLLED] @ v) / row[1])
+
+
+def prescribed_torques(Mth: np.ndarray, h: np.ndarray, thdd: np.ndarray) -> np.ndarray:
+    """Torques that realise ``thdd``: rows th1..th4 of eq. 2 (``B_theta = [0; I4]``)."""
+    return (Mth @ thdd + h)[1:]

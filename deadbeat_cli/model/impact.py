@@ -1,0 +1,69 @@
+"""Foot-strike (eq. 3), the leg swap (paper 2.3) and the ideal-tracking reset (model-notes)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics import mass_matrix, stance_dynamics
+from .kinematics import Biped, point_jacobian, segment_angles
+
+#: leg swap: th0, th1<->th2, th3<->th4
+SWAP = np.array([0, 2, 1, 4, 3])
+
+
+@dataclass(frozen=True)
+class ImpactResult:
+    """State right after foot-strike, still in the pre-swap labelling."""
+
+    qd_plus: np.ndarray  # (7,) floating-base rates after impact
+    contact_impulse: np.ndarray  # (2,) impulse of the ground on the new stance foot C2 (N s)
+    push_off_impulse: np.ndarray  # (2,) push-off impulse vector at the trailing foot C1 (N s)
+
+
+def push_off_direction(th: np.ndarray) -> np.ndarray:
+    """Unit vector along the stance calf, foot to knee: ``[-sin a13, cos a13]`` (eq. 3)."""
+    a13 = segment_angles(th)[3]
+    return np.array([-np.sin(a13), np.cos(a13)])
+
+
+def foot_strike(bp: Biped, th: np.ndarray, thd: np.ndarray, push_off: float) -> ImpactResult:
+    """Solve eq. 3: plastic impact at the swing foot C2 plus push-off ``push_off`` (N s) at C1.
+
+    ``[[M, -J2^T], [J2, 0]] [qd+; I_C2] = [M qd- + J1^T I_C1; 0]``, the stance foot at the origin.
+    """
+    q = np.concatenate([[0.0, 0.0], th])
+    qd_minus = np.concatenate([[0.0, 0.0], thd])
+    M = mass_matrix(bp, q)
+    J2 = point_jacobian(bp, q, "swing_foot")
+    J1 = point_jacobian(bp, q, "stance_foot")
+    I_c1 = push_off * push_off_direction(th)
+    K = np.zeros((9, 9))
+    K[:7, :7] = M
+    K[:7, 7:] = -J2.T
+    K[7:, :7] = J2
+    rhs = np.concatenate([M @ qd_minus + J1.T @ I_c1, np.zeros(2)])
+    sol = np.linalg.solve(K, rhs)
+    return ImpactResult(qd_plus=sol[:7], contact_impulse=sol[7:], push_off_impulse=I_c1)
+
+
+def swap_legs(th: np.ndarray, thd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Relabel legs after foot-strike: th1<->th2, th3<->th4, rates alike (paper 2.3)."""
+    return np.asarray(th)[SWAP].copy(), np.asarray(thd)[SWAP].copy()
+
+
+def ideal_tracking_reset(bp: Biped, th: np.ndarray, thd: np.ndarray,
+                         controlled_rates: np.ndarray) -> np.ndarray:
+    """Bring the actuated joints to ``controlled_rates`` ([th0d, th2d, th3d, th4d]) by internal impulses.
+
+    Internal impulses conserve the angular momentum about the stance foot, which is the torso row
+    of the pinned mass matrix times the rates; that row fixes the new ``th1d`` (model-notes).
+    """
+    Mth = stance_dynamics(bp, th, thd)[0]
+    row = Mth[0]
+    out = np.empty(5)
+    out[[0, 2, 3, 4]] = controlled_rates
+    out[1] = 0.0
+    out[1] = (row @ thd - row @ out) / row[1]
+    return out

@@ -1,0 +1,137 @@
+"""Periodic gait (eq. 16), the Jacobian of the 10-D Poincare map and its eigenvalues (paper 4.1)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..errors import NoFixedPointError
+from ..model.kinematics import Biped
+from .step import StepResult, StepSettings, mid_stance_state, simulate_step, step_from_speed
+
+
+@dataclass(frozen=True)
+class GaitResult:
+    """A periodic gait at (foot placement, push-off) and its step-to-step stability."""
+
+    mid_stance_speed: float  # rad/s, th1dot at mid-stance
+    foot_placement: float  # rad
+    push_off: float  # fraction of M sqrt(g L)
+    th: np.ndarray  # fixed-point mid-stance angles (5,)
+    thd: np.ndarray  # fixed-point mid-stance rates (5,)
+    next_speed: float  # F(mid_stance_speed): equals it to the root tolerance
+    step_time: float
+    step_length: float
+    swing_time: float
+    speed: float  # m/s, step length / step time
+    jacobian: np.ndarray  # (10, 10) d Theta^{i+1} / d Theta^i, state [th, thd]
+    eigenvalues: np.ndarray  # complex, sorted by magnitude, descending
+    solved_for: str  # "mid_stance_speed" or "push_off"
+    step: StepResult
+
+
+def _residual(bp: Biped, st: StepSettings, alpha: float, push_off: float):
+    def f(s: float) -> float:
+        r = step_from_speed(bp, st, s, alpha, push_off)
+        return r.next_speed - s if r.ok else math.nan
+    return f
+
+
+def _bracketed_root(f, lo: float, hi: float, n: int, xtol: float) -> float | None:
+    """Scan [lo, hi] on n points for a sign change of f (NaN where the step fails), then brentq."""
+    xs = np.linspace(lo, hi, n)
+    vals = [f(x) for x in xs]
+    for i in range(n - 1):
+        a, b = vals[i], vals[i + 1]
+        if np.isfinite(a) and np.isfinite(b) and a * b <= 0:
+            if a == 0:
+                return float(xs[i])
+            return float(brentq(f, xs[i], xs[i + 1], xtol=xtol, rtol=4 * np.finfo(float).eps))
+    return None
+
+
+def periodic_speed(bp: Biped, st: StepSettings, foot_placement: float, push_off: float,
+                   bracket: tuple[float, float], xtol: float = 1e-12, scan: int = 9) -> float:
+    """Mid-stance speed s with F(s, alpha, I) = s (eq. 16 on the 1-D map)."""
+    root = _bracketed_root(_residual(bp, st, foot_placement, push_off), bracket[0], bracket[1],
+                           scan, xtol)
+    if root is None:
+        raise NoFixedPointError(
+            f"no periodic gait at foot_placement={foot_placement:g}, push_off={push_off:g} "
+            f"(tracking: {st.tracking}): F(s) - s has no sign change for mid-stance speed in "
+            f"[{bracket[0]:g}, {bracket[1]:g}] rad/s; try `deadbeat gait --speed S` to find the "
+            f"push-off that makes a speed periodic")
+    return root
+
+
+def periodic_push_off(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
+                      bracket: tuple[float, float], xtol: float = 1e-12, scan: int = 11) -> float:
+    """Push-off (fraction) that makes mid-stance speed ``speed`` periodic at ``foot_placement``."""
+
+    def f(p: float) -> float:
+        r = step_from_speed(bp, st, speed, foot_placement, p)
+        return r.next_speed - speed if r.ok else math.nan
+
+    root = _bracketed_root(f, bracket[0], bracket[1], scan, xtol)
+    if root is None:
+        raise NoFixedPointError(
+            f"no push-off in [{bracket[0]:g}, {bracket[1]:g}] makes mid-stance speed {speed:g} "
+            f"rad/s periodic at foot_placement={foot_placement:g} (tracking: {st.tracking})")
+    return root
+
+
+def poincare_map(bp: Biped, st: StepSettings, state: np.ndarray, foot_placement: float,
+                 push_off: float) -> np.ndarray:
+    """The 10-D map Theta -> Theta' (eq. 9), state ``[th, thd]``; NaN where the step fails."""
+    r = simulate_step(bp, st, state[:5], state[5:], foot_placement, push_off)
+    return np.concatenate([r.th, r.thd])
+
+
+def poincare_jacobian(bp: Biped, st: StepSettings, state: np.ndarray, foot_placement: float,
+                      push_off: float, h: float) -> np.ndarray:
+    """Central-difference Jacobian (10, 10) of the Poincare map at ``state``."""
+    J = np.empty((10, 10))
+    for j in range(10):
+        e = np.zeros(10)
+        e[j] = h
+        fp = poincare_map(bp, st, state + e, foot_placement, push_off)
+        fm = poincare_map(bp, st, state - e, foot_placement, push_off)
+        J[:, j] = (fp - fm) / (2 * h)
+    return J
+
+
+def sorted_eigenvalues(J: np.ndarray) -> np.ndarray:
+    """Eigenvalues sorted by magnitude, descending."""
+    ev = np.linalg.eigvals(J)
+    return ev[np.argsort(-np.abs(ev), kind="stable")]
+
+
+def find_gait(bp: Biped, st: StepSettings, foot_placement: float, push_off: float, *,
+              speed: float | None = None, speed_bracket: tuple[float, float] = (-1.5, -0.7),
+              push_off_bracket: tuple[float, float] = (0.0, 1.0), jacobian_step: float = 1e-5,
+              xtol: float = 1e-12) -> GaitResult:
+    """Find the periodic gait and its Jacobian.
+
+    Without ``speed``: solve eq. 16 for the mid-stance speed at the given controls. With ``speed``:
+    solve for the push-off that makes ``speed`` periodic at ``foot_placement``.
+    """
+    if speed is None:
+        s = periodic_speed(bp, st, foot_placement, push_off, speed_bracket, xtol)
+        p, solved = push_off, "mid_stance_speed"
+    else:
+        s = float(speed)
+        p = periodic_push_off(bp, st, s, foot_placement, push_off_bracket, xtol)
+        solved = "push_off"
+    th, thd = mid_stance_state(st, s)
+    step = simulate_step(bp, st, th, thd, foot_placement, p, dense=True)
+    state = np.concatenate([th, thd])
+    J = poincare_jacobian(bp, st, state, foot_placement, p, jacobian_step)
+    return GaitResult(
+        mid_stance_speed=s, foot_placement=foot_placement, push_off=p, th=th, thd=thd,
+        next_speed=step.next_speed, step_time=step.step_time, step_length=step.step_length,
+        swing_time=step.swing_time, speed=step.step_length / step.step_time, jacobian=J,
+        eigenvalues=sorted_eigenvalues(J), solved_for=solved, step=step,
+    )

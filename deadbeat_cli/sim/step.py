@@ -1,0 +1,376 @@
+"""One step, mid-stance to mid-stance (paper 2.3), with foot-strike, push-off and failure detection.
+
+mid-stance (th0 + th1 = 0) -> phase A (quintic to [0, alpha, 0, 0]) -> foot-strike (eq. 3, push-off
+at the trailing foot) -> leg swap -> [ideal tracking: impulsive reset of the actuated rates] ->
+phase B (quintic to [0, 0, 0, -0.5]) -> next mid-stance.
+
+Two integrations of the stance phases are offered: ``full`` (the 10 states of eq. 2 under the torques
+of eq. 7) and ``reduced`` (eq. 8 alone: ``th1`` and its rate, the controlled coordinates read off
+their references). The reduced one is exact when the controlled coordinates start on their
+references, which ``tracking: ideal`` guarantees after each foot-strike.
+
+Events are located by ``solve_ivp``'s sign-change detection, which only sees a sign change at the
+integrator's step boundaries; ``simulation.max_step`` caps the step (2 ms by default) so that the
+few-millisecond swing-foot dips near the edge of the valid region are not stepped over.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Literal
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..config import Config
+from ..control.computed_torque import (
+    CONTROLLED,
+    closed_loop_acceleration,
+    outer_loop,
+    prescribed_torques,
+    reduced_acceleration,
+)
+from ..control.reference import QuinticReference, phase_a_target, phase_b_target
+from ..model.dynamics import stance_dynamics
+from ..model.impact import foot_strike, ideal_tracking_reset, swap_legs
+from ..model.kinematics import Biped, point, segment_angles, swing_foot_height
+from ..model.params import BipedParams
+
+
+class Failure(IntEnum):
+    """Outcome codes of one step; 0 is success. Stored as ints in datasets."""
+
+    OK = 0
+    STUBBING = 1
+    SWING_TOO_SHORT = 2
+    FELL_BACKWARD = 3
+    HIP_BELOW_GROUND = 4
+    FLIGHT = 5
+    TIMEOUT = 6
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+
+FAILURE_NAMES = {int(f): f.label for f in Failure}
+
+
+@dataclass(frozen=True)
+class StepSettings:
+    """Everything one step needs besides the state and the two controls."""
+
+    kp: float
+    kd: float
+    tracking: Literal["ideal", "computed-torque"]
+    target_a: np.ndarray  # [torso, (alpha), stance knee, swing knee]; index 1 replaced by alpha
+    target_b: np.ndarray
+    duration_a: float
+    duration_b: float
+    method: str
+    rtol: float
+    atol: float
+    max_step: float
+    max_phase_time: float
+    min_swing_time: float
+    impulse_scale: float
+
+    @classmethod
+    def from_config(cls, cfg: Config) -> StepSettings:
+        p = BipedParams.from_config(cfg.model)
+        s = cfg.simulation
+        return cls(
+            kp=cfg.control.kp, kd=cfg.control.kd_value, tracking=cfg.control.tracking,
+            target_a=phase_a_target(cfg.control, 0.0), target_b=phase_b_target(cfg.control),
+            duration_a=cfg.control.phase_a.duration, duration_b=cfg.control.phase_b.duration,
+            method=s.method, rtol=s.rtol, atol=s.atol, max_step=s.max_step,
+            max_phase_time=s.max_phase_time, min_swing_time=s.min_swing_time,
+            impulse_scale=p.impulse_scale,
+        )
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Dense samples of one step: time (s), angles and rates (n, 5), torques (n, 4), phase (0 A, 1 B).
+
+    Angles are in each phase's own labelling (legs swap at foot-strike). ``stance_x`` is the
+    horizontal position of the current stance foot in the world (it jumps by the step length).
+    """
+
+    t: np.ndarray
+    th: np.ndarray
+    thd: np.ndarray
+    torque: np.ndarray
+    phase: np.ndarray
+    stance_x: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one step gives: its status, the next mid-stance state and the step's metrics."""
+
+    failure: Failure
+    th: np.ndarray  # next mid-stance angles (NaN if failed)
+    thd: np.ndarray  # next mid-stance rates (NaN if failed)
+    step_time: float = math.nan
+    swing_time: float = math.nan  # phase A duration, mid-stance to foot-strike
+    phase_b_time: float = math.nan
+    step_length: float = math.nan
+    impact_impulse: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    push_off_impulse: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    failure_time: float = math.nan
+    trajectory: Trajectory | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.failure == Failure.OK
+
+    @property
+    def status(self) -> str:
+        return self.failure.label
+
+    @property
+    def next_speed(self) -> float:
+        """Next mid-stance speed th1dot (rad/s); NaN if the step failed."""
+        return float(self.thd[1]) if self.ok else math.nan
+
+
+def mid_stance_state(settings: StepSettings, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """The mid-stance state of the 1-D map: controlled coordinates on target, ``th1 = -th0``."""
+    tb = settings.target_b
+    th = np.array([tb[0], -tb[0], tb[1], tb[2], tb[3]], dtype=float)
+    thd = np.array([0.0, speed, 0.0, 0.0, 0.0])
+    return th, thd
+
+
+# ----------------------------------------------------------------------------------------------
+# one stance phase
+
+@dataclass(frozen=True)
+class _PhaseOutcome:
+    event: str  # name of the terminal event, or "timeout"
+    t: float
+    th: np.ndarray
+    thd: np.ndarray
+    sol: object
+
+
+def _check_finite(name: str, x: np.ndarray | float) -> None:
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} must be finite, got {x!r}")
+
+
+def _run_phase(bp: Biped, st: StepSettings, th0: np.ndarray, thd0: np.ndarray, target: np.ndarray,
+               duration: float, integration: str, events: dict[str, tuple[Callable, int]],
+               dense: bool) -> _PhaseOutcome:
+    """Integrate one stance phase from (th0, thd0) until a terminal event or the time limit.
+
+    ``events`` maps a name to ``(g(th, thd, thdd) -> float, direction)``.
+    """
+    ref = QuinticReference(start=th0[CONTROLLED].copy(), end=np.asarray(target, float),
+                           duration=duration)
+    kp, kd = st.kp, st.kd
+
+    if integration == "reduced":
+        def unpack(t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            r, rd, rdd = ref(t)
+            th = np.empty(5)
+            thd = np.empty(5)
+            th[CONTROLLED], thd[CONTROLLED] = r, rd
+            th[1], thd[1] = y[0], y[1]
+            Mth, h, Mxy, hxy = stance_dynamics(bp, th, thd)
+            thdd = np.empty(5)
+            thdd[CONTROLLED] = rdd
+            thdd[1] = reduced_acceleration(Mth, h, rdd)
+            return th, thd, thdd
+
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            return np.array([y[1], unpack(t, y)[2][1]])
+
+        y0 = np.array([th0[1], thd0[1]])
+    else:
+        def unpack(t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            th, thd = y[:5], y[5:]
+            v = outer_loop(ref(t), th, thd, kp, kd)
+            thdd, _ = closed_loop_acceleration(bp, th, thd, v)
+            return th, thd, thdd
+
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            return np.concatenate([y[5:], unpack(t, y)[2]])
+
+        y0 = np.concatenate([th0, thd0])
+
+    names = list(events)
+
+    def make_event(name: str) -> Callable:
+        g, direction = events[name]
+
+        def ev(t: float, y: np.ndarray) -> float:
+            return g(*unpack(t, y))
+
+        ev.terminal = True
+        ev.direction = direction
+        return ev
+
+    ev_funcs = [make_event(n) for n in names]
+    sol = solve_ivp(rhs, (0.0, st.max_phase_time), y0, method=st.method, rtol=st.rtol,
+                    atol=st.atol, max_step=st.max_step, events=ev_funcs, dense_output=dense)
+    hit = [(sol.t_events[i][0], i) for i in range(len(names)) if len(sol.t_events[i])]
+    if hit:
+        t_ev, i = min(hit)
+        y_ev = sol.y_events[i][0]
+        th, thd, _ = unpack(t_ev, y_ev)
+        return _PhaseOutcome(names[i], float(t_ev), th.copy(), thd.copy(), (sol, unpack))
+    th, thd, _ = unpack(sol.t[-1], sol.y[:, -1])
+    return _PhaseOutcome("timeout", float(sol.t[-1]), th.copy(), thd.copy(), (sol, unpack))
+
+
+def _ground_force_y(bp: Biped) -> Callable:
+    def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+        _, _, Mxy, hxy = stance_dynamics(bp, th, thd)
+        return float(Mxy[1] @ thdd + hxy[1])
+    return g
+
+
+def _hip_height(bp: Biped) -> Callable:
+    def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+        return float(point(bp, np.concatenate([[0.0, 0.0], th]), "hip")[1])
+    return g
+
+
+def _swing_height(bp: Biped) -> Callable:
+    def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+        return swing_foot_height(bp, th)
+    return g
+
+
+def _stance_rate(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+    return float(thd[1])
+
+
+def _stance_thigh_angle(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+    return float(th[0] + th[1])
+
+
+def _sample_phase(bp: Biped, outcome: _PhaseOutcome, t_offset: float, stance_x: float,
+                  phase: int, n: int) -> dict[str, np.ndarray]:
+    sol, unpack = outcome.sol
+    ts = np.linspace(0.0, outcome.t, max(n, 2))
+    ths, thds, us = [], [], []
+    for t in ts:
+        th, thd, thdd = unpack(t, sol.sol(t))
+        Mth, h, _, _ = stance_dynamics(bp, th, thd)
+        ths.append(th)
+        thds.append(thd)
+        us.append(prescribed_torques(Mth, h, thdd))
+    return {"t": ts + t_offset, "th": np.array(ths), "thd": np.array(thds),
+            "torque": np.array(us), "phase": np.full(len(ts), phase),
+            "stance_x": np.full(len(ts), stance_x)}
+
+
+def _fail(failure: Failure, t: float, **kw: object) -> StepResult:
+    nan5 = np.full(5, np.nan)
+    return StepResult(failure=failure, th=nan5, thd=nan5.copy(), failure_time=t, **kw)
+
+
+_EVENT_FAILURE = {
+    "fell_backward": Failure.FELL_BACKWARD,
+    "hip_below_ground": Failure.HIP_BELOW_GROUND,
+    "flight": Failure.FLIGHT,
+    "stubbing": Failure.STUBBING,
+    "timeout": Failure.TIMEOUT,
+}
+
+
+def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
+                  foot_placement: float, push_off: float, *,
+                  integration: Literal["auto", "full", "reduced"] = "auto",
+                  dense: bool = False, samples_per_phase: int = 120) -> StepResult:
+    """One step of the Poincare map (eq. 9) from the mid-stance state (th, thd).
+
+    ``foot_placement`` is alpha (rad), ``push_off`` the fraction of M sqrt(g L). ``integration``
+    ``auto`` picks ``reduced`` under ideal tracking when the actuated rates start on their
+    references (zero), else ``full``.
+    """
+    th = np.asarray(th, dtype=float)
+    thd = np.asarray(thd, dtype=float)
+    _check_finite("mid-stance angles", th)
+    _check_finite("mid-stance rates", thd)
+    _check_finite("foot_placement", foot_placement)
+    _check_finite("push_off", push_off)
+    if integration == "reduced" and np.any(thd[CONTROLLED] != 0.0):
+        raise ValueError("reduced integration needs the actuated rates on their references (zero)")
+
+    def pick(rates: np.ndarray) -> str:
+        if integration != "auto":
+            return integration
+        on_ref = st.tracking == "ideal" and not np.any(rates[CONTROLLED] != 0.0)
+        return "reduced" if on_ref else "full"
+
+    ev_common = {
+        "fell_backward": (_stance_rate, +1),
+        "hip_below_ground": (_hip_height(bp), -1),
+        "flight": (_ground_force_y(bp), -1),
+    }
+    # ---- phase A: mid-stance -> foot-strike
+    tgt_a = st.target_a.copy()
+    tgt_a[1] = foot_placement
+    if thd[1] >= 0.0:
+        return _fail(Failure.FELL_BACKWARD, 0.0)
+    ev_a = {"touchdown": (_swing_height(bp), -1), **ev_common}
+    a = _run_phase(bp, st, th, thd, tgt_a, st.duration_a, pick(thd), ev_a, dense)
+    if a.event != "touchdown":
+        return _fail(_EVENT_FAILURE[a.event], a.t)
+    foot = point(bp, np.concatenate([[0.0, 0.0], a.th]), "swing_foot")
+    if foot[0] <= 0.0:
+        return _fail(Failure.STUBBING, a.t)
+    if a.t < st.min_swing_time:
+        return _fail(Failure.SWING_TOO_SHORT, a.t, swing_time=a.t)
+    # ---- foot-strike with push-off (eq. 3), then leg swap
+    imp = foot_strike(bp, a.th, a.thd, push_off * st.impulse_scale)
+    if imp.contact_impulse[1] <= 0.0:  # the ground would have to pull the new stance foot
+        return _fail(Failure.FLIGHT, a.t, swing_time=a.t)
+    th_b, thd_b = swap_legs(a.th, imp.qd_plus[2:])
+    if st.tracking == "ideal":
+        thd_b = ideal_tracking_reset(bp, th_b, thd_b, np.zeros(4))
+    if thd_b[1] >= 0.0:
+        return _fail(Failure.FELL_BACKWARD, a.t, swing_time=a.t)
+    # ---- phase B: foot-strike -> next mid-stance
+    ev_b = {"mid_stance": (_stance_thigh_angle, -1), "stubbing": (_swing_height(bp), -1),
+            **ev_common}
+    b = _run_phase(bp, st, th_b, thd_b, st.target_b, st.duration_b, pick(thd_b), ev_b, dense)
+    common = dict(swing_time=a.t, step_length=float(foot[0]), impact_impulse=imp.contact_impulse,
+                  push_off_impulse=imp.push_off_impulse)
+    if b.event != "mid_stance":
+        return _fail(_EVENT_FAILURE[b.event], a.t + b.t, **common)
+    traj = None
+    if dense:
+        pa = _sample_phase(bp, a, 0.0, 0.0, 0, samples_per_phase)
+        pb = _sample_phase(bp, b, a.t, float(foot[0]), 1, samples_per_phase)
+        traj = Trajectory(**{k: np.concatenate([pa[k], pb[k]]) for k in pa})
+    return StepResult(failure=Failure.OK, th=b.th, thd=b.thd, step_time=a.t + b.t,
+                      phase_b_time=b.t, trajectory=traj, **common)
+
+
+def step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
+                    push_off: float, **kw: object) -> StepResult:
+    """The 1-D step-to-step map (eq. 10) from mid-stance speed ``speed`` (rad/s)."""
+    _check_finite("mid_stance_speed", speed)
+    th, thd = mid_stance_state(st, speed)
+    return simulate_step(bp, st, th, thd, foot_placement, push_off, **kw)
+
+
+def hip_speed(bp: Biped, th: np.ndarray, thd: np.ndarray) -> float:
+    """Forward hip velocity (m/s) at a stance state; at mid-stance it is the walking speed."""
+    from ..model.kinematics import point_jacobian
+
+    q = np.concatenate([[0.0, 0.0], th])
+    J = point_jacobian(bp, q, "hip")
+    return float(J[0, 2:] @ thd)
+
+
+__all__ = ["Failure", "FAILURE_NAMES", "StepSettings", "StepResult", "Trajectory",
+           "simulate_step", "step_from_speed", "mid_stance_state", "hip_speed", "segment_angles"]
