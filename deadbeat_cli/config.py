@@ -94,6 +94,7 @@ class NominalConfig:
 class SimulationConfig:
     """Integrator and failure-detection settings for one step (paper 2.3, 4.2)."""
 
+    simulator: Literal["reference", "fast"] = "reference"
     method: Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"] = "DOP853"
     rtol: float = _num(1e-10, gt=0, lt=1e-2)
     atol: float = _num(1e-10, gt=0, lt=1e-2)

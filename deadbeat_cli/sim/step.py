@@ -77,6 +77,7 @@ class StepSettings:
     max_phase_time: float
     min_swing_time: float
     impulse_scale: float
+    simulator: str = "reference"
 
     @classmethod
     def from_config(cls, cfg: Config) -> StepSettings:
@@ -88,7 +89,7 @@ class StepSettings:
             duration_a=cfg.control.phase_a.duration, duration_b=cfg.control.phase_b.duration,
             method=s.method, rtol=s.rtol, atol=s.atol, max_step=s.max_step,
             max_phase_time=s.max_phase_time, min_swing_time=s.min_swing_time,
-            impulse_scale=p.impulse_scale,
+            impulse_scale=p.impulse_scale, simulator=s.simulator,
         )
 
 

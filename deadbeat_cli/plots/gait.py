@@ -1,0 +1,131 @@
+"""Gait plots: joint angles and torques over one step, a stick-figure strip, an animated GIF."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation  # noqa: E402
+
+from ..io.atomic import atomic_path  # noqa: E402
+from ..model.kinematics import Biped, points  # noqa: E402
+from ..sim.step import Trajectory  # noqa: E402
+
+ANGLE_LABELS = [r"$\theta_0$ torso", r"$\theta_1$ stance thigh", r"$\theta_2$ swing thigh",
+                r"$\theta_3$ stance knee", r"$\theta_4$ swing knee"]
+TORQUE_LABELS = [r"$\tau_1$", r"$\tau_2$", r"$\tau_3$", r"$\tau_4$"]
+
+
+def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 120) -> Path:
+    """Save atomically and close."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png", bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
+    """Joint angles, rates and torques over one step; the dashed line marks foot-strike."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    t_fs = traj.t[np.argmax(traj.phase == 1)] if np.any(traj.phase == 1) else None
+    for i in range(5):
+        axes[0].plot(traj.t, traj.th[:, i], label=ANGLE_LABELS[i])
+        axes[1].plot(traj.t, traj.thd[:, i], label=ANGLE_LABELS[i])
+    for i in range(4):
+        axes[2].plot(traj.t, traj.torque[:, i], label=TORQUE_LABELS[i])
+    axes[0].set_ylabel("angle (rad)")
+    axes[1].set_ylabel("rate (rad/s)")
+    axes[2].set_ylabel("torque (N m)")
+    axes[2].set_xlabel("time since mid-stance (s)")
+    for ax in axes:
+        if t_fs is not None:
+            ax.axvline(t_fs, color="k", ls="--", lw=0.8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best", ncol=2)
+    axes[0].set_title(title or "one step, mid-stance to mid-stance (legs swap at foot-strike)")
+    return save_figure(fig, path)
+
+
+def _segments(bp: Biped, stance_x: float, th: np.ndarray) -> dict[str, np.ndarray]:
+    pts = points(bp, np.concatenate([[stance_x, 0.0], th]))
+    return {
+        "stance": np.array([pts["stance_foot"], pts["stance_knee"], pts["hip"]]),
+        "torso": np.array([pts["hip"], pts["torso_top"]]),
+        "swing": np.array([pts["hip"], pts["swing_knee"], pts["swing_foot"]]),
+    }
+
+
+def _draw(ax: plt.Axes, segs: dict[str, np.ndarray], alpha: float = 1.0) -> list:
+    art = []
+    art += ax.plot(*segs["stance"].T, "-o", color="tab:blue", lw=3, ms=3, alpha=alpha)
+    art += ax.plot(*segs["swing"].T, "-o", color="tab:orange", lw=3, ms=3, alpha=alpha)
+    art += ax.plot(*segs["torso"].T, "-", color="0.25", lw=4, alpha=alpha)
+    return art
+
+
+def plot_strip(bp: Biped, traj: Trajectory, path: str | Path, frames: int = 9,
+               spread: float = 0.6) -> Path:
+    """Stick figures of one step at equal time intervals, each shifted right by ``spread`` m so
+    they do not overlap (stance leg blue, swing leg orange, legs swap at foot-strike)."""
+    fig, ax = plt.subplots(figsize=(12, 3.4))
+    idx = np.linspace(0, len(traj.t) - 1, frames).astype(int)
+    for k, i in enumerate(idx):
+        _draw(ax, _segments(bp, traj.stance_x[i] + k * spread, traj.th[i]))
+        ax.text(traj.stance_x[i] + k * spread, -0.12, f"{traj.t[i]:.2f} s", ha="center", fontsize=8)
+    ax.axhline(0, color="k", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("one step, mid-stance to mid-stance")
+    return save_figure(fig, path)
+
+
+def animate_steps(bp: Biped, trajs: Sequence[Trajectory], path: str | Path, fps: int = 25,
+                  title: str = "") -> list[Path]:
+    """Animated GIF (and MP4 where ffmpeg exists) of consecutive steps in the world frame.
+
+    Each trajectory's stance-foot position is offset by the distance covered by the steps before.
+    """
+    frames = []
+    x0 = 0.0
+    for tr in trajs:
+        t_grid = np.arange(tr.t[0], tr.t[-1], 1.0 / fps)
+        for t in t_grid:
+            i = min(int(np.searchsorted(tr.t, t)), len(tr.t) - 1)
+            frames.append((x0 + tr.stance_x[i], tr.th[i]))
+        x0 += tr.stance_x[-1]
+    xmax = x0 + 1.0
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    ax.axhline(0, color="k", lw=1)
+    ax.set_xlim(-0.8, xmax)
+    ax.set_ylim(-0.1, 2.1)
+    ax.set_aspect("equal")
+    ax.set_title(title or "deadbeat: periodic gait")
+    artists: list = []
+
+    def update(k: int) -> list:
+        for a in artists:
+            a.remove()
+        artists.clear()
+        sx, th = frames[k]
+        artists.extend(_draw(ax, _segments(bp, sx, th)))
+        return artists
+
+    anim = animation.FuncAnimation(fig, update, frames=len(frames), blit=False)
+    out = [Path(path)]
+    with atomic_path(path) as tmp:
+        anim.save(str(tmp), writer=animation.PillowWriter(fps=fps))
+    if shutil.which("ffmpeg"):
+        mp4 = Path(path).with_suffix(".mp4")
+        with atomic_path(mp4) as tmp:
+            anim.save(str(tmp), writer=animation.FFMpegWriter(fps=fps), )
+        out.append(mp4)
+    plt.close(fig)
+    return out
