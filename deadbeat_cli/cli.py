@@ -130,6 +130,94 @@ def gait(
     _run(body, as_json, table)
 
 
+# ------------------------------------------------------------------------------------------- fit
+@app.command()
+def fit(
+    config: Path = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    data: Path = typer.Option(None, "--data", help="Samples file (default: OUT/samples.h5)."),
+    kernel: str = typer.Option(None, "--kernel", help="Override fit.kernel: rbf | matern52."),
+    seed: int = typer.Option(None, "--seed", help="Override fit.seed (train/test split, GP)."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Skip the parity and residual plots."),
+) -> None:
+    """Fit the control-affine model and the GP error model (eq. 11); writes model.joblib."""
+    from .stages import fit_stage
+
+    def body() -> dict[str, Any]:
+        cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
+        with err.status("fit: affine least squares, then the Gaussian process"):
+            return fit_stage(cfg, out, data=data, plots=not no_plots, progress=lambda m: err.log(m))
+
+    def table(s: dict[str, Any]) -> None:
+        t = Table(title=f"fit accuracy on {s['n_test']} test points ({s['n_train']} trained)")
+        for col in ("measure", "affine", "affine + GP"):
+            t.add_column(col, justify="right")
+        for key, name in (("within_2pct", "within 2 %"), ("within_10pct", "within 10 %"),
+                          ("within_20pct", "within 20 %")):
+            t.add_row(name, f"{100 * s['affine'][key]:.1f} %", f"{100 * s['affine_gp'][key]:.1f} %")
+        for key, name in (("rmse", "RMSE (rad/s)"), ("max_abs_error", "max error (rad/s)")):
+            t.add_row(name, f"{s['affine'][key]:.2e}", f"{s['affine_gp'][key]:.2e}")
+        err.print(t)
+
+    _run(body, as_json, table)
+
+
+# ---------------------------------------------------------------------------------------- sample
+@app.command()
+def sample(
+    config: Path = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    design: str = typer.Option(None, "--design", help="Override sample.design: grid | random | lhs | "
+                               "sobol | points."),
+    n: int = typer.Option(None, "--n", help="Override sample.n (random, lhs, sobol)."),
+    seed: int = typer.Option(None, "--seed", help="Override sample.seed (random, lhs, sobol)."),
+    points: Path = typer.Option(None, "--points", help="CSV with header mid_stance_speed,"
+                                "foot_placement,push_off; evaluated exactly, in order (--design points)."),
+    jobs: int = typer.Option(1, "--jobs", "-j", help="Worker processes (>= 1); 1 runs in-process."),
+    backend: str = typer.Option("loky", "--backend", help="loky (local processes) | dask."),
+    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT "
+                                  "(with --backend dask; default: a local cluster of --jobs workers)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted run from its "
+                                "checkpoint (same config and design)."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing dataset; discard a "
+                               "checkpoint (unless --resume)."),
+    data: Path = typer.Option(None, "--data", help="Dataset file (default OUT/samples.h5)."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Skip the plots."),
+) -> None:
+    """Monte Carlo samples of the step-to-step map (paper 4.2) into samples.h5; parallel, resumable."""
+    from .learn.sampling import sample_stage
+
+    def body() -> dict[str, Any]:
+        if points is not None and design not in (None, "points"):
+            raise UserError(f"--points needs --design points (got --design {design})")
+        if jobs < 1:
+            raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
+        cfg = _load(config, {"sample.design": "points" if points is not None and design is None
+                             else design, "sample.n": n, "sample.seed": seed})
+        if cfg.sample.design == "points" and points is None:
+            raise UserError("--design points needs --points FILE.csv (header: "
+                            "mid_stance_speed,foot_placement,push_off)")
+        return sample_stage(cfg, out, data=data, points_file=points, jobs=jobs, backend=backend,
+                            scheduler=scheduler, resume=resume, force=force, plots=not no_plots,
+                            console=err)
+
+    def table(s: dict[str, Any]) -> None:
+        rows = [("design", s["design"]), ("steps", str(s["n"])),
+                ("valid", f"{s['valid']} ({100.0 * s['valid'] / max(1, s['n']):.1f} %)")]
+        rows += [(f"failed: {k}", str(v)) for k, v in s["failed_by_reason"].items() if v]
+        rate = s["steps_per_second"]
+        rows += [("computed / resumed", f"{s['computed']} / {s['resumed']}"),
+                 ("backend", f"{s['backend']} ({s['jobs']} jobs)"),
+                 ("seconds", f"{s['seconds']:.1f}"),
+                 ("steps per second", "-" if rate is None else f"{rate:.2f}"),
+                 ("file", s["file"])]
+        _kv_table("samples of the step-to-step map", rows)
+
+    _run(body, as_json, table)
+
+
 def main() -> None:
     """Console-script entry point."""
     app()

@@ -96,3 +96,83 @@ def gait_plots(bp: Biped, st: StepSettings, g: GaitResult, out: Path, n_steps: i
         th, thd = r.th, r.thd
     files += [str(p) for p in animate_steps(bp, trajs, out / "gait.gif")]
     return files
+
+
+# ------------------------------------------------------------------------------------------- fit
+def file_sha256(path: str | Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def training_box(samples) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled box: the dataset config's ``sample`` box, or the inputs' extent for points."""
+    import yaml
+
+    design = str(samples.attrs.get("design", ""))
+    if design != "points":
+        try:
+            sc = yaml.safe_load(samples.attrs["config"])["sample"]
+            low = np.array([sc["speed"][0], sc["foot_placement"][0], sc["push_off"][0]], float)
+            high = np.array([sc["speed"][1], sc["foot_placement"][1], sc["push_off"][1]], float)
+            return low, high
+        except (KeyError, TypeError, ValueError):
+            pass
+    return samples.inputs.min(axis=0), samples.inputs.max(axis=0)
+
+
+def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
+              progress: Progress = _noop, plots: bool = True) -> dict[str, Any]:
+    """``deadbeat fit``: affine + GP on the valid rows of a samples file; writes model.joblib."""
+    import time
+
+    from . import __version__
+    from .errors import DataFileError
+    from .io.datasets import read_samples
+    from .io.modelfile import write_model_file
+    from .learn.fitting import fit_and_score
+    from .learn.gp import Box
+
+    out = Path(out)
+    data = Path(data) if data is not None else out / "samples.h5"
+    samples = read_samples(data)
+    X, y = samples.inputs[samples.valid], samples.next_speed[samples.valid]
+    if len(y) < 12:
+        raise DataFileError(f"{data}: only {len(y)} valid rows; the fit needs at least 12 "
+                            "(sample a larger design or a box with more valid steps)")
+    low, high = training_box(samples)
+    box = Box(low=low, high=high)
+    progress(f"fitting affine + GP ({cfg.fit.kernel}, {cfg.fit.restarts} restarts) on "
+             f"{len(y)} valid rows")
+    t0 = time.perf_counter()
+    res = fit_and_score(X, y, box, test_fraction=cfg.fit.test_fraction, seed=cfg.fit.seed,
+                        kernel=cfg.fit.kernel, restarts=cfg.fit.restarts)
+    seconds = time.perf_counter() - t0
+    gpr = res.model.gp.gpr_
+    payload = {
+        "affine": res.model.affine, "gp": res.model.gp, "box_low": low, "box_high": high,
+        "config": config_to_yaml(cfg), "dataset": str(data), "dataset_sha256": file_sha256(data),
+        "dataset_config": str(samples.attrs.get("config", "")),
+        "tracking": str(samples.attrs.get("tracking", cfg.control.tracking)),
+        "version": __version__, "kernel": str(gpr.kernel_),
+        "scores": {"affine": res.affine_scores, "affine_gp": res.affine_gp_scores},
+        "n_train": int(len(res.train)), "n_test": int(len(res.test)),
+    }
+    files = [str(write_model_file(out / "model.joblib", payload))]
+    if plots:
+        from .plots.fit import plot_parity, plot_residuals
+
+        pred = res.model.predict(X, warn=False)
+        is_test = np.zeros(len(y), bool)
+        is_test[res.test] = True
+        files.append(str(plot_parity(y, pred.affine, pred.mean, is_test, out / "fit-parity.png")))
+        files.append(str(plot_residuals(X, pred.affine - y, pred.mean - y,
+                                        out / "fit-residuals.png")))
+    return {"n_train": int(len(res.train)), "n_test": int(len(res.test)),
+            "affine": res.affine_scores, "affine_gp": res.affine_gp_scores,
+            "kernel": str(gpr.kernel_), "seconds": seconds, "data": str(data),
+            "file": files[0], "files": files}

@@ -1,0 +1,140 @@
+"""Gaussian-process error model and the combined map ``F_bar = F_affine + F_error`` (eq. 11).
+
+The GP models the residual of the affine fit over (s, a, p) scaled to the training box, with an
+anisotropic RBF or Matern 5/2 kernel, a constant mean (scikit-learn's ``normalize_y``: the paper's
+"constant basis") and a white-noise term.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
+
+from .affine import ControlAffineModel
+
+
+def make_kernel(kind: str) -> object:
+    """``C * k(l_s, l_a, l_p) + White``, k RBF or Matern 5/2 over the unit box."""
+    ls = np.ones(3)
+    bounds = (1e-3, 1e3)
+    base = RBF(ls, bounds) if kind == "rbf" else Matern(ls, bounds, nu=2.5)
+    return ConstantKernel(1.0, (1e-4, 1e4)) * base + WhiteKernel(1e-6, (1e-10, 1e-1))
+
+
+@dataclass(frozen=True)
+class Box:
+    """The training box: lower and upper bounds of (speed, foot placement, push-off)."""
+
+    low: np.ndarray
+    high: np.ndarray
+
+    def scale(self, X: np.ndarray) -> np.ndarray:
+        return (np.atleast_2d(X) - self.low) / (self.high - self.low)
+
+    def contains(self, X: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        X = np.atleast_2d(X)
+        span = self.high - self.low
+        return np.all((X >= self.low - tol * span) & (X <= self.high + tol * span), axis=1)
+
+
+class GPErrorModel:
+    """scikit-learn GaussianProcessRegressor on the affine residual, inputs scaled to ``box``."""
+
+    def __init__(self, box: Box, kernel: str = "matern52", restarts: int = 10, seed: int = 0):
+        self.box = box
+        self.kernel = kernel
+        self.restarts = restarts
+        self.seed = seed
+
+    def fit(self, X: np.ndarray, residual: np.ndarray) -> GPErrorModel:
+        self.gpr_ = GaussianProcessRegressor(
+            kernel=make_kernel(self.kernel), normalize_y=True, n_restarts_optimizer=self.restarts,
+            random_state=self.seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            self.gpr_.fit(self.box.scale(X), np.asarray(residual, dtype=float))
+        return self
+
+    def predict(self, X: np.ndarray, return_std: bool = False):
+        return self.gpr_.predict(self.box.scale(X), return_std=return_std)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """``F_bar`` at N rows: mean, GP standard deviation and whether each row is inside the box."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    affine: np.ndarray
+    in_box: np.ndarray
+
+
+class FastGP:
+    """The GP mean without scikit-learn's per-call overhead: precomputed weights, plain numpy.
+
+    Same numbers as ``GaussianProcessRegressor.predict`` (to rounding): ``y_mean + y_std *
+    (k(x, X_train) @ alpha)``; the white-noise term does not enter a test-train covariance.
+    """
+
+    def __init__(self, gpr: GaussianProcessRegressor, box: Box):
+        k = gpr.kernel_
+        base = k.k2 if isinstance(k.k1, WhiteKernel) else k.k1.k2
+        if isinstance(base, Matern) and base.nu != 2.5:
+            raise ValueError(f"FastGP supports Matern nu=2.5 only, got nu={base.nu}")
+        self.const = float(k.k1.k1.constant_value)
+        self.rbf = isinstance(base, RBF) and not isinstance(base, Matern)
+        self.ls = np.asarray(base.length_scale, dtype=float) * np.ones(3)
+        self.X = gpr.X_train_ / self.ls  # as scikit-learn scales them
+        self.alpha = np.ravel(gpr.alpha_)
+        self.y_std = float(np.ravel(gpr._y_train_std)[0])
+        self.y_mean = float(np.ravel(gpr._y_train_mean)[0])
+        self.box = box
+
+    def __call__(self, x: np.ndarray) -> float:
+        """GP mean at one point ``x = (s, a, p)`` (same operation order as scikit-learn)."""
+        z = self.box.scale(np.asarray(x, dtype=float))[0] / self.ls
+        d2 = ((self.X - z) ** 2).sum(axis=1)
+        if self.rbf:
+            k = np.exp(-0.5 * d2)
+        else:
+            r = np.sqrt(d2) * math.sqrt(5.0)
+            k = (1.0 + r + r**2 / 3.0) * np.exp(-r)
+        # (1, n) @ (n,): the same BLAS call as scikit-learn's predict on one row
+        return float(self.y_std * ((self.const * k)[None, :] @ self.alpha)[0] + self.y_mean)
+
+
+class StepMapModel:
+    """The fitted map ``F_bar(s, a, p) = f(s) + g1(s) a + g2(s) p + F_error(s, a, p)`` (eq. 11)."""
+
+    def __init__(self, affine: ControlAffineModel, gp: GPErrorModel | None, box: Box):
+        self.affine = affine
+        self.gp = gp
+        self.box = box
+        self._fast = FastGP(gp.gpr_, box) if gp is not None else None
+
+    def predict(self, X: np.ndarray, warn: bool = True) -> Prediction:
+        """Vectorised prediction; rows outside the training box are flagged (and warned about)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        inside = self.box.contains(X)
+        aff = self.affine.predict(X)
+        if self.gp is None:
+            mean, std = aff, np.zeros(len(X))
+        else:
+            err, std = self.gp.predict(X, return_std=True)
+            mean = aff + err
+        if warn and not inside.all():
+            warnings.warn(f"{int((~inside).sum())} of {len(X)} queries lie outside the training "
+                          "box; the fit is extrapolating there", stacklevel=2)
+        return Prediction(mean=mean, std=std, affine=aff, in_box=inside)
+
+    def mean(self, s: float, a: float, p: float) -> float:
+        """Fast scalar ``F_bar`` (no box check): the controller's inner loop."""
+        aff = self.affine
+        v = float(aff.f(s) + aff.g1(s) * a + aff.g2(s) * p)
+        return v + (self._fast(np.array([s, a, p])) if self._fast is not None else 0.0)

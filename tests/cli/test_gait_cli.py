@@ -1,0 +1,65 @@
+"""`deadbeat gait` against the paper's published gait (section 4.1) and the file it writes."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from tests.conftest import run_cli
+
+
+@pytest.fixture(scope="module")
+def ideal_gait(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gait")
+    r = run_cli("gait", "--json", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout), out
+
+
+def test_gait_matches_paper(ideal_gait):
+    s, _ = ideal_gait
+    # paper: mid-stance speed -1.0928 rad/s, 1.27 m/s, 0.58 s, 0.73 m, one eigenvalue 0.75
+    assert s["mid_stance_speed"] == pytest.approx(-1.0928, rel=0.03)
+    assert s["speed"] == pytest.approx(1.27, abs=0.03)
+    assert s["step_time"] == pytest.approx(0.58, abs=0.015)
+    assert s["step_length"] == pytest.approx(0.73, abs=0.01)
+    mags = [abs(complex(*e)) if isinstance(e, list) else abs(e) for e in s["eigenvalues"]]
+    assert mags == sorted(mags, reverse=True)
+    assert mags[0] == pytest.approx(0.75, abs=0.02)
+    assert max(mags[1:]) < 1e-6
+
+
+def test_gait_file(ideal_gait):
+    s, out = ideal_gait
+    with h5py.File(out / "gait.h5") as f:
+        assert f.attrs["format"] == "deadbeat-gait"
+        assert "kp: 100.0" in f.attrs["config"]
+        x = f["fixed_point"][()]
+        assert x.shape == (10,) and x[6] == pytest.approx(s["mid_stance_speed"])
+        # controlled coordinates at their mid-stance targets (paper: th = [0,0,0,0,-0.5])
+        np.testing.assert_allclose(x[[0, 2, 3, 4]], [0, 0, 0, -0.5], atol=1e-12)
+        assert f["jacobian"].shape == (10, 10)
+        assert abs(f["metrics"].attrs["next_speed"] - s["mid_stance_speed"]) < 1e-9
+    for name in ("gait-joints.png", "gait-strip.png", "gait.gif"):
+        assert (out / name).stat().st_size > 1000
+
+
+def test_computed_torque_gait_at_paper_speed(tmp_path):
+    r = run_cli("gait", "--json", "--tracking", "computed-torque", "--speed", "-1.0928",
+                "--no-plots", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    mags = [abs(complex(*e)) if isinstance(e, list) else abs(e) for e in s["eigenvalues"]]
+    assert s["solved_for"] == "push_off" and 0 < s["push_off"] < 0.18
+    assert 0.5 < mags[0] < 1.0
+    assert 1e-6 < mags[1] < 0.1 * mags[0]  # the rest small, but not zero
+
+
+def test_computed_torque_nominal_has_no_fixed_point(tmp_path):
+    r = run_cli("gait", "--json", "--tracking", "computed-torque", "--no-plots",
+                "--out", str(tmp_path))
+    assert r.returncode != 0 and "no periodic gait" in r.stderr and "Traceback" not in r.stderr
+    assert r.stdout == "" and not (tmp_path / "gait.h5").exists()
