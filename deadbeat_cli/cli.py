@@ -218,6 +218,82 @@ def sample(
     _run(body, as_json, table)
 
 
+# --------------------------------------------------------------------------------------- control
+@app.command()
+def control(
+    config: Path = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    speed: float = typer.Option(..., "--speed", help="Measured mid-stance speed (rad/s, < 0)."),
+    ref: float = typer.Option(..., "--ref", help="Reference for the next mid-stance (rad/s, < 0)."),
+    foot_placement: float = typer.Option(None, "--foot-placement", help="Fix the foot placement "
+                                         "(stepping stone) and solve for push-off alone."),
+    model: Path = typer.Option(None, "--model", help="Model file (default: OUT/model.joblib)."),
+    verify: bool = typer.Option(False, "--verify", help="Also take the step in the full simulator."),
+) -> None:
+    """One deadbeat decision (eqs. 12-15): foot placement and push-off for the next step."""
+    from .stages import control_stage
+
+    def body() -> dict[str, Any]:
+        cfg = _load(config)
+        return control_stage(cfg, out, speed=speed, ref=ref, foot_placement=foot_placement,
+                             model_path=model, verify=verify)
+
+    def table(s: dict[str, Any]) -> None:
+        rows = [("mode", s["mode"]), ("foot placement (rad)", f"{s['foot_placement']:.5f}"),
+                ("push-off (fraction)", f"{s['push_off']:.5f}"),
+                ("iterations", str(s["iterations"])),
+                ("predicted next speed (rad/s)", f"{s['predicted_next_speed']:.5f}"),
+                ("saturated", str(s["saturated"])), ("decision time (us)", f"{s['microseconds']:.1f}")]
+        if "simulated_next_speed" in s:
+            rows.append(("simulated next speed (rad/s)", f"{s['simulated_next_speed']:.5f}"))
+        _kv_table("deadbeat decision", rows)
+
+    _run(body, as_json, table)
+
+
+# -------------------------------------------------------------------------------------- scenario
+@app.command()
+def scenario(
+    name: str = typer.Argument(..., help="perturbation | tracking | stepping-stones"),
+    config: Path = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    model: Path = typer.Option(None, "--model", help="Model file (default: OUT/model.joblib)."),
+    gait_file: Path = typer.Option(None, "--gait", help="Gait file for the reference speed "
+                                   "(default: OUT/gait.h5; the config's speed if absent)."),
+    stones: Path = typer.Option(None, "--stones", help="CSV with a column x: foothold positions "
+                                "(m), the first being the current stance foot."),
+    refinement: str = typer.Option(None, "--refinement", help="Override controller.refinement: "
+                                   "fixed-gain | secant | none."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
+) -> None:
+    """Closed-loop scenario in the full simulator (paper Figures 4-6): CSV, plots, GIF."""
+    from .stages import scenario_stage
+
+    def body() -> dict[str, Any]:
+        cfg = _load(config, {"controller.refinement": refinement})
+        with err.status(f"scenario {name}: closed loop in the full simulator"):
+            return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
+                                  stones_file=stones, plots=not no_plots,
+                                  progress=lambda m: err.log(m))
+
+    def table(s: dict[str, Any]) -> None:
+        rows = [("reference (rad/s)", f"{s['reference']:.5f} ({s['reference_source']})"),
+                ("steps", str(s["steps"])),
+                ("max relative error", f"{100 * s['max_rel_error']:.3f} %"),
+                ("mean / max iterations", f"{s['mean_iterations']:.2f} / {s['max_iterations']}"),
+                ("saturated steps", str(s["saturated_steps"]))]
+        if s["failed"]:
+            rows.append(("FAILED", f"step {s['failed_at_step']}: {s['failure']}"))
+        _kv_table(f"scenario {s['scenario']}", rows)
+        if s["failed"]:
+            err.print(f"[yellow]the biped failed at step {s['failed_at_step']} ({s['failure']}); "
+                      "the scenario stopped there and the steps so far are saved[/]")
+
+    _run(body, as_json, table)
+
+
 def main() -> None:
     """Console-script entry point."""
     app()

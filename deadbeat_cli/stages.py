@@ -9,6 +9,7 @@ Each stage is what one CLI subcommand does, usable from Python::
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -176,3 +177,170 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
             "affine": res.affine_scores, "affine_gp": res.affine_gp_scores,
             "kernel": str(gpr.kernel_), "seconds": seconds, "data": str(data),
             "file": files[0], "files": files}
+
+
+# --------------------------------------------------------------------------- control / scenarios
+SCENARIOS = ("perturbation", "tracking", "stepping-stones")
+
+
+def load_model_for(cfg: Config, model_path: str | Path):
+    """Load a fitted map and check it was fitted under the config's tracking model."""
+    from .errors import DataFileError
+    from .io.modelfile import load_step_map
+
+    model, payload = load_step_map(model_path)
+    tracking = payload.get("tracking", cfg.control.tracking)
+    if tracking != cfg.control.tracking:
+        raise DataFileError(f"{model_path}: fitted under tracking: {tracking}, but the config says "
+                            f"tracking: {cfg.control.tracking}; refit or change control.tracking")
+    return model, payload
+
+
+def make_controller(model, cfg: Config):
+    """The deadbeat controller of the config over a fitted map: (s, ref, fixed alpha) -> Decision."""
+    from .control.deadbeat import bounds_from_box, decide
+
+    bounds = bounds_from_box(model.box.low, model.box.high)
+    c = cfg.controller
+
+    def controller(speed: float, ref: float, fixed: float | None = None):
+        return decide(model, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
+                      nominal_push_off=cfg.nominal.push_off, bounds=bounds, refinement=c.refinement,
+                      gain=c.gain, tolerance=c.tolerance, max_iterations=c.max_iterations,
+                      fixed_foot_placement=fixed)
+
+    return controller
+
+
+def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
+                  foot_placement: float | None = None, model_path: str | Path | None = None,
+                  verify: bool = False) -> dict[str, Any]:
+    """``deadbeat control``: one decision (and, with ``verify``, the step in the full simulator)."""
+    from .errors import UserError
+    from .sim.step import step_from_speed
+
+    for name, v in (("--speed", speed), ("--ref", ref)):
+        if not (np.isfinite(v) and v < 0):
+            raise UserError(f"{name}: {v!r} is out of range; allowed: a finite number < 0 rad/s")
+    model, _ = load_model_for(cfg, model_path or Path(out) / "model.joblib")
+    if foot_placement is not None:
+        lo, hi = model.box.low[1], model.box.high[1]
+        if not (np.isfinite(foot_placement) and lo <= foot_placement <= hi):
+            raise UserError(f"--foot-placement: {foot_placement!r} is out of range; allowed: "
+                            f"{lo:g} <= foot placement <= {hi:g} rad (the training box)")
+    in_box = bool(model.box.contains(np.array([[speed, model.box.low[1], model.box.low[2]]]))[0])
+    controller = make_controller(model, cfg)
+    controller(speed, ref, foot_placement)  # warm-up: first-call overheads are not the decision
+    d = controller(speed, ref, foot_placement)
+    summary: dict[str, Any] = {
+        "foot_placement": d.foot_placement, "push_off": d.push_off, "iterations": d.iterations,
+        "predicted_next_speed": d.predicted_next_speed, "saturated": d.saturated,
+        "microseconds": d.microseconds, "mode": d.mode, "converged": d.converged,
+        "hit_iteration_cap": d.hit_iteration_cap, "speed_in_training_box": in_box,
+    }
+    if verify:
+        bp, st = build(cfg)
+        r = step_from_speed(bp, st, speed, d.foot_placement, d.push_off)
+        summary["simulated_next_speed"] = r.next_speed
+        summary["simulated_status"] = r.status
+    return summary
+
+
+def _reference_speed(cfg: Config, gait_path: Path) -> tuple[float, str]:
+    """The gait's own mid-stance speed from gait.h5 when present (same tracking), else the config's."""
+    import h5py
+
+    if gait_path.is_file():
+        try:
+            with h5py.File(gait_path, "r") as f:
+                if f.attrs.get("tracking") == cfg.control.tracking and \
+                        f.attrs.get("solved_for") == "mid_stance_speed":
+                    return float(f["metrics"].attrs["mid_stance_speed"]), str(gait_path)
+        except (OSError, KeyError):
+            pass
+    return cfg.scenarios.reference_speed, "config"
+
+
+def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str | Path | None = None,
+                   gait_path: str | Path | None = None, stones_file: str | Path | None = None,
+                   plots: bool = True, progress: Progress = _noop) -> dict[str, Any]:
+    """``deadbeat scenario NAME``: closed loop in the full simulator; CSV, plots, GIF."""
+    from .errors import UserError
+    from .io.tables import read_column_csv, write_csv
+    from .scenarios.runner import (
+        StepRecord,
+        random_stones,
+        run_closed_loop,
+        sinusoid_references,
+        stones_to_foot_placements,
+    )
+
+    if name not in SCENARIOS:
+        raise UserError(f"scenario: {name!r} is not one of {', '.join(SCENARIOS)}")
+    out = Path(out)
+    folder = out / f"scenario-{name}"
+    model, _ = load_model_for(cfg, model_path or out / "model.joblib")
+    ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5")
+    bp, st = build(cfg)
+    controller = make_controller(model, cfg)
+    sc = cfg.scenarios
+    runs = []
+    if name == "perturbation":
+        for s0 in sc.perturbation_speeds:
+            progress(f"perturbation from {s0:g} rad/s")
+            runs.append(run_closed_loop(bp, st, controller, s0, [ref] * sc.perturbation_steps,
+                                        name=f"start {s0:g}"))
+    elif name == "tracking":
+        refs = sinusoid_references(ref, sc.tracking_amplitude, sc.tracking_period, sc.tracking_steps)
+        runs.append(run_closed_loop(bp, st, controller, ref, refs, name="tracking"))
+    else:
+        if stones_file is not None:
+            try:
+                alphas = stones_to_foot_placements(read_column_csv(stones_file, "x"),
+                                                   bp.params.leg_length)
+            except (OSError, ValueError) as exc:
+                raise UserError(f"--stones: {exc}") from None
+        else:
+            alphas = random_stones(*sc.stone_foot_placement, sc.stones, sc.seed)
+        lo, hi = model.box.low[1], model.box.high[1]
+        for i, a in enumerate(alphas):
+            if not lo <= a <= hi:
+                raise UserError(f"--stones: stone {i + 1} asks for foot placement {a:.4f} rad; "
+                                f"allowed: {lo:g}..{hi:g} rad (the training box)")
+        runs.append(run_closed_loop(bp, st, controller, ref, [ref] * len(alphas),
+                                    name="stepping-stones", foot_placements=alphas))
+    records = [r for run in runs for r in run.records]
+    cols = ["run", *(f.name for f in dataclasses.fields(StepRecord))]
+    rows = [[run.name, *dataclasses.astuple(r)] for run in runs for r in run.records]
+    files = [str(write_csv(folder / "steps.csv", cols, rows))]
+    if plots:
+        from .plots.gait import animate_steps
+        from .plots.scenarios import plot_perturbation, plot_stepping_stones, plot_tracking
+
+        a0, p0 = cfg.nominal.foot_placement, cfg.nominal.push_off
+        ok_runs = [r for r in runs if r.records]
+        if name == "perturbation":
+            files.append(str(plot_perturbation(ok_runs, ref, a0, p0, folder / "figure.png")))
+        elif name == "tracking":
+            files.append(str(plot_tracking(runs[0], a0, p0, folder / "figure.png")))
+        else:
+            files.append(str(plot_stepping_stones(runs[0], ref, folder / "figure.png")))
+        trajs = [t for run in runs[:1] for t in run.trajectories]
+        if trajs:
+            progress("animating")
+            files += [str(p) for p in animate_steps(bp, trajs, folder / "walk.gif", fps=20,
+                                                    title=f"deadbeat scenario: {name}")]
+    # max relative error from the first controlled step on (each record's simulated result)
+    errs = [abs(r.error) / abs(r.reference) for r in records if np.isfinite(r.error)]
+    failed = [run for run in runs if run.failed]
+    return {
+        "scenario": name, "reference": ref, "reference_source": ref_source,
+        "steps": len(records), "runs": [run.name for run in runs],
+        "max_rel_error": max(errs) if errs else float("nan"),
+        "mean_iterations": float(np.mean([r.iterations for r in records])) if records else 0.0,
+        "max_iterations": int(max((r.iterations for r in records), default=0)),
+        "saturated_steps": int(sum(r.saturated for r in records)),
+        "failed": bool(failed), "failure": failed[0].failure if failed else "",
+        "failed_at_step": failed[0].records[-1].step if failed else None,
+        "files": files,
+    }

@@ -1,0 +1,172 @@
+"""One-step deadbeat control on the fitted step-to-step map (paper 3.5-3.6, eqs. 12-15).
+
+Given the measured mid-stance speed ``s`` and the reference ``s_ref`` for the next mid-stance, pick
+(foot placement, push-off) so that ``F_bar(s, a, p) = s_ref``:
+
+1. *Two one-sided law* (eqs. 12-13), solved analytically on the affine part: too fast (``|s| >
+   |s_ref|``) -> adjust the foot placement at nominal push-off; too slow -> adjust the push-off at
+   nominal foot placement. Stepping stones fix the foot placement and solve for push-off alone.
+2. *Refinement* on the full fit (eqs. 14-15) until ``|F_bar - s_ref| < eps``. The printed update
+   signs assume positive speeds; here every update takes its sign from the model's own derivative
+   (with negative speeds a larger foot placement makes the next speed *less* negative).
+   ``fixed-gain`` is the paper's rule ``u <- u - lambda sign(dF/du) (F_bar - s_ref)``; ``secant``
+   starts from the affine slope and uses secant steps (robust where the slope is steep).
+
+Controls are bounded (training box, push-off >= 0); an unreachable target saturates and says so.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+Refinement = Literal["fixed-gain", "secant", "none"]
+
+
+class StepMap(Protocol):
+    """What the controller needs of a fitted map: the affine terms and the full mean."""
+
+    def f(self, s: float) -> float: ...
+    def g1(self, s: float) -> float: ...
+    def g2(self, s: float) -> float: ...
+    def mean(self, s: float, a: float, p: float) -> float: ...
+
+
+@dataclass(frozen=True)
+class ControlBounds:
+    """Allowed controls: foot placement [rad] and push-off [fraction of M sqrt(g L)]."""
+
+    foot_placement: tuple[float, float]
+    push_off: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        lo, hi = self.push_off
+        object.__setattr__(self, "push_off", (max(0.0, lo), hi))
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The controller's choice for one step."""
+
+    foot_placement: float
+    push_off: float
+    mode: str  # "foot_placement" (too fast) or "push_off" (too slow, or stepping stones)
+    iterations: int  # evaluations of F_bar during refinement
+    predicted_next_speed: float
+    analytic_foot_placement: float
+    analytic_push_off: float
+    converged: bool
+    saturated: bool  # a control sits at its bound and the target is not met
+    hit_iteration_cap: bool
+    microseconds: float
+
+
+def _finite(name: str, x: float) -> float:
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x!r}")
+    return x
+
+
+def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
+                      nominal_push_off: float, fixed_foot_placement: float | None = None
+                      ) -> tuple[str, float, float]:
+    """Eqs. 12-13 (or 13 alone with a fixed foot placement): (mode, alpha, push-off)."""
+    f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
+    if fixed_foot_placement is not None:
+        a = fixed_foot_placement
+        return "push_off", a, (ref - f - g1 * a) / g2
+    if abs(speed) > abs(ref):  # too fast: foot placement at nominal push-off (eq. 12)
+        p = nominal_push_off
+        return "foot_placement", (ref - f - g2 * p) / g1, p
+    a = nominal_foot_placement  # too slow: push-off at nominal foot placement (eq. 13)
+    return "push_off", a, (ref - f - g1 * a) / g2
+
+
+def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slope0: float,
+               ref: float, how: Refinement, gain: float, tol: float, max_iter: int
+               ) -> tuple[float, float, int, bool, bool]:
+    """Drive F(u) to ref within [lo, hi]: returns (u, F(u), evaluations, converged, saturated)."""
+    u = min(max(u0, lo), hi)
+    y = F(u)
+    n = 1
+    e = y - ref
+    if abs(e) < tol:
+        return u, y, n, True, False
+    slope = slope0
+    u_prev = y_prev = None
+    while n < max_iter:
+        if how == "none":
+            break
+        if how == "secant" and u_prev is not None and u != u_prev and y != y_prev:
+            slope = (y - y_prev) / (u - u_prev)
+        if how == "fixed-gain":
+            step = -gain * math.copysign(1.0, slope) * e  # eqs. 14-15, sign from dF/du
+        else:
+            step = -e / slope if slope != 0 else 0.0
+        u_new = min(max(u + step, lo), hi)
+        if u_new == u:  # pinned at a bound, pushing outward
+            return u, y, n, False, True
+        u_prev, y_prev = u, y
+        u = u_new
+        y = F(u)
+        n += 1
+        e = y - ref
+        if abs(e) < tol:
+            return u, y, n, True, False
+    at_bound = u in (lo, hi)
+    return u, y, n, False, at_bound
+
+
+def slope_sign_derivative(F: Callable[[float], float], u: float, h: float = 1e-4) -> float:
+    """Central-difference dF/du of the full fit (its sign steers the fixed-gain rule)."""
+    return (F(u + h) - F(u - h)) / (2 * h)
+
+
+def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: float,
+           nominal_push_off: float, bounds: ControlBounds, refinement: Refinement = "fixed-gain",
+           gain: float = 0.5, tolerance: float = 1e-3, max_iterations: int = 50,
+           fixed_foot_placement: float | None = None) -> Decision:
+    """One-step deadbeat controls for measured ``speed`` and reference ``ref`` (rad/s, < 0)."""
+    t0 = time.perf_counter()
+    speed = _finite("mid-stance speed", speed)
+    ref = _finite("reference speed", ref)
+    if fixed_foot_placement is not None:
+        fixed_foot_placement = _finite("foot placement", fixed_foot_placement)
+    mode, a0, p0 = analytic_controls(model, speed, ref, nominal_foot_placement, nominal_push_off,
+                                     fixed_foot_placement)
+    if mode == "foot_placement":
+        def F(u: float) -> float:
+            return model.mean(speed, u, p0)
+        lo, hi = bounds.foot_placement
+        u0 = a0
+    else:
+        def F(u: float) -> float:
+            return model.mean(speed, a0, u)
+        lo, hi = bounds.push_off
+        u0 = p0
+    # the affine slope, with its sign checked against the full fit's own derivative
+    slope = model.g1(speed) if mode == "foot_placement" else model.g2(speed)
+    d = slope_sign_derivative(F, min(max(u0, lo), hi))
+    if d != 0 and math.copysign(1.0, d) != math.copysign(1.0, slope):
+        slope = d
+    u, y, n, conv, sat = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain, tolerance,
+                                    max_iterations)
+    a, p = (u, p0) if mode == "foot_placement" else (a0, u)
+    return Decision(
+        foot_placement=float(a), push_off=float(p), mode=mode, iterations=n,
+        predicted_next_speed=float(y), analytic_foot_placement=float(a0), analytic_push_off=float(p0),
+        converged=conv, saturated=sat, hit_iteration_cap=(not conv and not sat and n >= max_iterations),
+        microseconds=(time.perf_counter() - t0) * 1e6,
+    )
+
+
+def bounds_from_box(low: np.ndarray, high: np.ndarray) -> ControlBounds:
+    """Control bounds from a training box (speed, foot placement, push-off)."""
+    return ControlBounds(foot_placement=(float(low[1]), float(high[1])),
+                         push_off=(float(low[2]), float(high[2])))

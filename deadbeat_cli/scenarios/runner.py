@@ -1,0 +1,122 @@
+"""Closed loop: measure the mid-stance speed -> decide the controls -> the FULL simulator steps.
+
+The fit only chooses the controls; every step is taken by :func:`deadbeat_cli.sim.step.simulate_step`
+from the full mid-stance state, so the recorded error is the real one-step deadbeat error.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control.deadbeat import Decision
+from ..model.kinematics import Biped
+from ..sim.step import StepSettings, Trajectory, mid_stance_state, simulate_step
+
+#: decide(measured speed, reference, fixed foot placement or None) -> Decision
+Controller = Callable[[float, float, "float | None"], Decision]
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One closed-loop step; ``error`` is simulated minus reference (rad/s)."""
+
+    step: int
+    measured_speed: float
+    reference: float
+    foot_placement: float
+    push_off: float
+    iterations: int
+    predicted_next_speed: float
+    simulated_next_speed: float
+    error: float
+    saturated: bool
+    status: str
+    mode: str
+    microseconds: float
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    name: str
+    records: list[StepRecord]
+    trajectories: list[Trajectory] = field(repr=False)
+    failed: bool
+    failure: str  # "" or the failure reason of the step that failed
+
+    @property
+    def max_rel_error(self) -> float:
+        """max |simulated - reference| / |reference| over the steps (NaN-free steps only)."""
+        errs = [abs(r.error) / abs(r.reference) for r in self.records if math.isfinite(r.error)]
+        return max(errs) if errs else math.nan
+
+    @property
+    def mean_iterations(self) -> float:
+        return float(np.mean([r.iterations for r in self.records])) if self.records else math.nan
+
+    @property
+    def saturated_steps(self) -> int:
+        return sum(r.saturated for r in self.records)
+
+
+def run_closed_loop(bp: Biped, st: StepSettings, controller: Controller, start_speed: float,
+                    references: Sequence[float], *, name: str = "scenario",
+                    foot_placements: Sequence[float] | None = None,
+                    dense: bool = True) -> ScenarioResult:
+    """Walk ``len(references)`` steps from mid-stance speed ``start_speed``.
+
+    ``references[i]`` is the target for the mid-stance after step ``i``; ``foot_placements``, when
+    given, fixes each step's foot placement (stepping stones) and the controller solves for push-off.
+    The loop stops cleanly at the first failed step and records why.
+    """
+    th, thd = mid_stance_state(st, start_speed)
+    records: list[StepRecord] = []
+    trajs: list[Trajectory] = []
+    for i, ref in enumerate(references):
+        s = float(thd[1])
+        fixed = None if foot_placements is None else float(foot_placements[i])
+        d = controller(s, float(ref), fixed)
+        r = simulate_step(bp, st, th, thd, d.foot_placement, d.push_off, dense=dense,
+                          samples_per_phase=60)
+        nxt = r.next_speed
+        records.append(StepRecord(
+            step=i + 1, measured_speed=s, reference=float(ref), foot_placement=d.foot_placement,
+            push_off=d.push_off, iterations=d.iterations, predicted_next_speed=d.predicted_next_speed,
+            simulated_next_speed=nxt, error=nxt - float(ref), saturated=d.saturated,
+            status=r.status, mode=d.mode, microseconds=d.microseconds))
+        if not r.ok:
+            return ScenarioResult(name, records, trajs, True, r.status)
+        if r.trajectory is not None:
+            trajs.append(r.trajectory)
+        th, thd = r.th, r.thd
+    return ScenarioResult(name, records, trajs, False, "")
+
+
+def sinusoid_references(nominal: float, amplitude: float, period: float, steps: int) -> list[float]:
+    """Figure 5's reference: ``nominal + amplitude sin(2 pi i / period)``, i = 1..steps."""
+    return [nominal + amplitude * math.sin(2 * math.pi * (i + 1) / period) for i in range(steps)]
+
+
+def random_stones(low: float, high: float, n: int, seed: int) -> list[float]:
+    """Figure 6's foot placements: uniform in [low, high] (rad), seeded."""
+    rng = np.random.default_rng(seed)
+    return [float(x) for x in rng.uniform(low, high, n)]
+
+
+def stones_to_foot_placements(x: Sequence[float], leg_length: float) -> list[float]:
+    """Foothold positions (m, the first is the current stance foot) to foot placements.
+
+    At foot-strike both legs are straight (knees on target 0) and symmetric about the hip, so the
+    step length is ``2 L sin(alpha)``: ``alpha = asin(dx / 2L)``.
+    """
+    dx = np.diff(np.asarray(x, dtype=float))
+    if len(dx) == 0:
+        raise ValueError("stones: need at least two foothold positions")
+    bad = np.flatnonzero(~((dx > 0) & (dx < 2 * leg_length)))
+    if len(bad):
+        i = int(bad[0])
+        raise ValueError(f"stones: step {i + 1} is {dx[i]:g} m; allowed: 0 < step < 2 L = "
+                         f"{2 * leg_length:g} m")
+    return [float(a) for a in np.arcsin(dx / (2 * leg_length))]

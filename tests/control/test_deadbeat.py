@@ -1,0 +1,93 @@
+"""The deadbeat controller on synthetic maps (paper eqs. 12-15)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from deadbeat_cli.control.deadbeat import ControlBounds, analytic_controls, decide
+
+BOUNDS = ControlBounds(foot_placement=(0.2, 0.6), push_off=(0.0, 1.0))
+NOM = dict(nominal_foot_placement=0.375, nominal_push_off=0.18)
+
+
+class AffineMap:
+    """F = f(s) + g1(s) a + g2(s) p with a larger foot placement slowing the biped (g1 > 0)."""
+
+    def f(self, s):  # nominal controls give F = 0.75 s - 0.27 - 0.05 s^2 (fixed point near -1.1)
+        return 0.75 * s - 0.27 - 0.05 * s * s - self.g1(s) * 0.375 - self.g2(s) * 0.18
+
+    def g1(self, s):
+        return 1.4 + 0.2 * s
+
+    def g2(self, s):
+        return -0.8 + 0.1 * s
+
+    def mean(self, s, a, p):
+        return self.f(s) + self.g1(s) * a + self.g2(s) * p
+
+
+class BentMap(AffineMap):
+    """The affine map plus a smooth nonlinearity the analytic step does not know about."""
+
+    def mean(self, s, a, p):
+        return super().mean(s, a, p) + 0.05 * math.sin(6 * a) * s + 0.04 * p * p
+
+
+@pytest.mark.parametrize("speed", [-0.9, -1.3])
+def test_analytic_law_solves_affine_map_exactly(speed):
+    m = AffineMap()
+    ref = -1.09
+    mode, a, p = analytic_controls(m, speed, ref, 0.375, 0.18)
+    assert mode == ("foot_placement" if abs(speed) > abs(ref) else "push_off")
+    assert m.mean(speed, a, p) == pytest.approx(ref, abs=1e-13)
+    d = decide(m, speed, ref, bounds=BOUNDS, **NOM)
+    assert d.iterations == 1 and d.converged and not d.saturated
+    assert abs(d.predicted_next_speed - ref) < 1e-12
+    # the one-sided rule: only one control moves off nominal
+    assert (d.push_off == 0.18) if mode == "foot_placement" else (d.foot_placement == 0.375)
+
+
+@pytest.mark.parametrize("refinement", ["fixed-gain", "secant"])
+@pytest.mark.parametrize("speed", [-0.9, -1.0, -1.25, -1.3])
+def test_refinement_converges_on_nonlinear_map(refinement, speed):
+    m = BentMap()
+    ref = -1.09
+    d = decide(m, speed, ref, bounds=BOUNDS, refinement=refinement, tolerance=1e-3, **NOM)
+    assert d.converged and not d.saturated and 1 <= d.iterations <= 15
+    assert abs(m.mean(speed, d.foot_placement, d.push_off) - ref) < 1e-3
+    # the analytic step alone would have missed by more than the tolerance
+    assert abs(m.mean(speed, d.analytic_foot_placement, d.analytic_push_off) - ref) > 1e-3
+
+
+def test_stepping_stone_mode_fixes_foot_placement():
+    m = BentMap()
+    for alpha in (0.38, 0.45, 0.57):
+        d = decide(m, -1.09, -1.09, bounds=BOUNDS, fixed_foot_placement=alpha, **NOM)
+        assert d.foot_placement == alpha and d.mode == "push_off" and d.converged
+
+
+def test_unreachable_target_saturates():
+    m = AffineMap()
+    # far too slow to recover in one step even with the largest push-off
+    d = decide(m, -0.2, -3.0, bounds=BOUNDS, **NOM)
+    assert d.saturated and not d.converged and d.push_off == BOUNDS.push_off[1]
+    # push-off never goes negative
+    d = decide(m, -1.5, -0.1, bounds=BOUNDS, fixed_foot_placement=0.375, **NOM)
+    assert d.saturated and d.push_off == 0.0
+
+
+def test_iteration_cap_is_reported():
+    m = BentMap()
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, refinement="fixed-gain", gain=1e-4, max_iterations=5,
+               **NOM)
+    assert d.hit_iteration_cap and not d.converged and d.iterations == 5
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_speed_refused(bad):
+    with pytest.raises(ValueError, match="finite"):
+        decide(AffineMap(), bad, -1.09, bounds=BOUNDS, **NOM)
+    with pytest.raises(ValueError, match="finite"):
+        decide(AffineMap(), -1.0, bad, bounds=BOUNDS, **NOM)
