@@ -64,6 +64,7 @@ fit:                        # sections 3.4 and 4.2, eq. 11
 
 controller:                 # sections 3.5-3.6, eqs. 12-15
   refinement: fixed-gain    # fixed-gain (the paper's) | secant | none
+  one_sided_rule: predicted # predicted: |F(s, a0, I0)| > |ref| means too fast | measured: |s| > |ref| (as printed)
   gain: 0.5                 # lambda
   tolerance: 0.001          # epsilon (rad/s)
   max_iterations: 50

@@ -22,6 +22,7 @@ from .config import Config, load_config, replace
 from .errors import UserError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  pretty_exceptions_show_locals=False,
                   help="One-step deadbeat control of a 5-link planar biped (paper pipeline: "
                        "gait -> sample -> fit -> control / scenario).")
 err = Console(stderr=True)

@@ -143,6 +143,7 @@ class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
     refinement: Literal["fixed-gain", "secant", "none"] = "fixed-gain"
+    one_sided_rule: Literal["predicted", "measured"] = "predicted"
     gain: float = _num(0.5, gt=0)
     tolerance: float = _num(0.001, gt=0)
     max_iterations: int = _num(50, ge=1, le=100_000)

@@ -207,7 +207,7 @@ def make_controller(model, cfg: Config):
         return decide(model, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                       nominal_push_off=cfg.nominal.push_off, bounds=bounds, refinement=c.refinement,
                       gain=c.gain, tolerance=c.tolerance, max_iterations=c.max_iterations,
-                      fixed_foot_placement=fixed)
+                      fixed_foot_placement=fixed, rule=c.one_sided_rule)
 
     return controller
 

@@ -3,9 +3,10 @@
 Given the measured mid-stance speed ``s`` and the reference ``s_ref`` for the next mid-stance, pick
 (foot placement, push-off) so that ``F_bar(s, a, p) = s_ref``:
 
-1. *Two one-sided law* (eqs. 12-13), solved analytically on the affine part: too fast (``|s| >
-   |s_ref|``) -> adjust the foot placement at nominal push-off; too slow -> adjust the push-off at
-   nominal foot placement. Stepping stones fix the foot placement and solve for push-off alone.
+1. *Two one-sided law* (eqs. 12-13), solved analytically on the affine part: too fast -> adjust
+   the foot placement at nominal push-off; too slow -> adjust the push-off at nominal foot
+   placement (see :func:`too_fast` for the two readings of "too fast"). Stepping stones fix the
+   foot placement and solve for push-off alone.
 2. *Refinement* on the full fit (eqs. 14-15) until ``|F_bar - s_ref| < eps``. The printed update
    signs assume positive speeds; here every update takes its sign from the model's own derivative
    (with negative speeds a larger foot placement makes the next speed *less* negative).
@@ -26,6 +27,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 Refinement = Literal["fixed-gain", "secant", "none"]
+SideRule = Literal["predicted", "measured"]
 
 
 class StepMap(Protocol):
@@ -73,15 +75,30 @@ def _finite(name: str, x: float) -> float:
     return x
 
 
+def too_fast(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
+             nominal_push_off: float, rule: SideRule) -> bool:
+    """Which side of the two one-sided law applies.
+
+    ``measured`` is the rule as printed (``|s| > |s_ref|``). ``predicted`` compares what the nominal
+    controls would give, ``|F_bar(s, a0, I0)| > |s_ref|``: the same choice away from the reference,
+    but near it (e.g. holding a speed faster than the gait's own, where the stable map would slow
+    the biped down by itself) it asks for push-off instead of a shorter, too-short step.
+    """
+    if rule == "measured":
+        return abs(speed) > abs(ref)
+    return abs(model.mean(speed, nominal_foot_placement, nominal_push_off)) > abs(ref)
+
+
 def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
-                      nominal_push_off: float, fixed_foot_placement: float | None = None
-                      ) -> tuple[str, float, float]:
+                      nominal_push_off: float, fixed_foot_placement: float | None = None,
+                      rule: SideRule = "predicted") -> tuple[str, float, float]:
     """Eqs. 12-13 (or 13 alone with a fixed foot placement): (mode, alpha, push-off)."""
     f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
     if fixed_foot_placement is not None:
         a = fixed_foot_placement
         return "push_off", a, (ref - f - g1 * a) / g2
-    if abs(speed) > abs(ref):  # too fast: foot placement at nominal push-off (eq. 12)
+    if too_fast(model, speed, ref, nominal_foot_placement, nominal_push_off, rule):
+        # too fast: foot placement at nominal push-off (eq. 12)
         p = nominal_push_off
         return "foot_placement", (ref - f - g2 * p) / g1, p
     a = nominal_foot_placement  # too slow: push-off at nominal foot placement (eq. 13)
@@ -131,7 +148,7 @@ def slope_sign_derivative(F: Callable[[float], float], u: float, h: float = 1e-4
 def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: float,
            nominal_push_off: float, bounds: ControlBounds, refinement: Refinement = "fixed-gain",
            gain: float = 0.5, tolerance: float = 1e-3, max_iterations: int = 50,
-           fixed_foot_placement: float | None = None) -> Decision:
+           fixed_foot_placement: float | None = None, rule: SideRule = "predicted") -> Decision:
     """One-step deadbeat controls for measured ``speed`` and reference ``ref`` (rad/s, < 0)."""
     t0 = time.perf_counter()
     speed = _finite("mid-stance speed", speed)
@@ -139,7 +156,7 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
     if fixed_foot_placement is not None:
         fixed_foot_placement = _finite("foot placement", fixed_foot_placement)
     mode, a0, p0 = analytic_controls(model, speed, ref, nominal_foot_placement, nominal_push_off,
-                                     fixed_foot_placement)
+                                     fixed_foot_placement, rule)
     if mode == "foot_placement":
         def F(u: float) -> float:
             return model.mean(speed, u, p0)

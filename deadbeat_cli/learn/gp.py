@@ -133,6 +133,18 @@ class StepMapModel:
                           "box; the fit is extrapolating there", stacklevel=2)
         return Prediction(mean=mean, std=std, affine=aff, in_box=inside)
 
+    def f(self, s: float) -> float:
+        """Drift term f(s) of the affine part (eq. 11)."""
+        return float(self.affine.f(s))
+
+    def g1(self, s: float) -> float:
+        """Foot-placement gain g1(s)."""
+        return float(self.affine.g1(s))
+
+    def g2(self, s: float) -> float:
+        """Push-off gain g2(s)."""
+        return float(self.affine.g2(s))
+
     def mean(self, s: float, a: float, p: float) -> float:
         """Fast scalar ``F_bar`` (no box check): the controller's inner loop."""
         aff = self.affine

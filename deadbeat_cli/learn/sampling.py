@@ -1,0 +1,380 @@
+"""``deadbeat sample``: Monte Carlo data of the step-to-step map (paper 4.2), parallel and resumable.
+
+The design's rows are cut into chunks of ``sample.chunk_size``; each chunk is one task (in-process,
+joblib/loky workers or a Dask cluster through joblib's dask backend). Each row's result depends only
+on the row, so every backend gives the same file bit for bit.
+
+Checkpointing: finished chunks land in ``<data>.partial/`` as ``chunk-NNNNNN.npz``, each written to a
+temporary name and renamed (atomic), next to a ``manifest.json`` holding a fingerprint (SHA-256 of the
+config YAML and the design's input rows). A run killed at any moment loses only the chunks in flight;
+``resume=True`` checks the fingerprint and computes only the missing chunks. The final HDF5 file
+appears complete (atomic rename) and then the checkpoint folder is removed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import importlib.util
+import json
+import logging
+import os
+import shutil
+import tempfile
+import time
+import zipfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from .. import __version__
+from ..config import Config, config_to_yaml
+from ..errors import UserError
+from ..io.atomic import atomic_path
+from ..io.datasets import write_samples
+from ..sim.batch import evaluate_points
+from ..sim.step import FAILURE_NAMES
+from .designs import make_design, sample_box
+
+CHECKPOINT_FORMAT = "deadbeat-samples-checkpoint"
+MANIFEST = "manifest.json"
+BACKENDS = ("loky", "dask")
+DASK_HINT = "install the dask extra: pip install -e '.[dask]'"
+
+Chunk = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # i, next, failure, time, length
+
+
+# ------------------------------------------------------------------------------ unit of work
+@functools.lru_cache(maxsize=4)
+def _built(cfg: Config) -> tuple[Any, Any]:
+    from ..stages import build
+
+    return build(cfg)
+
+
+def evaluate_chunk(cfg: Config, index: int, inputs: np.ndarray) -> Chunk:
+    """Evaluate one chunk of rows (runs in a worker); the biped is built once per process."""
+    bp, st = _built(cfg)
+    v = evaluate_points(bp, st, inputs)
+    return (index, np.asarray(v.next_speed, dtype=float), np.asarray(v.failure, dtype=np.int64),
+            np.asarray(v.step_time, dtype=float), np.asarray(v.step_length, dtype=float))
+
+
+# ------------------------------------------------------------------------------ checkpoint
+def checkpoint_path(data: str | Path) -> Path:
+    """The checkpoint folder of a samples file: ``samples.h5`` -> ``samples.h5.partial``."""
+    data = Path(data)
+    return data.with_name(data.name + ".partial")
+
+
+def fingerprint(config_yaml: str, inputs: np.ndarray) -> str:
+    """SHA-256 of the config YAML and the design's input rows (float64, little-endian)."""
+    h = hashlib.sha256(b"deadbeat-samples-checkpoint-v1\0")
+    h.update(config_yaml.encode())
+    h.update(b"\0")
+    h.update(np.ascontiguousarray(inputs, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+def chunk_bounds(n: int, chunk_size: int) -> list[tuple[int, int]]:
+    return [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
+
+
+class Checkpoint:
+    """A folder of finished chunks plus ``manifest.json``; every file appears by atomic rename."""
+
+    def __init__(self, folder: Path, manifest: dict[str, Any]) -> None:
+        self.folder = folder
+        self.manifest = manifest
+
+    @classmethod
+    def create(cls, folder: Path, manifest: dict[str, Any]) -> Checkpoint:
+        """Create the folder with its manifest in one rename (never a folder without manifest)."""
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
+        try:
+            (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1))
+            os.replace(tmp, folder)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return cls(folder, manifest)
+
+    @classmethod
+    def open(cls, folder: Path) -> Checkpoint:
+        try:
+            manifest = json.loads((folder / MANIFEST).read_text())
+            if manifest.get("format") != CHECKPOINT_FORMAT:
+                raise ValueError("format")
+        except (OSError, ValueError, AttributeError):
+            raise UserError(f"{folder}: not a readable sampling checkpoint; pass --force to discard "
+                            "it and start over") from None
+        return cls(folder, manifest)
+
+    def chunk_file(self, i: int) -> Path:
+        return self.folder / f"chunk-{i:06d}.npz"
+
+    def write(self, chunk: Chunk, inputs: np.ndarray) -> None:
+        i, nxt, fail, t, length = chunk
+        with atomic_path(self.chunk_file(i)) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, index=np.int64(i), fingerprint=np.str_(self.manifest["fingerprint"]),
+                         inputs=inputs, next_speed=nxt, failure=fail, step_time=t, step_length=length)
+                fh.flush()
+                os.fsync(fh.fileno())
+
+    def load(self, inputs: np.ndarray, bounds: list[tuple[int, int]]) -> dict[int, Chunk]:
+        """The finished chunks that match the design; unreadable or stale chunk files are dropped."""
+        for stale in self.folder.glob(".chunk-*.tmp.npz"):
+            with contextlib.suppress(OSError):
+                stale.unlink()
+        done: dict[int, Chunk] = {}
+        for i, (a, b) in enumerate(bounds):
+            f = self.chunk_file(i)
+            if not f.exists():
+                continue
+            try:
+                with np.load(f, allow_pickle=False) as z:
+                    ok = (int(z["index"]) == i and str(z["fingerprint"]) == self.manifest["fingerprint"]
+                          and np.array_equal(z["inputs"], inputs[a:b]))
+                    arrs = [z[k] for k in ("next_speed", "failure", "step_time", "step_length")]
+                ok = ok and all(x.shape == (b - a,) for x in arrs)
+            except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+                ok = False
+            if ok:
+                done[i] = (i, arrs[0].astype(float), arrs[1].astype(np.int64), arrs[2].astype(float),
+                           arrs[3].astype(float))
+            else:
+                with contextlib.suppress(OSError):
+                    f.unlink()
+        return done
+
+    def remove(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+# ------------------------------------------------------------------------------ executors
+def _in_process(cfg: Config, tasks: Iterable[tuple[int, np.ndarray]]) -> Iterator[Chunk]:
+    for i, x in tasks:
+        yield evaluate_chunk(cfg, i, x)
+
+
+def _loky(cfg: Config, tasks: list[tuple[int, np.ndarray]], jobs: int) -> Iterator[Chunk]:
+    from joblib import Parallel, delayed
+
+    par = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky", return_as="generator_unordered",
+                   batch_size=1, pre_dispatch="2*n_jobs")
+    yield from par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
+
+
+def _dask(cfg: Config, tasks: list[tuple[int, np.ndarray]], jobs: int,
+          scheduler: str | None) -> Iterator[Chunk]:
+    import distributed
+    from joblib import Parallel, delayed, parallel_config
+
+    with contextlib.ExitStack() as stack:
+        if scheduler:
+            try:
+                client = distributed.Client(scheduler, timeout="15s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise UserError(f"--scheduler: cannot connect to the Dask scheduler at {scheduler!r} "
+                                f"({exc.__class__.__name__}: {exc})") from None
+        else:
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=min(jobs, len(tasks)), threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR))
+            client = distributed.Client(cluster)
+        stack.enter_context(client)
+        stack.enter_context(parallel_config(backend="dask"))
+        par = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
+        yield from par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
+
+
+def dask_available() -> bool:
+    return all(importlib.util.find_spec(m) is not None for m in ("dask", "distributed"))
+
+
+# ------------------------------------------------------------------------------ progress
+class _Bar:
+    """A rich progress bar on ``console`` (points done/total, valid so far, rate, ETA); no-op if None."""
+
+    def __init__(self, console: Console | None, total: int, done: int, valid: int, label: str) -> None:
+        self.progress = None
+        self.t0 = time.perf_counter()
+        self.computed = 0
+        self.valid = valid
+        if console is None:
+            return
+        self.progress = Progress(
+            TextColumn(f"sample ({label})"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
+            TextColumn("{task.fields[valid]} valid"), TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+            console=console, transient=False)
+        self.task = self.progress.add_task("sample", total=total, completed=done, valid=valid,
+                                           rate="")
+        self.progress.start()
+
+    def advance(self, n: int, valid: int) -> None:
+        self.computed += n
+        self.valid += valid
+        if self.progress is not None:
+            rate = self.computed / max(time.perf_counter() - self.t0, 1e-9)
+            self.progress.update(self.task, advance=n, valid=self.valid, rate=f"{rate:.2f} steps/s")
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+
+
+# ------------------------------------------------------------------------------ the stage
+def _check_args(jobs: int, backend: str, scheduler: str | None) -> None:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise UserError(f"--jobs: {jobs!r} is out of range; allowed: an integer >= 1")
+    if backend not in BACKENDS:
+        raise UserError(f"--backend: {backend!r} is not allowed; choose one of {', '.join(BACKENDS)}")
+    if scheduler is not None and backend != "dask":
+        raise UserError("--scheduler needs --backend dask")
+    if backend == "dask" and not dask_available():
+        raise UserError(f"--backend dask: dask is not installed; {DASK_HINT}")
+
+
+def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
+                 points_file: str | Path | None = None, jobs: int = 1, backend: str = "loky",
+                 scheduler: str | None = None, resume: bool = False, force: bool = False,
+                 plots: bool = True, console: Console | None = None) -> dict[str, Any]:
+    """Sample the step-to-step map on the config's design (paper 4.2) into one HDF5 file.
+
+    ``data`` defaults to ``out/samples.h5``. Refuses to overwrite it without ``force`` and to ignore a
+    checkpoint without ``resume`` (continue it) or ``force`` (discard it). ``console`` shows a progress
+    bar (None: quiet). Returns the summary dict of ``deadbeat sample --json``.
+    """
+    _check_args(jobs, backend, scheduler)
+    sc = cfg.sample
+    if points_file is not None and sc.design != "points":
+        raise UserError(f"--points needs --design points (the design is {sc.design!r})")
+    out = Path(out)
+    data = Path(data) if data is not None else out / "samples.h5"
+    inputs = make_design(sc, points_file)
+    n = len(inputs)
+    config_yaml = config_to_yaml(cfg)
+    fp = fingerprint(config_yaml, inputs)
+    ck_path = checkpoint_path(data)
+
+    if data.is_dir():
+        raise UserError(f"{data} is a folder; --data must name a file")
+    if data.exists() and not force:
+        raise UserError(f"{data} already exists; pass --force to overwrite it")
+    bounds = chunk_bounds(n, sc.chunk_size)
+    manifest = {"format": CHECKPOINT_FORMAT, "fingerprint": fp, "n": n, "chunk_size": sc.chunk_size,
+                "n_chunks": len(bounds), "design": sc.design, "version": __version__}
+    done: dict[int, Chunk] = {}
+    if ck_path.exists():
+        if resume:
+            ck = Checkpoint.open(ck_path)
+            if ck.manifest.get("fingerprint") != fp:
+                raise UserError(f"{ck_path} was made with a different config or design (fingerprint "
+                                f"{str(ck.manifest.get('fingerprint'))[:12]} != {fp[:12]}); run with the "
+                                "same config and flags, or pass --force without --resume to discard it")
+            done = ck.load(inputs, bounds)
+        elif force:
+            shutil.rmtree(ck_path)
+            ck = Checkpoint.create(ck_path, manifest)
+        else:
+            raise UserError(f"{ck_path} holds an interrupted run; pass --resume to continue it or "
+                            "--force to discard it and start over")
+    else:
+        if resume and console is not None:
+            console.log(f"no checkpoint at {ck_path}; starting from the beginning")
+        ck = Checkpoint.create(ck_path, manifest)
+
+    missing = [i for i in range(len(bounds)) if i not in done]
+    tasks = [(i, inputs[bounds[i][0]:bounds[i][1]]) for i in missing]
+    resumed_rows = sum(bounds[i][1] - bounds[i][0] for i in done)
+    if not tasks:
+        mode = "none"
+    elif scheduler is None and (jobs == 1 or len(tasks) < 2):
+        mode = "in-process"
+    else:
+        mode = backend
+    if mode == "in-process" or mode == "none":
+        results: Iterator[Chunk] = _in_process(cfg, tasks)
+    elif mode == "loky":
+        results = _loky(cfg, tasks, jobs)
+    else:
+        results = _dask(cfg, tasks, jobs, scheduler)
+
+    label = mode if mode in ("in-process", "none") else f"{mode}, {jobs} jobs" if scheduler is None \
+        else f"dask at {scheduler}"
+    bar = _Bar(console, n, resumed_rows, int(sum(np.sum(c[2] == 0) for c in done.values())), label)
+    t0 = time.perf_counter()
+    try:
+        for chunk in results:
+            i = chunk[0]
+            a, b = bounds[i]
+            ck.write(chunk, inputs[a:b])
+            done[i] = chunk
+            bar.advance(b - a, int(np.sum(chunk[2] == 0)))
+    except BaseException:
+        if not done:  # nothing finished (e.g. no scheduler): leave no checkpoint to trip over
+            ck.remove()
+        raise
+    finally:
+        close = getattr(results, "close", None)
+        if close is not None:
+            close()
+        bar.close()
+    seconds = time.perf_counter() - t0
+    computed = n - resumed_rows
+
+    parts = [done[i] for i in range(len(bounds))]
+    next_speed = np.concatenate([p[1] for p in parts])
+    failure = np.concatenate([p[2] for p in parts])
+    step_time = np.concatenate([p[3] for p in parts])
+    step_length = np.concatenate([p[4] for p in parts])
+    bp, _ = _built(cfg)
+    attrs = {"config": config_yaml, "design": sc.design, "seed": int(sc.seed),
+             "impulse_scale": float(bp.params.impulse_scale), "tracking": cfg.control.tracking,
+             "simulator": cfg.simulation.simulator, "fingerprint": fp, "chunk_size": int(sc.chunk_size),
+             "box": json.dumps([list(b) for b in sample_box(sc)])}
+    if points_file is not None:
+        attrs["points_file"] = str(points_file)
+    write_samples(data, inputs, next_speed, failure, step_time, step_length, attrs)
+    ck.remove()
+
+    files: list[str] = []
+    if plots:
+        from ..plots.samples import plot_next_speed, plot_valid_region
+
+        stem = data.name[:-3] if data.name.endswith(".h5") else data.stem
+        files.append(str(plot_valid_region(inputs, failure, data.with_name(f"{stem}-valid.png"))))
+        files.append(str(plot_next_speed(inputs, next_speed, data.with_name(f"{stem}-next-speed.png"),
+                                         push_off=cfg.nominal.push_off)))
+    valid = int(np.sum(failure == 0))
+    return {
+        "n": n,
+        "valid": valid,
+        "failed_by_reason": {name: int(np.sum(failure == code))
+                             for code, name in FAILURE_NAMES.items() if code != 0},
+        "seconds": seconds,
+        "steps_per_second": computed / seconds if computed and seconds > 0 else None,
+        "computed": computed,
+        "resumed": resumed_rows,
+        "backend": mode,
+        "jobs": jobs,
+        "simulator": cfg.simulation.simulator,
+        "file": str(data),
+        "design": sc.design,
+        "plots": files,
+    }
