@@ -105,7 +105,7 @@ def gait(
                                  "computed-torque."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:
-    """Periodic gait (eq. 16), Poincare Jacobian and eigenvalues; writes gait.h5 and plots."""
+    """Periodic gait (equation 16), Poincare Jacobian, eigenvalues; writes gait.h5 and plots."""
     from .stages import gait_stage
 
     def body() -> dict[str, Any]:
@@ -142,7 +142,7 @@ def fit(
     seed: int = typer.Option(None, "--seed", help="Override fit.seed (train/test split, GP)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the parity and residual plots."),
 ) -> None:
-    """Fit the control-affine model and the GP error model (eq. 11); writes model.joblib."""
+    """Fit the control-affine and GP error models (equation 11); writes model.joblib."""
     from .stages import fit_stage
 
     def body() -> dict[str, Any]:
@@ -187,7 +187,7 @@ def sample(
     data: Path = typer.Option(None, "--data", help="Dataset file (default OUT/samples.h5)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the plots."),
 ) -> None:
-    """Monte Carlo samples of the step-to-step map (paper 4.2) into samples.h5; parallel, resumable."""
+    """Monte Carlo samples of the step-to-step map (section 4.2) into samples.h5; parallel, resumable."""
     from .learn.sampling import sample_stage
 
     def body() -> dict[str, Any]:
@@ -232,7 +232,7 @@ def control(
     model: Path = typer.Option(None, "--model", help="Model file (default: OUT/model.joblib)."),
     verify: bool = typer.Option(False, "--verify", help="Also take the step in the full simulator."),
 ) -> None:
-    """One deadbeat decision (eqs. 12-15): foot placement and push-off for the next step."""
+    """One deadbeat decision (equations 12-15): foot placement and push-off for the next step."""
     from .stages import control_stage
 
     def body() -> dict[str, Any]:
@@ -269,7 +269,7 @@ def scenario(
                                    "fixed-gain | secant | none."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:
-    """Closed-loop scenario in the full simulator (paper Figures 4-6): CSV, plots, GIF."""
+    """Closed-loop scenario in the full simulator (Figures 4-6): steps.csv, plots, GIF."""
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
@@ -291,6 +291,34 @@ def scenario(
         if s["failed"]:
             err.print(f"[yellow]the biped failed at step {s['failed_at_step']} ({s['failure']}); "
                       "the scenario stopped there and the steps so far are saved[/]")
+
+    _run(body, as_json, table)
+
+
+# ------------------------------------------------------------------------------------------- run
+@app.command()
+def run(
+    config: Path = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes for sampling."),
+    force: bool = typer.Option(False, "--force", help="Re-run every stage, even if up to date."),
+) -> None:
+    """The whole pipeline (gait, sample, fit, all scenarios) and report.md; skips what is up to date."""
+    from .pipeline import run_pipeline
+    from .report import reproduction_rows
+
+    def body() -> dict[str, Any]:
+        cfg = _load(config)
+        return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err)
+
+    def table(s: dict[str, Any]) -> None:
+        t = Table(title=f"deadbeat run: {s['seconds']:.0f} s, report {s['report']}")
+        for col in ("quantity", "paper", "ours", "difference"):
+            t.add_column(col)
+        for row in reproduction_rows(s):
+            t.add_row(*row)
+        err.print(t)
 
     _run(body, as_json, table)
 

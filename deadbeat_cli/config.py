@@ -98,7 +98,7 @@ class SimulationConfig:
     method: Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"] = "DOP853"
     rtol: float = _num(1e-10, gt=0, lt=1e-2)
     atol: float = _num(1e-10, gt=0, lt=1e-2)
-    max_step: float = _num(0.002, gt=0, le=0.05)
+    max_step: float = _num(0.002, gt=0, le=0.003)  # a 6 ms swing-foot dip needs >= 2 samples
     max_phase_time: float = _num(2.0, gt=0, le=60)
     min_swing_time: float = _num(0.2, ge=0, le=5)
 

@@ -302,8 +302,9 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     _check_finite("mid-stance rates", thd)
     _check_finite("foot_placement", foot_placement)
     _check_finite("push_off", push_off)
-    if integration == "reduced" and np.any(thd[CONTROLLED] != 0.0):
-        raise ValueError("reduced integration needs the actuated rates on their references (zero)")
+    if integration == "reduced" and (st.tracking != "ideal" or np.any(thd[CONTROLLED] != 0.0)):
+        raise ValueError("reduced integration (eq. 8 alone) needs tracking: ideal and the actuated "
+                         "rates on their references (zero) at mid-stance")
 
     def pick(rates: np.ndarray) -> str:
         if integration != "auto":

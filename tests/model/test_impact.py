@@ -128,8 +128,9 @@ def test_foot_strike_impulse_balance(pre_impact, push_off_fraction):
     expected = _cross(pts["C1"] - pts["C2"], I1)
     assert dH == pytest.approx(expected, abs=1e-10), (dH, expected)
 
-    # the ground pushes up on the new foot at the nominal strike
-    assert res.contact_impulse[1] > 0
+    # the ground pushes up on the new foot at moderate push-off (a strong one would need it to pull)
+    if push_off_fraction <= 0.18:
+        assert res.contact_impulse[1] > 0
 
 
 def test_zero_push_off_conserves_angular_momentum_about_c2(pre_impact):

@@ -1,0 +1,101 @@
+"""``deadbeat run``: the whole paper pipeline (gait, sample, fit, the three scenarios) in one call.
+
+A stage is skipped when its outputs exist and its *key* is unchanged: a hash of the config sections
+it reads and of the files it consumes, kept in ``OUT/run-state.json``. Editing the controller
+re-runs only the scenarios; editing the model re-runs everything.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .config import Config, config_to_dict
+from .errors import NoFixedPointError, UserError
+from .io.atomic import write_text_atomic
+from .stages import SCENARIOS, file_sha256, fit_stage, gait_stage, scenario_stage
+
+STATE_FILE = "run-state.json"
+
+#: config sections each stage reads
+STAGE_SECTIONS = {
+    "gait": ("model", "control", "nominal", "simulation", "gait"),
+    "sample": ("model", "control", "simulation", "sample"),
+    "fit": ("fit",),
+    "scenarios": ("model", "control", "nominal", "simulation", "controller", "scenarios"),
+}
+
+
+def stage_key(cfg: Config, stage: str, files: list[Path]) -> str:
+    d = config_to_dict(cfg)
+    blob = yaml.safe_dump({k: d[k] for k in STAGE_SECTIONS[stage]}, sort_keys=True)
+    h = hashlib.sha256(blob.encode())
+    for f in files:
+        h.update(file_sha256(f).encode() if f.is_file() else b"missing")
+    return h.hexdigest()
+
+
+def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = False,
+                 log: Callable[[str], None] = print, console: Any = None) -> dict[str, Any]:
+    """Run every stage that is out of date; write ``report.md``; return one summary."""
+    from .learn.sampling import sample_stage
+    from .report import write_report
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    state_path = out / STATE_FILE
+    try:
+        state = json.loads(state_path.read_text()) if state_path.is_file() and not force else {}
+    except ValueError:
+        state = {}
+    summary: dict[str, Any] = {"stages": {}, "out": str(out)}
+    t_all = time.perf_counter()
+
+    def run(stage: str, outputs: list[Path], inputs: list[Path], fn: Callable[[], dict]) -> dict:
+        key = stage_key(cfg, stage, inputs)
+        prev = state.get(stage, {})
+        if prev.get("key") == key and all(p.exists() for p in outputs):
+            log(f"{stage}: up to date, skipped")
+            summary["stages"][stage] = {"skipped": True, **prev.get("summary", {})}
+            return prev.get("summary", {})
+        log(f"{stage}: running")
+        t0 = time.perf_counter()
+        res = fn()
+        res = {**res, "stage_seconds": time.perf_counter() - t0}
+        state[stage] = {"key": key, "summary": res}
+        write_text_atomic(state_path, json.dumps(state, indent=1, default=str))
+        summary["stages"][stage] = {"skipped": False, **res}
+        return res
+
+    try:
+        run("gait", [out / "gait.h5"], [], lambda: gait_stage(cfg, out, progress=log))
+    except NoFixedPointError as exc:  # e.g. tracking: computed-torque at the nominal controls
+        log(f"gait: {exc}; the scenarios use scenarios.reference_speed instead")
+        summary["stages"]["gait"] = {"skipped": False, "error": str(exc)}
+    def sample() -> dict:
+        try:  # continue an interrupted run of the same design where there is one
+            return sample_stage(cfg, out, jobs=jobs, force=True, resume=True, console=console)
+        except UserError:  # its checkpoint is from another config: start over
+            return sample_stage(cfg, out, jobs=jobs, force=True, resume=False, console=console)
+
+    run("sample", [out / "samples.h5"], [], sample)
+    run("fit", [out / "model.joblib"], [out / "samples.h5"], lambda: fit_stage(cfg, out, progress=log))
+    scen: dict[str, Any] = {}
+
+    def all_scenarios() -> dict:
+        for name in SCENARIOS:
+            log(f"scenario {name}")
+            scen[name] = scenario_stage(cfg, out, name, progress=log)
+        return {"scenarios": scen}
+
+    outputs = [out / f"scenario-{n}" / "steps.csv" for n in SCENARIOS]
+    run("scenarios", outputs, [out / "model.joblib", out / "gait.h5"], all_scenarios)
+    summary["seconds"] = time.perf_counter() - t_all
+    summary["report"] = str(write_report(out, summary))
+    return summary

@@ -1,0 +1,91 @@
+"""``report.md``: every figure of a pipeline run and the reproduction table, paper beside ours."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .io.atomic import write_text_atomic
+
+#: the paper's published numbers (section 4)
+PAPER = {
+    "mid_stance_speed": -1.0928, "speed": 1.27, "step_time": 0.58, "step_length": 0.73,
+    "eigenvalue": 0.75, "valid": 242, "n": 891, "affine_within_10pct": 0.87,
+    "affine_within_20pct": 0.98, "gp_within_2pct": 1.00,
+}
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def _img(out: Path, name: str) -> str:
+    return f"![{name}]({name})\n" if (out / name).exists() else ""
+
+
+def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """(quantity, paper, ours, difference) rows from a pipeline summary."""
+    st = summary["stages"]
+    rows: list[tuple[str, str, str, str]] = []
+    g = st.get("gait", {})
+    if "mid_stance_speed" in g:
+        ev = g["eigenvalues"][0]
+        ev = abs(complex(*ev)) if isinstance(ev, list) else abs(ev)
+        for key, name, fmt in (("mid_stance_speed", "mid-stance speed (rad/s)", "{:.4f}"),
+                               ("speed", "speed (m/s)", "{:.3f}"), ("step_time", "step time (s)",
+                                                                    "{:.3f}"),
+                               ("step_length", "step length (m)", "{:.3f}")):
+            ours, paper = g[key], PAPER[key]
+            rows.append((name, fmt.format(paper), fmt.format(ours),
+                         f"{100 * (ours - paper) / abs(paper):+.1f} %"))
+        rows.append(("non-zero eigenvalue", "0.75", f"{ev:.3f}",
+                     f"{100 * (ev - 0.75) / 0.75:+.1f} %"))
+    s = st.get("sample", {})
+    if "valid" in s:
+        rows.append(("valid steps on the 891 grid", "242", str(s["valid"]), f"{s['valid'] - 242:+d}"))
+    f = st.get("fit", {})
+    if "affine" in f:
+        a, ag = f["affine"], f["affine_gp"]
+        rows += [("affine: test points within 10 %", "87 %", _pct(a["within_10pct"]),
+                  f"{100 * (a['within_10pct'] - 0.87):+.1f} pt"),
+                 ("affine: test points within 20 %", "98 %", _pct(a["within_20pct"]),
+                  f"{100 * (a['within_20pct'] - 0.98):+.1f} pt"),
+                 ("affine + GP: test points within 2 %", "100 %", _pct(ag["within_2pct"]),
+                  f"{100 * (ag['within_2pct'] - 1.0):+.1f} pt")]
+    sc = st.get("scenarios", {}).get("scenarios", {})
+    for name, paper in (("perturbation", "one step"), ("tracking", "negligible"),
+                        ("stepping-stones", "zero")):
+        if name in sc:
+            r = sc[name]
+            ours = f"{_pct(r['max_rel_error'])} max error" + (" (FAILED)" if r["failed"] else "")
+            rows.append((f"{name}: deadbeat error", paper, ours, ""))
+    its = [sc[n]["max_iterations"] for n in sc]
+    if its:
+        rows.append(("refinement iterations", "2 to 9",
+                     f"{min(sc[n]['mean_iterations'] for n in sc):.1f} to {max(its)}", ""))
+    return rows
+
+
+def write_report(out: str | Path, summary: dict[str, Any]) -> Path:
+    """Write ``OUT/report.md``."""
+    out = Path(out)
+    def took(v: dict[str, Any]) -> str:
+        return "skipped, up to date" if v.get("skipped") else f"{v.get('stage_seconds', 0):.0f} s"
+
+    lines = ["# deadbeat: pipeline report", "",
+             f"Total time {summary.get('seconds', 0):.0f} s. Stages: "
+             + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), "",
+             "## Reproduction", "", "| quantity | paper | ours | difference |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in reproduction_rows(summary)]
+    s = summary["stages"].get("sample", {})
+    if "failed_by_reason" in s:
+        lines += ["", "## Sampling", "", f"{s['valid']} valid of {s['n']}; failed by reason: "
+                  + ", ".join(f"{k} {v}" for k, v in s["failed_by_reason"].items() if v), ""]
+    lines += ["", "## Gait", "", _img(out, "gait-joints.png"), _img(out, "gait-strip.png"),
+              _img(out, "gait.gif"), "## Samples", "", _img(out, "samples-valid.png"),
+              _img(out, "samples-next-speed.png"), "## Fit", "", _img(out, "fit-parity.png"),
+              _img(out, "fit-residuals.png"), "## Scenarios", ""]
+    for name in ("perturbation", "tracking", "stepping-stones"):
+        lines += [f"### {name}", "", _img(out, f"scenario-{name}/figure.png"),
+                  _img(out, f"scenario-{name}/walk.gif")]
+    return write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
