@@ -59,7 +59,8 @@ sample:                     # section 4.2
 fit:                        # sections 3.4 and 4.2, eq. 11
   test_fraction: 0.25
   seed: 0
-  kernel: matern52          # rbf | matern52
+  kernel: matern52          # rbf | matern52 (matern52 chosen by measurement, see README)
+  gp_target: energy         # energy: GP on y^2 - F_affine^2 | speed: GP on y - F_affine (the paper)
   restarts: 10
 
 controller:                 # sections 3.5-3.6, eqs. 12-15

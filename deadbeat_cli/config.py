@@ -135,6 +135,7 @@ class FitConfig:
     test_fraction: float = _num(0.25, gt=0, lt=1)
     seed: int = _num(0, ge=0)
     kernel: Literal["rbf", "matern52"] = "matern52"
+    gp_target: Literal["energy", "speed"] = "energy"  # what the GP learns; see learn/gp.py
     restarts: int = _num(10, ge=0, le=1000)
 
 

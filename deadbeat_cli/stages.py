@@ -151,11 +151,12 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
              f"{len(y)} valid rows")
     t0 = time.perf_counter()
     res = fit_and_score(X, y, box, test_fraction=cfg.fit.test_fraction, seed=cfg.fit.seed,
-                        kernel=cfg.fit.kernel, restarts=cfg.fit.restarts)
+                        kernel=cfg.fit.kernel, restarts=cfg.fit.restarts, target=cfg.fit.gp_target)
     seconds = time.perf_counter() - t0
     gpr = res.model.gp.gpr_
     payload = {
         "affine": res.model.affine, "gp": res.model.gp, "box_low": low, "box_high": high,
+        "gp_target": res.model.target,
         "config": config_to_yaml(cfg), "dataset": str(data), "dataset_sha256": file_sha256(data),
         "dataset_config": str(samples.attrs.get("config", "")),
         "tracking": str(samples.attrs.get("tracking", cfg.control.tracking)),
@@ -175,7 +176,8 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
                                         out / "fit-residuals.png")))
     return {"n_train": int(len(res.train)), "n_test": int(len(res.test)),
             "affine": res.affine_scores, "affine_gp": res.affine_gp_scores,
-            "kernel": str(gpr.kernel_), "seconds": seconds, "data": str(data),
+            "kernel": str(gpr.kernel_), "gp_target": res.model.target, "seconds": seconds,
+            "data": str(data),
             "file": files[0], "files": files}
 
 

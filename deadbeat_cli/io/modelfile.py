@@ -94,4 +94,5 @@ def load_step_map(path: str | Path):
 
     payload = read_model_file(path)
     box = Box(low=payload["box_low"], high=payload["box_high"])
-    return StepMapModel(payload["affine"], payload["gp"], box), payload
+    return StepMapModel(payload["affine"], payload["gp"], box,
+                        payload.get("gp_target", "speed")), payload

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .affine import ControlAffineModel
-from .gp import Box, GPErrorModel, StepMapModel
+from .gp import Box, GPErrorModel, StepMapModel, Target, gp_target
 
 
 @dataclass(frozen=True)
@@ -45,21 +45,25 @@ def accuracy(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
 
 
 def fit_step_map(X: np.ndarray, y: np.ndarray, box: Box, *, kernel: str = "matern52",
-                 restarts: int = 10, seed: int = 0, use_gp: bool = True) -> StepMapModel:
-    """Fit the affine part by least squares, then the GP on its residual."""
+                 restarts: int = 10, seed: int = 0, use_gp: bool = True,
+                 target: Target = "energy") -> StepMapModel:
+    """Fit the affine part by least squares, then the GP on its residual (see StepMapModel)."""
     aff = ControlAffineModel().fit(X, y)
     gp = None
     if use_gp:
-        gp = GPErrorModel(box, kernel=kernel, restarts=restarts, seed=seed).fit(X, y - aff.predict(X))
-    return StepMapModel(aff, gp, box)
+        gp = GPErrorModel(box, kernel=kernel, restarts=restarts, seed=seed).fit(
+            X, gp_target(np.asarray(y, float), aff.predict(X), target))
+    return StepMapModel(aff, gp, box, target)
 
 
 def fit_and_score(X: np.ndarray, y: np.ndarray, box: Box, *, test_fraction: float = 0.25,
-                  seed: int = 0, kernel: str = "matern52", restarts: int = 10) -> FitResult:
+                  seed: int = 0, kernel: str = "matern52", restarts: int = 10,
+                  target: Target = "energy") -> FitResult:
     """Split the valid rows, fit on the training part, score both models on the test part."""
     if len(y) < 12:
         raise ValueError(f"too few valid rows to fit ({len(y)}); sample a larger design")
     tr, te = split_indices(len(y), test_fraction, seed)
-    model = fit_step_map(X[tr], y[tr], box, kernel=kernel, restarts=restarts, seed=seed)
+    model = fit_step_map(X[tr], y[tr], box, kernel=kernel, restarts=restarts, seed=seed,
+                         target=target)
     pred = model.predict(X[te], warn=False)
     return FitResult(model, tr, te, accuracy(pred.affine, y[te]), accuracy(pred.mean, y[te]))

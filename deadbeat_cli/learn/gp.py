@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
@@ -24,7 +25,7 @@ def make_kernel(kind: str) -> object:
     ls = np.ones(3)
     bounds = (1e-3, 1e3)
     base = RBF(ls, bounds) if kind == "rbf" else Matern(ls, bounds, nu=2.5)
-    return ConstantKernel(1.0, (1e-4, 1e4)) * base + WhiteKernel(1e-6, (1e-10, 1e-1))
+    return ConstantKernel(1.0, (1e-4, 1e6)) * base + WhiteKernel(1e-6, (1e-10, 1e-1))
 
 
 @dataclass(frozen=True)
@@ -109,13 +110,37 @@ class FastGP:
         return float(self.y_std * ((self.const * k)[None, :] @ self.alpha)[0] + self.y_mean)
 
 
-class StepMapModel:
-    """The fitted map ``F_bar(s, a, p) = f(s) + g1(s) a + g2(s) p + F_error(s, a, p)`` (eq. 11)."""
+Target = Literal["energy", "speed"]
 
-    def __init__(self, affine: ControlAffineModel, gp: GPErrorModel | None, box: Box):
+
+def gp_target(y: np.ndarray, affine_pred: np.ndarray, target: Target) -> np.ndarray:
+    """What the GP learns: ``y - F_affine`` (``speed``) or ``y^2 - F_affine^2`` (``energy``)."""
+    return y - affine_pred if target == "speed" else y * y - affine_pred * affine_pred
+
+
+def _combine(aff: np.ndarray | float, gp_mean: np.ndarray | float, target: Target):
+    """F_bar from the affine part and the GP's output (next speeds are negative: walking forward)."""
+    if target == "speed":
+        return aff + gp_mean
+    return -np.sqrt(np.maximum(aff * aff + gp_mean, 0.0))
+
+
+class StepMapModel:
+    """The fitted map ``F_bar(s, a, p) = f(s) + g1(s) a + g2(s) p + F_error(s, a, p)`` (eq. 11).
+
+    ``target`` says what the GP learnt. ``speed``: the affine residual itself, as in the paper.
+    ``energy`` (default, chosen by measurement): the residual of the *squared* speed, so that
+    ``F_error = -sqrt(F_affine^2 + GP) - F_affine``. Near the fall-back edge of the valid region the
+    next speed behaves like the square root of a smooth energy balance and has an unbounded slope,
+    which a stationary kernel cannot follow; the squared speed stays smooth there.
+    """
+
+    def __init__(self, affine: ControlAffineModel, gp: GPErrorModel | None, box: Box,
+                 target: Target = "speed"):
         self.affine = affine
         self.gp = gp
         self.box = box
+        self.target = target
         self._fast = FastGP(gp.gpr_, box) if gp is not None else None
 
     def predict(self, X: np.ndarray, warn: bool = True) -> Prediction:
@@ -126,8 +151,10 @@ class StepMapModel:
         if self.gp is None:
             mean, std = aff, np.zeros(len(X))
         else:
-            err, std = self.gp.predict(X, return_std=True)
-            mean = aff + err
+            g, g_std = self.gp.predict(X, return_std=True)
+            mean = _combine(aff, g, self.target)
+            # first-order propagation of the GP's standard deviation to the speed
+            std = g_std if self.target == "speed" else g_std / np.maximum(2 * np.abs(mean), 1e-12)
         if warn and not inside.all():
             warnings.warn(f"{int((~inside).sum())} of {len(X)} queries lie outside the training "
                           "box; the fit is extrapolating there", stacklevel=2)
@@ -149,4 +176,6 @@ class StepMapModel:
         """Fast scalar ``F_bar`` (no box check): the controller's inner loop."""
         aff = self.affine
         v = float(aff.f(s) + aff.g1(s) * a + aff.g2(s) * p)
-        return v + (self._fast(np.array([s, a, p])) if self._fast is not None else 0.0)
+        if self._fast is None:
+            return v
+        return float(_combine(v, self._fast(np.array([s, a, p])), self.target))

@@ -83,7 +83,8 @@ def test_model_file_roundtrip_and_refusals(tmp_path):
     X = _inputs(80)
     model = fit_step_map(X, _smooth_map(X), BOX, restarts=1)
     path = tmp_path / "model.joblib"
-    write_model_file(path, {"affine": model.affine, "gp": model.gp, "box_low": BOX.low,
+    write_model_file(path, {"affine": model.affine, "gp": model.gp, "gp_target": model.target,
+                            "box_low": BOX.low,
                             "box_high": BOX.high})
     loaded, _ = load_step_map(path)
     Q = _inputs(30, seed=5)
