@@ -31,7 +31,7 @@ nominal:                    # section 4.1
   mid_stance_speed: -1.0928 # the paper's periodic gait (eq. 16)
 
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)
-  simulator: reference       # reference (scipy, the ground truth) | fast
+  simulator: fast            # fast (compiled, default) | reference (scipy, the ground truth)
   method: DOP853
   rtol: 1.0e-10
   atol: 1.0e-10
@@ -64,6 +64,7 @@ fit:                        # sections 3.4 and 4.2, eq. 11
   restarts: 10
 
 controller:                 # sections 3.5-3.6, eqs. 12-15
+  kind: fit                 # fit (data-driven) | exact (root finding on the simulator; slow baseline)
   refinement: fixed-gain    # fixed-gain (the paper's) | secant | none
   one_sided_rule: predicted # predicted: |F(s, a0, I0)| > |ref| means too fast | measured: |s| > |ref| (as printed)
   gain: 0.5                 # lambda

@@ -267,13 +267,16 @@ def scenario(
                                 "(m), the first being the current stance foot."),
     refinement: str = typer.Option(None, "--refinement", help="Override controller.refinement: "
                                    "fixed-gain | secant | none."),
+    controller_kind: str = typer.Option(None, "--controller", help="Override controller.kind: fit "
+                                        "(the data-driven controller) | exact (root finding on the "
+                                        "simulator, slow)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:
     """Closed-loop scenario in the full simulator (Figures 4-6): steps.csv, plots, GIF."""
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
-        cfg = _load(config, {"controller.refinement": refinement})
+        cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
         with err.status(f"scenario {name}: closed loop in the full simulator"):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
                                   stones_file=stones, plots=not no_plots,

@@ -94,7 +94,7 @@ class NominalConfig:
 class SimulationConfig:
     """Integrator and failure-detection settings for one step (paper 2.3, 4.2)."""
 
-    simulator: Literal["reference", "fast"] = "reference"
+    simulator: Literal["reference", "fast"] = "fast"
     method: Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"] = "DOP853"
     rtol: float = _num(1e-10, gt=0, lt=1e-2)
     atol: float = _num(1e-10, gt=0, lt=1e-2)
@@ -143,6 +143,7 @@ class FitConfig:
 class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
+    kind: Literal["fit", "exact"] = "fit"  # exact: root finding on the simulator, no fit
     refinement: Literal["fixed-gain", "secant", "none"] = "fixed-gain"
     one_sided_rule: Literal["predicted", "measured"] = "predicted"
     gain: float = _num(0.5, gt=0)

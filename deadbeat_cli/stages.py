@@ -199,11 +199,25 @@ def load_model_for(cfg: Config, model_path: str | Path):
 
 
 def make_controller(model, cfg: Config):
-    """The deadbeat controller of the config over a fitted map: (s, ref, fixed alpha) -> Decision."""
+    """The config's deadbeat controller over a fitted map: (s, ref, fixed alpha) -> Decision.
+
+    ``controller.kind: exact`` root-finds on the simulator instead (the fit then only gives bounds).
+    """
     from .control.deadbeat import bounds_from_box, decide
 
     bounds = bounds_from_box(model.box.low, model.box.high)
     c = cfg.controller
+    if c.kind == "exact":
+        from .scenarios.exact import exact_decide
+
+        bp, st = build(cfg)
+
+        def exact(speed: float, ref: float, fixed: float | None = None):
+            return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
+                                nominal_push_off=cfg.nominal.push_off, bounds=bounds,
+                                fixed_foot_placement=fixed)
+
+        return exact
 
     def controller(speed: float, ref: float, fixed: float | None = None):
         return decide(model, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,

@@ -250,6 +250,15 @@ def _check_args(jobs: int, backend: str, scheduler: str | None) -> None:
         raise UserError(f"--backend dask: dask is not installed; {DASK_HINT}")
 
 
+#: rough cost of one step (s) per simulator, and the work below which workers are not worth it
+STEP_SECONDS = {"fast": 2e-4, "reference": 0.25}
+WORKER_THRESHOLD_S = 2.0
+
+
+def _estimated_seconds(cfg: Config, rows: int) -> float:
+    return rows * STEP_SECONDS.get(cfg.simulation.simulator, 0.25)
+
+
 def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
                  points_file: str | Path | None = None, jobs: int = 1, backend: str = "loky",
                  scheduler: str | None = None, resume: bool = False, force: bool = False,
@@ -304,8 +313,9 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     resumed_rows = sum(bounds[i][1] - bounds[i][0] for i in done)
     if not tasks:
         mode = "none"
-    elif scheduler is None and (jobs == 1 or len(tasks) < 2):
-        mode = "in-process"
+    elif scheduler is None and (jobs == 1 or len(tasks) < 2 or (
+            backend == "loky" and _estimated_seconds(cfg, n - resumed_rows) < WORKER_THRESHOLD_S)):
+        mode = "in-process"  # starting worker processes would cost more than the work
     else:
         mode = backend
     if mode == "in-process" or mode == "none":

@@ -39,7 +39,8 @@ def same(a, b) -> None:
 @pytest.fixture(scope="module")
 def tiny_yaml(tmp_path_factory) -> Path:
     p = tmp_path_factory.mktemp("cfg") / "tiny.yaml"
-    p.write_text("sample:\n  chunk_size: 2\n  design: random\n")
+    # the reference simulator: slow enough per step for worker processes and a kill part-way
+    p.write_text("sample:\n  chunk_size: 2\n  design: random\nsimulation:\n  simulator: reference\n")
     return p
 
 

@@ -1,0 +1,177 @@
+"""Benchmark one step (eqs. 9-10): steps per second of the reference and the fast simulator.
+
+    python bench/step.py                    # 50 random valid inputs, paper config, both trackings
+    python bench/step.py --n 20 --tracking ideal --no-cold
+
+Both simulators run on the same random valid inputs (mid-stance speed, foot placement, push-off
+drawn from the paper's sampling box, kept if the step succeeds). The fast simulator is timed after
+a warm-up call; its compile time is reported separately: ``cold`` compiles in a fresh process with
+an empty numba cache, ``first_call`` is the first call in this process (compiling, or loading the
+cache). Times are process CPU times (the machine may be shared); wall times are kept alongside.
+Writes the numbers under the key "step" of bench/results.json (read-modify-write under a lock; the
+other benchmarks keep their keys).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import fcntl
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from deadbeat_cli.config import Config, load_config, replace  # noqa: E402
+from deadbeat_cli.io.atomic import write_text_atomic  # noqa: E402
+from deadbeat_cli.model.kinematics import Biped  # noqa: E402
+from deadbeat_cli.model.params import BipedParams  # noqa: E402
+from deadbeat_cli.sim.step import StepSettings, step_from_speed  # noqa: E402
+
+_COLD = """
+import time
+t = time.perf_counter()
+from deadbeat_cli.config import Config
+from deadbeat_cli.model.kinematics import Biped
+from deadbeat_cli.model.params import BipedParams
+from deadbeat_cli.sim.step import StepSettings
+from deadbeat_cli.sim.fast import evaluate_points_fast
+cfg = Config()
+evaluate_points_fast(Biped.from_params(BipedParams.from_config(cfg.model)), StepSettings.from_config(cfg),
+                     [[-1.0928, 0.375, 0.18]])
+print(time.perf_counter() - t)
+"""
+
+
+def update_results(path: Path, key: str, value: dict) -> None:
+    """Read-modify-write ``path`` under an exclusive lock, replacing only ``key``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            data = json.loads(path.read_text()) if path.exists() else {}
+            if not isinstance(data, dict):
+                data = {}
+        except (OSError, ValueError):
+            data = {}
+        data[key] = value
+        write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def cold_compile_seconds() -> float:
+    """Import plus first call of the fast simulator in a fresh process with an empty numba cache."""
+    with tempfile.TemporaryDirectory(prefix="bench-step-numba-") as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
+        out = subprocess.run([sys.executable, "-c", _COLD], env=env, cwd=ROOT, check=True,
+                             capture_output=True, text=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def valid_inputs(bp: Biped, st: StepSettings, cfg: Config, n: int, seed: int) -> np.ndarray:
+    """``n`` random inputs from the sampling box whose step succeeds (screened with the fast simulator)."""
+    from deadbeat_cli.sim.fast import evaluate_points_fast
+
+    rng = np.random.default_rng(seed)
+    box = np.array([cfg.sample.speed, cfg.sample.foot_placement, cfg.sample.push_off])
+    rows: list[np.ndarray] = []
+    while sum(len(r) for r in rows) < n:
+        x = box[:, 0] + (box[:, 1] - box[:, 0]) * rng.random((4 * n, 3))
+        rows.append(x[evaluate_points_fast(bp, st, x).valid])
+    return np.concatenate(rows)[:n]
+
+
+def _timed(fn) -> tuple[float, float]:
+    w, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.process_time() - c, time.perf_counter() - w
+
+
+def bench_tracking(cfg: Config, tracking: str, n: int, seed: int, repeat: int) -> dict:
+    from deadbeat_cli.sim.fast import evaluate_points_fast, fast_step_from_speed
+
+    cfg = replace(cfg, **{"control.tracking": tracking})
+    bp = Biped.from_params(BipedParams.from_config(cfg.model))
+    st = StepSettings.from_config(cfg)
+    x = valid_inputs(bp, st, cfg, n, seed)
+
+    ref_speed = np.empty(n)
+
+    def run_ref() -> None:
+        for i, row in enumerate(x):
+            ref_speed[i] = step_from_speed(bp, st, *row).next_speed
+
+    def run_fast_steps() -> None:
+        for _ in range(repeat):
+            for row in x:
+                fast_step_from_speed(bp, st, *row)
+
+    def run_fast_batch() -> None:
+        for _ in range(repeat):
+            evaluate_points_fast(bp, st, x)
+
+    cpu_ref, wall_ref = _timed(run_ref)
+    cpu_step, wall_step = _timed(run_fast_steps)
+    cpu_batch, wall_batch = _timed(run_fast_batch)
+    fast_speed = evaluate_points_fast(bp, st, x).next_speed
+    rate = {"reference": n / cpu_ref, "fast_step": n * repeat / cpu_step,
+            "fast_batch": n * repeat / cpu_batch}
+    res = {
+        "n": n, "repeat_fast": repeat,
+        "steps_per_second": rate,
+        "steps_per_second_wall": {"reference": n / wall_ref, "fast_step": n * repeat / wall_step,
+                                  "fast_batch": n * repeat / wall_batch},
+        "us_per_step": {k: 1e6 / v for k, v in rate.items()},
+        "ratio": {"fast_step": rate["fast_step"] / rate["reference"],
+                  "fast_batch": rate["fast_batch"] / rate["reference"]},
+        "max_abs_next_speed_diff": float(np.max(np.abs(fast_speed - ref_speed))),
+    }
+    print(f"[{tracking}] reference {rate['reference']:.2f} steps/s ({1e3 / rate['reference']:.1f} ms/step); "
+          f"fast {rate['fast_step']:.0f} steps/s per call ({1e6 / rate['fast_step']:.0f} us), "
+          f"{rate['fast_batch']:.0f} steps/s batched ({1e6 / rate['fast_batch']:.0f} us); "
+          f"ratio {res['ratio']['fast_step']:.0f}x / {res['ratio']['fast_batch']:.0f}x; "
+          f"max |d next speed| {res['max_abs_next_speed_diff']:.1e}", flush=True)
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))
+    ap.add_argument("--n", type=int, default=50, help="number of random valid inputs")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=20, help="repetitions of the fast runs")
+    ap.add_argument("--tracking", nargs="+", default=["ideal", "computed-torque"],
+                    choices=["ideal", "computed-torque"])
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
+    ap.add_argument("--results", default=str(ROOT / "bench" / "results.json"))
+    args = ap.parse_args()
+
+    cfg = load_config(args.config) if Path(args.config).exists() else Config()
+    cold = None if args.no_cold else cold_compile_seconds()
+    t = time.perf_counter()
+    from deadbeat_cli.sim.fast import evaluate_points_fast
+
+    evaluate_points_fast(Biped.from_params(BipedParams.from_config(cfg.model)), StepSettings.from_config(cfg),
+                         [[cfg.nominal.mid_stance_speed, cfg.nominal.foot_placement, cfg.nominal.push_off]])
+    first = time.perf_counter() - t
+    print(f"fast simulator: cold compile {'skipped' if cold is None else f'{cold:.1f} s'}, "
+          f"first call in this process {first:.2f} s", flush=True)
+    out = {"compile_seconds": {"cold": cold, "first_call": first}}
+    for tracking in args.tracking:
+        out[tracking] = bench_tracking(cfg, tracking, args.n, args.seed, args.repeat)
+    out.update(cpu_count=os.cpu_count(), python=platform.python_version(),
+               timing="process CPU time, single thread",
+               date=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    update_results(Path(args.results), "step", out)
+
+
+if __name__ == "__main__":
+    main()

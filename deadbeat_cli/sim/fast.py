@@ -1,0 +1,896 @@
+"""Fast one-step simulator: eq. 8 alone, compiled with numba (``simulation.simulator: fast``).
+
+Under computed torque control (eqs. 4-7) the controlled coordinates ``th_c = [th0, th2, th3, th4]``
+obey the closed-loop error dynamics ``e'' + Kd e' + Kp e = 0`` about their quintic references
+(paper 4.1), so they are known in closed form:
+
+- ``tracking: ideal``: ``e = 0``; ``th_c`` are the references exactly (positions, rates and
+  accelerations of the quintic);
+- ``tracking: computed-torque``: ``e(0) = 0`` (each reference starts at the phase-start position) and
+  ``e'(0)`` is the phase-start rate of ``th_c`` (the rates left by the impact of eq. 3), so
+  ``e(t) = e'(0) exp(-s t) S(t)`` with ``s = Kd / 2`` and ``S(t) = sinh(r t) / r``, ``t`` or
+  ``sin(r t) / r`` for the over-, critically and under-damped cases (``r^2 = |s^2 - Kp|``).
+
+Only the unactuated stance-thigh angle ``th1`` is integrated: the torso row of the pinned dynamics
+(eq. 2, ``B_theta = [0; I4]``) gives the scalar eq. 8,
+``M_theta[0, 1] th1dd = -(h_theta[0] + sum_{j in c} M_theta[0, j] thdd_j)``.
+The torso row and bias term are written with the coefficient tables of ``model.kinematics``
+(every COM is ``sum_k c_bk u(a_k)``), so for ``W = C^T diag(m) C`` and ``mc = C^T m``:
+
+    M_theta = A^T [W_kl cos(a_k - a_l)] A + R^T diag(J) R,
+    h_theta = A^T hv,  hv_k = sum_l W_kl sin(a_k - a_l) ad_l^2 + g mc_k sin a_k,
+    P_C1,y  = sum_k mc_k (sin a_k add_k + cos a_k ad_k^2) + M g     (ground force, eq. 1 rows 1-2).
+
+Integrator: Dormand-Prince 8(5,3) (the tableau of scipy's DOP853) with its own adaptive step,
+a step boundary forced at the end of each quintic (jerk discontinuity), and an upper step of
+``hmax``. Events (paper 2.3, 4.2) are checked by sign change, with scipy's direction rule, at the
+step ends *and* at interior points no more than ``dt_check`` apart, evaluated on a quintic Hermite
+interpolant of ``(th1, th1d, th1dd)``; a root is bracketed on the interpolant (Illinois) and then
+polished by Newton iterations on exact integrator steps from the step start, so the event state
+has the integrator's accuracy. Foot-strike is eq. 3 (a 9x9 KKT solve), followed by the leg swap and,
+under ideal tracking, the momentum-conserving reset of the actuated rates (model-notes). Failure
+classification follows :func:`deadbeat_cli.sim.step.simulate_step` check by check.
+
+No Python runs per step inside :func:`evaluate_points_fast`: all rows go through one compiled call.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from ..model.kinematics import ANGLE_MATRIX, BODY_ANGLE, Biped
+from .batch import MapValues
+from .step import Failure, StepResult, StepSettings
+
+#: every kernel: cached, and numpy's float semantics (no ZeroDivisionError checks, which block
+#: LLVM's optimisation of the branches in the inner loop)
+_jit = njit(cache=True, error_model="numpy")
+#: the small kernels of the right-hand side are inlined at numba-IR level (calls of jitted functions
+#: with many array arguments cost more than the arithmetic)
+_jit_inline = njit(cache=True, error_model="numpy", inline="always")
+
+#: default tolerances of the fast integrator (much tighter than needed for 1e-7 on the next speed)
+FAST_RTOL = 1e-12
+FAST_ATOL = 1e-12
+#: largest integrator step (s); events are still checked every ``dt_check`` inside a step
+FAST_HMAX = 0.02
+
+# ---- Butcher tableau of DOP853 (Hairer, Norsett, Wanner), as in scipy -------------------------
+_NS = _dop.N_STAGES  # 12
+_A = np.ascontiguousarray(_dop.A[:_NS, :_NS], dtype=np.float64)
+_B = np.ascontiguousarray(_dop.B, dtype=np.float64)
+_C = np.ascontiguousarray(_dop.C[:_NS], dtype=np.float64)
+_E3 = np.ascontiguousarray(_dop.E3, dtype=np.float64)
+_E5 = np.ascontiguousarray(_dop.E5, dtype=np.float64)
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_ERR_EXP = -1.0 / 8.0
+
+# ---- layout of the model table (rows of 5) ----------------------------------------------------
+_R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
+
+# ---- layout of the settings vector ------------------------------------------------------------
+(_S_KP, _S_KD, _S_IDEAL, _S_TA, _S_TB, _S_DA, _S_DB, _S_TMAX, _S_MINSW, _S_ISCALE, _S_RTOL,
+ _S_ATOL, _S_HMAX, _S_DTC) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17, 18, 19)
+_N_SET = 20
+
+# ---- layout of the phase vector: reference start (4), end (4), duration, e'(0) (4), s, q, flag -
+_P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV = 0, 4, 8, 9, 13, 14, 15
+_N_PH = 16
+
+# ---- events: [swing-foot height, th1dot, hip height, ground force y, th0 + th1] ---------------
+_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = 0, 1, 2, 3, 4
+_EV_DIR = np.array([-1.0, 1.0, -1.0, -1.0, -1.0])
+_ACTIVE_A = np.array([1, 1, 1, 1, 0], dtype=np.int64)
+_ACTIVE_B = np.array([1, 1, 1, 1, 1], dtype=np.int64)
+_EV_NONE = -1  # time-out (or the integrator gave up)
+_EV_STOP = -2  # step size underflow
+
+# ---- layout of one output row -------------------------------------------------------------------
+(_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T) = (
+    0, 1, 6, 11, 12, 13, 14, 15, 17, 19)
+N_OUT = 20
+
+_CTRL = np.array([0, 2, 3, 4], dtype=np.int64)
+_ANGLES = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 0, 1, 0, 0], [1, 1, 0, 1, 0], [1, 0, 1, 0, 1]],
+                   dtype=float)
+_F_OK, _F_STUB, _F_SHORT, _F_BACK, _F_HIP, _F_FLIGHT, _F_TIMEOUT = (
+    int(Failure.OK), int(Failure.STUBBING), int(Failure.SWING_TOO_SHORT), int(Failure.FELL_BACKWARD),
+    int(Failure.HIP_BELOW_GROUND), int(Failure.FLIGHT), int(Failure.TIMEOUT))
+_SWAP = np.array([0, 2, 1, 4, 3], dtype=np.int64)
+
+
+def model_table(bp: Biped) -> np.ndarray:
+    """Constant tables of the 5-link chain as one (19, 5) array (see the module docstring)."""
+    A = np.asarray(ANGLE_MATRIX, dtype=float)
+    if not np.array_equal(A, _ANGLES):  # the compiled kernels write this topology out
+        raise ValueError("fast simulator: kinematics.ANGLE_MATRIX is not the 5-link chain it was written for")
+    R = A[list(BODY_ANGLE)]
+    C = bp.com_coeffs
+    m = bp.masses
+    W = C.T @ (m[:, None] * C)
+    rjr = R.T @ (bp.inertias[:, None] * R)
+    p = bp.params
+    scal = np.array([m.sum(), p.g, 0.0, 0.0, 0.0])
+    tab = np.vstack([A, W, rjr, C.T @ m, bp.point_coeffs["swing_foot"], bp.point_coeffs["hip"], scal])
+    return np.ascontiguousarray(tab, dtype=np.float64)
+
+
+def settings_vector(st: StepSettings, *, rtol: float = FAST_RTOL, atol: float = FAST_ATOL,
+                    hmax: float = FAST_HMAX, dt_check: float | None = None) -> np.ndarray:
+    """StepSettings (plus the fast integrator's own tolerances) as a flat float array.
+
+    ``dt_check`` (default half of ``simulation.max_step``) is the largest spacing of the event checks.
+    """
+    if st.tracking not in ("ideal", "computed-torque"):
+        raise ValueError(f"unknown tracking {st.tracking!r}")
+    v = np.zeros(_N_SET)
+    v[_S_KP], v[_S_KD] = st.kp, st.kd
+    v[_S_IDEAL] = 1.0 if st.tracking == "ideal" else 0.0
+    v[_S_TA:_S_TA + 4] = st.target_a
+    v[_S_TB:_S_TB + 4] = st.target_b
+    v[_S_DA], v[_S_DB] = st.duration_a, st.duration_b
+    v[_S_TMAX], v[_S_MINSW], v[_S_ISCALE] = st.max_phase_time, st.min_swing_time, st.impulse_scale
+    v[_S_RTOL], v[_S_ATOL], v[_S_HMAX] = rtol, atol, hmax
+    v[_S_DTC] = 0.5 * st.max_step if dt_check is None else dt_check
+    if not np.all(np.isfinite(v)) or min(rtol, atol, hmax, v[_S_DTC]) <= 0:
+        raise ValueError("fast simulator settings must be finite and positive")
+    return v
+
+
+# ==============================================================================================
+# compiled core
+
+@_jit_inline
+def _damped(t, sig, q):
+    """``E, E', E''`` of ``e = e'(0) E(t)``, the solution of e'' + Kd e' + Kp e = 0, e(0) = 0, e'(0) = 1.
+
+    ``E = exp(-sig t) S(t)`` with ``S'' = q S``, ``S(0) = 0``, ``S'(0) = 1`` (``sig = Kd/2``,
+    ``q = sig^2 - Kp``); series near critical damping.
+    """
+    x = q * t * t
+    if abs(x) < 1e-3:
+        S = t * (1.0 + x * (1.0 / 6.0 + x * (1.0 / 120.0 + x / 5040.0)))
+        Sd = 1.0 + x * (0.5 + x * (1.0 / 24.0 + x / 720.0))
+    elif q > 0.0:
+        r = math.sqrt(q)
+        S = math.sinh(r * t) / r
+        Sd = math.cosh(r * t)
+    else:
+        r = math.sqrt(-q)
+        S = math.sin(r * t) / r
+        Sd = math.cos(r * t)
+    ex = math.exp(-sig * t)
+    return ex * S, ex * (Sd - sig * S), ex * (q * S - 2.0 * sig * Sd + sig * sig * S)
+
+
+@_jit_inline
+def _controlled(t, ph, th, thd, thdd):
+    """Fill th_c, thd_c, thdd_c at phase time ``t``: quintic reference (paper 4.1) plus error e(t)."""
+    T = ph[_P_T]
+    if t >= T:
+        P, V, Acc = 1.0, 0.0, 0.0
+    elif t <= 0.0:
+        P, V, Acc = 0.0, 0.0, 0.0
+    else:
+        s = t / T
+        s1 = 1.0 - s
+        P = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+        V = 30.0 * s * s * s1 * s1 / T
+        Acc = 60.0 * s * s1 * (1.0 - 2.0 * s) / (T * T)
+    E, Ed, Edd = 0.0, 0.0, 0.0
+    if ph[_P_HASV] != 0.0:
+        E, Ed, Edd = _damped(t, ph[_P_SIG], ph[_P_Q])
+    for k in range(4):
+        j = 0 if k == 0 else k + 1  # th_c = [th0, th2, th3, th4]
+        r0 = ph[_P_R0 + k]
+        d = ph[_P_R1 + k] - r0
+        v0 = ph[_P_V0 + k]
+        th[j] = r0 + d * P + v0 * E
+        thd[j] = d * V + v0 * Ed
+        thdd[j] = d * Acc + v0 * Edd
+
+
+@_jit_inline
+def _trig(tab, th, thd, sa, ca, ad):
+    """Sines and cosines of the absolute angles a = A th (kinematics.ANGLE_MATRIX), rates ad = A thd.
+
+    ``a = [th0, th0+th1, th0+th2, th0+th1+th3, th0+th2+th4]``.
+    """
+    a1 = th[0] + th[1]
+    a2 = th[0] + th[2]
+    a3 = a1 + th[3]
+    a4 = a2 + th[4]
+    sa[0] = math.sin(th[0])
+    ca[0] = math.cos(th[0])
+    sa[1] = math.sin(a1)
+    ca[1] = math.cos(a1)
+    sa[2] = math.sin(a2)
+    ca[2] = math.cos(a2)
+    sa[3] = math.sin(a3)
+    ca[3] = math.cos(a3)
+    sa[4] = math.sin(a4)
+    ca[4] = math.cos(a4)
+    ad[0] = thd[0]
+    ad[1] = thd[0] + thd[1]
+    ad[2] = thd[0] + thd[2]
+    ad[3] = ad[1] + thd[3]
+    ad[4] = ad[2] + thd[4]
+
+
+@_jit_inline
+def _accel(tab, th, thd, thdd, sa, ca, ad):
+    """Eq. 8: th1dd from the torso row of eq. 2 with thdd_c prescribed; sets thdd[1], returns it.
+
+    Every absolute angle contains th0 (column 0 of A is ones), so
+    ``M_theta[0, j] = RJR[0, j] + sum_k w_k A[k, j]`` with ``w_k = c_k (W c)_k + s_k (W s)_k`` and
+    ``h_theta[0] = sum_k hv_k``, ``hv_k = s_k (W (c ad^2))_k - c_k (W (s ad^2))_k + g mc_k s_k``.
+    """
+    _trig(tab, th, thd, sa, ca, ad)
+    g = tab[_R_SCAL, 1]
+    # accelerations of the absolute angles without the th1dd contribution
+    q0 = thdd[0]
+    q2 = thdd[0] + thdd[2]
+    num = (tab[_R_RJR, 0] * thdd[0] + tab[_R_RJR, 2] * thdd[2] + tab[_R_RJR, 3] * thdd[3]
+           + tab[_R_RJR, 4] * thdd[4])
+    m01 = tab[_R_RJR, 1]
+    for k in range(5):
+        wc = 0.0
+        ws = 0.0
+        wc2 = 0.0
+        ws2 = 0.0
+        for m in range(5):
+            Wkm = tab[_R_W + k, m]
+            a2 = ad[m] * ad[m]
+            wc += Wkm * ca[m]
+            ws += Wkm * sa[m]
+            wc2 += Wkm * ca[m] * a2
+            ws2 += Wkm * sa[m] * a2
+        w = ca[k] * wc + sa[k] * ws
+        hv = sa[k] * wc2 - ca[k] * ws2 + g * tab[_R_MC, k] * sa[k]
+        if k == 0 or k == 1:
+            acc = q0
+        elif k == 2:
+            acc = q2
+        elif k == 3:
+            acc = q0 + thdd[3]
+        else:
+            acc = q2 + thdd[4]
+        num += hv + w * acc
+        if k == 1 or k == 3:
+            m01 += w
+    thdd[1] = -num / m01
+    return thdd[1]
+
+
+@_jit
+def _full_dynamics(tab, th, Mth, Mxy):
+    """M_theta (5, 5) and M_xy_theta (2, 5) of eqs. 1-2 at ``th``."""
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, th, sa, ca, ad)
+    D = np.empty((5, 5))
+    for k in range(5):
+        for m in range(5):
+            D[k, m] = tab[_R_W + k, m] * (ca[k] * ca[m] + sa[k] * sa[m])
+    for i in range(5):
+        for j in range(5):
+            s = tab[_R_RJR + i, j]
+            for k in range(5):
+                aki = tab[_R_A + k, i]
+                if aki != 0.0:
+                    for m in range(5):
+                        s += aki * D[k, m] * tab[_R_A + m, j]
+            Mth[i, j] = s
+        Mxy[0, i] = 0.0
+        Mxy[1, i] = 0.0
+        for k in range(5):
+            Mxy[0, i] += tab[_R_MC, k] * ca[k] * tab[_R_A + k, i]
+            Mxy[1, i] += tab[_R_MC, k] * sa[k] * tab[_R_A + k, i]
+
+
+@_jit_inline
+def _events(tab, th, thd, thdd, sa, ca, ad, gv):
+    """Event functions [y_C2 (2.3), th1dot, hip height, ground force y (eq. 1), th0 + th1]."""
+    ysw = 0.0
+    yhip = 0.0
+    fy = tab[_R_SCAL, 0] * tab[_R_SCAL, 1]
+    add0 = thdd[0]
+    add1 = thdd[0] + thdd[1]
+    add2 = thdd[0] + thdd[2]
+    for k in range(5):
+        ysw -= tab[_R_SW, k] * ca[k]
+        yhip -= tab[_R_HIP, k] * ca[k]
+        if k == 0:
+            add = add0
+        elif k == 1:
+            add = add1
+        elif k == 2:
+            add = add2
+        elif k == 3:
+            add = add1 + thdd[3]
+        else:
+            add = add2 + thdd[4]
+        fy += tab[_R_MC, k] * (sa[k] * add + ca[k] * ad[k] * ad[k])
+    gv[_EV_SWING] = ysw
+    gv[_EV_RATE] = thd[1]
+    gv[_EV_HIP] = yhip
+    gv[_EV_FORCE] = fy
+    gv[_EV_MID] = th[0] + th[1]
+
+
+@_jit_inline
+def _eval(tab, ph, t, th1, th1d, th, thd, thdd, sa, ca, ad):
+    """Full state at phase time t from (th1, th1d); returns th1dd (eq. 8)."""
+    _controlled(t, ph, th, thd, thdd)
+    th[1] = th1
+    thd[1] = th1d
+    return _accel(tab, th, thd, thdd, sa, ca, ad)
+
+
+@_jit
+def _rk_step(tab, ph, t, y, f, h, K, ynew, th, thd, thdd, sa, ca, ad):
+    """One DOP853 step of size h from (t, y) with f = y'(t); K (13, 2) receives the stages."""
+    K[0, 0] = f[0]
+    K[0, 1] = f[1]
+    for s in range(1, _NS):
+        d0 = 0.0
+        d1 = 0.0
+        for j in range(s):
+            a = _A[s, j]
+            if a != 0.0:
+                d0 += a * K[j, 0]
+                d1 += a * K[j, 1]
+        y0 = y[0] + h * d0
+        y1 = y[1] + h * d1
+        K[s, 0] = y1
+        K[s, 1] = _eval(tab, ph, t + _C[s] * h, y0, y1, th, thd, thdd, sa, ca, ad)
+    d0 = 0.0
+    d1 = 0.0
+    for j in range(_NS):
+        d0 += _B[j] * K[j, 0]
+        d1 += _B[j] * K[j, 1]
+    ynew[0] = y[0] + h * d0
+    ynew[1] = y[1] + h * d1
+    K[_NS, 0] = ynew[1]
+    K[_NS, 1] = _eval(tab, ph, t + h, ynew[0], ynew[1], th, thd, thdd, sa, ca, ad)
+
+
+@_jit
+def _err_norm(K, h, y, ynew, rtol, atol):
+    """scipy's DOP853 error norm (the 5th- and 3rd-order estimates combined)."""
+    e5n = 0.0
+    e3n = 0.0
+    for i in range(2):
+        sc = atol + max(abs(y[i]), abs(ynew[i])) * rtol
+        e5 = 0.0
+        e3 = 0.0
+        for s in range(_NS + 1):
+            e5 += K[s, i] * _E5[s]
+            e3 += K[s, i] * _E3[s]
+        e5n += (e5 / sc) ** 2
+        e3n += (e3 / sc) ** 2
+    if e5n == 0.0 and e3n == 0.0:
+        return 0.0
+    return abs(h) * e5n / math.sqrt((e5n + 0.01 * e3n) * 2.0)
+
+
+@_jit_inline
+def _hermite(t0, h, y0, f0, y1, f1, t):
+    """Quintic Hermite interpolant of th1 from (th1, th1d, th1dd) at both ends; (th1, th1d) at t."""
+    u = (t - t0) / h
+    u2 = u * u
+    u3 = u2 * u
+    u4 = u3 * u
+    u5 = u4 * u
+    H0 = 1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5
+    H1 = u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5
+    H2 = 0.5 * (u2 - 3.0 * u3 + 3.0 * u4 - u5)
+    H3 = 10.0 * u3 - 15.0 * u4 + 6.0 * u5
+    H4 = -4.0 * u3 + 7.0 * u4 - 3.0 * u5
+    H5 = 0.5 * (u3 - 2.0 * u4 + u5)
+    D0 = -30.0 * u2 + 60.0 * u3 - 30.0 * u4
+    D1 = 1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u4
+    D2 = 0.5 * (2.0 * u - 9.0 * u2 + 12.0 * u3 - 5.0 * u4)
+    D4 = -12.0 * u2 + 28.0 * u3 - 15.0 * u4
+    D5 = 0.5 * (3.0 * u2 - 8.0 * u3 + 5.0 * u4)
+    hh = h * h
+    p = H0 * y0[0] + H1 * h * y0[1] + H2 * hh * f0[1] + H3 * y1[0] + H4 * h * y1[1] + H5 * hh * f1[1]
+    v = (D0 * (y0[0] - y1[0]) + D1 * h * y0[1] + D2 * hh * f0[1] + D4 * h * y1[1]
+         + D5 * hh * f1[1]) / h
+    return p, v
+
+
+@_jit
+def _g_interp(tab, ph, t0, h, y0, f0, y1, f1, t, e, th, thd, thdd, sa, ca, ad, gv):
+    p, v = _hermite(t0, h, y0, f0, y1, f1, t)
+    _eval(tab, ph, t, p, v, th, thd, thdd, sa, ca, ad)
+    _events(tab, th, thd, thdd, sa, ca, ad, gv)
+    return gv[e]
+
+
+@_jit
+def _root_interp(tab, ph, t0, h, y0, f0, y1, f1, ta, ga, tb, gb, e, th, thd, thdd, sa, ca, ad, gv):
+    """Root of event e in [ta, tb] on the interpolant (Illinois false position); ga, gb bracket it."""
+    if ga == 0.0:
+        return ta
+    if gb == 0.0:
+        return tb
+    side = 0
+    for _ in range(200):
+        if tb - ta <= 1e-15 * max(1.0, abs(tb)):
+            break
+        tc = (ta * gb - tb * ga) / (gb - ga)
+        if not (ta < tc < tb):
+            tc = 0.5 * (ta + tb)
+        gc = _g_interp(tab, ph, t0, h, y0, f0, y1, f1, tc, e, th, thd, thdd, sa, ca, ad, gv)
+        if gc == 0.0:
+            return tc
+        if (gc > 0.0) == (gb > 0.0):
+            tb, gb = tc, gc
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            ta, ga = tc, gc
+            if side == -1:
+                gb *= 0.5
+            side = -1
+    return tb if abs(gb) < abs(ga) else ta
+
+
+@_jit
+def _polish(tab, ph, t0, h, y0, f0, y1, f1, tr, e, K, ys, th, thd, thdd, sa, ca, ad, gv):
+    """Newton iterations on exact integrator steps from t0: the event time to the integrator's accuracy.
+
+    Leaves the exact state at the returned time in ``ys``.
+    """
+    dt = 1e-7 * h
+    gp = _g_interp(tab, ph, t0, h, y0, f0, y1, f1, tr + dt, e, th, thd, thdd, sa, ca, ad, gv)
+    gm = _g_interp(tab, ph, t0, h, y0, f0, y1, f1, tr - dt, e, th, thd, thdd, sa, ca, ad, gv)
+    slope = (gp - gm) / (2.0 * dt)  # chord method: the interpolant's slope is accurate to ~1e-6
+    good = slope != 0.0 and math.isfinite(slope)
+    t_done = -1.0  # time at which ys holds the exact state
+    for _ in range(8):
+        hs = tr - t0
+        if hs > 0.0:
+            _rk_step(tab, ph, t0, y0, f0, hs, K, ys, th, thd, thdd, sa, ca, ad)
+        else:
+            ys[0] = y0[0]
+            ys[1] = y0[1]
+        t_done = tr
+        if not good:
+            break
+        _eval(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad)
+        _events(tab, th, thd, thdd, sa, ca, ad, gv)
+        step = gv[e] / slope
+        if abs(step) > 0.01 * h:  # grazing root: keep the interpolant's
+            break
+        tn = min(max(tr - step, t0), t0 + 1.01 * h)
+        if abs(tn - tr) <= 4e-16 * max(1.0, abs(tr)):
+            break
+        tr = tn
+    if t_done != tr:
+        hs = tr - t0
+        if hs > 0.0:
+            _rk_step(tab, ph, t0, y0, f0, hs, K, ys, th, thd, thdd, sa, ca, ad)
+        else:
+            ys[0] = y0[0]
+            ys[1] = y0[1]
+    return tr
+
+
+@_jit
+def _triggered(gold, gnew, direction):
+    """scipy's rule: a falling event fires if g_old >= 0 >= g_new, a rising one if g_old <= 0 <= g_new."""
+    if direction < 0.0:
+        return gold >= 0.0 and gnew <= 0.0
+    return gold <= 0.0 and gnew >= 0.0
+
+
+@_jit
+def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout):
+    """Integrate eq. 8 over one stance phase until the first active event or ``t_end``.
+
+    Returns (event index or -1 for time-out, time); ``yout`` receives (th1, th1d) there.
+    """
+    th = np.zeros(5)
+    thd = np.zeros(5)
+    thdd = np.zeros(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    gold = np.empty(5)
+    gnew = np.empty(5)
+    gv = np.empty(5)
+    K = np.empty((_NS + 1, 2))
+    y = np.empty(2)
+    f = np.empty(2)
+    ynew = np.empty(2)
+    fnew = np.empty(2)
+    ys = np.empty(2)
+    T = ph[_P_T]
+
+    t = 0.0
+    y[0] = y_init[0]
+    y[1] = y_init[1]
+    f[0] = y[1]
+    f[1] = _eval(tab, ph, t, y[0], y[1], th, thd, thdd, sa, ca, ad)
+    _events(tab, th, thd, thdd, sa, ca, ad, gold)
+    h_abs = min(1e-3, hmax)
+    while t < t_end:
+        min_step = 10.0 * max(abs(t) * 2.220446049250313e-16, 5e-324)
+        h_abs = min(max(h_abs, min_step), hmax)
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                yout[0] = y[0]
+                yout[1] = y[1]
+                return _EV_STOP, t
+            t_new = t + h_abs
+            truncated = False
+            if t < T < t_new:
+                t_new = T  # step boundary at the end of the quintic (its jerk jumps there)
+                truncated = True
+            if t_new > t_end:
+                t_new = t_end
+                truncated = True
+            h = t_new - t
+            _rk_step(tab, ph, t, y, f, h, K, ynew, th, thd, thdd, sa, ca, ad)
+            err = _err_norm(K, h, y, ynew, rtol, atol)
+            if err < 1.0:
+                if err == 0.0:
+                    fac = _MAX_FACTOR
+                else:
+                    fac = min(_MAX_FACTOR, _SAFETY * err**_ERR_EXP)
+                if rejected:
+                    fac = min(1.0, fac)
+                if not truncated:  # a full step: grow or shrink as the controller says
+                    h_abs = h * fac
+                elif fac < 1.0:  # a step truncated at a boundary: keep the proposal unless too big
+                    h_abs = min(h_abs, h * fac)
+                break
+            if not math.isfinite(err):
+                fac = _MIN_FACTOR
+            else:
+                fac = max(_MIN_FACTOR, _SAFETY * err**_ERR_EXP)
+            h_abs = h * fac
+            rejected = True
+        fnew[0] = K[_NS, 0]
+        fnew[1] = K[_NS, 1]
+        # ---- events: sign changes at interior points and at the step end
+        n = int(math.ceil(h / dt_check - 1e-9))
+        n = max(n, 1)
+        ta = t
+        for i in range(1, n + 1):
+            if i == n:
+                tb = t_new
+                _eval(tab, ph, tb, ynew[0], ynew[1], th, thd, thdd, sa, ca, ad)
+            else:
+                tb = t + h * i / n
+                p, v = _hermite(t, h, y, f, ynew, fnew, tb)
+                _eval(tab, ph, tb, p, v, th, thd, thdd, sa, ca, ad)
+            _events(tab, th, thd, thdd, sa, ca, ad, gnew)
+            best = -1
+            tbest = 0.0
+            for e in range(5):
+                if active[e] != 0 and _triggered(gold[e], gnew[e], _EV_DIR[e]):
+                    ga = gold[e]
+                    gb = gnew[e]
+                    tr = _root_interp(tab, ph, t, h, y, f, ynew, fnew, ta, ga, tb, gb, e,
+                                      th, thd, thdd, sa, ca, ad, gv)
+                    if best < 0 or tr < tbest:
+                        best = e
+                        tbest = tr
+            if best >= 0:
+                tr = _polish(tab, ph, t, h, y, f, ynew, fnew, tbest, best, K, ys,
+                             th, thd, thdd, sa, ca, ad, gv)
+                yout[0] = ys[0]
+                yout[1] = ys[1]
+                return best, tr
+            for e in range(5):
+                gold[e] = gnew[e]
+            ta = tb
+        t = t_new
+        y[0] = ynew[0]
+        y[1] = ynew[1]
+        f[0] = fnew[0]
+        f[1] = fnew[1]
+    yout[0] = y[0]
+    yout[1] = y[1]
+    return _EV_NONE, t
+
+
+@_jit
+def _foot_strike(tab, th, thd, push, qd_plus, imp_c2, imp_c1):
+    """Eq. 3: ``[[M, -J2^T], [J2, 0]] [qd+; I_C2] = [M qd- + J1^T I_C1; 0]`` (stance foot at the origin).
+
+    ``push`` (N s) acts at the trailing foot C1 along the stance calf, ``[-sin a13, cos a13]``.
+    """
+    Mth = np.empty((5, 5))
+    Mxy = np.empty((2, 5))
+    _full_dynamics(tab, th, Mth, Mxy)
+    mt = tab[_R_SCAL, 0]
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, th, sa, ca, ad)
+    J2 = np.zeros((2, 7))
+    J2[0, 0] = 1.0
+    J2[1, 1] = 1.0
+    for j in range(5):
+        for k in range(5):
+            akj = tab[_R_A + k, j]
+            J2[0, 2 + j] += tab[_R_SW, k] * ca[k] * akj
+            J2[1, 2 + j] += tab[_R_SW, k] * sa[k] * akj
+    M = np.zeros((7, 7))
+    M[0, 0] = mt
+    M[1, 1] = mt
+    for j in range(5):
+        for d in range(2):
+            M[d, 2 + j] = Mxy[d, j]
+            M[2 + j, d] = Mxy[d, j]
+        for i in range(5):
+            M[2 + i, 2 + j] = Mth[i, j]
+    a13 = 0.0
+    for j in range(5):
+        a13 += tab[_R_A + 3, j] * th[j]
+    imp_c1[0] = -push * math.sin(a13)
+    imp_c1[1] = push * math.cos(a13)
+    Kk = np.zeros((9, 9))
+    rhs = np.zeros(9)
+    for i in range(7):
+        s = 0.0
+        for j in range(7):
+            Kk[i, j] = M[i, j]
+            if j >= 2:
+                s += M[i, j] * thd[j - 2]
+        rhs[i] = s
+        for d in range(2):
+            Kk[i, 7 + d] = -J2[d, i]
+            Kk[7 + d, i] = J2[d, i]
+    rhs[0] += imp_c1[0]  # J1 = [I2, 0]: the push-off enters the base rows only
+    rhs[1] += imp_c1[1]
+    sol = np.linalg.solve(Kk, rhs)
+    for i in range(7):
+        qd_plus[i] = sol[i]
+    imp_c2[0] = sol[7]
+    imp_c2[1] = sol[8]
+
+
+@_jit
+def _phase_vector(start, target, duration, rates, kp, kd, ph):
+    """References from ``start`` (th_c at phase start) to ``target``; e'(0) = the start rates of th_c."""
+    hasv = 0.0
+    for k in range(4):
+        ph[_P_R0 + k] = start[_CTRL[k]]
+        ph[_P_R1 + k] = target[k]
+        ph[_P_V0 + k] = rates[_CTRL[k]]
+        if rates[_CTRL[k]] != 0.0:
+            hasv = 1.0
+    ph[_P_T] = duration
+    ph[_P_SIG] = 0.5 * kd
+    ph[_P_Q] = 0.25 * kd * kd - kp
+    ph[_P_HASV] = hasv
+
+
+@_jit
+def _step_core(tab, cfg, speed, alpha, push_frac, out):
+    """One step of the Poincare map (eqs. 9-10) from mid-stance speed ``speed``; fills ``out`` (N_OUT,).
+
+    The order of the checks is that of ``sim.step.simulate_step``.
+    """
+    for i in range(N_OUT):
+        out[i] = np.nan
+    kp = cfg[_S_KP]
+    kd = cfg[_S_KD]
+    rtol = cfg[_S_RTOL]
+    atol = cfg[_S_ATOL]
+    hmax = cfg[_S_HMAX]
+    dtc = cfg[_S_DTC]
+    tmax = cfg[_S_TMAX]
+    # mid-stance state: controlled coordinates on the phase-B target, th1 = -th0
+    th = np.empty(5)
+    thd = np.zeros(5)
+    th[0] = cfg[_S_TB]
+    th[1] = -cfg[_S_TB]
+    th[2] = cfg[_S_TB + 1]
+    th[3] = cfg[_S_TB + 2]
+    th[4] = cfg[_S_TB + 3]
+    thd[1] = speed
+    if speed >= 0.0:
+        out[_O_FAIL] = _F_BACK
+        out[_O_FAIL_T] = 0.0
+        return
+    # ---- phase A: mid-stance -> foot-strike
+    tgt = np.empty(4)
+    for k in range(4):
+        tgt[k] = cfg[_S_TA + k]
+    tgt[1] = alpha
+    ph = np.empty(_N_PH)
+    _phase_vector(th, tgt, cfg[_S_DA], thd, kp, kd, ph)
+    y = np.empty(2)
+    y0 = np.empty(2)
+    y0[0] = th[1]
+    y0[1] = thd[1]
+    ev, ta = _run_phase(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y)
+    if ev != _EV_SWING:
+        if ev == _EV_RATE:
+            out[_O_FAIL] = _F_BACK
+        elif ev == _EV_HIP:
+            out[_O_FAIL] = _F_HIP
+        elif ev == _EV_FORCE:
+            out[_O_FAIL] = _F_FLIGHT
+        else:
+            out[_O_FAIL] = _F_TIMEOUT
+        out[_O_FAIL_T] = ta
+        return
+    tha = np.zeros(5)
+    thda = np.zeros(5)
+    thdda = np.zeros(5)
+    _controlled(ta, ph, tha, thda, thdda)
+    tha[1] = y[0]
+    thda[1] = y[1]
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, tha, thda, sa, ca, ad)
+    foot_x = 0.0
+    for k in range(5):
+        foot_x += tab[_R_SW, k] * sa[k]
+    if foot_x <= 0.0:
+        out[_O_FAIL] = _F_STUB
+        out[_O_FAIL_T] = ta
+        return
+    if ta < cfg[_S_MINSW]:
+        out[_O_FAIL] = _F_SHORT
+        out[_O_FAIL_T] = ta
+        out[_O_SWING_T] = ta
+        return
+    # ---- foot-strike with push-off (eq. 3), then the leg swap
+    qd_plus = np.empty(7)
+    imp2 = np.empty(2)
+    imp1 = np.empty(2)
+    _foot_strike(tab, tha, thda, push_frac * cfg[_S_ISCALE], qd_plus, imp2, imp1)
+    if imp2[1] <= 0.0:
+        out[_O_FAIL] = _F_FLIGHT
+        out[_O_FAIL_T] = ta
+        out[_O_SWING_T] = ta
+        return
+    thb = np.empty(5)
+    thdb = np.empty(5)
+    for i in range(5):
+        thb[i] = tha[_SWAP[i]]
+        thdb[i] = qd_plus[2 + _SWAP[i]]
+    if cfg[_S_IDEAL] != 0.0:
+        # impulsive internal torques bring th_c to rest: angular momentum about the new stance foot
+        Mth = np.empty((5, 5))
+        Mxy = np.empty((2, 5))
+        _full_dynamics(tab, thb, Mth, Mxy)
+        mom = 0.0
+        for j in range(5):
+            mom += Mth[0, j] * thdb[j]
+        for j in range(5):
+            thdb[j] = 0.0
+        thdb[1] = mom / Mth[0, 1]
+    if thdb[1] >= 0.0:
+        out[_O_FAIL] = _F_BACK
+        out[_O_FAIL_T] = ta
+        out[_O_SWING_T] = ta
+        return
+    # ---- phase B: foot-strike -> next mid-stance
+    tgtb = np.empty(4)
+    for k in range(4):
+        tgtb[k] = cfg[_S_TB + k]
+    _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph)
+    y0[0] = thb[1]
+    y0[1] = thdb[1]
+    ev, tb = _run_phase(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y)
+    out[_O_SWING_T] = ta
+    out[_O_LEN] = foot_x
+    out[_O_IMP] = imp2[0]
+    out[_O_IMP + 1] = imp2[1]
+    out[_O_PUSH] = imp1[0]
+    out[_O_PUSH + 1] = imp1[1]
+    if ev != _EV_MID:
+        if ev == _EV_SWING:
+            out[_O_FAIL] = _F_STUB
+        elif ev == _EV_RATE:
+            out[_O_FAIL] = _F_BACK
+        elif ev == _EV_HIP:
+            out[_O_FAIL] = _F_HIP
+        elif ev == _EV_FORCE:
+            out[_O_FAIL] = _F_FLIGHT
+        else:
+            out[_O_FAIL] = _F_TIMEOUT
+        out[_O_FAIL_T] = ta + tb
+        return
+    thm = np.zeros(5)
+    thdm = np.zeros(5)
+    thddm = np.zeros(5)
+    _controlled(tb, ph, thm, thdm, thddm)
+    thm[1] = y[0]
+    thdm[1] = y[1]
+    out[_O_FAIL] = _F_OK
+    for i in range(5):
+        out[_O_TH + i] = thm[i]
+        out[_O_THD + i] = thdm[i]
+    out[_O_STEP_T] = ta + tb
+    out[_O_B_T] = tb
+
+
+@_jit
+def _batch(tab, cfg, x):
+    """All rows of ``x`` (N, 3) in one compiled loop; returns (N, N_OUT)."""
+    n = x.shape[0]
+    out = np.empty((n, N_OUT))
+    for i in range(n):
+        _step_core(tab, cfg, x[i, 0], x[i, 1], x[i, 2], out[i])
+    return out
+
+
+# ==============================================================================================
+# Python API
+
+def _check_finite(name: str, x: float) -> None:
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x!r}")
+
+
+def _result(row: np.ndarray) -> StepResult:
+    failure = Failure(int(row[_O_FAIL]))
+    ok = failure == Failure.OK
+    nan5 = np.full(5, np.nan)
+    return StepResult(
+        failure=failure,
+        th=row[_O_TH:_O_TH + 5].copy() if ok else nan5,
+        thd=row[_O_THD:_O_THD + 5].copy() if ok else nan5.copy(),
+        step_time=float(row[_O_STEP_T]), swing_time=float(row[_O_SWING_T]),
+        phase_b_time=float(row[_O_B_T]), step_length=float(row[_O_LEN]),
+        impact_impulse=row[_O_IMP:_O_IMP + 2].copy(), push_off_impulse=row[_O_PUSH:_O_PUSH + 2].copy(),
+        failure_time=float(row[_O_FAIL_T]),
+    )
+
+
+def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
+                         push_off: float, **kw: float) -> StepResult:
+    """The 1-D step-to-step map (eq. 10) by the fast simulator; like ``sim.step.step_from_speed``.
+
+    ``push_off`` is the fraction of M sqrt(g L). No dense trajectory. ``kw`` go to
+    :func:`settings_vector` (``rtol``, ``atol``, ``hmax``, ``dt_check``).
+    """
+    _check_finite("mid_stance_speed", speed)
+    _check_finite("foot_placement", foot_placement)
+    _check_finite("push_off", push_off)
+    out = np.empty(N_OUT)
+    _step_core(model_table(bp), settings_vector(st, **kw), float(speed), float(foot_placement),
+               float(push_off), out)
+    return _result(out)
+
+
+def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:
+    """``sim.batch.evaluate_points`` by the fast simulator: one compiled call over all rows (N, 3)."""
+    x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"inputs must have 3 columns, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("inputs must be finite")
+    out = _batch(model_table(bp), settings_vector(st, **kw), x)
+    failure = out[:, _O_FAIL].astype(np.int64)
+    ok = failure == 0
+    return MapValues(next_speed=np.where(ok, out[:, _O_THD + 1], np.nan), failure=failure,
+                     step_time=out[:, _O_STEP_T].copy(), step_length=out[:, _O_LEN].copy())
+
+
+def fast_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> np.ndarray:
+    """Raw (N, N_OUT) output rows of the compiled batch (for diagnostics and benchmarks)."""
+    x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
+    return _batch(model_table(bp), settings_vector(st, **kw), x)
+
+
+__all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "model_table",
+           "settings_vector", "FAST_RTOL", "FAST_ATOL", "FAST_HMAX"]
