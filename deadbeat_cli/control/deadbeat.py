@@ -80,13 +80,15 @@ def too_fast(model: StepMap, speed: float, ref: float, nominal_foot_placement: f
     """Which side of the two one-sided law applies.
 
     ``measured`` is the rule as printed (``|s| > |s_ref|``). ``predicted`` compares what the nominal
-    controls would give, ``|F_bar(s, a0, I0)| > |s_ref|``: the same choice away from the reference,
+    controls would give on the affine part, ``|F_affine(s, a0, I0)| > |s_ref|`` (closed form, no GP
+    call): the same choice away from the reference,
     but near it (e.g. holding a speed faster than the gait's own, where the stable map would slow
     the biped down by itself) it asks for push-off instead of a shorter, too-short step.
     """
     if rule == "measured":
         return abs(speed) > abs(ref)
-    return abs(model.mean(speed, nominal_foot_placement, nominal_push_off)) > abs(ref)
+    pred = model.f(speed) + model.g1(speed) * nominal_foot_placement + model.g2(speed) * nominal_push_off
+    return abs(pred) > abs(ref)
 
 
 def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
@@ -140,11 +142,6 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
     return u, y, n, False, at_bound
 
 
-def slope_sign_derivative(F: Callable[[float], float], u: float, h: float = 1e-4) -> float:
-    """Central-difference dF/du of the full fit (its sign steers the fixed-gain rule)."""
-    return (F(u + h) - F(u - h)) / (2 * h)
-
-
 def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: float,
            nominal_push_off: float, bounds: ControlBounds, refinement: Refinement = "fixed-gain",
            gain: float = 0.5, tolerance: float = 1e-3, max_iterations: int = 50,
@@ -167,11 +164,8 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
             return model.mean(speed, a0, u)
         lo, hi = bounds.push_off
         u0 = p0
-    # the affine slope, with its sign checked against the full fit's own derivative
+    # the model's own derivative: dF_affine/da = g1(s), dF_affine/dp = g2(s)
     slope = model.g1(speed) if mode == "foot_placement" else model.g2(speed)
-    d = slope_sign_derivative(F, min(max(u0, lo), hi))
-    if d != 0 and math.copysign(1.0, d) != math.copysign(1.0, slope):
-        slope = d
     u, y, n, conv, sat = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain, tolerance,
                                     max_iterations)
     a, p = (u, p0) if mode == "foot_placement" else (a0, u)

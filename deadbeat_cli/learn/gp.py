@@ -96,18 +96,23 @@ class FastGP:
         self.y_std = float(np.ravel(gpr._y_train_std)[0])
         self.y_mean = float(np.ravel(gpr._y_train_mean)[0])
         self.box = box
+        self._span = box.high - box.low
 
     def __call__(self, x: np.ndarray) -> float:
         """GP mean at one point ``x = (s, a, p)`` (same operation order as scikit-learn)."""
-        z = self.box.scale(np.asarray(x, dtype=float))[0] / self.ls
-        d2 = ((self.X - z) ** 2).sum(axis=1)
+        z = (np.asarray(x, dtype=float) - self.box.low) / self._span / self.ls
+        diff = self.X - z
+        diff *= diff
+        d2 = diff.sum(axis=1)  # the summation order of scipy's cdist, not einsum's
         if self.rbf:
             k = np.exp(-0.5 * d2)
         else:
-            r = np.sqrt(d2) * math.sqrt(5.0)
+            r = np.sqrt(d2)
+            r *= math.sqrt(5.0)
             k = (1.0 + r + r**2 / 3.0) * np.exp(-r)
+        k *= self.const
         # (1, n) @ (n,): the same BLAS call as scikit-learn's predict on one row
-        return float(self.y_std * ((self.const * k)[None, :] @ self.alpha)[0] + self.y_mean)
+        return float(self.y_std * (k[None, :] @ self.alpha)[0] + self.y_mean)
 
 
 Target = Literal["energy", "speed"]

@@ -1,0 +1,93 @@
+"""The whole pipeline on the paper's defaults, closed loop in the full simulator (paper 4.3-4.5).
+
+One `deadbeat run` (gait, the 891-point grid, the fit, the three scenarios), then the acceptance
+figures of each stage read from its outputs, then a second run that must skip every stage.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from tests.conftest import run_cli
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    r = run_cli("run", "--json", "--out", str(out), timeout=1800)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout), out
+
+
+def test_all_artifacts_and_report(pipeline):
+    s, out = pipeline
+    for name in ("gait.h5", "samples.h5", "model.joblib", "report.md", "gait.gif",
+                 "fit-parity.png", "samples-valid.png"):
+        assert (out / name).is_file(), name
+    for sc in ("perturbation", "tracking", "stepping-stones"):
+        for name in ("steps.csv", "figure.png", "walk.gif"):
+            assert (out / f"scenario-{sc}" / name).is_file(), (sc, name)
+    report = (out / "report.md").read_text()
+    assert "| mid-stance speed (rad/s) | -1.0928 |" in report and "![fit-parity.png]" in report
+
+
+def test_grid_and_fit(pipeline):
+    s, _ = pipeline
+    sample, fit = s["stages"]["sample"], s["stages"]["fit"]
+    assert sample["n"] == 891 and sample["valid"] + sum(sample["failed_by_reason"].values()) == 891
+    ag = fit["affine_gp"]
+    assert ag["within_10pct"] == 1.0 and ag["within_2pct"] >= 0.85 and ag["rmse"] < 0.01
+    assert fit["affine"]["rmse"] > ag["rmse"]  # the GP earns its place
+
+
+def test_perturbation_is_one_step_deadbeat(pipeline):
+    s, out = pipeline
+    p = s["stages"]["scenarios"]["scenarios"]["perturbation"]
+    assert not p["failed"] and p["saturated_steps"] == 0
+    with open(out / "scenario-perturbation" / "steps.csv") as f:
+        rows = list(csv.DictReader(f))
+    starts = {row["run"] for row in rows}
+    assert len(starts) == 2
+    for row in rows:  # after one controlled step and after: within 1 % of the reference
+        rel = abs(float(row["simulated_next_speed"]) - float(row["reference"])) / abs(float(row["reference"]))
+        assert rel < 0.01, row
+        assert 1 <= int(row["iterations"]) <= 15
+    first = [r for r in rows if r["step"] == "1"]
+    assert {round(float(r["measured_speed"]), 6) for r in first} == {-0.9, -1.3}
+
+
+def test_tracking_and_stepping_stones(pipeline, paper_cfg):
+    s, out = pipeline
+    sc = s["stages"]["scenarios"]["scenarios"]
+    for name in ("tracking", "stepping-stones"):
+        r = sc[name]
+        assert not r["failed"] and r["saturated_steps"] == 0 and r["steps"] == 25, name
+        assert r["max_rel_error"] < 0.01, name
+    with open(out / "scenario-stepping-stones" / "steps.csv") as f:
+        alphas = [float(row["foot_placement"]) for row in csv.DictReader(f)]
+    rng = np.random.default_rng(paper_cfg.scenarios.seed)
+    lo, hi = paper_cfg.scenarios.stone_foot_placement
+    np.testing.assert_array_equal(alphas, rng.uniform(lo, hi, 25))  # exactly the stones asked for
+
+
+def test_second_run_skips_every_stage(pipeline):
+    _, out = pipeline
+    r = run_cli("run", "--json", "--out", str(out), timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads(r.stdout)
+    assert all(v["skipped"] for v in s["stages"].values()), s["stages"].keys()
+
+
+def test_control_verify(pipeline):
+    _, out = pipeline
+    r = run_cli("control", "--speed", "-1.3", "--ref", "-1.1", "--verify", "--json", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert set(d) >= {"foot_placement", "push_off", "iterations", "predicted_next_speed", "saturated",
+                      "microseconds", "simulated_next_speed"}
+    assert abs(d["simulated_next_speed"] + 1.1) / 1.1 < 0.01
+    assert d["push_off"] == pytest.approx(0.18)  # too fast: foot placement moves, push-off nominal
