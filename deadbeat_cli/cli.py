@@ -18,7 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from . import __version__
-from .config import Config, load_config, replace
+from .config import MAX_SPEED, Config, load_config, replace
 from .errors import UserError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
@@ -109,8 +109,8 @@ def gait(
     from .stages import gait_stage
 
     def body() -> dict[str, Any]:
-        if speed is not None and not (math.isfinite(speed) and speed < 0):
-            raise UserError(f"--speed: {speed!r} is out of range; allowed: a finite number < 0 "
+        if speed is not None and not (math.isfinite(speed) and -MAX_SPEED <= speed < 0):
+            raise UserError(f"--speed: {speed!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s "
                             "(walking forward is th1dot < 0)")
         cfg = _load(config, {"control.tracking": tracking})
         with err.status("gait: solving eq. 16 and the Jacobian"):

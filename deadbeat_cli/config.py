@@ -19,6 +19,9 @@ import yaml
 
 from .errors import ConfigError
 
+#: the largest mid-stance speed magnitude anywhere in a config (rad/s); the paper's box is 0.7-1.5
+MAX_SPEED = 5.0
+
 
 def _num(default: float, *, gt: float | None = None, ge: float | None = None,
          le: float | None = None, lt: float | None = None) -> Any:
@@ -87,7 +90,7 @@ class NominalConfig:
 
     foot_placement: float = _num(0.375, gt=0, lt=math.pi / 2)
     push_off: float = _num(0.18, ge=0, le=10)
-    mid_stance_speed: float = _num(-1.0928, lt=0)
+    mid_stance_speed: float = _num(-1.0928, ge=-MAX_SPEED, lt=0)
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,7 @@ class ControllerConfig:
 class ScenarioConfig:
     """Closed-loop scenarios (paper 4.3-4.5)."""
 
-    reference_speed: float = _num(-1.092, lt=0)
+    reference_speed: float = _num(-1.092, ge=-MAX_SPEED, lt=0)
     perturbation_speeds: tuple[float, ...] = (-0.9, -1.3)
     perturbation_steps: int = _num(10, ge=1, le=10_000)
     tracking_steps: int = _num(25, ge=1, le=10_000)
@@ -310,9 +313,9 @@ def _check_semantics(obj: Any, path: str) -> None:
     elif isinstance(obj, SampleConfig):
         for name in ("speed", "foot_placement", "push_off"):
             _ordered(getattr(obj, name), f"{path}.{name}")
-        if obj.speed[1] >= 0:
-            raise ConfigError(f"{path}.speed: mid-stance speeds must be negative (walking forward "
-                              f"is th1dot < 0), got {list(obj.speed)}")
+        if obj.speed[1] >= 0 or obj.speed[0] < -MAX_SPEED:
+            raise ConfigError(f"{path}.speed: allowed: -{MAX_SPEED:g} <= low < high < 0 rad/s "
+                              f"(walking forward is th1dot < 0), got {list(obj.speed)}")
         if obj.push_off[0] < 0:
             raise ConfigError(f"{path}.push_off: push-off must be >= 0, got {list(obj.push_off)}")
         for i, name in enumerate(("speed", "foot_placement", "push_off")):
@@ -327,15 +330,15 @@ def _check_semantics(obj: Any, path: str) -> None:
     elif isinstance(obj, GaitConfig):
         _ordered(obj.speed_bracket, f"{path}.speed_bracket")
         _ordered(obj.push_off_bracket, f"{path}.push_off_bracket")
-        if obj.speed_bracket[1] >= 0:
-            raise ConfigError(f"{path}.speed_bracket: must be negative speeds, got "
-                              f"{list(obj.speed_bracket)}")
+        if obj.speed_bracket[1] >= 0 or obj.speed_bracket[0] < -MAX_SPEED:
+            raise ConfigError(f"{path}.speed_bracket: allowed: -{MAX_SPEED:g} <= low < high < 0 "
+                              f"rad/s, got {list(obj.speed_bracket)}")
     elif isinstance(obj, ScenarioConfig):
         _ordered(obj.stone_foot_placement, f"{path}.stone_foot_placement")
         for i, s in enumerate(obj.perturbation_speeds):
-            if s >= 0:
+            if not -MAX_SPEED <= s < 0:
                 raise ConfigError(f"{path}.perturbation_speeds[{i}]: {s:g} is out of range; "
-                                  f"allowed: < 0 (walking forward)")
+                                  f"allowed: -{MAX_SPEED:g} <= speed < 0 rad/s (walking forward)")
     elif isinstance(obj, SimulationConfig):
         pass
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config, config_to_yaml
+from .config import MAX_SPEED, Config, config_to_yaml
 from .model.kinematics import Biped
 from .model.params import BipedParams
 from .sim.gait import GaitResult, find_gait
@@ -236,8 +236,8 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
     from .sim.step import step_from_speed
 
     for name, v in (("--speed", speed), ("--ref", ref)):
-        if not (np.isfinite(v) and v < 0):
-            raise UserError(f"{name}: {v!r} is out of range; allowed: a finite number < 0 rad/s")
+        if not (np.isfinite(v) and -MAX_SPEED <= v < 0):
+            raise UserError(f"{name}: {v!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s")
     model, _ = load_model_for(cfg, model_path or Path(out) / "model.joblib")
     if foot_placement is not None:
         lo, hi = model.box.low[1], model.box.high[1]
