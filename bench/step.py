@@ -15,11 +15,7 @@ other benchmarks keep their keys).
 from __future__ import annotations
 
 import argparse
-import datetime as _dt
-import fcntl
-import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -27,15 +23,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from common import RESULTS, ROOT, finish, now, start, update_results
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from deadbeat_cli.config import Config, load_config, replace  # noqa: E402
-from deadbeat_cli.io.atomic import write_text_atomic  # noqa: E402
-from deadbeat_cli.model.kinematics import Biped  # noqa: E402
-from deadbeat_cli.model.params import BipedParams  # noqa: E402
-from deadbeat_cli.sim.step import StepSettings, step_from_speed  # noqa: E402
+from deadbeat_cli.config import Config, load_config, replace
+from deadbeat_cli.model.kinematics import Biped
+from deadbeat_cli.model.params import BipedParams
+from deadbeat_cli.sim.step import StepSettings, step_from_speed
 
 _COLD = """
 import time
@@ -50,21 +43,6 @@ evaluate_points_fast(Biped.from_params(BipedParams.from_config(cfg.model)), Step
                      [[-1.0928, 0.375, 0.18]])
 print(time.perf_counter() - t)
 """
-
-
-def update_results(path: Path, key: str, value: dict) -> None:
-    """Read-modify-write ``path`` under an exclusive lock, replacing only ``key``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_name(path.name + ".lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            data = json.loads(path.read_text()) if path.exists() else {}
-            if not isinstance(data, dict):
-                data = {}
-        except (OSError, ValueError):
-            data = {}
-        data[key] = value
-        write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def cold_compile_seconds() -> float:
@@ -151,9 +129,10 @@ def main() -> None:
     ap.add_argument("--tracking", nargs="+", default=["ideal", "computed-torque"],
                     choices=["ideal", "computed-torque"])
     ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
-    ap.add_argument("--results", default=str(ROOT / "bench" / "results.json"))
+    ap.add_argument("--results", default=str(RESULTS))
     args = ap.parse_args()
 
+    machine = start("step.py")
     cfg = load_config(args.config) if Path(args.config).exists() else Config()
     cold = None if args.no_cold else cold_compile_seconds()
     t = time.perf_counter()
@@ -167,10 +146,11 @@ def main() -> None:
     out = {"compile_seconds": {"cold": cold, "first_call": first}}
     for tracking in args.tracking:
         out[tracking] = bench_tracking(cfg, tracking, args.n, args.seed, args.repeat)
-    out.update(cpu_count=os.cpu_count(), python=platform.python_version(),
-               timing="process CPU time, single thread",
-               date=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    machine = finish(machine)
+    out.update(cpu_count=machine["cpu_count"], python=machine["python"],
+               timing="process CPU time, single thread", machine=machine, date=now())
     update_results(Path(args.results), "step", out)
+    print(f"load average at end: {machine['load_average_end']}; wrote key 'step' of {args.results}")
 
 
 if __name__ == "__main__":

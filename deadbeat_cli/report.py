@@ -57,12 +57,12 @@ def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]
                         ("stepping-stones", "zero")):
         if name in sc:
             r = sc[name]
-            ours = f"{_pct(r['max_rel_error'])} max error" + (" (FAILED)" if r["failed"] else "")
+            ours = f"{100 * r['max_rel_error']:.3f} % max error" + (" (FAILED)" if r["failed"] else "")
             rows.append((f"{name}: deadbeat error", paper, ours, ""))
     its = [sc[n]["max_iterations"] for n in sc]
     if its:
-        rows.append(("refinement iterations", "2 to 9",
-                     f"{min(sc[n]['mean_iterations'] for n in sc):.1f} to {max(its)}", ""))
+        mean = sum(sc[n]["mean_iterations"] * sc[n]["steps"] for n in sc) / sum(sc[n]["steps"] for n in sc)
+        rows.append(("refinement iterations", "2 to 9", f"mean {mean:.1f}, max {max(its)}", ""))
     return rows
 
 

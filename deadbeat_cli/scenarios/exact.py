@@ -36,7 +36,10 @@ def exact_decide(bp: Biped, st: StepSettings, speed: float, ref: float, *,
         if not math.isfinite(v):
             raise ValueError(f"{name} must be finite, got {v!r}")
     F = _sim_map(bp, st)
-    if fixed_foot_placement is None and abs(F(speed, nominal_foot_placement, nominal_push_off)) > abs(ref):
+    nominal = F(speed, nominal_foot_placement, nominal_push_off)
+    # too fast if the nominal step overshoots, or fails (fast starts) while |s| > |ref|
+    too_fast = abs(nominal) > abs(ref) if math.isfinite(nominal) else abs(speed) > abs(ref)
+    if fixed_foot_placement is None and too_fast:
         mode, lo, hi = "foot_placement", *bounds.foot_placement
         def g(u: float) -> float:
             return F(speed, u, nominal_push_off) - ref
