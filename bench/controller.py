@@ -39,8 +39,8 @@ TARGET_RATIO = 10_000
 TARGET_MEDIAN_US = 50.0
 
 
-class SklearnMean:
-    """A fitted map whose ``.mean`` calls scikit-learn's ``predict`` (one row) instead of FastGP."""
+class _Delegate:
+    """A fitted map's affine terms, passed through; subclasses change ``.mean``."""
 
     def __init__(self, model) -> None:
         self._model = model
@@ -54,28 +54,22 @@ class SklearnMean:
 
     def g2(self, s: float) -> float:
         return self._model.g2(s)
+
+
+class SklearnMean(_Delegate):
+    """A fitted map whose ``.mean`` calls scikit-learn's ``predict`` (one row) instead of FastGP."""
 
     def mean(self, s: float, a: float, p: float) -> float:
         x = np.array([s, a, p], dtype=float)
         return float(self._model.predict(x[None], warn=False).mean[0])
 
 
-class CountingMean:
+class CountingMean(_Delegate):
     """Counts ``.mean`` calls (how many evaluations of F_bar one decision makes)."""
 
     def __init__(self, model) -> None:
-        self._model = model
-        self.box = model.box
+        super().__init__(model)
         self.calls = 0
-
-    def f(self, s: float) -> float:
-        return self._model.f(s)
-
-    def g1(self, s: float) -> float:
-        return self._model.g1(s)
-
-    def g2(self, s: float) -> float:
-        return self._model.g2(s)
 
     def mean(self, s: float, a: float, p: float) -> float:
         self.calls += 1

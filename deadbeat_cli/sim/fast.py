@@ -493,6 +493,20 @@ def _triggered(gold, gnew, direction):
 
 
 @_jit
+def _event_failure(ev):
+    """Failure code of a terminal event other than the phase's goal (as in sim/step.py)."""
+    if ev == _EV_SWING:
+        return _F_STUB
+    if ev == _EV_RATE:
+        return _F_BACK
+    if ev == _EV_HIP:
+        return _F_HIP
+    if ev == _EV_FORCE:
+        return _F_FLIGHT
+    return _F_TIMEOUT
+
+
+@_jit
 def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout):
     """Integrate eq. 8 over one stance phase until the first active event or ``t_end``.
 
@@ -719,14 +733,7 @@ def _step_core(tab, cfg, speed, alpha, push_frac, out):
     y0[1] = thd[1]
     ev, ta = _run_phase(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y)
     if ev != _EV_SWING:
-        if ev == _EV_RATE:
-            out[_O_FAIL] = _F_BACK
-        elif ev == _EV_HIP:
-            out[_O_FAIL] = _F_HIP
-        elif ev == _EV_FORCE:
-            out[_O_FAIL] = _F_FLIGHT
-        else:
-            out[_O_FAIL] = _F_TIMEOUT
+        out[_O_FAIL] = _event_failure(ev)
         out[_O_FAIL_T] = ta
         return
     tha = np.zeros(5)
@@ -797,16 +804,7 @@ def _step_core(tab, cfg, speed, alpha, push_frac, out):
     out[_O_PUSH] = imp1[0]
     out[_O_PUSH + 1] = imp1[1]
     if ev != _EV_MID:
-        if ev == _EV_SWING:
-            out[_O_FAIL] = _F_STUB
-        elif ev == _EV_RATE:
-            out[_O_FAIL] = _F_BACK
-        elif ev == _EV_HIP:
-            out[_O_FAIL] = _F_HIP
-        elif ev == _EV_FORCE:
-            out[_O_FAIL] = _F_FLIGHT
-        else:
-            out[_O_FAIL] = _F_TIMEOUT
+        out[_O_FAIL] = _event_failure(ev)  # a swing-foot touchdown in phase B is a stub
         out[_O_FAIL_T] = ta + tb
         return
     thm = np.zeros(5)
