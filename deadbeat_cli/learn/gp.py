@@ -97,20 +97,43 @@ class FastGP:
         self.y_mean = float(np.ravel(gpr._y_train_mean)[0])
         self.box = box
         self._span = box.high - box.low
+        n = len(self.X)
+        self._Xt = np.ascontiguousarray(self.X.T)  # one contiguous column per input
+        self._d = np.empty(n)
+        self._r, self._k, self._t = np.empty(n), np.empty(n), np.empty(n)
+        self._sqrt5 = math.sqrt(5.0)
 
     def __call__(self, x: np.ndarray) -> float:
-        """GP mean at one point ``x = (s, a, p)`` (same operation order as scikit-learn)."""
+        """GP mean at one point ``x = (s, a, p)``.
+
+        Bit for bit the arithmetic of scikit-learn's ``predict`` on one row (the same elementwise
+        operations in the same order, the same BLAS call for the final product), but with
+        preallocated buffers: the fitted GP's weights are large and cancel (its mean is a sum of
+        terms of order 1e8 here), so any other order would change the result at the 1e-8 level.
+        """
         z = (np.asarray(x, dtype=float) - self.box.low) / self._span / self.ls
-        diff = self.X - z
-        diff *= diff
-        d2 = diff.sum(axis=1)  # the summation order of scipy's cdist, not einsum's
+        d, r, k = self._d, self._r, self._k
+        Xt = self._Xt
+        for j in range(3):  # ((d0 + d1) + d2): the summation order of scipy's cdist
+            np.subtract(Xt[j], z[j], out=d)
+            np.multiply(d, d, out=d)
+            if j == 0:
+                r[:] = d
+            else:
+                np.add(r, d, out=r)
         if self.rbf:
-            k = np.exp(-0.5 * d2)
+            np.multiply(r, -0.5, out=k)
+            np.exp(k, out=k)
         else:
-            r = np.sqrt(d2)
-            r *= math.sqrt(5.0)
-            k = (1.0 + r + r**2 / 3.0) * np.exp(-r)
-        k *= self.const
+            np.sqrt(r, out=r)
+            np.multiply(r, self._sqrt5, out=r)
+            np.multiply(r, r, out=k)  # r**2
+            np.divide(k, 3.0, out=k)
+            np.add(np.add(1.0, r, out=self._t), k, out=k)  # 1 + r + r**2/3
+            np.negative(r, out=r)
+            np.exp(r, out=r)
+            np.multiply(k, r, out=k)
+        np.multiply(k, self.const, out=k)
         # (1, n) @ (n,): the same BLAS call as scikit-learn's predict on one row
         return float(self.y_std * (k[None, :] @ self.alpha)[0] + self.y_mean)
 
@@ -147,6 +170,7 @@ class StepMapModel:
         self.box = box
         self.target = target
         self._fast = FastGP(gp.gpr_, box) if gp is not None else None
+        self._coef = [float(c) for c in affine.coef_]  # plain floats: the controller's hot path
 
     def predict(self, X: np.ndarray, warn: bool = True) -> Prediction:
         """Vectorised prediction; rows outside the training box are flagged (and warned about)."""
@@ -167,20 +191,25 @@ class StepMapModel:
 
     def f(self, s: float) -> float:
         """Drift term f(s) of the affine part (eq. 11)."""
-        return float(self.affine.f(s))
+        c = self._coef
+        return c[0] + c[1] * s + c[2] * s * s
 
     def g1(self, s: float) -> float:
         """Foot-placement gain g1(s)."""
-        return float(self.affine.g1(s))
+        c = self._coef
+        return c[3] + c[4] * s + c[5] * s * s
 
     def g2(self, s: float) -> float:
         """Push-off gain g2(s)."""
-        return float(self.affine.g2(s))
+        c = self._coef
+        return c[6] + c[7] * s + c[8] * s * s
 
     def mean(self, s: float, a: float, p: float) -> float:
-        """Fast scalar ``F_bar`` (no box check): the controller's inner loop."""
-        aff = self.affine
-        v = float(aff.f(s) + aff.g1(s) * a + aff.g2(s) * p)
+        """Fast scalar ``F_bar`` (no box check): the controller's inner loop, in plain floats."""
+        v = self.f(s) + self.g1(s) * a + self.g2(s) * p
         if self._fast is None:
             return v
-        return float(_combine(v, self._fast(np.array([s, a, p])), self.target))
+        g = self._fast(np.array([s, a, p]))
+        if self.target == "speed":
+            return v + g
+        return -math.sqrt(max(v * v + g, 0.0))
