@@ -15,6 +15,7 @@ from typing import Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from . import __version__
@@ -56,6 +57,11 @@ def _clean(x: Any) -> Any:
     return x
 
 
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} is a file; allowed: a folder (it is created if missing)")
+
+
 def _load(config: Path, overrides: dict[str, Any] | None = None) -> Config:
     cfg = load_config(config)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
@@ -68,7 +74,8 @@ def _run(body: Callable[[], dict[str, Any]], as_json: bool,
     try:
         summary = body()
     except UserError as exc:
-        err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        msg = " ".join(str(exc).split("\n"))  # always one line
+        err.print(f"[bold red]error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
         raise typer.Exit(exc.exit_code) from None
     except KeyboardInterrupt:
         err.print("interrupted; finished work is kept (resume with --resume where offered)")
@@ -112,6 +119,7 @@ def gait(
         if speed is not None and not (math.isfinite(speed) and -MAX_SPEED <= speed < 0):
             raise UserError(f"--speed: {speed!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s "
                             "(walking forward is th1dot < 0)")
+        _check_out(out)
         cfg = _load(config, {"control.tracking": tracking})
         with err.status("gait: solving eq. 16 and the Jacobian"):
             return gait_stage(cfg, out, speed=speed, plots=not no_plots,
@@ -146,6 +154,7 @@ def fit(
     from .stages import fit_stage
 
     def body() -> dict[str, Any]:
+        _check_out(out)
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
         with err.status("fit: affine least squares, then the Gaussian process"):
             return fit_stage(cfg, out, data=data, plots=not no_plots, progress=lambda m: err.log(m))
@@ -195,6 +204,7 @@ def sample(
             raise UserError(f"--points needs --design points (got --design {design})")
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
+        _check_out(out)
         cfg = _load(config, {"sample.design": "points" if points is not None and design is None
                              else design, "sample.n": n, "sample.seed": seed})
         if cfg.sample.design == "points" and points is None:
@@ -236,6 +246,7 @@ def control(
     from .stages import control_stage
 
     def body() -> dict[str, Any]:
+        _check_out(out)
         cfg = _load(config)
         return control_stage(cfg, out, speed=speed, ref=ref, foot_placement=foot_placement,
                              model_path=model, verify=verify)
@@ -276,6 +287,7 @@ def scenario(
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
+        _check_out(out)
         cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
         with err.status(f"scenario {name}: closed loop in the full simulator"):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
@@ -304,7 +316,7 @@ def run(
     config: Path = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
-    jobs: int = typer.Option(2, "--jobs", min=1, help="Worker processes for sampling."),
+    jobs: int = typer.Option(2, "--jobs", help="Worker processes for sampling (>= 1)."),
     force: bool = typer.Option(False, "--force", help="Re-run every stage, even if up to date."),
 ) -> None:
     """The whole pipeline (gait, sample, fit, all scenarios) and report.md; skips what is up to date."""
@@ -312,6 +324,9 @@ def run(
     from .report import reproduction_rows
 
     def body() -> dict[str, Any]:
+        if jobs < 1:
+            raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
+        _check_out(out)
         cfg = _load(config)
         return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err)
 

@@ -127,7 +127,7 @@ class SampleConfig:
     push_off: tuple[float, float] = (0.0, 1.0)
     grid_step: tuple[float, float, float] = (0.1, 0.05, 0.1)
     n: int = _num(1000, ge=1, le=10_000_000)
-    seed: int = _num(0, ge=0)
+    seed: int = _num(0, ge=0, le=2**32 - 1)
     chunk_size: int = _num(32, ge=1, le=100_000)
 
 
@@ -136,7 +136,7 @@ class FitConfig:
     """Affine + Gaussian-process fit (paper 3.4, eq. 11)."""
 
     test_fraction: float = _num(0.25, gt=0, lt=1)
-    seed: int = _num(0, ge=0)
+    seed: int = _num(0, ge=0, le=2**32 - 1)
     kernel: Literal["rbf", "matern52"] = "matern52"
     gp_target: Literal["energy", "speed"] = "energy"  # what the GP learns; see learn/gp.py
     restarts: int = _num(10, ge=0, le=1000)
@@ -166,7 +166,7 @@ class ScenarioConfig:
     tracking_period: float = _num(10.0, gt=0)
     stones: int = _num(25, ge=1, le=10_000)
     stone_foot_placement: tuple[float, float] = (0.375, 0.575)
-    seed: int = _num(0, ge=0)
+    seed: int = _num(0, ge=0, le=2**32 - 1)
 
 
 @dataclass(frozen=True)
@@ -196,6 +196,12 @@ def _range_text(meta: dict[str, Any]) -> str:
 
 
 def _check_range(value: float, meta: dict[str, Any], path: str, kind: str) -> None:
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ConfigError(f"{path}: an integer of {len(str(abs(value)))} digits is out of range; "
+                          f"allowed: a finite {kind}"
+                          + (f" {_range_text(meta)}" if _range_text(meta) else "")) from None
     ok = math.isfinite(value)
     ok = ok and (meta.get("gt") is None or value > meta["gt"])
     ok = ok and (meta.get("ge") is None or value >= meta["ge"])
@@ -211,12 +217,12 @@ def _coerce_scalar(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{path}: expected a number, got {value!r}")
-        _check_range(float(value), meta, path, "number")
+        _check_range(value, meta, path, "number")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{path}: expected an integer, got {value!r}")
-        _check_range(float(value), meta, path, "integer")
+        _check_range(value, meta, path, "integer")
         return int(value)
     if tp is str:
         if not isinstance(value, str):
@@ -265,7 +271,8 @@ def _build(cls: type, data: Any, path: str) -> Any:
     for key in data:
         if key not in fields:
             allowed = ", ".join(fields)
-            where = f"{path}.{key}" if path else str(key)
+            name = key if isinstance(key, str) and key.isidentifier() else repr(key)
+            where = f"{path}.{name}" if path else name
             raise ConfigError(f"{where}: unknown key; allowed keys here: {allowed}")
     defaults = cls()
     kwargs = {}
@@ -316,14 +323,21 @@ def _check_semantics(obj: Any, path: str) -> None:
         if obj.speed[1] >= 0 or obj.speed[0] < -MAX_SPEED:
             raise ConfigError(f"{path}.speed: allowed: -{MAX_SPEED:g} <= low < high < 0 rad/s "
                               f"(walking forward is th1dot < 0), got {list(obj.speed)}")
-        if obj.push_off[0] < 0:
-            raise ConfigError(f"{path}.push_off: push-off must be >= 0, got {list(obj.push_off)}")
+        if obj.push_off[0] < 0 or obj.push_off[1] > 10:
+            raise ConfigError(f"{path}.push_off: allowed: 0 <= low < high <= 10 (fractions of "
+                              f"M sqrt(g L)), got {list(obj.push_off)}")
+        if obj.foot_placement[0] <= 0 or obj.foot_placement[1] >= math.pi / 2:
+            raise ConfigError(f"{path}.foot_placement: allowed: 0 < low < high < pi/2 rad, got "
+                              f"{list(obj.foot_placement)}")
         for i, name in enumerate(("speed", "foot_placement", "push_off")):
             lo, hi = getattr(obj, name)
             step = obj.grid_step[i]
             if step <= 0:
                 raise ConfigError(f"{path}.grid_step[{i}]: {step!r} is out of range; allowed: > 0")
             k = (hi - lo) / step
+            if not math.isfinite(k) or k > 1e6:
+                raise ConfigError(f"{path}.grid_step[{i}]: {step:g} over [{lo:g}, {hi:g}] gives "
+                                  f"{k:.3g} grid values; allowed: at most 1e6 per input")
             if abs(k - round(k)) > 1e-9 * max(1.0, k):
                 raise ConfigError(f"{path}.grid_step[{i}]: {step:g} does not divide the {name} "
                                   f"range [{lo:g}, {hi:g}]; allowed: (high - low) / step an integer")
@@ -355,6 +369,8 @@ def load_config(path: str | Path) -> Config:
         raise ConfigError(f"config file not found: {p}")
     try:
         data = yaml.safe_load(p.read_text())
+    except RecursionError:
+        raise ConfigError(f"{p}: not valid YAML (nested too deeply)") from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f" (line {line + 1})" if line is not None else ""

@@ -126,6 +126,9 @@ def training_box(samples) -> tuple[np.ndarray, np.ndarray]:
     return samples.inputs.min(axis=0), samples.inputs.max(axis=0)
 
 
+INPUT_NAMES = ("mid-stance speed", "foot placement", "push-off")
+
+
 def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
               progress: Progress = _noop, plots: bool = True) -> dict[str, Any]:
     """``deadbeat fit``: affine + GP on the valid rows of a samples file; writes model.joblib."""
@@ -142,10 +145,19 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     data = Path(data) if data is not None else out / "samples.h5"
     samples = read_samples(data)
     X, y = samples.inputs[samples.valid], samples.next_speed[samples.valid]
-    if len(y) < 12:
-        raise DataFileError(f"{data}: only {len(y)} valid rows; the fit needs at least 12 "
-                            "(sample a larger design or a box with more valid steps)")
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(y))):
+        raise DataFileError(f"{data}: valid rows with non-finite inputs or next speed; the file "
+                            "is damaged")
+    n_test = int(round(cfg.fit.test_fraction * len(y)))
+    if len(y) < 12 or n_test < 1 or len(y) - n_test < 9:
+        raise DataFileError(f"{data}: {len(y)} valid rows split {len(y) - n_test} / {n_test} by "
+                            f"fit.test_fraction={cfg.fit.test_fraction:g}; the fit needs at least "
+                            "9 training and 1 test row (and 12 valid rows): sample a larger design")
     low, high = training_box(samples)
+    flat = [INPUT_NAMES[j] for j in range(3) if not high[j] > low[j]]
+    if flat:
+        raise DataFileError(f"{data}: the samples do not vary in {', '.join(flat)}; the fit needs "
+                            "a box with low < high in every input")
     box = Box(low=low, high=high)
     progress(f"fitting affine + GP ({cfg.fit.kernel}, {cfg.fit.restarts} restarts) on "
              f"{len(y)} valid rows")
@@ -262,18 +274,29 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
     return summary
 
 
-def _reference_speed(cfg: Config, gait_path: Path) -> tuple[float, str]:
-    """The gait's own mid-stance speed from gait.h5 when present (same tracking), else the config's."""
+def _reference_speed(cfg: Config, gait_path: Path, explicit: bool) -> tuple[float, str]:
+    """The gait's own mid-stance speed from gait.h5 (same tracking), else the config's.
+
+    A gait file named explicitly must exist and be one; the default one is optional.
+    """
     import h5py
 
-    if gait_path.is_file():
-        try:
-            with h5py.File(gait_path, "r") as f:
-                if f.attrs.get("tracking") == cfg.control.tracking and \
-                        f.attrs.get("solved_for") == "mid_stance_speed":
-                    return float(f["metrics"].attrs["mid_stance_speed"]), str(gait_path)
-        except (OSError, KeyError):
-            pass
+    from .errors import DataFileError
+
+    if not gait_path.is_file():
+        if explicit:
+            raise DataFileError(f"--gait: gait file not found: {gait_path}")
+        return cfg.scenarios.reference_speed, "config"
+    try:
+        with h5py.File(gait_path, "r") as f:
+            if f.attrs.get("format") != "deadbeat-gait":
+                raise DataFileError(f"{gait_path}: not a deadbeat gait file")
+            if f.attrs.get("tracking") == cfg.control.tracking and \
+                    f.attrs.get("solved_for") == "mid_stance_speed":
+                return float(f["metrics"].attrs["mid_stance_speed"]), str(gait_path)
+    except (OSError, KeyError):
+        if explicit:
+            raise DataFileError(f"{gait_path}: unreadable gait file") from None
     return cfg.scenarios.reference_speed, "config"
 
 
@@ -296,7 +319,8 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     out = Path(out)
     folder = out / f"scenario-{name}"
     model, _ = load_model_for(cfg, model_path or out / "model.joblib")
-    ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5")
+    ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
+                                       explicit=gait_path is not None)
     bp, st = build(cfg)
     controller = make_controller(model, cfg)
     sc = cfg.scenarios

@@ -23,6 +23,7 @@ from .atomic import atomic_path
 MAGIC = b"DEADBEAT-MODEL\n"
 FORMAT = "deadbeat-model"
 FORMAT_VERSION = 1
+REQUIRED_KEYS = ("affine", "gp", "box_low", "box_high")
 
 
 def _sklearn_series() -> str:
@@ -60,7 +61,7 @@ def read_model_header(path: str | Path) -> tuple[dict[str, Any], bytes]:
         header = json.loads(rest[:nl].decode())
     except (ValueError, UnicodeDecodeError):
         raise DataFileError(f"{p}: corrupted deadbeat model header") from None
-    if header.get("format") != FORMAT:
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise DataFileError(f"{p}: not a deadbeat model file")
     if header.get("format_version") != FORMAT_VERSION:
         raise DataFileError(f"{p}: model format version {header.get('format_version')} is not "
@@ -83,8 +84,10 @@ def read_model_file(path: str | Path) -> dict[str, Any]:
         payload = joblib.load(io.BytesIO(body))
     except Exception as exc:  # noqa: BLE001 - anything from unpickling is a bad file
         raise DataFileError(f"{path}: model payload unreadable ({exc.__class__.__name__})") from None
-    if not isinstance(payload, dict) or "affine" not in payload:
-        raise DataFileError(f"{path}: model payload has an unexpected layout")
+    missing = [k for k in REQUIRED_KEYS if not isinstance(payload, dict) or k not in payload]
+    if missing:
+        raise DataFileError(f"{path}: model payload has an unexpected layout (missing "
+                            f"{', '.join(missing)})")
     return payload
 
 

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from ..io.atomic import atomic_path  # noqa: E402
 from ..model.kinematics import Biped, points  # noqa: E402
@@ -118,14 +119,22 @@ def animate_steps(bp: Biped, trajs: Sequence[Trajectory], path: str | Path, fps:
         artists.extend(_draw(ax, _segments(bp, sx, th)))
         return artists
 
-    anim = animation.FuncAnimation(fig, update, frames=len(frames), blit=False)
+    # frames rendered straight to PIL images: no writer whose clean-up could mask a Ctrl-C
+    images = []
+    for k in range(len(frames)):
+        update(k)
+        fig.canvas.draw()
+        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]).convert(
+            "P", palette=Image.Palette.ADAPTIVE))
     out = [Path(path)]
     with atomic_path(path) as tmp:
-        anim.save(str(tmp), writer=animation.PillowWriter(fps=fps))
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=int(1000 / fps), loop=0)
     if shutil.which("ffmpeg"):
+        anim = animation.FuncAnimation(fig, update, frames=len(frames), blit=False)
         mp4 = Path(path).with_suffix(".mp4")
         with atomic_path(mp4) as tmp:
-            anim.save(str(tmp), writer=animation.FFMpegWriter(fps=fps), )
+            anim.save(str(tmp), writer=animation.FFMpegWriter(fps=fps))
         out.append(mp4)
     plt.close(fig)
     return out
