@@ -15,8 +15,8 @@ from typing import Any
 
 import typer
 from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from . import __version__
 from .config import MAX_SPEED, Config, load_config, replace
@@ -26,7 +26,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
                   pretty_exceptions_show_locals=False,
                   help="One-step deadbeat control of a 5-link planar biped (paper pipeline: "
                        "gait -> sample -> fit -> control / scenario).")
-err = Console(stderr=True)
+# user text (paths, keys, names) goes through this console: never read as rich markup or emoji codes
+err = Console(stderr=True, markup=False, emoji=False, highlight=False)
 
 ConfigOpt = typer.Option(Path("configs/paper.yaml"), "--config", "-c",
                          help="YAML config (defaults: the paper's numbers).")
@@ -75,7 +76,7 @@ def _run(body: Callable[[], dict[str, Any]], as_json: bool,
         summary = body()
     except UserError as exc:
         msg = " ".join(str(exc).split("\n"))  # always one line
-        err.print(f"[bold red]error:[/] {escape(msg)}", highlight=False, soft_wrap=True)
+        err.print(f"error: {msg}", style="bold red", soft_wrap=True)
         raise typer.Exit(exc.exit_code) from None
     except KeyboardInterrupt:
         err.print("interrupted; finished work is kept (resume with --resume where offered)")
@@ -121,7 +122,7 @@ def gait(
                             "(walking forward is th1dot < 0)")
         _check_out(out)
         cfg = _load(config, {"control.tracking": tracking})
-        with err.status("gait: solving eq. 16 and the Jacobian"):
+        with err.status(Text("gait: solving eq. 16 and the Jacobian")):
             return gait_stage(cfg, out, speed=speed, plots=not no_plots,
                               progress=lambda m: err.log(m))
 
@@ -156,7 +157,7 @@ def fit(
     def body() -> dict[str, Any]:
         _check_out(out)
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
-        with err.status("fit: affine least squares, then the Gaussian process"):
+        with err.status(Text("fit: affine least squares, then the Gaussian process")):
             return fit_stage(cfg, out, data=data, plots=not no_plots, progress=lambda m: err.log(m))
 
     def table(s: dict[str, Any]) -> None:
@@ -289,7 +290,7 @@ def scenario(
     def body() -> dict[str, Any]:
         _check_out(out)
         cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
-        with err.status(f"scenario {name}: closed loop in the full simulator"):
+        with err.status(Text(f"scenario {name}: closed loop in the full simulator")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
                                   stones_file=stones, plots=not no_plots,
                                   progress=lambda m: err.log(m))
@@ -304,8 +305,8 @@ def scenario(
             rows.append(("FAILED", f"step {s['failed_at_step']}: {s['failure']}"))
         _kv_table(f"scenario {s['scenario']}", rows)
         if s["failed"]:
-            err.print(f"[yellow]the biped failed at step {s['failed_at_step']} ({s['failure']}); "
-                      "the scenario stopped there and the steps so far are saved[/]")
+            err.print(f"the biped failed at step {s['failed_at_step']} ({s['failure']}); "
+                      "the scenario stopped there and the steps so far are saved", style="yellow")
 
     _run(body, as_json, table)
 

@@ -218,7 +218,8 @@ class _Bar:
         if console is None:
             return
         self.progress = Progress(
-            TextColumn(f"sample ({label})"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
+            TextColumn(f"sample ({label})", markup=False), BarColumn(), MofNCompleteColumn(),
+            TextColumn("steps"),
             TextColumn("{task.fields[valid]} valid"), TextColumn("{task.fields[rate]}"),
             TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
             console=console, transient=False)

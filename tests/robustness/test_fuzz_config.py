@@ -9,12 +9,14 @@ Through the real CLI (a few examples per subcommand, ~1 s each): an invalid conf
 same one line before doing any work (the out folder stays empty); a valid one reaches a cheap,
 expected refusal. Bad flag values exit 2 with one line naming the flag; nothing partial is written.
 
-Strings and keys here avoid ``[``, ``]`` and ``:`` (rich markup and emoji codes) and newlines, and
-numbers stay below ~1e15: those are known bugs with their own xfail tests at the end of the file.
+Numbers include the extremes (integers of hundreds of digits, +-1.7e308, subnormals) and unknown keys
+any text. Strings handed to the CLI avoid ``[``, ``]`` and ``:`` (rich markup and emoji codes):
+those have their own tests in test_markup_in_user_text.py.
 """
 
 from __future__ import annotations
 
+import ast
 import copy
 import math
 import re
@@ -36,7 +38,8 @@ BASE = config_to_dict(Config())
 SUBCOMMANDS = ("gait", "sample", "fit", "control", "scenario", "run")
 
 #: "<path>: <what is wrong / what is allowed>", the path dotted with [i] indices (or "config")
-MESSAGE = re.compile(r"^(?P<path>[A-Za-z0-9_-]+(?:\.[A-Za-z0-9_-]+|\[\d+\])*): \S.*$")
+_KEY = r"""(?:[\w-]+|'(?:[^'\\]|\\.)*'|"(?:[^"\\]|\\.)*")"""  # a name, or a repr()'d key
+MESSAGE = re.compile(rf"^(?P<path>(?P<head>{_KEY})(?:\.{_KEY}|\[\d+\])*): \S.*$")
 SAYS_ALLOWED = re.compile(r"allowed|expected|choose one of|must|not found|not valid YAML")
 
 FUZZ = settings(max_examples=200, deadline=None, derandomize=True, database=None,
@@ -76,6 +79,7 @@ finite_numbers = st.one_of(
     st.integers(-(2**63), 2**63),
     st.floats(min_value=-1e15, max_value=1e15, allow_nan=False),
     st.sampled_from([0, 0.0, -0.0, -1, 1e-300, -1e-300, 1e15, -1e15, 2**31, 2**32, 1e-12]),
+    st.sampled_from([10**400, -(10**400), 2**64, 1.7e308, -1.7e308, 5e-324, -5e-324]),
 )
 bad_values = st.one_of(
     finite_numbers,
@@ -99,7 +103,7 @@ def mutation(draw, d: dict) -> tuple[str, tuple]:
             return "noop", ()
         if not isinstance(node, dict):
             return "noop", ()
-        key = draw(st.one_of(identifiers, st.integers(0, 99)))
+        key = draw(st.one_of(identifiers, st.integers(0, 99), st.text(max_size=6)))
         if key in node:
             return "noop", ()
         node[key] = draw(bad_values)
@@ -166,7 +170,9 @@ def _check_outcome(data: Any, touched: list[tuple]) -> Config | str:
         assert "\n" not in msg and "\r" not in msg, msg
         m = MESSAGE.match(msg)
         assert m, f"message does not start with a field path: {msg!r}"
-        head = re.split(r"[.\[]", m.group("path"))[0]
+        head = m.group("head")
+        if head[0] in "'\"":
+            head = ast.literal_eval(head)
         sections = {str(p[0]) for p in touched if p}
         assert head == "config" or head in sections, (msg, touched)
         assert SAYS_ALLOWED.search(msg), f"message does not say what is allowed: {msg!r}"

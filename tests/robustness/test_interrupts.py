@@ -231,5 +231,5 @@ def test_sigkill_during_parallel_sample_leaves_no_workers_behind(tmp_path, narro
     finally:
         stop(proc, signal.SIGKILL)
     assert workers
-    stray = reap(workers, timeout=12)  # (kills, by pid, whatever is still running)
+    stray = reap(workers, timeout=6)  # (then kills, by pid, whatever is still running)
     assert not stray, f"{len(stray)} worker processes outlived the killed command"
