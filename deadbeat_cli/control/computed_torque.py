@@ -19,21 +19,24 @@ def outer_loop(ref: tuple[np.ndarray, np.ndarray, np.ndarray], th: np.ndarray, t
     return rdd + kd * (rd - thd[CONTROLLED]) + kp * (r - th[CONTROLLED])
 
 
+def _eq7(Mth: np.ndarray, h: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 7 from the pinned dynamics: (u, M_theta^-1)."""
+    Minv = np.linalg.inv(Mth)
+    A = Minv[CONTROLLED] @ B_THETA
+    return np.linalg.solve(A, v + Minv[CONTROLLED] @ h), Minv
+
+
 def control_torques(bp: Biped, th: np.ndarray, thd: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Eq. 7: ``u = (S_c M^-1 B)^-1 (v + S_c M^-1 h)``, torques on th1..th4 (N m)."""
     Mth, h, _, _ = stance_dynamics(bp, th, thd)
-    Minv = np.linalg.inv(Mth)
-    A = Minv[CONTROLLED] @ B_THETA
-    return np.linalg.solve(A, v + Minv[CONTROLLED] @ h)
+    return _eq7(Mth, h, v)[0]
 
 
 def closed_loop_acceleration(bp: Biped, th: np.ndarray, thd: np.ndarray,
                              v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 4 under the torques of eq. 7: ``thdd = M^-1 (B u - h)``; returns (thdd, u)."""
     Mth, h, _, _ = stance_dynamics(bp, th, thd)
-    Minv = np.linalg.inv(Mth)
-    A = Minv[CONTROLLED] @ B_THETA
-    u = np.linalg.solve(A, v + Minv[CONTROLLED] @ h)
+    u, Minv = _eq7(Mth, h, v)
     return Minv @ (B_THETA @ u - h), u
 
 

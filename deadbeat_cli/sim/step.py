@@ -36,7 +36,7 @@ from ..control.computed_torque import (
 from ..control.reference import QuinticReference, phase_a_target, phase_b_target
 from ..model.dynamics import stance_dynamics
 from ..model.impact import foot_strike, ideal_tracking_reset, swap_legs
-from ..model.kinematics import Biped, point, segment_angles, swing_foot_height
+from ..model.kinematics import Biped, point, swing_foot_height
 from ..model.params import BipedParams
 
 
@@ -365,14 +365,5 @@ def step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: f
     return simulate_step(bp, st, th, thd, foot_placement, push_off, **kw)
 
 
-def hip_speed(bp: Biped, th: np.ndarray, thd: np.ndarray) -> float:
-    """Forward hip velocity (m/s) at a stance state; at mid-stance it is the walking speed."""
-    from ..model.kinematics import point_jacobian
-
-    q = np.concatenate([[0.0, 0.0], th])
-    J = point_jacobian(bp, q, "hip")
-    return float(J[0, 2:] @ thd)
-
-
 __all__ = ["Failure", "FAILURE_NAMES", "StepSettings", "StepResult", "Trajectory",
-           "simulate_step", "step_from_speed", "mid_stance_state", "hip_speed", "segment_angles"]
+           "simulate_step", "step_from_speed", "mid_stance_state"]
