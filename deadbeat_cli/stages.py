@@ -111,18 +111,12 @@ def file_sha256(path: str | Path) -> str:
 
 
 def training_box(samples) -> tuple[np.ndarray, np.ndarray]:
-    """The sampled box: the dataset config's ``sample`` box, or the inputs' extent for points."""
-    import yaml
+    """The sampled box (the dataset's ``box`` attribute), or the inputs' extent for a points design."""
+    import json
 
-    design = str(samples.attrs.get("design", ""))
-    if design != "points":
-        try:
-            sc = yaml.safe_load(samples.attrs["config"])["sample"]
-            low = np.array([sc["speed"][0], sc["foot_placement"][0], sc["push_off"][0]], float)
-            high = np.array([sc["speed"][1], sc["foot_placement"][1], sc["push_off"][1]], float)
-            return low, high
-        except (KeyError, TypeError, ValueError):
-            pass
+    if str(samples.attrs.get("design", "")) != "points" and "box" in samples.attrs:
+        b = np.array(json.loads(samples.attrs["box"]), dtype=float)  # rows: s, a, p as (low, high)
+        return b[:, 0], b[:, 1]
     return samples.inputs.min(axis=0), samples.inputs.max(axis=0)
 
 

@@ -75,31 +75,33 @@ def _finite(name: str, x: float) -> float:
     return x
 
 
-def too_fast(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
-             nominal_push_off: float, rule: SideRule) -> bool:
-    """Which side of the two one-sided law applies.
+def too_fast(nominal_next: float, speed: float, ref: float, rule: SideRule = "predicted") -> bool:
+    """Which side of the two one-sided law applies, given the next speed at nominal controls.
 
     ``measured`` is the rule as printed (``|s| > |s_ref|``). ``predicted`` compares what the nominal
-    controls would give on the affine part, ``|F_affine(s, a0, I0)| > |s_ref|`` (closed form, no GP
-    call): the same choice away from the reference,
-    but near it (e.g. holding a speed faster than the gait's own, where the stable map would slow
-    the biped down by itself) it asks for push-off instead of a shorter, too-short step.
+    controls would give, ``|F(s, a0, I0)| > |s_ref|``: the same choice away from the reference, but
+    near it (e.g. holding a speed faster than the gait's own, where the stable map would slow the
+    biped down by itself) it asks for push-off instead of a shorter, too-short step. Where the
+    nominal step has no next speed (NaN: it fails), ``predicted`` falls back to ``measured``.
     """
-    if rule == "measured":
+    if rule == "measured" or not math.isfinite(nominal_next):
         return abs(speed) > abs(ref)
-    pred = model.f(speed) + model.g1(speed) * nominal_foot_placement + model.g2(speed) * nominal_push_off
-    return abs(pred) > abs(ref)
+    return abs(nominal_next) > abs(ref)
 
 
 def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
                       nominal_push_off: float, fixed_foot_placement: float | None = None,
                       rule: SideRule = "predicted") -> tuple[str, float, float]:
-    """Eqs. 12-13 (or 13 alone with a fixed foot placement): (mode, alpha, push-off)."""
+    """Eqs. 12-13 (or 13 alone with a fixed foot placement): (mode, alpha, push-off).
+
+    The side is decided on the affine part (closed form, no GP call).
+    """
     f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
     if fixed_foot_placement is not None:
         a = fixed_foot_placement
         return "push_off", a, (ref - f - g1 * a) / g2
-    if too_fast(model, speed, ref, nominal_foot_placement, nominal_push_off, rule):
+    nominal_next = f + g1 * nominal_foot_placement + g2 * nominal_push_off
+    if too_fast(nominal_next, speed, ref, rule):
         # too fast: foot placement at nominal push-off (eq. 12)
         p = nominal_push_off
         return "foot_placement", (ref - f - g2 * p) / g1, p

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import brentq
 
-from ..control.deadbeat import ControlBounds, Decision
+from ..control.deadbeat import ControlBounds, Decision, too_fast
 from ..model.kinematics import Biped
 from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
@@ -37,9 +37,7 @@ def exact_decide(bp: Biped, st: StepSettings, speed: float, ref: float, *,
             raise ValueError(f"{name} must be finite, got {v!r}")
     F = _sim_map(bp, st)
     nominal = F(speed, nominal_foot_placement, nominal_push_off)
-    # too fast if the nominal step overshoots, or fails (fast starts) while |s| > |ref|
-    too_fast = abs(nominal) > abs(ref) if math.isfinite(nominal) else abs(speed) > abs(ref)
-    if fixed_foot_placement is None and too_fast:
+    if fixed_foot_placement is None and too_fast(nominal, speed, ref):
         mode, lo, hi = "foot_placement", *bounds.foot_placement
         def g(u: float) -> float:
             return F(speed, u, nominal_push_off) - ref

@@ -63,6 +63,19 @@ def assert_only_atomic_leftovers(folder: Path) -> list[Path]:
 
 
 # ------------------------------------------------------------------------------------ sample
+def assert_stopped_cleanly(sig: int, rc: int, err: Path, out: Path) -> None:
+    """SIGINT: exit 130, "interrupted", no traceback, no temporary file. SIGKILL: at most io.atomic's
+    hidden temporaries are left; every real file is complete."""
+    if sig == signal.SIGINT:
+        assert rc == 130
+        text = err.read_text()
+        assert "Traceback" not in text and "interrupted" in text
+        assert_no_partial_files(out)
+    else:
+        assert_only_atomic_leftovers(out)
+        assert_no_partial_files(out, allow_tmp=True)
+
+
 def _sample_args(cfg: Path, out: Path, jobs: int) -> list[str]:
     return ["sample", "-c", str(cfg), "--n", str(BASELINE_N), "--seed", str(BASELINE_SEED), "--jobs",
             str(jobs), "--out", str(out), "--no-plots"]
@@ -155,14 +168,7 @@ def test_signal_during_fit_keeps_previous_model(tmp_path, slow_fit_data, small_m
         rc = stop(proc, sig)
     assert (out / "model.joblib").read_bytes() == previous, "the previous model was replaced or damaged"
     assert_complete(out / "model.joblib")
-    if sig == signal.SIGINT:
-        assert rc == 130
-        text = err.read_text()
-        assert "Traceback" not in text and "interrupted" in text
-        assert_no_partial_files(out)
-    else:
-        assert_only_atomic_leftovers(out)
-        assert_no_partial_files(out, allow_tmp=True)
+    assert_stopped_cleanly(sig, rc, err, out)
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["model.joblib"]
 
 
@@ -195,14 +201,7 @@ def test_signal_during_scenario_plots(tmp_path, small_model, fit_yaml, sig) -> N
         assert_complete(folder / name)
     rows = (folder / "steps.csv").read_text().splitlines()
     assert rows[0].startswith("run,step,") and len(rows) >= 2
-    if sig == signal.SIGINT:
-        assert rc == 130
-        text = err.read_text()
-        assert "Traceback" not in text and "interrupted" in text
-        assert_no_partial_files(out)
-    else:
-        assert_only_atomic_leftovers(out)
-        assert_no_partial_files(out, allow_tmp=True)
+    assert_stopped_cleanly(sig, rc, err, out)
 
 
 def test_interrupted_files_never_match_real_names(tmp_path) -> None:
