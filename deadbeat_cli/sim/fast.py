@@ -44,7 +44,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from ..model.kinematics import ANGLE_MATRIX, BODY_ANGLE, Biped
 from .batch import MapValues
-from .step import Failure, StepResult, StepSettings
+from .step import START_GUARDS, Failure, StepResult, StepSettings
 
 #: every kernel: cached, and numpy's float semantics (no ZeroDivisionError checks, which block
 #: LLVM's optimisation of the branches in the inner loop)
@@ -86,6 +86,9 @@ _EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = 0, 1, 2, 3, 4
 _EV_DIR = np.array([-1.0, 1.0, -1.0, -1.0, -1.0])
 _ACTIVE_A = np.array([1, 1, 1, 1, 0], dtype=np.int64)
 _ACTIVE_B = np.array([1, 1, 1, 1, 1], dtype=np.int64)
+#: the failure conditions checked at each phase start, in sim.step.START_GUARDS' order
+_START = np.array([{"fell_backward": _EV_RATE, "hip_below_ground": _EV_HIP, "flight": _EV_FORCE}[n]
+                   for n in START_GUARDS], dtype=np.int64)
 _EV_NONE = -1  # time-out (or the integrator gave up)
 _EV_STOP = -2  # step size underflow
 
@@ -535,6 +538,11 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout)
     f[0] = y[1]
     f[1] = _eval(tab, ph, t, y[0], y[1], th, thd, thdd, sa, ca, ad)
     _events(tab, th, thd, thdd, sa, ca, ad, gold)
+    for e in _START:  # a failure condition that already holds at the phase start is a failure
+        if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
+            yout[0] = y[0]
+            yout[1] = y[1]
+            return e, 0.0
     h_abs = min(1e-3, hmax)
     while t < t_end:
         min_step = 10.0 * max(abs(t) * 2.220446049250313e-16, 5e-324)
@@ -716,10 +724,6 @@ def _step_core(tab, cfg, speed, alpha, push_frac, out):
     th[3] = cfg[_S_TB + 2]
     th[4] = cfg[_S_TB + 3]
     thd[1] = speed
-    if speed >= 0.0:
-        out[_O_FAIL] = _F_BACK
-        out[_O_FAIL_T] = 0.0
-        return
     # ---- phase A: mid-stance -> foot-strike
     tgt = np.empty(4)
     for k in range(4):
@@ -784,11 +788,6 @@ def _step_core(tab, cfg, speed, alpha, push_frac, out):
         for j in range(5):
             thdb[j] = 0.0
         thdb[1] = mom / Mth[0, 1]
-    if thdb[1] >= 0.0:
-        out[_O_FAIL] = _F_BACK
-        out[_O_FAIL_T] = ta
-        out[_O_SWING_T] = ta
-        return
     # ---- phase B: foot-strike -> next mid-stance
     tgtb = np.empty(4)
     for k in range(4):

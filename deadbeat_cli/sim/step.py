@@ -58,6 +58,12 @@ class Failure(IntEnum):
 
 FAILURE_NAMES = {int(f): f.label for f in Failure}
 
+#: failure conditions checked, in this order, at the first instant of each phase (mid-stance, and
+#: right after the foot-strike and leg swap): ``direction * g >= 0`` means the event's condition
+#: already holds (th1dot >= 0, hip height <= 0, vertical ground force <= 0). The swing-foot height is
+#: not among them: it is zero by construction right after the foot-strike.
+START_GUARDS = ("fell_backward", "hip_below_ground", "flight")
+
 
 @dataclass(frozen=True)
 class StepSettings:
@@ -216,6 +222,13 @@ def _run_phase(bp: Biped, st: StepSettings, th0: np.ndarray, thd0: np.ndarray, t
         ev.direction = direction
         return ev
 
+    # a failure condition that already holds at the phase start is a failure (no sign change to see)
+    start = unpack(0.0, y0)
+    for name in START_GUARDS:
+        if name in events:
+            g, direction = events[name]
+            if direction * g(*start) >= 0.0:
+                return _PhaseOutcome(name, 0.0, start[0].copy(), start[1].copy(), None)
     ev_funcs = [make_event(n) for n in names]
     sol = solve_ivp(rhs, (0.0, st.max_phase_time), y0, method=st.method, rtol=st.rtol,
                     atol=st.atol, max_step=st.max_step, events=ev_funcs, dense_output=dense)
@@ -320,8 +333,6 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     # ---- phase A: mid-stance -> foot-strike
     tgt_a = st.target_a.copy()
     tgt_a[1] = foot_placement
-    if thd[1] >= 0.0:
-        return _fail(Failure.FELL_BACKWARD, 0.0)
     ev_a = {"touchdown": (_swing_height(bp), -1), **ev_common}
     a = _run_phase(bp, st, th, thd, tgt_a, st.duration_a, pick(thd), ev_a, dense)
     if a.event != "touchdown":
@@ -338,8 +349,6 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     th_b, thd_b = swap_legs(a.th, imp.qd_plus[2:])
     if st.tracking == "ideal":
         thd_b = ideal_tracking_reset(bp, th_b, thd_b, np.zeros(4))
-    if thd_b[1] >= 0.0:
-        return _fail(Failure.FELL_BACKWARD, a.t, swing_time=a.t)
     # ---- phase B: foot-strike -> next mid-stance
     ev_b = {"mid_stance": (_stance_thigh_angle, -1), "stubbing": (_swing_height(bp), -1),
             **ev_common}
