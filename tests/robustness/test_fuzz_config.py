@@ -187,6 +187,28 @@ def _check_outcome(data: Any, touched: list[tuple]) -> Config | str:
     return cfg
 
 
+def _check_load_outcome(p: Path) -> Config | str:
+    """``load_config(p)``: a Config, or one ConfigError line, ``<file>: not valid YAML...`` or a field path.
+
+    Both outcomes are checked (a rejected file is not a free pass): the message is one line, starts
+    with the file (unreadable YAML) or with a dotted field path (``config`` for the whole document),
+    and says what is allowed.
+    """
+    try:
+        cfg = load_config(p)
+    except ConfigError as exc:
+        msg = str(exc)
+        assert "\n" not in msg and "\r" not in msg, msg
+        if msg.startswith(f"{p}: "):
+            assert msg.startswith(f"{p}: not valid YAML"), msg
+        else:
+            assert MESSAGE.match(msg), f"message does not start with a field path: {msg!r}"
+        assert SAYS_ALLOWED.search(msg), f"message does not say what is allowed: {msg!r}"
+        return msg
+    assert isinstance(cfg, Config)
+    return cfg
+
+
 # ------------------------------------------------------------------------------------ in-process
 @FUZZ
 @given(mutated_config())
@@ -201,12 +223,7 @@ def test_config_from_dict_returns_config_or_one_line_config_error(case) -> None:
 def test_load_config_on_random_text(tmp_path_factory, text: str) -> None:
     p = tmp_path_factory.mktemp("yaml") / "c.yaml"
     p.write_text(text, encoding="utf-8", errors="surrogatepass")
-    try:
-        cfg = load_config(p)
-    except ConfigError as exc:
-        assert "\n" not in str(exc), str(exc)
-        return
-    assert isinstance(cfg, Config)
+    _check_load_outcome(p)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True, database=None)
@@ -214,10 +231,7 @@ def test_load_config_on_random_text(tmp_path_factory, text: str) -> None:
 def test_load_config_on_random_bytes(tmp_path_factory, raw: bytes) -> None:
     p = tmp_path_factory.mktemp("yaml") / "c.yaml"
     p.write_bytes(raw)
-    try:
-        load_config(p)
-    except ConfigError as exc:
-        assert "\n" not in str(exc)
+    _check_load_outcome(p)
 
 
 @pytest.mark.parametrize("mutate, field", [

@@ -59,14 +59,15 @@ def _reference(st: StepSettings, x: np.ndarray) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def _compare(st: StepSettings, x: np.ndarray) -> None:
+def _compare(st: StepSettings, x: np.ndarray, min_fraction: float = 0.2) -> None:
     ref = _reference(st, x)
     got = evaluate_points_fast(BP, st, x)
     ref_fail = ref[:, 0].astype(int)
     bad = np.flatnonzero(got.failure != ref_fail)
     assert len(bad) == 0, [(tuple(x[i]), int(got.failure[i]), int(ref_fail[i])) for i in bad[:10]]
     ok = ref_fail == 0
-    assert ok.sum() > 0.2 * len(x) and (~ok).sum() > 0.2 * len(x)  # both outcomes are exercised
+    # both outcomes are exercised
+    assert ok.sum() > min_fraction * len(x) and (~ok).sum() > min_fraction * len(x)
     assert np.all(np.isnan(got.next_speed[~ok]))
     dv = np.abs(got.next_speed[ok] - ref[ok, 1])
     assert dv.max() < SPEED_TOL, (dv.max(), x[ok][np.argmax(dv)])
@@ -87,7 +88,9 @@ def test_paper_grid_ideal_tracking_agrees_with_reference():
 def test_grid_subset_computed_torque_agrees_with_reference():
     x = _grid()[::15]  # 60 points spread over the whole box
     assert len(x) == 60
-    _compare(ST_CT, x)
+    # under computed-torque only 151 of the 891 grid steps are valid (17 %): the impact's rate jumps
+    # make the PD accelerations at the start of phase B pull the new stance foot off the ground
+    _compare(ST_CT, x, min_fraction=0.15)
 
 
 # ---- single steps, field by field ---------------------------------------------------------------
