@@ -66,6 +66,7 @@ class Decision:
     saturated: bool  # a control sits at its bound and the target is not met
     hit_iteration_cap: bool
     microseconds: float
+    fell_back: bool = False  # the refinement did not contract and a bracketed root finder took over
 
 
 def _finite(name: str, x: float) -> float:
@@ -109,21 +110,59 @@ def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_pla
     return "push_off", a, (ref - f - g1 * a) / g2
 
 
+def _bracketed(F: Callable[[float], float], a: float, ea: float, b: float, eb: float, ref: float,
+               tol: float, evals_left: int) -> tuple[float, float, int, bool]:
+    """Safeguarded root of F(u) - ref on a sign-changing bracket [a, b] (Illinois false position).
+
+    Converges superlinearly and never leaves the bracket (Dowell and Jarratt 1971); returns
+    (u, F(u), evaluations, converged).
+    """
+    u, y = (a, ea + ref) if abs(ea) <= abs(eb) else (b, eb + ref)
+    n = 0
+    side = 0
+    while n < evals_left:
+        c = (a * eb - b * ea) / (eb - ea)
+        if not (min(a, b) < c < max(a, b)):
+            c = 0.5 * (a + b)
+        y = F(c)
+        n += 1
+        ec = y - ref
+        u = c
+        if abs(ec) < tol:
+            return u, y, n, True
+        if (ec > 0) == (eb > 0):
+            b, eb = c, ec
+            if side == 1:
+                ea *= 0.5
+            side = 1
+        else:
+            a, ea = c, ec
+            if side == -1:
+                eb *= 0.5
+            side = -1
+    return u, y, n, False
+
+
 def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slope0: float,
                ref: float, how: Refinement, gain: float, tol: float, max_iter: int
-               ) -> tuple[float, float, int, bool, bool]:
-    """Drive F(u) to ref within [lo, hi]: returns (u, F(u), evaluations, converged, saturated)."""
+               ) -> tuple[float, float, int, bool, bool, bool]:
+    """Drive F(u) to ref within [lo, hi] (eqs. 14-15).
+
+    Returns (u, F(u), evaluations, converged, saturated, fell_back). A refinement whose error does
+    not shrink (the fixed gain is too large for this map's slope, or secant steps oscillate) falls
+    back to a bracketed root finder on [lo, hi]; where F - ref keeps its sign there, the bound
+    nearest the target is taken and the decision is saturated.
+    """
     u = min(max(u0, lo), hi)
     y = F(u)
     n = 1
     e = y - ref
     if abs(e) < tol:
-        return u, y, n, True, False
+        return u, y, n, True, False, False
+    seen = [(u, e)]
     slope = slope0
     u_prev = y_prev = None
-    while n < max_iter:
-        if how == "none":
-            break
+    while n < max_iter and how != "none":
         if how == "secant" and u_prev is not None and u != u_prev and y != y_prev:
             slope = (y - y_prev) / (u - u_prev)
         if how == "fixed-gain":
@@ -132,16 +171,37 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
             step = -e / slope if slope != 0 else 0.0
         u_new = min(max(u + step, lo), hi)
         if u_new == u:  # pinned at a bound, pushing outward
-            return u, y, n, False, True
-        u_prev, y_prev = u, y
+            return u, y, n, False, True, False
+        u_prev, y_prev, e_prev = u, y, e
         u = u_new
         y = F(u)
         n += 1
         e = y - ref
+        seen.append((u, e))
         if abs(e) < tol:
-            return u, y, n, True, False
-    at_bound = u in (lo, hi)
-    return u, y, n, False, at_bound
+            return u, y, n, True, False, False
+        ratio = abs(e) / abs(e_prev)
+        if ratio >= 1.0:  # not contracting: diverging or oscillating
+            break
+        if n + math.log(tol / abs(e)) / math.log(ratio) > max_iter:  # too slow to meet the cap
+            break
+    if how == "none":
+        return u, y, n, False, u in (lo, hi), False
+    # ---- safeguarded fallback: a bracket from what was seen, else from the bounds
+    for bound in (lo, hi):
+        if n < max_iter and all(v != bound for v, _ in seen):
+            seen.append((bound, F(bound) - ref))
+            n += 1
+    pos = [(v, ev) for v, ev in seen if ev > 0]
+    neg = [(v, ev) for v, ev in seen if ev < 0]
+    if not pos or not neg:
+        v, ev = min(seen, key=lambda t: abs(t[1]))
+        # both bounds seen and no sign change: the target is out of reach on [lo, hi]
+        reach_known = {lo, hi} <= {w for w, _ in seen}
+        return v, ev + ref, n, False, reach_known and v in (lo, hi), True
+    (a, ea), (b, eb) = min(pos, key=lambda t: t[1]), max(neg, key=lambda t: t[1])
+    u, y, k, conv = _bracketed(F, a, ea, b, eb, ref, tol, max_iter - n)
+    return u, y, n + k, conv, False, True
 
 
 def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: float,
@@ -168,13 +228,14 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
         u0 = p0
     # the model's own derivative: dF_affine/da = g1(s), dF_affine/dp = g2(s)
     slope = model.g1(speed) if mode == "foot_placement" else model.g2(speed)
-    u, y, n, conv, sat = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain, tolerance,
-                                    max_iterations)
+    u, y, n, conv, sat, fell_back = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain,
+                                               tolerance, max_iterations)
     a, p = (u, p0) if mode == "foot_placement" else (a0, u)
     return Decision(
         foot_placement=float(a), push_off=float(p), mode=mode, iterations=n,
         predicted_next_speed=float(y), analytic_foot_placement=float(a0), analytic_push_off=float(p0),
         converged=conv, saturated=sat, hit_iteration_cap=(not conv and not sat and n >= max_iterations),
+        fell_back=fell_back,
         microseconds=(time.perf_counter() - t0) * 1e6,
     )
 

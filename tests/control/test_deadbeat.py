@@ -80,9 +80,56 @@ def test_unreachable_target_saturates():
 
 def test_iteration_cap_is_reported():
     m = BentMap()
-    d = decide(m, -1.3, -1.09, bounds=BOUNDS, refinement="fixed-gain", gain=1e-4, max_iterations=5,
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, refinement="fixed-gain", gain=1e-4, max_iterations=3,
                **NOM)
-    assert d.hit_iteration_cap and not d.converged and d.iterations == 5
+    assert d.hit_iteration_cap and not d.converged and not d.saturated and d.iterations == 3
+
+
+def test_too_small_a_gain_falls_back_instead_of_crawling():
+    """Gain 1e-4 would need thousands of iterations: the controller sees it and brackets."""
+    m = BentMap()
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, refinement="fixed-gain", gain=1e-4, max_iterations=50,
+               **NOM)
+    assert d.fell_back and d.converged and d.iterations <= 15
+    assert abs(m.mean(-1.3, d.foot_placement, d.push_off) - (-1.09)) < 1e-3
+
+
+class SteepPushOffMap(AffineMap):
+    """A light robot's map (model-notes): next speed falls 4.4 rad/s per unit push-off, so the
+    paper's gain 0.5 gives a loop gain 2.2 and the fixed-gain iteration oscillates outward."""
+
+    def g2(self, s):
+        return -4.4
+
+    def mean(self, s, a, p):
+        return super().mean(s, a, p) + 0.3 * p * p
+
+
+@pytest.mark.parametrize("speed", [-0.8, -0.9])
+def test_fixed_gain_that_would_diverge_falls_back_and_converges(speed):
+    m = SteepPushOffMap()
+    ref = -1.0
+    # the paper's rule alone: the error grows step after step
+    a0 = 0.375
+    errs = []
+    _, _, u = analytic_controls(m, speed, ref, 0.375, 0.18)
+    for _ in range(6):
+        e = m.mean(speed, a0, u) - ref
+        errs.append(abs(e))
+        u = u - 0.5 * math.copysign(1.0, -4.4) * e
+    assert errs[-1] > errs[1]  # diverges without the safeguard
+    d = decide(m, speed, ref, bounds=BOUNDS, refinement="fixed-gain", gain=0.5, tolerance=1e-6, **NOM)
+    assert d.mode == "push_off" and d.fell_back and d.converged and not d.saturated
+    assert abs(m.mean(speed, d.foot_placement, d.push_off) - ref) < 1e-6
+    assert d.iterations < 15
+
+
+def test_paper_like_map_keeps_the_papers_iteration():
+    """Where lambda |dF/du| < 2 the fixed gain contracts and the fallback never triggers."""
+    m = BentMap()
+    for speed in (-0.9, -1.0, -1.25, -1.3):
+        d = decide(m, speed, -1.09, bounds=BOUNDS, refinement="fixed-gain", **NOM)
+        assert d.converged and not d.fell_back
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
