@@ -140,6 +140,7 @@ class FitConfig:
     kernel: Literal["rbf", "matern52"] = "matern52"
     gp_target: Literal["energy", "speed"] = "energy"  # what the GP learns; see learn/gp.py
     restarts: int = _num(10, ge=0, le=1000)
+    classifier: Literal["svm", "none"] = "svm"  # valid-region classifier on all samples (learn/viability)
 
 
 @dataclass(frozen=True)
@@ -152,6 +153,8 @@ class ControllerConfig:
     gain: float = _num(0.5, gt=0)
     tolerance: float = _num(0.001, gt=0)
     max_iterations: int = _num(50, ge=1, le=100_000)
+    #: search only controls the valid-region classifier gives at least this probability (0: off)
+    min_valid_probability: float = _num(0.9, ge=0, lt=1)
 
 
 @dataclass(frozen=True)

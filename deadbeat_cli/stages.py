@@ -159,6 +159,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     res = fit_and_score(X, y, box, test_fraction=cfg.fit.test_fraction, seed=cfg.fit.seed,
                         kernel=cfg.fit.kernel, restarts=cfg.fit.restarts, target=cfg.fit.gp_target)
     seconds = time.perf_counter() - t0
+    classifier, classifier_summary = _fit_valid_classifier(cfg, samples, box, progress)
     gpr = res.model.gp.gpr_
     payload = {
         "affine": res.model.affine, "gp": res.model.gp, "box_low": low, "box_high": high,
@@ -169,6 +170,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
         "version": __version__, "kernel": str(gpr.kernel_),
         "scores": {"affine": res.affine_scores, "affine_gp": res.affine_gp_scores},
         "n_train": int(len(res.train)), "n_test": int(len(res.test)),
+        "valid_classifier": classifier, "valid_classifier_scores": classifier_summary,
     }
     files = [str(write_model_file(out / "model.joblib", payload))]
     if plots:
@@ -183,8 +185,33 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     return {"n_train": int(len(res.train)), "n_test": int(len(res.test)),
             "affine": res.affine_scores, "affine_gp": res.affine_gp_scores,
             "kernel": str(gpr.kernel_), "gp_target": res.model.target, "seconds": seconds,
+            "valid_classifier": classifier_summary,
             "data": str(data),
             "file": files[0], "files": files}
+
+
+def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
+    """The valid-region classifier on every sample (valid and failed), scored on a held-out split.
+
+    Returns (classifier or None, summary for ``fit --json``). Skipped, with the reason, when the
+    config says ``fit.classifier: none`` or the samples hold too few steps of one outcome.
+    """
+    from .learn.fitting import split_indices
+    from .learn.viability import ValidRegionClassifier, classifier_scores
+
+    if cfg.fit.classifier == "none":
+        return None, {"skipped": "fit.classifier: none"}
+    valid = np.asarray(samples.valid, dtype=bool)
+    tr, te = split_indices(len(valid), cfg.fit.test_fraction, cfg.fit.seed)
+    n_fail, n_ok = int((~valid[tr]).sum()), int(valid[tr].sum())
+    if min(n_fail, n_ok) < 5:
+        return None, {"skipped": f"{n_ok} valid and {n_fail} failed training samples; the "
+                                 "classifier needs at least 5 of each"}
+    progress(f"fitting the valid-region classifier on {len(valid)} samples")
+    clf = ValidRegionClassifier(box, seed=cfg.fit.seed).fit(samples.inputs[tr], valid[tr])
+    summary = classifier_scores(clf, samples.inputs[te], valid[te], cfg.controller.min_valid_probability)
+    summary.update(n_train=int(len(tr)), cv_accuracy=clf.cv_accuracy_)
+    return clf, summary
 
 
 # --------------------------------------------------------------------------- control / scenarios
@@ -204,9 +231,10 @@ def load_model_for(cfg: Config, model_path: str | Path):
     return model, payload
 
 
-def make_controller(model, cfg: Config):
+def make_controller(model, cfg: Config, viability=None):
     """The config's deadbeat controller over a fitted map: (s, ref, fixed alpha) -> Decision.
 
+    ``viability`` is the model file's valid-region classifier (None: search the whole box).
     ``controller.kind: exact`` root-finds on the simulator instead (the fit then only gives bounds).
     """
     from .control.deadbeat import bounds_from_box, decide
@@ -221,7 +249,8 @@ def make_controller(model, cfg: Config):
         def exact(speed: float, ref: float, fixed: float | None = None):
             return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                                 nominal_push_off=cfg.nominal.push_off, bounds=bounds,
-                                fixed_foot_placement=fixed)
+                                fixed_foot_placement=fixed, rule=c.one_sided_rule, viability=viability,
+                      min_valid_probability=c.min_valid_probability)
 
         return exact
 
@@ -229,7 +258,8 @@ def make_controller(model, cfg: Config):
         return decide(model, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                       nominal_push_off=cfg.nominal.push_off, bounds=bounds, refinement=c.refinement,
                       gain=c.gain, tolerance=c.tolerance, max_iterations=c.max_iterations,
-                      fixed_foot_placement=fixed, rule=c.one_sided_rule)
+                      fixed_foot_placement=fixed, rule=c.one_sided_rule, viability=viability,
+                      min_valid_probability=c.min_valid_probability)
 
     return controller
 
@@ -244,14 +274,14 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
     for name, v in (("--speed", speed), ("--ref", ref)):
         if not (np.isfinite(v) and -MAX_SPEED <= v < 0):
             raise UserError(f"{name}: {v!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s")
-    model, _ = load_model_for(cfg, model_path or Path(out) / "model.joblib")
+    model, payload = load_model_for(cfg, model_path or Path(out) / "model.joblib")
     if foot_placement is not None:
         lo, hi = model.box.low[1], model.box.high[1]
         if not (np.isfinite(foot_placement) and lo <= foot_placement <= hi):
             raise UserError(f"--foot-placement: {foot_placement!r} is out of range; allowed: "
                             f"{lo:g} <= foot placement <= {hi:g} rad (the training box)")
     in_box = bool(model.box.contains(np.array([[speed, model.box.low[1], model.box.low[2]]]))[0])
-    controller = make_controller(model, cfg)
+    controller = make_controller(model, cfg, payload.get("valid_classifier"))
     controller(speed, ref, foot_placement)  # warm-up: first-call overheads are not the decision
     d = controller(speed, ref, foot_placement)
     summary: dict[str, Any] = {
@@ -259,6 +289,7 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
         "predicted_next_speed": d.predicted_next_speed, "saturated": d.saturated,
         "microseconds": d.microseconds, "mode": d.mode, "converged": d.converged,
         "hit_iteration_cap": d.hit_iteration_cap, "speed_in_training_box": in_box,
+        "fell_back": d.fell_back, "viable": d.viable, "valid_probability": d.valid_probability,
     }
     if verify:
         bp, st = build(cfg)
@@ -312,11 +343,11 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         raise UserError(f"scenario: {name!r} is not one of {', '.join(SCENARIOS)}")
     out = Path(out)
     folder = out / f"scenario-{name}"
-    model, _ = load_model_for(cfg, model_path or out / "model.joblib")
+    model, payload = load_model_for(cfg, model_path or out / "model.joblib")
     ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
     bp, st = build(cfg)
-    controller = make_controller(model, cfg)
+    controller = make_controller(model, cfg, payload.get("valid_classifier"))
     sc = cfg.scenarios
     runs = []
     if name == "perturbation":
@@ -374,6 +405,8 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         "mean_iterations": float(np.mean([r.iterations for r in records])) if records else 0.0,
         "max_iterations": int(max((r.iterations for r in records), default=0)),
         "saturated_steps": int(sum(r.saturated for r in records)),
+        "fell_back_steps": int(sum(r.fell_back for r in records)),
+        "iteration_cap_steps": int(sum(r.hit_iteration_cap for r in records)),
         "failed": bool(failed), "failure": failed[0].failure if failed else "",
         "failed_at_step": failed[0].records[-1].step if failed else None,
         "files": files,

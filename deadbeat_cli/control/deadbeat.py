@@ -67,6 +67,8 @@ class Decision:
     hit_iteration_cap: bool
     microseconds: float
     fell_back: bool = False  # the refinement did not contract and a bracketed root finder took over
+    viable: bool = True  # False: no searched control reached controller.min_valid_probability
+    valid_probability: float = math.nan  # the classifier's P(valid) at the chosen controls
 
 
 def _finite(name: str, x: float) -> float:
@@ -204,11 +206,53 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
     return u, y, n + k, conv, False, True
 
 
+class Viability(Protocol):
+    """What the controller needs of a valid-region classifier (learn/viability.py)."""
+
+    def probability(self, X: np.ndarray) -> np.ndarray: ...
+
+
+#: controls scanned per decision for the valid interval of the searched line
+VIABLE_SCAN = 41
+
+
+def scan_validity(viability: Viability, speed: float, mode: str, a0: float, p0: float, lo: float,
+                  hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """P(valid) at ``VIABLE_SCAN`` controls over [lo, hi] of the searched line: foot placement at
+    push-off ``p0``, or push-off at foot placement ``a0``. Returns (controls, probabilities)."""
+    u = np.linspace(lo, hi, VIABLE_SCAN)
+    X = np.empty((VIABLE_SCAN, 3))
+    X[:, 0] = speed
+    X[:, 1] = u if mode == "foot_placement" else a0
+    X[:, 2] = u if mode == "push_off" else p0
+    return u, viability.probability(X)
+
+
+def viable_interval(u: np.ndarray, prob: np.ndarray, u0: float, min_probability: float
+                    ) -> tuple[float, float] | None:
+    """Of the runs of scanned controls with P(valid) >= ``min_probability``, the one holding ``u0``
+    (else the nearest to it); None if no control passes."""
+    ok = prob >= min_probability
+    if not ok.any():
+        return None
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    runs = [(float(u[i]), float(u[j - 1])) for i, j in zip(edges[::2], edges[1::2], strict=True)]
+    return min(runs, key=lambda r: 0.0 if r[0] <= u0 <= r[1] else min(abs(u0 - r[0]), abs(u0 - r[1])))
+
+
 def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: float,
            nominal_push_off: float, bounds: ControlBounds, refinement: Refinement = "fixed-gain",
            gain: float = 0.5, tolerance: float = 1e-3, max_iterations: int = 50,
-           fixed_foot_placement: float | None = None, rule: SideRule = "predicted") -> Decision:
-    """One-step deadbeat controls for measured ``speed`` and reference ``ref`` (rad/s, < 0)."""
+           fixed_foot_placement: float | None = None, rule: SideRule = "predicted",
+           viability: Viability | None = None, min_valid_probability: float = 0.9) -> Decision:
+    """One-step deadbeat controls for measured ``speed`` and reference ``ref`` (rad/s, < 0).
+
+    With ``viability`` (a valid-region classifier), only controls it gives at least
+    ``min_valid_probability`` are searched: where the law's line (eq. 12 or 13) has none, the other
+    line is tried; where the target is out of reach inside the valid interval, the closest reachable
+    next speed is taken and the decision is ``saturated``; where neither line has a valid control,
+    the most probable one is taken and ``viable`` is False.
+    """
     t0 = time.perf_counter()
     speed = _finite("mid-stance speed", speed)
     ref = _finite("reference speed", ref)
@@ -216,26 +260,50 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
         fixed_foot_placement = _finite("foot placement", fixed_foot_placement)
     mode, a0, p0 = analytic_controls(model, speed, ref, nominal_foot_placement, nominal_push_off,
                                      fixed_foot_placement, rule)
+    lines = [(mode, a0, p0)]
+    if fixed_foot_placement is None:  # the other side of the two one-sided law, if needed
+        f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
+        if mode == "push_off":
+            lines.append(("foot_placement", (ref - f - g2 * nominal_push_off) / g1, nominal_push_off))
+        else:
+            lines.append(("push_off", nominal_foot_placement,
+                          (ref - f - g1 * nominal_foot_placement) / g2))
+    viable, prob = True, math.nan
+    for k, (mode, a0, p0) in enumerate(lines):
+        lo, hi = bounds.foot_placement if mode == "foot_placement" else bounds.push_off
+        u0 = a0 if mode == "foot_placement" else p0
+        if viability is None or min_valid_probability <= 0.0:
+            break
+        u_scan, p_scan = scan_validity(viability, speed, mode, a0, p0, lo, hi)
+        if k == 0:
+            first = (u_scan, p_scan)
+        found = viable_interval(u_scan, p_scan, u0, min_valid_probability)
+        if found is not None:
+            lo, hi = found
+            break
+    else:  # no control on either line passes the margin: the most probable one on the law's line
+        viable = False
+        mode, a0, p0 = lines[0]
+        u0 = lo = hi = float(first[0][int(np.argmax(first[1]))])
     if mode == "foot_placement":
         def F(u: float) -> float:
             return model.mean(speed, u, p0)
-        lo, hi = bounds.foot_placement
-        u0 = a0
     else:
         def F(u: float) -> float:
             return model.mean(speed, a0, u)
-        lo, hi = bounds.push_off
-        u0 = p0
     # the model's own derivative: dF_affine/da = g1(s), dF_affine/dp = g2(s)
     slope = model.g1(speed) if mode == "foot_placement" else model.g2(speed)
     u, y, n, conv, sat, fell_back = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain,
                                                tolerance, max_iterations)
     a, p = (u, p0) if mode == "foot_placement" else (a0, u)
+    if viability is not None:
+        prob = float(viability.probability(np.array([[speed, a, p]]))[0])
     return Decision(
         foot_placement=float(a), push_off=float(p), mode=mode, iterations=n,
         predicted_next_speed=float(y), analytic_foot_placement=float(a0), analytic_push_off=float(p0),
-        converged=conv, saturated=sat, hit_iteration_cap=(not conv and not sat and n >= max_iterations),
-        fell_back=fell_back,
+        converged=conv, saturated=sat or not viable,
+        hit_iteration_cap=(not conv and not sat and viable and n >= max_iterations),
+        fell_back=fell_back, viable=viable, valid_probability=prob,
         microseconds=(time.perf_counter() - t0) * 1e6,
     )
 

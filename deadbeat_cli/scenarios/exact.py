@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import brentq
 
-from ..control.deadbeat import ControlBounds, Decision, too_fast
+from ..control.deadbeat import ControlBounds, Decision, SideRule, too_fast
 from ..model.kinematics import Biped
 from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
@@ -29,15 +29,19 @@ def _sim_map(bp: Biped, st: StepSettings) -> Callable[[float, float, float], flo
 def exact_decide(bp: Biped, st: StepSettings, speed: float, ref: float, *,
                  nominal_foot_placement: float, nominal_push_off: float, bounds: ControlBounds,
                  fixed_foot_placement: float | None = None, xtol: float = 1e-10,
-                 scan: int = 9) -> Decision:
-    """Root-find the deadbeat control on the simulator (NaN steps are skipped by a scan)."""
+                 scan: int = 9, rule: SideRule = "predicted") -> Decision:
+    """Root-find the deadbeat control on the simulator (NaN steps are skipped by a scan).
+
+    ``rule`` decides the side of the two one-sided law as in :func:`control.deadbeat.too_fast`,
+    on the simulated nominal step.
+    """
     t0 = time.perf_counter()
     for name, v in (("mid-stance speed", speed), ("reference speed", ref)):
         if not math.isfinite(v):
             raise ValueError(f"{name} must be finite, got {v!r}")
     F = _sim_map(bp, st)
     nominal = F(speed, nominal_foot_placement, nominal_push_off)
-    if fixed_foot_placement is None and too_fast(nominal, speed, ref):
+    if fixed_foot_placement is None and too_fast(nominal, speed, ref, rule):
         mode, lo, hi = "foot_placement", *bounds.foot_placement
         def g(u: float) -> float:
             return F(speed, u, nominal_push_off) - ref

@@ -36,6 +36,9 @@ class StepRecord:
     status: str
     mode: str
     microseconds: float
+    fell_back: bool = False  # the refinement did not contract; a bracketed root finder decided
+    hit_iteration_cap: bool = False
+    valid_probability: float = math.nan  # the valid-region classifier at the chosen controls
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,8 @@ def run_closed_loop(bp: Biped, st: StepSettings, controller: Controller, start_s
             step=i + 1, measured_speed=s, reference=float(ref), foot_placement=d.foot_placement,
             push_off=d.push_off, iterations=d.iterations, predicted_next_speed=d.predicted_next_speed,
             simulated_next_speed=nxt, error=nxt - float(ref), saturated=d.saturated,
-            status=r.status, mode=d.mode, microseconds=d.microseconds))
+            status=r.status, mode=d.mode, microseconds=d.microseconds, fell_back=d.fell_back,
+            hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability))
         if not r.ok:
             return ScenarioResult(name, records, trajs, True, r.status)
         if r.trajectory is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from deadbeat_cli.control.deadbeat import ControlBounds, analytic_controls, decide
@@ -138,3 +139,58 @@ def test_non_finite_speed_refused(bad):
         decide(AffineMap(), bad, -1.09, bounds=BOUNDS, **NOM)
     with pytest.raises(ValueError, match="finite"):
         decide(AffineMap(), -1.0, bad, bounds=BOUNDS, **NOM)
+
+
+# ---- viability: only controls the valid-region classifier admits -------------------------------
+
+class HalfPlane:
+    """A synthetic classifier: steps are valid below a foot placement (and above a push-off)."""
+
+    def __init__(self, max_foot_placement=1.0, min_push_off=-1.0):
+        self.amax, self.pmin = max_foot_placement, min_push_off
+
+    def probability(self, X):
+        X = np.atleast_2d(X)
+        return ((X[:, 1] <= self.amax) & (X[:, 2] >= self.pmin)).astype(float)
+
+
+def test_viable_target_is_met_inside_the_valid_interval():
+    m = AffineMap()
+    d0 = decide(m, -1.3, -1.09, bounds=BOUNDS, **NOM)
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=HalfPlane(0.59), **NOM)
+    assert d.converged and d.viable and d.valid_probability == 1.0
+    assert d.foot_placement == pytest.approx(d0.foot_placement, abs=1e-9)
+
+
+def test_target_beyond_the_valid_region_takes_the_closest_reachable_speed():
+    """Too fast: the law wants a long step; the classifier forbids the last 0.05 rad of it."""
+    m = AffineMap()
+    free = decide(m, -1.3, -1.09, bounds=BOUNDS, **NOM)
+    assert free.converged and free.mode == "foot_placement"
+    limit = free.foot_placement - 0.05
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=HalfPlane(limit), **NOM)
+    assert d.saturated and not d.converged and d.viable and d.valid_probability == 1.0
+    # the last scanned control below the limit (scan spacing 0.4 / 40 rad)
+    assert limit - 0.4 / 40 <= d.foot_placement <= limit
+    # the closest next speed the valid interval can give (F rises with foot placement here)
+    assert d.predicted_next_speed == pytest.approx(m.mean(-1.3, d.foot_placement, d.push_off))
+    assert d.predicted_next_speed < -1.09
+
+
+def test_no_valid_control_on_the_law_s_line_switches_to_the_other_control():
+    """Too slow: the law would raise push-off, but push-off at nominal foot placement is all
+    invalid here (push-off >= 1.5 is needed); the foot-placement line at nominal push-off is taken."""
+    m = AffineMap()
+    d = decide(m, -1.0, -1.09, bounds=BOUNDS, viability=HalfPlane(1.0, min_push_off=0.1), **NOM)
+    assert d.mode == "push_off" and d.viable
+    d = decide(m, -1.0, -1.09, bounds=BOUNDS, viability=HalfPlane(1.0, min_push_off=1.5), **NOM)
+    assert not d.viable and d.saturated  # nothing valid anywhere searched
+    blocked = HalfPlane(0.3, min_push_off=0.0)
+
+    class NotThisLine(HalfPlane):
+        def probability(self, X):  # invalid on the nominal foot placement line only
+            X = np.atleast_2d(X)
+            return (np.abs(X[:, 1] - 0.375) > 1e-12).astype(float) * blocked.probability(X)
+
+    d = decide(m, -1.0, -1.09, bounds=BOUNDS, viability=NotThisLine(), **NOM)
+    assert d.mode == "foot_placement" and d.viable and d.foot_placement <= 0.3
