@@ -64,9 +64,12 @@ def _check_out(out: Path) -> None:
 
 
 def _load(config: Path, overrides: dict[str, Any] | None = None) -> Config:
+    """The config with the flags' overrides and its ``auto`` fields derived from the robot."""
+    from .robot import resolve
+
     cfg = load_config(config)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
-    return replace(cfg, **overrides) if overrides else cfg
+    return resolve(replace(cfg, **overrides) if overrides else cfg)
 
 
 def _run(body: Callable[[], dict[str, Any]], as_json: bool,

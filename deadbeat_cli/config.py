@@ -40,7 +40,11 @@ class Link:
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Paper section 2: torso, thighs, calves, gravity."""
+    """Paper section 2: torso, thighs, calves, gravity.
+
+    In YAML, ``model: {urdf: FILE}`` (path relative to the YAML file) reads the links from a URDF of a
+    planar 5-link point-foot chain (``model/urdf.py``); only ``g`` may stand beside it.
+    """
 
     g: float = _num(9.81, gt=0)
     torso: Link = Link(mass=50.0, com=0.5, inertia=10.0, length=1.0)
@@ -84,13 +88,25 @@ class ControlConfig:
         return 2.0 * math.sqrt(self.kp) if self.kd is None else float(self.kd)
 
 
+#: the value of a robot-dependent field that is derived from the robot (robot.py)
+AUTO = "auto"
+Auto = Literal["auto"]
+
+#: robot-dependent fields: ``auto`` allowed, and ``auto`` when a YAML file that sets ``model:``
+#: leaves them out (the defaults below are the paper's numbers, for the paper's robot)
+AUTO_FIELDS = ("nominal.foot_placement", "nominal.push_off", "nominal.mid_stance_speed",
+               "gait.speed_bracket", "sample.speed", "sample.grid_step", "scenarios.reference_speed",
+               "scenarios.perturbation_speeds", "scenarios.tracking_amplitude",
+               "scenarios.stone_foot_placement")
+
+
 @dataclass(frozen=True)
 class NominalConfig:
     """Nominal controls (paper 4.1); push-off as a fraction of M sqrt(g L)."""
 
-    foot_placement: float = _num(0.375, gt=0, lt=math.pi / 2)
-    push_off: float = _num(0.18, ge=0, le=10)
-    mid_stance_speed: float = _num(-1.0928, ge=-MAX_SPEED, lt=0)
+    foot_placement: float | Auto = _num(0.375, gt=0, lt=math.pi / 2)
+    push_off: float | Auto = _num(0.18, ge=0, le=10)
+    mid_stance_speed: float | Auto = _num(-1.0928, ge=-MAX_SPEED, lt=0)
 
 
 @dataclass(frozen=True)
@@ -110,7 +126,7 @@ class SimulationConfig:
 class GaitConfig:
     """Fixed point search (eq. 16) and the Poincare Jacobian."""
 
-    speed_bracket: tuple[float, float] = (-1.5, -0.7)
+    speed_bracket: tuple[float, float] | Auto = (-1.5, -0.7)
     push_off_bracket: tuple[float, float] = (0.0, 1.0)
     jacobian_step: float = _num(1e-5, gt=0, lt=0.1)
     xtol: float = _num(1e-12, gt=0, lt=1e-3)
@@ -122,10 +138,10 @@ class SampleConfig:
     """Sampling box and design of the step-to-step map (paper 4.2)."""
 
     design: Literal["grid", "random", "lhs", "sobol", "points"] = "grid"
-    speed: tuple[float, float] = (-1.5, -0.7)
+    speed: tuple[float, float] | Auto = (-1.5, -0.7)
     foot_placement: tuple[float, float] = (0.2, 0.6)
     push_off: tuple[float, float] = (0.0, 1.0)
-    grid_step: tuple[float, float, float] = (0.1, 0.05, 0.1)
+    grid_step: tuple[float, float, float] | Auto = (0.1, 0.05, 0.1)
     n: int = _num(1000, ge=1, le=10_000_000)
     seed: int = _num(0, ge=0, le=2**32 - 1)
     chunk_size: int = _num(32, ge=1, le=100_000)
@@ -153,22 +169,23 @@ class ControllerConfig:
     gain: float = _num(0.5, gt=0)
     tolerance: float = _num(0.001, gt=0)
     max_iterations: int = _num(50, ge=1, le=100_000)
-    #: search only controls the valid-region classifier gives at least this probability (0: off)
-    min_valid_probability: float = _num(0.9, ge=0, lt=1)
+    #: margins on the valid-region classifier's P(valid), strictest first: the answer must pass the
+    #: first; looser ones only where the target is out of reach inside it ([0]: classifier off)
+    valid_probability: tuple[float, ...] = field(default=(0.9, 0.5), metadata={"ge": 0, "lt": 1})
 
 
 @dataclass(frozen=True)
 class ScenarioConfig:
     """Closed-loop scenarios (paper 4.3-4.5)."""
 
-    reference_speed: float = _num(-1.092, ge=-MAX_SPEED, lt=0)
-    perturbation_speeds: tuple[float, ...] = (-0.9, -1.3)
+    reference_speed: float | Auto = _num(-1.092, ge=-MAX_SPEED, lt=0)
+    perturbation_speeds: tuple[float, ...] | Auto = (-0.9, -1.3)
     perturbation_steps: int = _num(10, ge=1, le=10_000)
     tracking_steps: int = _num(25, ge=1, le=10_000)
-    tracking_amplitude: float = _num(0.08, ge=0)
+    tracking_amplitude: float | Auto = _num(0.08, ge=0)
     tracking_period: float = _num(10.0, gt=0)
     stones: int = _num(25, ge=1, le=10_000)
-    stone_foot_placement: tuple[float, float] = (0.375, 0.575)
+    stone_foot_placement: tuple[float, float] | Auto = (0.375, 0.575)
     seed: int = _num(0, ge=0, le=2**32 - 1)
 
 
@@ -247,7 +264,9 @@ def _coerce(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
-        inner = [a for a in args if a is not type(None)]
+        if value == AUTO and Auto in args:
+            return AUTO
+        inner = [a for a in args if a is not type(None) and a is not Auto]
         return _coerce(inner[0], value, path, meta)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
@@ -321,6 +340,8 @@ def _check_semantics(obj: Any, path: str) -> None:
             raise ConfigError(f"{path}.com: {obj.com:g} lies outside the link; allowed: "
                               f"0 <= com <= length ({obj.length:g})")
     elif isinstance(obj, SampleConfig):
+        if AUTO in (obj.speed, obj.grid_step):
+            return  # checked once robot.resolve has filled them in
         for name in ("speed", "foot_placement", "push_off"):
             _ordered(getattr(obj, name), f"{path}.{name}")
         if obj.speed[1] >= 0 or obj.speed[0] < -MAX_SPEED:
@@ -345,14 +366,17 @@ def _check_semantics(obj: Any, path: str) -> None:
                 raise ConfigError(f"{path}.grid_step[{i}]: {step:g} does not divide the {name} "
                                   f"range [{lo:g}, {hi:g}]; allowed: (high - low) / step an integer")
     elif isinstance(obj, GaitConfig):
-        _ordered(obj.speed_bracket, f"{path}.speed_bracket")
         _ordered(obj.push_off_bracket, f"{path}.push_off_bracket")
+        if obj.speed_bracket == AUTO:
+            return
+        _ordered(obj.speed_bracket, f"{path}.speed_bracket")
         if obj.speed_bracket[1] >= 0 or obj.speed_bracket[0] < -MAX_SPEED:
             raise ConfigError(f"{path}.speed_bracket: allowed: -{MAX_SPEED:g} <= low < high < 0 "
                               f"rad/s, got {list(obj.speed_bracket)}")
     elif isinstance(obj, ScenarioConfig):
-        _ordered(obj.stone_foot_placement, f"{path}.stone_foot_placement")
-        for i, s in enumerate(obj.perturbation_speeds):
+        if obj.stone_foot_placement != AUTO:
+            _ordered(obj.stone_foot_placement, f"{path}.stone_foot_placement")
+        for i, s in enumerate(() if obj.perturbation_speeds == AUTO else obj.perturbation_speeds):
             if not -MAX_SPEED <= s < 0:
                 raise ConfigError(f"{path}.perturbation_speeds[{i}]: {s:g} is out of range; "
                                   f"allowed: -{MAX_SPEED:g} <= speed < 0 rad/s (walking forward)")
@@ -360,13 +384,48 @@ def _check_semantics(obj: Any, path: str) -> None:
         pass
 
 
-def config_from_dict(data: Any) -> Config:
-    """Build and validate a :class:`Config` from a (possibly partial) mapping."""
+def _expand_urdf(model: dict[str, Any], base_dir: Path) -> dict[str, Any]:
+    """``model: {urdf: FILE[, g]}`` -> the link values read from the URDF (model/urdf.py)."""
+    from .model.urdf import model_from_urdf
+
+    urdf = model["urdf"]
+    if not isinstance(urdf, str) or not urdf.strip():
+        raise ConfigError(f"model.urdf: expected a file path, got {urdf!r}")
+    extra = [k for k in model if k not in ("urdf", "g")]
+    if extra:
+        raise ConfigError(f"model.{extra[0]}: not allowed beside model.urdf (the URDF gives the "
+                          "links); allowed keys beside it: g")
+    path = Path(urdf) if Path(urdf).is_absolute() else base_dir / urdf
+    links = model_from_urdf(path)
+    if "g" in model:
+        links["g"] = model["g"]
+    return links
+
+
+def config_from_dict(data: Any, base_dir: str | Path | None = None) -> Config:
+    """Build and validate a :class:`Config` from a (possibly partial) mapping.
+
+    Where the mapping sets ``model:`` (a robot of the user's), the robot-dependent fields of
+    :data:`AUTO_FIELDS` it leaves out are ``auto``: derived from that robot by ``robot.resolve``.
+    ``base_dir`` is where a relative ``model.urdf`` path is looked up (default: the working folder).
+    """
+    if isinstance(data, dict) and isinstance(data.get("model"), dict):
+        data = dict(data)
+        if "urdf" in data["model"]:
+            data["model"] = _expand_urdf(data["model"], Path(base_dir or "."))
+        for dotted in AUTO_FIELDS:
+            section, name = dotted.split(".")
+            sub = data.get(section, {})
+            if isinstance(sub, dict) and name not in sub:
+                data[section] = {**sub, name: AUTO}
     return _build(Config, data, "")
 
 
 def load_config(path: str | Path) -> Config:
-    """Load ``path`` (YAML) into a validated :class:`Config`; raise ConfigError on any problem."""
+    """Load ``path`` (YAML) into a validated :class:`Config`; raise ConfigError on any problem.
+
+    Paths inside it (``model.urdf``) are relative to the file's folder.
+    """
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"config file not found: {p}")
@@ -378,7 +437,7 @@ def load_config(path: str | Path) -> Config:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f" (line {line + 1})" if line is not None else ""
         raise ConfigError(f"{p}: not valid YAML{where}") from None
-    return config_from_dict(data)
+    return config_from_dict(data, p.parent)
 
 
 def config_to_dict(cfg: Config) -> dict[str, Any]:

@@ -46,7 +46,9 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     """Run every stage that is out of date; write ``report.md``; return one summary."""
     from .learn.sampling import sample_stage
     from .report import write_report
+    from .robot import resolve
 
+    cfg = resolve(cfg)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     state_path = out / STATE_FILE

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import MAX_SPEED, Config, config_to_yaml
+from .config import AUTO, MAX_SPEED, Config, config_to_yaml
 from .model.kinematics import Biped
 from .model.params import BipedParams
 from .sim.gait import GaitResult, find_gait
@@ -62,7 +62,9 @@ def gait_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                progress: Progress = _noop, plots: bool = True) -> dict[str, Any]:
     """``deadbeat gait``: fixed point (eq. 16), Jacobian, eigenvalues; writes gait.h5 and plots."""
     from .io.gaitfile import write_gait
+    from .robot import resolve
 
+    cfg = resolve(cfg)
     out = Path(out)
     bp, st = build(cfg)
     progress("searching for the periodic gait" if speed is None
@@ -209,8 +211,10 @@ def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
                                  "classifier needs at least 5 of each"}
     progress(f"fitting the valid-region classifier on {len(valid)} samples")
     clf = ValidRegionClassifier(box, seed=cfg.fit.seed).fit(samples.inputs[tr], valid[tr])
-    summary = classifier_scores(clf, samples.inputs[te], valid[te], cfg.controller.min_valid_probability)
-    summary.update(n_train=int(len(tr)), cv_accuracy=clf.cv_accuracy_)
+    margins = sorted(cfg.controller.valid_probability, reverse=True)
+    by_margin = [classifier_scores(clf, samples.inputs[te], valid[te], m) for m in margins]
+    summary = {**by_margin[0], "n_train": int(len(tr)), "cv_accuracy": clf.cv_accuracy_,
+               "by_margin": by_margin}
     return clf, summary
 
 
@@ -250,7 +254,7 @@ def make_controller(model, cfg: Config, viability=None):
             return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                                 nominal_push_off=cfg.nominal.push_off, bounds=bounds,
                                 fixed_foot_placement=fixed, rule=c.one_sided_rule, viability=viability,
-                      min_valid_probability=c.min_valid_probability)
+                      valid_probability=c.valid_probability)
 
         return exact
 
@@ -259,7 +263,7 @@ def make_controller(model, cfg: Config, viability=None):
                       nominal_push_off=cfg.nominal.push_off, bounds=bounds, refinement=c.refinement,
                       gain=c.gain, tolerance=c.tolerance, max_iterations=c.max_iterations,
                       fixed_foot_placement=fixed, rule=c.one_sided_rule, viability=viability,
-                      min_valid_probability=c.min_valid_probability)
+                      valid_probability=c.valid_probability)
 
     return controller
 
@@ -269,8 +273,10 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
                   verify: bool = False) -> dict[str, Any]:
     """``deadbeat control``: one decision (and, with ``verify``, the step in the full simulator)."""
     from .errors import UserError
+    from .robot import resolve
     from .sim.step import step_from_speed
 
+    cfg = resolve(cfg)
     for name, v in (("--speed", speed), ("--ref", ref)):
         if not (np.isfinite(v) and -MAX_SPEED <= v < 0):
             raise UserError(f"{name}: {v!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s")
@@ -325,12 +331,47 @@ def _reference_speed(cfg: Config, gait_path: Path, explicit: bool) -> tuple[floa
     return cfg.scenarios.reference_speed, "config"
 
 
+#: the stepping-stone spread that ``scenarios.stone_foot_placement: auto`` looks for (rad): the
+#: paper's 0.2, and at least 0.1
+STONE_SPREAD = (0.2, 0.1)
+
+
+def auto_stones(controller, ref: float, low: float, high: float, n: int = 41) -> tuple[float, float]:
+    """Foot placements for the stepping stones inside the fitted valid region.
+
+    At the reference speed, a foot placement is usable when the controller, told to place the foot
+    there, reaches the reference (converged, not saturated, admitted by the valid-region classifier).
+    The stones spread over the paper's 0.2 rad at the middle of the longest usable run, or over the
+    whole run if it is shorter; a run under 0.1 rad is refused with the reason.
+    """
+    from .errors import UserError
+
+    def usable(a: float) -> bool:
+        d = controller(ref, ref, float(a))
+        return d.converged and not d.saturated and d.viable
+
+    grid = np.linspace(low, high, n)
+    ok = np.array([usable(a) for a in grid])
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    runs = [(float(grid[i]), float(grid[j - 1])) for i, j in zip(edges[::2], edges[1::2], strict=True)]
+    best = max(runs, key=lambda r: r[1] - r[0], default=None)
+    if best is None or best[1] - best[0] < STONE_SPREAD[1] - 1e-12:
+        width = 0.0 if best is None else best[1] - best[0]
+        raise UserError(f"scenarios.stone_foot_placement: auto: at the reference speed {ref:.4g} rad/s "
+                        f"the fitted valid region allows foot placements over {width:.3f} rad only; "
+                        f"the stepping stones need at least {STONE_SPREAD[1]:g} rad: give "
+                        "scenarios.stone_foot_placement explicitly or sample a larger box")
+    mid, half = 0.5 * (best[0] + best[1]), 0.5 * min(STONE_SPREAD[0], best[1] - best[0])
+    return mid - half, mid + half
+
+
 def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str | Path | None = None,
                    gait_path: str | Path | None = None, stones_file: str | Path | None = None,
                    plots: bool = True, progress: Progress = _noop) -> dict[str, Any]:
     """``deadbeat scenario NAME``: closed loop in the full simulator; CSV, plots, GIF."""
     from .errors import UserError
     from .io.tables import read_column_csv, write_csv
+    from .robot import resolve
     from .scenarios.runner import (
         StepRecord,
         random_stones,
@@ -341,6 +382,7 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
 
     if name not in SCENARIOS:
         raise UserError(f"scenario: {name!r} is not one of {', '.join(SCENARIOS)}")
+    cfg = resolve(cfg)
     out = Path(out)
     folder = out / f"scenario-{name}"
     model, payload = load_model_for(cfg, model_path or out / "model.joblib")
@@ -366,7 +408,12 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
             except (OSError, ValueError) as exc:
                 raise UserError(f"--stones: {exc}") from None
         else:
-            alphas = random_stones(*sc.stone_foot_placement, sc.stones, sc.seed)
+            span = sc.stone_foot_placement
+            if span == AUTO:
+                span = auto_stones(controller, ref, model.box.low[1], model.box.high[1])
+                progress(f"stepping stones: foot placements in [{span[0]:.3f}, {span[1]:.3f}] rad "
+                         "(auto: inside the fitted valid region)")
+            alphas = random_stones(*span, sc.stones, sc.seed)
         lo, hi = model.box.low[1], model.box.high[1]
         for i, a in enumerate(alphas):
             if not lo <= a <= hi:

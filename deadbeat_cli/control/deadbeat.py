@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -67,7 +67,7 @@ class Decision:
     hit_iteration_cap: bool
     microseconds: float
     fell_back: bool = False  # the refinement did not contract and a bracketed root finder took over
-    viable: bool = True  # False: no searched control reached controller.min_valid_probability
+    viable: bool = True  # False: no searched control passed any margin of controller.valid_probability
     valid_probability: float = math.nan  # the classifier's P(valid) at the chosen controls
 
 
@@ -151,8 +151,9 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
     """Drive F(u) to ref within [lo, hi] (eqs. 14-15).
 
     Returns (u, F(u), evaluations, converged, saturated, fell_back). A refinement whose error does
-    not shrink (the fixed gain is too large for this map's slope, or secant steps oscillate) falls
-    back to a bracketed root finder on [lo, hi]; where F - ref keeps its sign there, the bound
+    not shrink (the fixed gain is too large for this map's slope, or secant steps oscillate), or
+    shrinks so slowly that its observed rate would need more than half of ``max_iter`` evaluations,
+    falls back to a bracketed root finder on [lo, hi]; where F - ref keeps its sign there, the bound
     nearest the target is taken and the decision is saturated.
     """
     u = min(max(u0, lo), hi)
@@ -185,7 +186,7 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
         ratio = abs(e) / abs(e_prev)
         if ratio >= 1.0:  # not contracting: diverging or oscillating
             break
-        if n + math.log(tol / abs(e)) / math.log(ratio) > max_iter:  # too slow to meet the cap
+        if n + math.log(tol / abs(e)) / math.log(ratio) > max_iter / 2:  # too slow: half the cap
             break
     if how == "none":
         return u, y, n, False, u in (lo, hi), False
@@ -228,30 +229,64 @@ def scan_validity(viability: Viability, speed: float, mode: str, a0: float, p0: 
     return u, viability.probability(X)
 
 
-def viable_interval(u: np.ndarray, prob: np.ndarray, u0: float, min_probability: float
+def _along(viability: Viability, speed: float, mode: str, a0: float, p0: float) -> Callable[[float], float]:
+    """P(valid) as a function of the searched control on one line."""
+    def at(u: float) -> float:
+        x = [speed, u, p0] if mode == "foot_placement" else [speed, a0, u]
+        return float(viability.probability(np.array([x]))[0])
+    return at
+
+
+def viable_interval(u: np.ndarray, prob: np.ndarray, u0: float, min_probability: float,
+                    edge: Callable[[float], float] | None = None, bisections: int = 8
                     ) -> tuple[float, float] | None:
     """Of the runs of scanned controls with P(valid) >= ``min_probability``, the one holding ``u0``
-    (else the nearest to it); None if no control passes."""
+    (else the nearest to it); None if no control passes.
+
+    With ``edge`` (P(valid) at one control), each end of the run that borders a failing scan point
+    is moved to the margin's crossing by bisection, so the interval is not a scan step short.
+    """
     ok = prob >= min_probability
     if not ok.any():
         return None
     edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-    runs = [(float(u[i]), float(u[j - 1])) for i, j in zip(edges[::2], edges[1::2], strict=True)]
-    return min(runs, key=lambda r: 0.0 if r[0] <= u0 <= r[1] else min(abs(u0 - r[0]), abs(u0 - r[1])))
+    runs = [(int(i), int(j) - 1) for i, j in zip(edges[::2], edges[1::2], strict=True)]
+    i, j = min(runs, key=lambda r: 0.0 if u[r[0]] <= u0 <= u[r[1]]
+               else min(abs(u0 - u[r[0]]), abs(u0 - u[r[1]])))
+
+    def crossing(inside: float, outside: float) -> float:
+        for _ in range(bisections):
+            mid = 0.5 * (inside + outside)
+            if edge(mid) >= min_probability:
+                inside = mid
+            else:
+                outside = mid
+        return inside
+
+    lo, hi = float(u[i]), float(u[j])
+    if edge is not None and i > 0:
+        lo = crossing(lo, float(u[i - 1]))
+    if edge is not None and j < len(u) - 1:
+        hi = crossing(hi, float(u[j + 1]))
+    return lo, hi
 
 
 def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: float,
            nominal_push_off: float, bounds: ControlBounds, refinement: Refinement = "fixed-gain",
            gain: float = 0.5, tolerance: float = 1e-3, max_iterations: int = 50,
            fixed_foot_placement: float | None = None, rule: SideRule = "predicted",
-           viability: Viability | None = None, min_valid_probability: float = 0.9) -> Decision:
+           viability: Viability | None = None,
+           valid_probability: Sequence[float] = (0.9, 0.5)) -> Decision:
     """One-step deadbeat controls for measured ``speed`` and reference ``ref`` (rad/s, < 0).
 
-    With ``viability`` (a valid-region classifier), only controls it gives at least
-    ``min_valid_probability`` are searched: where the law's line (eq. 12 or 13) has none, the other
-    line is tried; where the target is out of reach inside the valid interval, the closest reachable
-    next speed is taken and the decision is ``saturated``; where neither line has a valid control,
-    the most probable one is taken and ``viable`` is False.
+    With ``viability`` (a valid-region classifier) the answer must have a probability of a valid
+    step of at least the first of ``valid_probability`` (its margins, strictest first). Where the
+    box-wide answer has less, only the valid interval of the law's line (eq. 12 or 13), or of the
+    other line where the law's has none, is searched; a looser margin is tried only where the target
+    is out of reach inside the stricter one's interval. Where no margin reaches the target, the
+    closest reachable next speed inside the admitted intervals is taken and the decision is
+    ``saturated``; where no control passes any margin, the most probable one is taken and ``viable``
+    is False. ``valid_probability=(0,)`` turns the classifier off.
     """
     t0 = time.perf_counter()
     speed = _finite("mid-stance speed", speed)
@@ -260,44 +295,67 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
         fixed_foot_placement = _finite("foot placement", fixed_foot_placement)
     mode, a0, p0 = analytic_controls(model, speed, ref, nominal_foot_placement, nominal_push_off,
                                      fixed_foot_placement, rule)
-    lines = [(mode, a0, p0)]
-    if fixed_foot_placement is None:  # the other side of the two one-sided law, if needed
-        f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
-        if mode == "push_off":
-            lines.append(("foot_placement", (ref - f - g2 * nominal_push_off) / g1, nominal_push_off))
+
+    def solve(mode: str, a0: float, p0: float, lo: float, hi: float):
+        if mode == "foot_placement":
+            def F(u: float) -> float:
+                return model.mean(speed, u, p0)
+            u0, slope = a0, model.g1(speed)  # the model's own derivative: dF_affine/da = g1(s)
         else:
-            lines.append(("push_off", nominal_foot_placement,
-                          (ref - f - g1 * nominal_foot_placement) / g2))
+            def F(u: float) -> float:
+                return model.mean(speed, a0, u)
+            u0, slope = p0, model.g2(speed)  # dF_affine/dp = g2(s)
+        u, y, n, conv, sat, fb = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain, tolerance,
+                                            max_iterations)
+        a, p = (u, p0) if mode == "foot_placement" else (a0, u)
+        return a, p, y, n, conv, sat, fb
+
+    def line_bounds(mode: str) -> tuple[float, float]:
+        return bounds.foot_placement if mode == "foot_placement" else bounds.push_off
+
+    def p_valid(a: float, p: float) -> float:
+        return float(viability.probability(np.array([[speed, a, p]]))[0])
+
+    a, p, y, n, conv, sat, fell_back = solve(mode, a0, p0, *line_bounds(mode))
     viable, prob = True, math.nan
-    for k, (mode, a0, p0) in enumerate(lines):
-        lo, hi = bounds.foot_placement if mode == "foot_placement" else bounds.push_off
-        u0 = a0 if mode == "foot_placement" else p0
-        if viability is None or min_valid_probability <= 0.0:
-            break
-        u_scan, p_scan = scan_validity(viability, speed, mode, a0, p0, lo, hi)
-        if k == 0:
-            first = (u_scan, p_scan)
-        found = viable_interval(u_scan, p_scan, u0, min_valid_probability)
-        if found is not None:
-            lo, hi = found
-            break
-    else:  # no control on either line passes the margin: the most probable one on the law's line
-        viable = False
-        mode, a0, p0 = lines[0]
-        u0 = lo = hi = float(first[0][int(np.argmax(first[1]))])
-    if mode == "foot_placement":
-        def F(u: float) -> float:
-            return model.mean(speed, u, p0)
-    else:
-        def F(u: float) -> float:
-            return model.mean(speed, a0, u)
-    # the model's own derivative: dF_affine/da = g1(s), dF_affine/dp = g2(s)
-    slope = model.g1(speed) if mode == "foot_placement" else model.g2(speed)
-    u, y, n, conv, sat, fell_back = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain,
-                                               tolerance, max_iterations)
-    a, p = (u, p0) if mode == "foot_placement" else (a0, u)
     if viability is not None:
-        prob = float(viability.probability(np.array([[speed, a, p]]))[0])
+        prob = p_valid(a, p)
+    margins = sorted(valid_probability, reverse=True)
+    if viability is not None and margins and prob < margins[0]:
+        # the box-wide answer is not admitted: search the valid intervals of the law's line, then
+        # of the other line; the strictest margin first, looser ones only if the target is out of
+        # reach inside it; with none reaching it, the strictest margin's closest reachable speed
+        lines = [(mode, a0, p0)]
+        if fixed_foot_placement is None:
+            f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
+            lines.append(("foot_placement", (ref - f - g2 * nominal_push_off) / g1, nominal_push_off)
+                         if mode == "push_off" else
+                         ("push_off", nominal_foot_placement, (ref - f - g1 * nominal_foot_placement) / g2))
+        scans = [scan_validity(viability, speed, *line, *line_bounds(line[0])) for line in lines]
+        fallback = None
+        for margin in margins:
+            for line, (u_scan, p_scan) in zip(lines, scans, strict=True):
+                found = viable_interval(u_scan, p_scan, line[1] if line[0] == "foot_placement" else line[2],
+                                        margin, _along(viability, speed, *line))
+                if found is None:
+                    continue
+                res = solve(*line, *found)
+                n += res[3]
+                # a converged answer ends the search; else keep the closest reachable next speed
+                if fallback is None or res[4] or abs(res[2] - ref) < abs(fallback[1][2] - ref):
+                    fallback = (line, res)
+                if res[4]:
+                    break
+            if fallback is not None and fallback[1][4]:
+                break
+        if fallback is None:  # no control on either line passes any margin: the most probable one
+            viable = False
+            u_scan, p_scan = scans[0]
+            u_best = float(u_scan[int(np.argmax(p_scan))])
+            fallback = (lines[0], solve(*lines[0], u_best, u_best))
+            n += fallback[1][3]
+        (mode, a0, p0), (a, p, y, _, conv, sat, fell_back) = fallback
+        prob = p_valid(a, p)
     return Decision(
         foot_placement=float(a), push_off=float(p), mode=mode, iterations=n,
         predicted_next_speed=float(y), analytic_foot_placement=float(a0), analytic_push_off=float(p0),

@@ -270,7 +270,10 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     checkpoint without ``resume`` (continue it) or ``force`` (discard it). ``console`` shows a progress
     bar (None: quiet). Returns the summary dict of ``deadbeat sample --json``.
     """
+    from ..robot import resolve
+
     _check_args(jobs, backend, scheduler)
+    cfg = resolve(cfg)
     sc = cfg.sample
     if points_file is not None and sc.design != "points":
         raise UserError(f"--points needs --design points (the design is {sc.design!r})")

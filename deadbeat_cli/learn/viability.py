@@ -10,7 +10,7 @@ make the biped fall, one it wrongly refuses only narrows the controls (measured 
 weight 1 admits up to 3.8 % failing steps at P >= 0.9 over five split seeds, weight 4 at most 1.9 %).
 
 The controller searches only controls whose probability of a valid step is at least
-``controller.min_valid_probability`` (control/deadbeat.py).
+``controller.valid_probability`` (control/deadbeat.py).
 """
 
 from __future__ import annotations

@@ -40,7 +40,7 @@ def _residual(bp: Biped, st: StepSettings, alpha: float, push_off: float):
     return f
 
 
-def _bracketed_root(f, lo: float, hi: float, n: int, xtol: float) -> float | None:
+def bracketed_root(f, lo: float, hi: float, n: int, xtol: float) -> float | None:
     """Scan [lo, hi] on n points for a sign change of f (NaN where the step fails), then brentq."""
     xs = np.linspace(lo, hi, n)
     vals = [f(x) for x in xs]
@@ -56,7 +56,7 @@ def _bracketed_root(f, lo: float, hi: float, n: int, xtol: float) -> float | Non
 def periodic_speed(bp: Biped, st: StepSettings, foot_placement: float, push_off: float,
                    bracket: tuple[float, float], xtol: float = 1e-12, scan: int = 9) -> float:
     """Mid-stance speed s with F(s, alpha, I) = s (eq. 16 on the 1-D map)."""
-    root = _bracketed_root(_residual(bp, st, foot_placement, push_off), bracket[0], bracket[1],
+    root = bracketed_root(_residual(bp, st, foot_placement, push_off), bracket[0], bracket[1],
                            scan, xtol)
     if root is None:
         raise NoFixedPointError(
@@ -75,7 +75,7 @@ def periodic_push_off(bp: Biped, st: StepSettings, speed: float, foot_placement:
         r = step_from_speed(bp, st, speed, foot_placement, p)
         return r.next_speed - speed if r.ok else math.nan
 
-    root = _bracketed_root(f, bracket[0], bracket[1], scan, xtol)
+    root = bracketed_root(f, bracket[0], bracket[1], scan, xtol)
     if root is None:
         raise NoFixedPointError(
             f"no push-off in [{bracket[0]:g}, {bracket[1]:g}] makes mid-stance speed {speed:g} "

@@ -194,3 +194,33 @@ def test_no_valid_control_on_the_law_s_line_switches_to_the_other_control():
 
     d = decide(m, -1.0, -1.09, bounds=BOUNDS, viability=NotThisLine(), **NOM)
     assert d.mode == "foot_placement" and d.viable and d.foot_placement <= 0.3
+
+
+class Graded:
+    """P(valid) 1 up to foot placement a1, 0.7 up to a2, 0 beyond."""
+
+    def __init__(self, a1, a2):
+        self.a1, self.a2 = a1, a2
+
+    def probability(self, X):
+        a = np.atleast_2d(X)[:, 1]
+        return np.where(a <= self.a1, 1.0, np.where(a <= self.a2, 0.7, 0.0))
+
+
+def test_looser_margin_only_where_the_strict_one_cannot_reach_the_target():
+    m = AffineMap()
+    free = decide(m, -1.3, -1.09, bounds=BOUNDS, **NOM)
+    a_star = free.foot_placement
+    # the target needs a P = 0.7 control: taken under the second margin, and it says so
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.05, a_star + 0.05), **NOM)
+    assert d.converged and not d.saturated and d.valid_probability == 0.7
+    assert d.foot_placement == pytest.approx(a_star, abs=1e-9)
+    # out of reach under both margins: the closest reachable next speed of the admitted intervals
+    # (the looser one's end, found to the bisection's resolution), saturated
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.1, a_star - 0.05), **NOM)
+    assert d.saturated and d.valid_probability == 0.7
+    assert a_star - 0.05 - 0.01 / 2**8 <= d.foot_placement <= a_star - 0.05
+    # a single strict margin never takes the P = 0.7 control
+    d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.05, a_star + 0.05),
+               valid_probability=(0.9,), **NOM)
+    assert d.saturated and d.valid_probability == 1.0

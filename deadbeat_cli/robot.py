@@ -1,0 +1,99 @@
+"""Robot-dependent defaults: ``auto`` fields of the config derived from the robot itself.
+
+A user's biped differs from the paper's in size, so the paper's numbers in rad/s do not carry over;
+angles and the push-off (a fraction of ``M sqrt(g L)``) are dimensionless and do. Speeds are scaled
+by the pendulum rate ``sqrt(g / L)`` (dynamic similarity at equal Froude number: a robot with the
+paper's proportions and leg length L walks the paper's gait at ``sqrt(g L / (g_p L_p))`` times its
+speeds). Then:
+
+- ``nominal.foot_placement``: the paper's 0.375 rad; ``nominal.mid_stance_speed``: the paper's
+  -1.0928 rad/s, scaled;
+- ``nominal.push_off``: the push-off that makes that mid-stance speed periodic at that foot
+  placement (eq. 16 solved for the push-off, on the config's simulator and tracking);
+- ``sample.speed`` and ``gait.speed_bracket``: the paper's box [-1.5, -0.7] rad/s, scaled (9 grid
+  values, ``sample.grid_step``: the paper's, with the speed step scaled);
+- ``scenarios.reference_speed``: the nominal mid-stance speed; ``perturbation_speeds`` the paper's
+  -0.9 and -1.3, scaled; ``tracking_amplitude`` the paper's 0.08 rad/s, scaled (7 % of the speed);
+- ``scenarios.stone_foot_placement``: chosen inside the fitted valid region by the scenario stage
+  (:func:`deadbeat_cli.stages.auto_stones`), since it needs the fit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .config import AUTO, Config, replace
+from .errors import ConfigError
+
+PAPER_G, PAPER_LEG = 9.81, 1.0
+PAPER = {"foot_placement": 0.375, "mid_stance_speed": -1.0928, "speed_box": (-1.5, -0.7),
+         "grid_step": (0.1, 0.05, 0.1), "perturbation_speeds": (-0.9, -1.3), "tracking_amplitude": 0.08}
+
+
+def speed_scale(cfg: Config) -> float:
+    """rad/s of this robot per rad/s of the paper's at equal Froude number: sqrt(g/L) ratio."""
+    leg = cfg.model.thigh.length + cfg.model.calf.length
+    return math.sqrt((cfg.model.g / leg) / (PAPER_G / PAPER_LEG))
+
+
+def _auto_push_off(cfg: Config, speed: float, foot_placement: float) -> float:
+    """The push-off that makes ``speed`` periodic at ``foot_placement`` (eq. 16), by a scan of the
+    fast map over ``gait.push_off_bracket`` and Brent's method."""
+    from .sim.batch import evaluate_points
+    from .sim.gait import bracketed_root
+    from .stages import build
+
+    bp, st = build(cfg)
+
+    def residual(p: float) -> float:
+        v = evaluate_points(bp, st, np.array([[speed, foot_placement, p]])).next_speed[0]
+        return float(v - speed)
+
+    lo, hi = cfg.gait.push_off_bracket
+    root = bracketed_root(residual, lo, hi, 41, 1e-10)
+    if root is None:
+        raise ConfigError(
+            f"nominal.push_off: auto: no push-off in gait.push_off_bracket [{lo:g}, {hi:g}] makes "
+            f"the mid-stance speed {speed:.4g} rad/s periodic at foot placement {foot_placement:g} "
+            f"rad for this robot (tracking: {cfg.control.tracking}); set nominal.foot_placement, "
+            "nominal.push_off and nominal.mid_stance_speed explicitly")
+    return root
+
+
+def is_resolved(cfg: Config) -> bool:
+    """True when no field but ``scenarios.stone_foot_placement`` is still ``auto``."""
+    n, s, g, sc = cfg.nominal, cfg.sample, cfg.gait, cfg.scenarios
+    return AUTO not in (n.foot_placement, n.push_off, n.mid_stance_speed, g.speed_bracket, s.speed,
+                        s.grid_step, sc.reference_speed, sc.perturbation_speeds, sc.tracking_amplitude)
+
+
+def resolve(cfg: Config) -> Config:
+    """The config with every ``auto`` field (but the stones') derived from its robot; idempotent."""
+    if is_resolved(cfg):
+        return cfg
+    k = speed_scale(cfg)
+    n, s, sc = cfg.nominal, cfg.sample, cfg.scenarios
+    changes: dict = {}
+
+    def pick(path: str, value, auto_value):
+        if value == AUTO:
+            changes[path] = auto_value() if callable(auto_value) else auto_value
+            return changes[path]
+        return value
+
+    speed = pick("nominal.mid_stance_speed", n.mid_stance_speed, PAPER["mid_stance_speed"] * k)
+    alpha = pick("nominal.foot_placement", n.foot_placement, PAPER["foot_placement"])
+    box = pick("sample.speed", s.speed, tuple(v * k for v in PAPER["speed_box"]))
+    step = PAPER["grid_step"]
+    pick("sample.grid_step", s.grid_step, ((box[1] - box[0]) / 8, step[1], step[2]))
+    pick("gait.speed_bracket", cfg.gait.speed_bracket, tuple(box))
+    pick("scenarios.reference_speed", sc.reference_speed, speed)
+    pick("scenarios.perturbation_speeds", sc.perturbation_speeds,
+         tuple(v * k for v in PAPER["perturbation_speeds"]))
+    pick("scenarios.tracking_amplitude", sc.tracking_amplitude, PAPER["tracking_amplitude"] * k)
+    partial = replace(cfg, **changes)
+    if n.push_off == AUTO:
+        partial = replace(partial, **{"nominal.push_off": _auto_push_off(partial, speed, alpha)})
+    return partial
