@@ -19,7 +19,7 @@ from rich.table import Table
 from rich.text import Text
 
 from . import __version__
-from .config import MAX_SPEED, Config, load_config, replace
+from .config import MAX_SPEED, PAPER_CONFIG, Config, load_config, replace
 from .errors import UserError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
@@ -29,8 +29,9 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
 # user text (paths, keys, names) goes through this console: never read as rich markup or emoji codes
 err = Console(stderr=True, markup=False, emoji=False, highlight=False)
 
-ConfigOpt = typer.Option(Path("configs/paper.yaml"), "--config", "-c",
-                         help="YAML config (defaults: the paper's numbers).")
+ConfigOpt = typer.Option(None, "--config", "-c", show_default="the paper's config (packaged; "
+                         "configs/paper.yaml in a checkout)",
+                         help="YAML config; a robot of your own needs only its model: section.")
 OutOpt = typer.Option(Path("artifacts"), "--out", "-o",
                       help="Output folder; also where a stage finds the previous stage's files.")
 JsonOpt = typer.Option(False, "--json", help="Print the summary as one JSON object on stdout.")
@@ -63,11 +64,12 @@ def _check_out(out: Path) -> None:
         raise UserError(f"--out: {out} is a file; allowed: a folder (it is created if missing)")
 
 
-def _load(config: Path, overrides: dict[str, Any] | None = None) -> Config:
-    """The config with the flags' overrides and its ``auto`` fields derived from the robot."""
+def _load(config: Path | None, overrides: dict[str, Any] | None = None) -> Config:
+    """The config (default: the paper's, packaged) with the flags' overrides and its ``auto``
+    fields derived from the robot."""
     from .robot import resolve
 
-    cfg = load_config(config)
+    cfg = load_config(PAPER_CONFIG if config is None else config)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     return resolve(replace(cfg, **overrides) if overrides else cfg)
 
@@ -107,7 +109,7 @@ def _fmt_ev(ev: Any) -> str:
 # ------------------------------------------------------------------------------------------ gait
 @app.command()
 def gait(
-    config: Path = ConfigOpt,
+    config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     speed: float = typer.Option(None, "--speed", help="Find the push-off that makes this "
@@ -146,7 +148,7 @@ def gait(
 # ------------------------------------------------------------------------------------------- fit
 @app.command()
 def fit(
-    config: Path = ConfigOpt,
+    config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     data: Path = typer.Option(None, "--data", help="Samples file (default: OUT/samples.h5)."),
@@ -180,7 +182,7 @@ def fit(
 # ---------------------------------------------------------------------------------------- sample
 @app.command()
 def sample(
-    config: Path = ConfigOpt,
+    config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     design: str = typer.Option(None, "--design", help="Override sample.design: grid | random | lhs | "
@@ -236,7 +238,7 @@ def sample(
 # --------------------------------------------------------------------------------------- control
 @app.command()
 def control(
-    config: Path = ConfigOpt,
+    config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     speed: float = typer.Option(..., "--speed", help="Measured mid-stance speed (rad/s, < 0)."),
@@ -272,7 +274,7 @@ def control(
 @app.command()
 def scenario(
     name: str = typer.Argument(..., help="perturbation | tracking | stepping-stones"),
-    config: Path = ConfigOpt,
+    config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     model: Path = typer.Option(None, "--model", help="Model file (default: OUT/model.joblib)."),
@@ -317,11 +319,12 @@ def scenario(
 # ------------------------------------------------------------------------------------------- run
 @app.command()
 def run(
-    config: Path = ConfigOpt,
+    config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     jobs: int = typer.Option(2, "--jobs", help="Worker processes for sampling (>= 1)."),
     force: bool = typer.Option(False, "--force", help="Re-run every stage, even if up to date."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Skip every figure and animation."),
 ) -> None:
     """The whole pipeline (gait, sample, fit, all scenarios) and report.md; skips what is up to date."""
     from .pipeline import run_pipeline
@@ -332,7 +335,8 @@ def run(
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         _check_out(out)
         cfg = _load(config)
-        return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err)
+        return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err,
+                            plots=not no_plots)
 
     def table(s: dict[str, Any]) -> None:
         t = Table(title=f"deadbeat run: {s['seconds']:.0f} s, report {s['report']}")

@@ -21,6 +21,8 @@ from .errors import ConfigError
 
 #: the largest mid-stance speed magnitude anywhere in a config (rad/s); the paper's box is 0.7-1.5
 MAX_SPEED = 5.0
+#: the paper's config, shipped inside the package (``configs/paper.yaml`` in a checkout links to it)
+PAPER_CONFIG = Path(__file__).resolve().parent / "configs" / "paper.yaml"
 
 
 def _num(default: float, *, gt: float | None = None, ge: float | None = None,

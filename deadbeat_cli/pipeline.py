@@ -27,7 +27,7 @@ STATE_FILE = "run-state.json"
 STAGE_SECTIONS = {
     "gait": ("model", "control", "nominal", "simulation", "gait"),
     "sample": ("model", "control", "simulation", "sample"),
-    "fit": ("fit",),
+    "fit": ("fit", "controller"),  # the classifier's scores are reported at the controller's margin
     "scenarios": ("model", "control", "nominal", "simulation", "controller", "scenarios"),
 }
 
@@ -42,8 +42,12 @@ def stage_key(cfg: Config, stage: str, files: list[Path]) -> str:
 
 
 def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = False,
-                 log: Callable[[str], None] = print, console: Any = None) -> dict[str, Any]:
-    """Run every stage that is out of date; write ``report.md``; return one summary."""
+                 log: Callable[[str], None] = print, console: Any = None,
+                 plots: bool = True) -> dict[str, Any]:
+    """Run every stage that is out of date; write ``report.md``; return one summary.
+
+    ``plots=False`` skips every figure and animation (the numbers are the same).
+    """
     from .learn.sampling import sample_stage
     from .report import write_report
     from .robot import resolve
@@ -76,24 +80,27 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
         return res
 
     try:
-        run("gait", [out / "gait.h5"], [], lambda: gait_stage(cfg, out, progress=log))
+        run("gait", [out / "gait.h5"], [], lambda: gait_stage(cfg, out, progress=log, plots=plots))
     except NoFixedPointError as exc:  # e.g. tracking: computed-torque at the nominal controls
         log(f"gait: {exc}; the scenarios use scenarios.reference_speed instead")
         summary["stages"]["gait"] = {"skipped": False, "error": str(exc)}
     def sample() -> dict:
         try:  # continue an interrupted run of the same design where there is one
-            return sample_stage(cfg, out, jobs=jobs, force=True, resume=True, console=console)
+            return sample_stage(cfg, out, jobs=jobs, force=True, resume=True, console=console,
+                                plots=plots)
         except UserError:  # its checkpoint is from another config: start over
-            return sample_stage(cfg, out, jobs=jobs, force=True, resume=False, console=console)
+            return sample_stage(cfg, out, jobs=jobs, force=True, resume=False, console=console,
+                                plots=plots)
 
     run("sample", [out / "samples.h5"], [], sample)
-    run("fit", [out / "model.joblib"], [out / "samples.h5"], lambda: fit_stage(cfg, out, progress=log))
+    run("fit", [out / "model.joblib"], [out / "samples.h5"], lambda: fit_stage(cfg, out, progress=log,
+                                                                         plots=plots))
     scen: dict[str, Any] = {}
 
     def all_scenarios() -> dict:
         for name in SCENARIOS:
             log(f"scenario {name}")
-            scen[name] = scenario_stage(cfg, out, name, progress=log)
+            scen[name] = scenario_stage(cfg, out, name, progress=log, plots=plots)
         return {"scenarios": scen}
 
     outputs = [out / f"scenario-{n}" / "steps.csv" for n in SCENARIOS]

@@ -97,3 +97,25 @@ def resolve(cfg: Config) -> Config:
     if n.push_off == AUTO:
         partial = replace(partial, **{"nominal.push_off": _auto_push_off(partial, speed, alpha)})
     return partial
+
+
+#: the family of robots around the paper's (issue "any point-foot 5-link biped"): per segment, mass
+#: x U[0.2, 2], length x U[0.6, 1.4], COM at U[0.2, 0.8] of its link, inertia x U[0.1, 2]
+FAMILY_RANGES = {"mass": (0.2, 2.0), "length": (0.6, 1.4), "com_fraction": (0.2, 0.8),
+                 "inertia": (0.1, 2.0)}
+
+
+def family_robot(seed: int, index: int) -> dict:
+    """Robot ``index`` of the seeded family: a ``model:`` mapping for ``config_from_dict``."""
+    from .config import ModelConfig
+
+    rng = np.random.default_rng([seed, index])
+    paper = ModelConfig()
+    out: dict = {"g": paper.g}
+    for name in ("torso", "thigh", "calf"):
+        link = getattr(paper, name)
+        r = {k: rng.uniform(*v) for k, v in FAMILY_RANGES.items()}
+        length = link.length * r["length"]
+        out[name] = {"mass": link.mass * r["mass"], "length": length, "com": r["com_fraction"] * length,
+                     "inertia": link.inertia * r["inertia"]}
+    return out

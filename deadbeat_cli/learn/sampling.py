@@ -357,6 +357,13 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     failure = np.concatenate([p[2] for p in parts])
     step_time = np.concatenate([p[3] for p in parts])
     step_length = np.concatenate([p[4] for p in parts])
+    if not np.any(failure == 0):  # a dataset that nothing can be fitted on: say why, keep nothing
+        ck.remove()
+        reasons = ", ".join(f"{name} {int(np.sum(failure == code))}" for code, name in FAILURE_NAMES.items()
+                            if code != 0 and np.any(failure == code))
+        raise UserError(f"model: no valid step anywhere in the sampled box ({n} steps: {reasons}); "
+                        "the robot does not walk with these references and controls, or sample.speed, "
+                        "sample.foot_placement and sample.push_off miss its gait")
     bp, _ = _built(cfg)
     attrs = {"config": config_yaml, "design": sc.design, "seed": int(sc.seed),
              "impulse_scale": float(bp.params.impulse_scale), "tracking": cfg.control.tracking,

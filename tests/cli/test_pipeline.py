@@ -39,9 +39,13 @@ def test_grid_and_fit(pipeline):
     s, _ = pipeline
     sample, fit = s["stages"]["sample"], s["stages"]["fit"]
     assert sample["n"] == 891 and sample["valid"] + sum(sample["failed_by_reason"].values()) == 891
+    assert sample["valid"] == 313  # the README's grid table (phase-start guards included)
     ag = fit["affine_gp"]
-    assert ag["within_10pct"] == 1.0 and ag["within_2pct"] >= 0.85 and ag["rmse"] < 0.01
+    assert ag["n"] == 78 and ag["within_10pct"] >= 77 / 78 and ag["within_2pct"] >= 77 / 78
+    assert ag["rmse"] < 0.01
     assert fit["affine"]["rmse"] > ag["rmse"]  # the GP earns its place
+    vc = fit["valid_classifier"]  # held-out quarter of all 891 samples, at the strict margin 0.9
+    assert vc["n"] == 223 and vc["accuracy"] > 0.9 and vc["false_valid_rate"] < 0.02
 
 
 def test_perturbation_is_one_step_deadbeat(pipeline):
