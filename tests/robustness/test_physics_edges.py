@@ -128,7 +128,8 @@ def test_odd_start_states_are_results(sims, dth, dthd, alpha, push) -> None:
 @pytest.mark.parametrize("speed, alpha, push, status", [
     (0.3, 0.375, 0.18, "fell_backward"),  # walking backward at mid-stance
     (-1e-9, 0.375, 0.0, "fell_backward"),
-    (-4.9, 0.2, 0.0, "swing_too_short"),
+    (-2.5, 0.2, 0.0, "swing_too_short"),
+    (-4.9, 0.2, 0.0, "flight"),  # M v^2 / L > M g already at mid-stance: a phase-start failure
     (-1.09, 1.5, 0.0, "flight"),
 ])
 def test_falls_are_step_results(sims, speed, alpha, push, status) -> None:
