@@ -253,8 +253,7 @@ def make_controller(model, cfg: Config, viability=None):
         def exact(speed: float, ref: float, fixed: float | None = None):
             return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                                 nominal_push_off=cfg.nominal.push_off, bounds=bounds,
-                                fixed_foot_placement=fixed, rule=c.one_sided_rule, viability=viability,
-                      valid_probability=c.valid_probability)
+                                fixed_foot_placement=fixed, rule=c.one_sided_rule)
 
         return exact
 

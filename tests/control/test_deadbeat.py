@@ -224,3 +224,22 @@ def test_looser_margin_only_where_the_strict_one_cannot_reach_the_target():
     d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.05, a_star + 0.05),
                valid_probability=(0.9,), **NOM)
     assert d.saturated and d.valid_probability == 1.0
+
+
+@pytest.mark.parametrize("rule, mode", [("measured", "foot_placement"), ("predicted", "push_off")])
+def test_exact_controller_honours_the_one_sided_rule(rule, mode):
+    """Holding -1.19 rad/s from -1.2: faster than the reference (measured: too fast), but the
+    nominal step alone slows the biped below it (predicted: too slow). Through make_controller."""
+    from deadbeat_cli.config import Config, replace
+    from deadbeat_cli.learn.gp import Box
+    from deadbeat_cli.stages import make_controller
+
+    class BoxOnly:  # the exact controller takes only the box from the model
+        box = Box(low=np.array([-1.5, 0.2, 0.0]), high=np.array([-0.7, 0.6, 1.0]))
+
+    cfg = replace(Config(), **{"controller.kind": "exact", "controller.one_sided_rule": rule})
+    d = make_controller(BoxOnly(), cfg)(-1.2, -1.19, None)
+    assert d.mode == mode
+    if rule == "predicted":  # push-off reaches it; the printed rule asks for a shorter step, which
+        assert d.converged  # at this speed lies in the swing-too-short band (README, controller)
+        assert d.predicted_next_speed == pytest.approx(-1.19, abs=1e-8)
