@@ -6,10 +6,12 @@ by the pendulum rate ``sqrt(g / L)`` (dynamic similarity at equal Froude number:
 paper's proportions and leg length L walks the paper's gait at ``sqrt(g L / (g_p L_p))`` times its
 speeds). Then:
 
-- ``nominal.foot_placement``: the paper's 0.375 rad; ``nominal.mid_stance_speed``: the paper's
-  -1.0928 rad/s, scaled;
-- ``nominal.push_off``: the push-off that makes that mid-stance speed periodic at that foot
-  placement (eq. 16 solved for the push-off, on the config's simulator and tracking);
+- ``nominal.mid_stance_speed``: the paper's -1.0928 rad/s, scaled;
+- ``nominal.push_off``: the push-off that makes that mid-stance speed periodic (eq. 16 solved for
+  the push-off, on the config's simulator and tracking) at ``nominal.foot_placement``; with that
+  ``auto`` too, at the foot placement nearest the paper's 0.375 rad (0.25-0.55 in 0.025 steps)
+  where such a push-off exists (with the paper's references a robot of other proportions may
+  touch down too early at 0.375 for every push-off);
 - ``sample.speed`` and ``gait.speed_bracket``: the paper's box [-1.5, -0.7] rad/s, scaled (9 grid
   values, ``sample.grid_step``: the paper's, with the speed step scaled);
 - ``scenarios.reference_speed``: the nominal mid-stance speed; ``perturbation_speeds`` the paper's
@@ -38,9 +40,9 @@ def speed_scale(cfg: Config) -> float:
     return math.sqrt((cfg.model.g / leg) / (PAPER_G / PAPER_LEG))
 
 
-def _auto_push_off(cfg: Config, speed: float, foot_placement: float) -> float:
+def _periodic_push_off(cfg: Config, speed: float, foot_placement: float) -> float | None:
     """The push-off that makes ``speed`` periodic at ``foot_placement`` (eq. 16), by a scan of the
-    fast map over ``gait.push_off_bracket`` and Brent's method."""
+    fast map over ``gait.push_off_bracket`` and Brent's method; None if there is none."""
     from .sim.batch import evaluate_points
     from .sim.gait import bracketed_root
     from .stages import build
@@ -51,15 +53,31 @@ def _auto_push_off(cfg: Config, speed: float, foot_placement: float) -> float:
         v = evaluate_points(bp, st, np.array([[speed, foot_placement, p]])).next_speed[0]
         return float(v - speed)
 
+    return bracketed_root(residual, *cfg.gait.push_off_bracket, 41, 1e-10)
+
+
+#: foot placements tried for an auto nominal gait, nearest the paper's 0.375 first (rad)
+AUTO_FOOT_PLACEMENTS = tuple(sorted(np.round(np.arange(0.25, 0.5501, 0.025), 3),
+                                    key=lambda a: (abs(a - 0.375), a)))
+
+
+def _auto_gait(cfg: Config, speed: float, foot_placement: float | str) -> tuple[float, float]:
+    """(foot placement, push-off) of a periodic gait at ``speed``: the given foot placement, or with
+    ``auto`` the one nearest the paper's 0.375 rad (of :data:`AUTO_FOOT_PLACEMENTS`) for which some
+    push-off in ``gait.push_off_bracket`` makes ``speed`` periodic."""
+    tried = AUTO_FOOT_PLACEMENTS if foot_placement == AUTO else (float(foot_placement),)
+    for a in tried:
+        p = _periodic_push_off(cfg, speed, a)
+        if p is not None:
+            return float(a), p
     lo, hi = cfg.gait.push_off_bracket
-    root = bracketed_root(residual, lo, hi, 41, 1e-10)
-    if root is None:
-        raise ConfigError(
-            f"nominal.push_off: auto: no push-off in gait.push_off_bracket [{lo:g}, {hi:g}] makes "
-            f"the mid-stance speed {speed:.4g} rad/s periodic at foot placement {foot_placement:g} "
-            f"rad for this robot (tracking: {cfg.control.tracking}); set nominal.foot_placement, "
-            "nominal.push_off and nominal.mid_stance_speed explicitly")
-    return root
+    where = (f"at any foot placement in [{min(tried):g}, {max(tried):g}] rad" if len(tried) > 1
+             else f"at foot placement {tried[0]:g} rad")
+    raise ConfigError(
+        f"nominal.push_off: auto: no push-off in gait.push_off_bracket [{lo:g}, {hi:g}] makes the "
+        f"mid-stance speed {speed:.4g} rad/s periodic {where} for this robot (tracking: "
+        f"{cfg.control.tracking}); set nominal.foot_placement, nominal.push_off and "
+        "nominal.mid_stance_speed explicitly")
 
 
 def is_resolved(cfg: Config) -> bool:
@@ -84,7 +102,6 @@ def resolve(cfg: Config) -> Config:
         return value
 
     speed = pick("nominal.mid_stance_speed", n.mid_stance_speed, PAPER["mid_stance_speed"] * k)
-    alpha = pick("nominal.foot_placement", n.foot_placement, PAPER["foot_placement"])
     box = pick("sample.speed", s.speed, tuple(v * k for v in PAPER["speed_box"]))
     step = PAPER["grid_step"]
     pick("sample.grid_step", s.grid_step, ((box[1] - box[0]) / 8, step[1], step[2]))
@@ -95,7 +112,10 @@ def resolve(cfg: Config) -> Config:
     pick("scenarios.tracking_amplitude", sc.tracking_amplitude, PAPER["tracking_amplitude"] * k)
     partial = replace(cfg, **changes)
     if n.push_off == AUTO:
-        partial = replace(partial, **{"nominal.push_off": _auto_push_off(partial, speed, alpha)})
+        alpha, push = _auto_gait(partial, speed, n.foot_placement)
+        partial = replace(partial, **{"nominal.push_off": push, "nominal.foot_placement": alpha})
+    elif n.foot_placement == AUTO:
+        partial = replace(partial, **{"nominal.foot_placement": PAPER["foot_placement"]})
     return partial
 
 

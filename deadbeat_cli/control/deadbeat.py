@@ -282,11 +282,11 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
     With ``viability`` (a valid-region classifier) the answer must have a probability of a valid
     step of at least the first of ``valid_probability`` (its margins, strictest first). Where the
     box-wide answer has less, only the valid interval of the law's line (eq. 12 or 13), or of the
-    other line where the law's has none, is searched; a looser margin is tried only where the target
-    is out of reach inside the stricter one's interval. Where no margin reaches the target, the
-    closest reachable next speed inside the admitted intervals is taken and the decision is
-    ``saturated``; where no control passes any margin, the most probable one is taken and ``viable``
-    is False. ``valid_probability=(0,)`` turns the classifier off.
+    other line where the law's has none, is searched; a looser margin is taken only where it reaches
+    the target and the stricter one's interval does not. Where no margin reaches the target, the
+    closest reachable next speed inside the strictest admitting margin's intervals is taken and the
+    decision is ``saturated``; where no control passes any margin, the most probable one is taken
+    and ``viable`` is False. ``valid_probability=(0,)`` turns the classifier off.
     """
     t0 = time.perf_counter()
     speed = _finite("mid-stance speed", speed)
@@ -341,9 +341,12 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
                     continue
                 res = solve(*line, *found)
                 n += res[3]
-                # a converged answer ends the search; else keep the closest reachable next speed
-                if fallback is None or res[4] or abs(res[2] - ref) < abs(fallback[1][2] - ref):
-                    fallback = (line, res)
+                # a converged answer ends the search; else keep the strictest margin's closest
+                # reachable next speed (a saturated step should at least be a safe one)
+                closer = fallback is None or (fallback[2] == margin
+                                              and abs(res[2] - ref) < abs(fallback[1][2] - ref))
+                if res[4] or closer:
+                    fallback = (line, res, margin)
                 if res[4]:
                     break
             if fallback is not None and fallback[1][4]:
@@ -352,9 +355,9 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
             viable = False
             u_scan, p_scan = scans[0]
             u_best = float(u_scan[int(np.argmax(p_scan))])
-            fallback = (lines[0], solve(*lines[0], u_best, u_best))
+            fallback = (lines[0], solve(*lines[0], u_best, u_best), 0.0)
             n += fallback[1][3]
-        (mode, a0, p0), (a, p, y, _, conv, sat, fell_back) = fallback
+        (mode, a0, p0), (a, p, y, _, conv, sat, fell_back), _ = fallback
         prob = p_valid(a, p)
     return Decision(
         foot_placement=float(a), push_off=float(p), mode=mode, iterations=n,

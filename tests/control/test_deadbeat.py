@@ -215,11 +215,13 @@ def test_looser_margin_only_where_the_strict_one_cannot_reach_the_target():
     d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.05, a_star + 0.05), **NOM)
     assert d.converged and not d.saturated and d.valid_probability == 0.7
     assert d.foot_placement == pytest.approx(a_star, abs=1e-9)
-    # out of reach under both margins: the closest reachable next speed of the admitted intervals
-    # (the looser one's end, found to the bisection's resolution), saturated
+    # out of reach under both margins: the strict margin's closest reachable next speed (its
+    # interval's end, found to the bisection's resolution), saturated: a safe step, not a gamble
+    # (here the push-off line at nominal foot placement comes closer than the foot-placement line)
     d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.1, a_star - 0.05), **NOM)
-    assert d.saturated and d.valid_probability == 0.7
-    assert a_star - 0.05 - 0.01 / 2**8 <= d.foot_placement <= a_star - 0.05
+    assert d.saturated and d.valid_probability == 1.0
+    end_of_law_line = m.mean(-1.3, a_star - 0.1, 0.18)
+    assert abs(d.predicted_next_speed + 1.09) <= abs(end_of_law_line + 1.09)
     # a single strict margin never takes the P = 0.7 control
     d = decide(m, -1.3, -1.09, bounds=BOUNDS, viability=Graded(a_star - 0.05, a_star + 0.05),
                valid_probability=(0.9,), **NOM)
