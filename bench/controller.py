@@ -76,14 +76,15 @@ class CountingMean(_Delegate):
         return self._model.mean(s, a, p)
 
 
-def fitted_model(cfg, model_path: str | None) -> tuple[object, dict]:
-    """The model from ``--model``, or one sampled on the paper grid (fast simulator) and fitted here."""
+def fitted_model(cfg, model_path: str | None) -> tuple[object, dict, object]:
+    """The model from ``--model``, or one sampled on the paper grid (fast simulator) and fitted here;
+    (model, info, its valid-region classifier or None)."""
     from deadbeat_cli.learn.sampling import sample_stage
 
     if model_path:
         model, payload = load_model_for(cfg, model_path)
         return model, {"source": str(model_path), "scores": payload.get("scores"),
-                       "n_train": payload.get("n_train")}
+                       "n_train": payload.get("n_train")}, payload.get("valid_classifier")
     build_cfg = replace(cfg, **{"sample.design": "grid", "simulation.simulator": "fast"})
     with tempfile.TemporaryDirectory(prefix="bench-controller-") as tmp:
         t0 = time.perf_counter()
@@ -93,13 +94,14 @@ def fitted_model(cfg, model_path: str | None) -> tuple[object, dict]:
               "fitting affine + GP ...", flush=True)
         f = fit_stage(build_cfg, tmp, plots=False)
         t2 = time.perf_counter()
-        model, _ = load_model_for(build_cfg, Path(tmp) / "model.joblib")
+        model, payload = load_model_for(build_cfg, Path(tmp) / "model.joblib")
     sc = f["affine_gp"]
     print(f"model: fitted in {t2 - t1:.1f} s on {f['n_train']} rows (test: max rel error "
           f"{sc.get('max_rel_error', float('nan')):.2%}, within 2% {sc['within_2pct']:.1%})", flush=True)
     return model, {"source": "built: paper grid, fast simulator, fit_stage", "n": s["n"], "valid": s["valid"],
                    "sample_seconds": t1 - t0, "fit_seconds": t2 - t1, "n_train": f["n_train"],
-                   "scores": {"affine": f["affine"], "affine_gp": f["affine_gp"]}, "kernel": f["kernel"]}
+                   "scores": {"affine": f["affine"], "affine_gp": f["affine_gp"]},
+                   "kernel": f["kernel"]}, payload.get("valid_classifier")
 
 
 def gait_reference(cfg) -> float:
@@ -189,15 +191,17 @@ def main() -> None:
 
     evaluate_points_fast(bp, st, [[cfg.nominal.mid_stance_speed, cfg.nominal.foot_placement,
                                    cfg.nominal.push_off]])  # load the compiled kernels
-    model, model_info = fitted_model(cfg, args.model)
+    model, model_info, classifier = fitted_model(cfg, args.model)
     ref = gait_reference(cfg) if args.ref is None else args.ref
     print(f"reference speed {ref:.6f} rad/s ({'periodic gait, computed' if args.ref is None else '--ref'}); "
           f"{args.n} start speeds uniform in [{args.low}, {args.high}], seed {args.seed}", flush=True)
     speeds = np.random.default_rng(args.seed).uniform(args.low, args.high, args.n)
 
-    # (a) data-driven, StepMapModel.mean (FastGP)
+    # (a) data-driven, StepMapModel.mean (FastGP); (a2) the same with the valid-region classifier
     dd = make_controller(model, cfg)
     t_dd, dec_dd = time_decisions(dd, speeds, ref, args.repeat)
+    dv = make_controller(model, cfg, classifier)
+    t_dv, dec_dv = time_decisions(dv, speeds, ref, args.repeat)
     counting = CountingMean(model)
     cc = make_controller(counting, cfg)
     calls = []
@@ -238,7 +242,9 @@ def main() -> None:
         return evaluate_points_fast(bp, st, np.column_stack([s, controls(decisions)])).next_speed
 
     nxt_dd, nxt_ex = simulate_fast(dec_dd, speeds), simulate_fast(dec_ex, speeds)
-    err = {"data_driven": errors(nxt_dd, ref), "exact_fast": errors(nxt_ex, ref)}
+    nxt_dv = simulate_fast(dec_dv, speeds)
+    err = {"data_driven": errors(nxt_dd, ref), "exact_fast": errors(nxt_ex, ref),
+           "data_driven_classifier": errors(nxt_dv, ref)}
     where = {"exact_fast_saturated": speed_range(speeds, np.array([d.saturated for d in dec_ex])),
              "exact_fast_failed_step": speed_range(speeds, ~np.isfinite(nxt_ex)),
              "data_driven_saturated": speed_range(speeds, np.array([d.saturated for d in dec_dd])),
@@ -250,7 +256,8 @@ def main() -> None:
         pred = np.array([d.predicted_next_speed for d in dec_exr], float)  # the reference simulator's
         err["exact_reference_subset_reference_sim"] = errors(pred, ref)
 
-    s_dd, s_sk, s_ex = stats_us(t_dd), stats_us(t_sk), stats_us(t_ex)
+    s_dd, s_sk, s_ex, s_dv = stats_us(t_dd), stats_us(t_sk), stats_us(t_ex), stats_us(t_dv)
+    e_dv = err["data_driven_classifier"]
     s_exr = stats_us(t_exr) if len(t_exr) else None
     ratio_fast = s_ex["median_us"] / s_dd["median_us"]
     ratio_ref = s_exr["median_us"] / s_dd["median_us"] if s_exr else None
@@ -260,6 +267,10 @@ def main() -> None:
         ["data-driven (StepMapModel.mean)", len(t_dd), f"{s_dd['median_us']:.1f}", f"{s_dd['p99_us']:.1f}",
          "1", _pct(e_dd["median_rel_error"]), _pct(e_dd["max_rel_error"]), e_dd["failed_steps"],
          flags(dec_dd)["saturated"]],
+        ["data-driven + valid-region classifier", len(t_dv), f"{s_dv['median_us']:.1f}",
+         f"{s_dv['p99_us']:.1f}", f"{s_dv['median_us'] / s_dd['median_us']:.1f}",
+         _pct(e_dv["median_rel_error"]), _pct(e_dv["max_rel_error"]), e_dv["failed_steps"],
+         flags(dec_dv)["saturated"]],
         ["data-driven (sklearn predict)", len(t_sk), f"{s_sk['median_us']:.1f}", f"{s_sk['p99_us']:.1f}",
          f"{s_sk['median_us'] / s_dd['median_us']:.1f}", "(same controls)", "", "", ""],
         ["exact, fast simulator", len(t_ex), f"{s_ex['median_us']:.0f}", f"{s_ex['p99_us']:.0f}",
@@ -302,6 +313,8 @@ def main() -> None:
         "data_driven": {**s_dd, **flags(dec_dd), "mean_us_per_call": us_per_mean,
                         "mean_calls_per_decision": {"median": float(np.median(calls)),
                                                     "max": int(max(calls))}},
+        "data_driven_classifier": {**s_dv, **flags(dec_dv),
+                                   "ratio_to_data_driven": s_dv["median_us"] / s_dd["median_us"]},
         "data_driven_sklearn_predict": {**s_sk, "max_control_difference": same,
                                         "ratio_to_data_driven": s_sk["median_us"] / s_dd["median_us"]},
         "exact_fast": {**s_ex, **flags(dec_ex), "ratio_to_data_driven": ratio_fast},

@@ -10,8 +10,8 @@ speeds). Then:
 - ``nominal.push_off``: the push-off that makes that mid-stance speed periodic (eq. 16 solved for
   the push-off, on the config's simulator and tracking) at ``nominal.foot_placement``; with that
   ``auto`` too, at the foot placement nearest the paper's 0.375 rad (0.25-0.55 in 0.025 steps)
-  where such a push-off exists (with the paper's references a robot of other proportions may
-  touch down too early at 0.375 for every push-off);
+  whose gait keeps the nominal step valid from 0.8 to 1.2 times its speed (with the paper's
+  references a robot of other proportions may sit at the swing-too-short edge at 0.375);
 - ``sample.speed`` and ``gait.speed_bracket``: the paper's box [-1.5, -0.7] rad/s, scaled (9 grid
   values, ``sample.grid_step``: the paper's, with the speed step scaled);
 - ``scenarios.reference_speed``: the nominal mid-stance speed; ``perturbation_speeds`` the paper's
@@ -61,15 +61,38 @@ AUTO_FOOT_PLACEMENTS = tuple(sorted(np.round(np.arange(0.25, 0.5501, 0.025), 3),
                                     key=lambda a: (abs(a - 0.375), a)))
 
 
+#: the nominal gait should stay valid at these multiples of its speed (the paper's scenarios span
+#: 0.82-1.19 of its gait speed), so that the scenarios do not start at the edge of the valid region
+SPEED_MARGIN = (0.8, 0.9, 1.1, 1.2)
+
+
 def _auto_gait(cfg: Config, speed: float, foot_placement: float | str) -> tuple[float, float]:
-    """(foot placement, push-off) of a periodic gait at ``speed``: the given foot placement, or with
-    ``auto`` the one nearest the paper's 0.375 rad (of :data:`AUTO_FOOT_PLACEMENTS`) for which some
-    push-off in ``gait.push_off_bracket`` makes ``speed`` periodic."""
+    """(foot placement, push-off) of a periodic gait at ``speed`` (eq. 16).
+
+    With a given foot placement, the push-off that makes ``speed`` periodic there. With ``auto``,
+    the foot placement of :data:`AUTO_FOOT_PLACEMENTS` nearest the paper's 0.375 rad whose periodic
+    gait keeps a valid step at the nominal controls from 0.8 to 1.2 times the speed (so that the
+    biped does not walk at the edge of its valid region, where a faster reference cannot be met in
+    one step); failing that, the nearest with a periodic gait at all.
+    """
+    from .sim.batch import evaluate_points
+    from .stages import build
+
+    bp, st = build(cfg)
     tried = AUTO_FOOT_PLACEMENTS if foot_placement == AUTO else (float(foot_placement),)
+    found = []
     for a in tried:
         p = _periodic_push_off(cfg, speed, a)
-        if p is not None:
+        if p is None:
+            continue
+        if len(tried) == 1:
             return float(a), p
+        rows = np.array([[speed * f, a, p] for f in SPEED_MARGIN])
+        if np.all(evaluate_points(bp, st, rows).valid):
+            return float(a), p
+        found.append((float(a), p))
+    if found:
+        return found[0]
     lo, hi = cfg.gait.push_off_bracket
     where = (f"at any foot placement in [{min(tried):g}, {max(tried):g}] rad" if len(tried) > 1
              else f"at foot placement {tried[0]:g} rad")
