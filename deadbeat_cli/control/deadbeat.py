@@ -112,6 +112,11 @@ def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_pla
     return "push_off", a, (ref - f - g1 * a) / g2
 
 
+#: a refinement whose observed contraction would need more evaluations than this (in all) falls
+#: back to bracketing, which needs about 4-6 from where it starts (measured on the robot family)
+SLOW_REFINEMENT = 10
+
+
 def _bracketed(F: Callable[[float], float], a: float, ea: float, b: float, eb: float, ref: float,
                tol: float, evals_left: int) -> tuple[float, float, int, bool]:
     """Safeguarded root of F(u) - ref on a sign-changing bracket [a, b] (Illinois false position).
@@ -152,9 +157,9 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
 
     Returns (u, F(u), evaluations, converged, saturated, fell_back). A refinement whose error does
     not shrink (the fixed gain is too large for this map's slope, or secant steps oscillate), or
-    shrinks so slowly that its observed rate would need more than half of ``max_iter`` evaluations,
-    falls back to a bracketed root finder on [lo, hi]; where F - ref keeps its sign there, the bound
-    nearest the target is taken and the decision is saturated.
+    shrinks so slowly that its observed rate would need more than :data:`SLOW_REFINEMENT`
+    evaluations in all, falls back to a bracketed root finder on [lo, hi]; where F - ref keeps its
+    sign there, the bound nearest the target is taken and the decision is saturated.
     """
     u = min(max(u0, lo), hi)
     y = F(u)
@@ -186,8 +191,8 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
         ratio = abs(e) / abs(e_prev)
         if ratio >= 1.0:  # not contracting: diverging or oscillating
             break
-        if n + math.log(tol / abs(e)) / math.log(ratio) > max_iter / 2:  # too slow: half the cap
-            break
+        if n + math.log(tol / abs(e)) / math.log(ratio) > min(SLOW_REFINEMENT, max_iter):
+            break  # too slow: bracketing would get there sooner
     if how == "none":
         return u, y, n, False, u in (lo, hi), False
     # ---- safeguarded fallback: a bracket from what was seen, else from the bounds
