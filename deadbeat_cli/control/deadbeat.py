@@ -14,6 +14,10 @@ Given the measured mid-stance speed ``s`` and the reference ``s_ref`` for the ne
    starts from the affine slope and uses secant steps (robust where the slope is steep).
 
 Controls are bounded (training box, push-off >= 0); an unreachable target saturates and says so.
+Two safeguards beyond the paper: a refinement that does not contract (or too slowly) falls back to
+a bracketed root finder, so a decision never diverges silently (:func:`_refine_1d`); and with the
+model file's valid-region classifier the answer must be a step it predicts valid with a margin
+(:func:`decide`, ``learn/viability.py``).
 """
 
 from __future__ import annotations
