@@ -60,7 +60,9 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
         state = json.loads(state_path.read_text()) if state_path.is_file() and not force else {}
     except ValueError:
         state = {}
-    summary: dict[str, Any] = {"stages": {}, "out": str(out)}
+    from .config import ModelConfig
+
+    summary: dict[str, Any] = {"stages": {}, "out": str(out), "paper_robot": cfg.model == ModelConfig()}
     t_all = time.perf_counter()
 
     def run(stage: str, outputs: list[Path], inputs: list[Path], fn: Callable[[], dict]) -> dict:

@@ -63,6 +63,8 @@ def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]
     if its:
         mean = sum(sc[n]["mean_iterations"] * sc[n]["steps"] for n in sc) / sum(sc[n]["steps"] for n in sc)
         rows.append(("refinement iterations", "2 to 9", f"mean {mean:.1f}, max {max(its)}", ""))
+    if not summary.get("paper_robot", True):  # another robot: the paper's numbers are context only
+        rows = [(a, b, c, "") for a, b, c, _ in rows]
     return rows
 
 
@@ -75,7 +77,10 @@ def write_report(out: str | Path, summary: dict[str, Any]) -> Path:
     lines = ["# deadbeat: pipeline report", "",
              f"Total time {summary.get('seconds', 0):.0f} s. Stages: "
              + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), "",
-             "## Reproduction", "", "| quantity | paper | ours | difference |", "|---|---|---|---|"]
+             "## Reproduction" if summary.get("paper_robot", True) else
+             "## Results (another robot than the paper's: its numbers are beside the paper's robot's, "
+             "not a reproduction)", "",
+             "| quantity | paper | ours | difference |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in reproduction_rows(summary)]
     s = summary["stages"].get("sample", {})
     if "failed_by_reason" in s:

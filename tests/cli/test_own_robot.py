@@ -95,7 +95,7 @@ def test_auto_push_off_without_a_gait_is_one_line():
 
 
 #: robots of bench/family.py's family (seed 0) that walk: the CI subset of the family benchmark
-FAMILY_SUBSET = (0, 1, 2)
+FAMILY_SUBSET = (0, 1, 3)
 
 
 @pytest.mark.slow
