@@ -47,6 +47,10 @@ def run_robot(seed: int, index: int, out: Path) -> dict:
     if "error" in stages.get("gait", {}):
         row.update(outcome="no gait", reason=stages["gait"]["error"])
     scen = stages["scenarios"]["scenarios"]
+    impossible = [s["error"] for s in scen.values() if "error" in s]
+    if impossible:  # e.g. no room for the stepping stones: reported, counts against the table
+        row.update(outcome="not walkable", reason=impossible[0], seconds=time.perf_counter() - t0)
+        return row
     row["gait"] = {k: stages["gait"].get(k) for k in ("mid_stance_speed", "push_off", "eigenvalues")}
     row["valid_samples"] = stages["sample"]["valid"]
     row["fit_within_2pct"] = stages["fit"]["affine_gp"]["within_2pct"]

@@ -102,7 +102,11 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     def all_scenarios() -> dict:
         for name in SCENARIOS:
             log(f"scenario {name}")
-            scen[name] = scenario_stage(cfg, out, name, progress=log, plots=plots)
+            try:
+                scen[name] = scenario_stage(cfg, out, name, progress=log, plots=plots)
+            except UserError as exc:  # impossible for this robot (e.g. no room for the stones): say why
+                log(f"scenario {name}: not run: {exc}")
+                scen[name] = {"scenario": name, "error": str(exc)}
         return {"scenarios": scen}
 
     outputs = [out / f"scenario-{n}" / "steps.csv" for n in SCENARIOS]

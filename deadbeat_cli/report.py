@@ -52,13 +52,16 @@ def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]
                   f"{100 * (a['within_20pct'] - 0.98):+.1f} pt"),
                  ("affine + GP: test points within 2 %", "100 %", _pct(ag["within_2pct"]),
                   f"{100 * (ag['within_2pct'] - 1.0):+.1f} pt")]
-    sc = st.get("scenarios", {}).get("scenarios", {})
+    all_sc = st.get("scenarios", {}).get("scenarios", {})
+    sc = {n: r for n, r in all_sc.items() if "error" not in r}
     for name, paper in (("perturbation", "one step"), ("tracking", "negligible"),
                         ("stepping-stones", "zero")):
         if name in sc:
             r = sc[name]
             ours = f"{100 * r['max_rel_error']:.3f} % max error" + (" (FAILED)" if r["failed"] else "")
             rows.append((f"{name}: deadbeat error", paper, ours, ""))
+        elif name in all_sc:
+            rows.append((f"{name}: deadbeat error", paper, "not run: " + all_sc[name]["error"], ""))
     its = [sc[n]["max_iterations"] for n in sc]
     if its:
         mean = sum(sc[n]["mean_iterations"] * sc[n]["steps"] for n in sc) / sum(sc[n]["steps"] for n in sc)

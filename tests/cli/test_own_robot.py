@@ -108,3 +108,30 @@ def test_family_robot_walks_every_scenario(tmp_path, index):
         assert not sc["failed"], (name, sc["failure"])
         assert sc["max_rel_error"] < 0.01, name
         assert sc["iteration_cap_steps"] == 0 and sc["mean_iterations"] < 10, name
+
+
+def test_an_impossible_scenario_is_reported_and_the_run_completes(tmp_path, monkeypatch):
+    """`deadbeat run` on a robot with no room for the stepping stones still runs the other
+    scenarios and writes the report, which says why that one was not run (stages stubbed)."""
+    import deadbeat_cli.learn.sampling as sampling
+    import deadbeat_cli.pipeline as pipeline
+    from deadbeat_cli.config import Config
+    from deadbeat_cli.errors import UserError
+
+    def scenario(cfg, out, name, **kw):
+        if name == "stepping-stones":
+            raise UserError("scenarios.stone_foot_placement: auto: 0.080 rad only")
+        return {"scenario": name, "max_rel_error": 0.001, "failed": False, "mean_iterations": 3.0,
+                "max_iterations": 4, "steps": 10}
+
+    monkeypatch.setattr(pipeline, "gait_stage", lambda cfg, out, **kw: {"mid_stance_speed": -1.1,
+                        "speed": 1.2, "step_time": 0.6, "step_length": 0.7, "eigenvalues": [0.7]})
+    monkeypatch.setattr(sampling, "sample_stage", lambda cfg, out, **kw: {"n": 891, "valid": 300})
+    monkeypatch.setattr(pipeline, "fit_stage", lambda cfg, out, **kw: {})
+    monkeypatch.setattr(pipeline, "scenario_stage", scenario)
+    s = run_pipeline(Config(), tmp_path, jobs=1, log=lambda m: None, plots=False)
+    sc = s["stages"]["scenarios"]["scenarios"]
+    assert sc["perturbation"]["max_rel_error"] == 0.001 and sc["tracking"]["max_rel_error"] == 0.001
+    assert "0.080 rad only" in sc["stepping-stones"]["error"]
+    report = (tmp_path / "report.md").read_text()
+    assert "| stepping-stones: deadbeat error | zero | not run: scenarios.stone_foot_placement" in report
