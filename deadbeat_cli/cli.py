@@ -152,6 +152,8 @@ def fit(
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     data: Path = typer.Option(None, "--data", help="Samples file (default: OUT/samples.h5)."),
+    test_data: Path = typer.Option(None, "--test-data", help="A separate samples file (any design, "
+                                   "same robot and control) to score the fit and classifier on."),
     kernel: str = typer.Option(None, "--kernel", help="Override fit.kernel: rbf | matern52."),
     seed: int = typer.Option(None, "--seed", help="Override fit.seed (train/test split, GP)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the parity and residual plots."),
@@ -163,18 +165,27 @@ def fit(
         _check_out(out)
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
         with err.status(Text("fit: affine least squares, then the Gaussian process")):
-            return fit_stage(cfg, out, data=data, plots=not no_plots, progress=lambda m: err.log(m))
+            return fit_stage(cfg, out, data=data, test_data=test_data, plots=not no_plots,
+                             progress=lambda m: err.log(m))
 
     def table(s: dict[str, Any]) -> None:
-        t = Table(title=f"fit accuracy on {s['n_test']} test points ({s['n_train']} trained)")
-        for col in ("measure", "affine", "affine + GP"):
-            t.add_column(col, justify="right")
-        for key, name in (("within_2pct", "within 2 %"), ("within_10pct", "within 10 %"),
-                          ("within_20pct", "within 20 %")):
-            t.add_row(name, f"{100 * s['affine'][key]:.1f} %", f"{100 * s['affine_gp'][key]:.1f} %")
-        for key, name in (("rmse", "RMSE (rad/s)"), ("max_abs_error", "max error (rad/s)")):
-            t.add_row(name, f"{s['affine'][key]:.2e}", f"{s['affine_gp'][key]:.2e}")
-        err.print(t)
+        if s["affine"]:
+            t = Table(title=f"fit accuracy on {s['n_test']} test points ({s['n_train']} trained)")
+            for col in ("measure", "affine", "affine + GP"):
+                t.add_column(col, justify="right")
+            for key, name in (("within_2pct", "within 2 %"), ("within_10pct", "within 10 %"),
+                              ("within_20pct", "within 20 %")):
+                t.add_row(name, f"{100 * s['affine'][key]:.1f} %", f"{100 * s['affine_gp'][key]:.1f} %")
+            for key, name in (("rmse", "RMSE (rad/s)"), ("max_abs_error", "max error (rad/s)")):
+                t.add_row(name, f"{s['affine'][key]:.2e}", f"{s['affine_gp'][key]:.2e}")
+            err.print(t)
+        td = s.get("test_data")
+        if td and "rmse" in td:
+            _kv_table(f"affine + GP on {td['n']} valid steps of {td['file']}",
+                      [("within 2 %", f"{100 * td['within_2pct']:.1f} %"),
+                       ("within 10 %", f"{100 * td['within_10pct']:.1f} %"),
+                       ("RMSE (rad/s)", f"{td['rmse']:.2e}"),
+                       ("max error (rad/s)", f"{td['max_abs_error']:.2e}")])
 
     _run(body, as_json, table)
 

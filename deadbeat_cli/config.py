@@ -153,7 +153,7 @@ class SampleConfig:
 class FitConfig:
     """Affine + Gaussian-process fit (paper 3.4, eq. 11)."""
 
-    test_fraction: float = _num(0.25, gt=0, lt=1)
+    test_fraction: float = _num(0.25, ge=0, lt=1)  # 0: train on every row (needs --test-data)
     seed: int = _num(0, ge=0, le=2**32 - 1)
     kernel: Literal["rbf", "matern52"] = "matern52"
     gp_target: Literal["energy", "speed"] = "energy"  # what the GP learns; see learn/gp.py

@@ -126,8 +126,13 @@ INPUT_NAMES = ("mid-stance speed", "foot placement", "push-off")
 
 
 def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
-              progress: Progress = _noop, plots: bool = True) -> dict[str, Any]:
-    """``deadbeat fit``: affine + GP on the valid rows of a samples file; writes model.joblib."""
+              test_data: str | Path | None = None, progress: Progress = _noop,
+              plots: bool = True) -> dict[str, Any]:
+    """``deadbeat fit``: affine + GP on the valid rows of a samples file; writes model.joblib.
+
+    ``test_data`` is a separate samples file (any design, the same model and control) the fit and
+    the valid-region classifier are also scored on; with it ``fit.test_fraction`` may be 0.
+    """
     import time
 
     from . import __version__
@@ -144,8 +149,14 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(y))):
         raise DataFileError(f"{data}: valid rows with non-finite inputs or next speed; the file "
                             "is damaged")
+    held_out = _read_test_data(test_data, samples, data) if test_data is not None else None
+    if cfg.fit.test_fraction == 0 and held_out is None:
+        from .errors import ConfigError
+
+        raise ConfigError("fit.test_fraction: 0 trains on every row and leaves nothing to score "
+                            "the fit on; allowed: > 0, or 0 with --test-data FILE")
     n_test = int(round(cfg.fit.test_fraction * len(y)))
-    if len(y) < 12 or n_test < 1 or len(y) - n_test < 9:
+    if len(y) < 12 or (n_test < 1 and cfg.fit.test_fraction > 0) or len(y) - n_test < 9:
         raise DataFileError(f"{data}: {len(y)} valid rows split {len(y) - n_test} / {n_test} by "
                             f"fit.test_fraction={cfg.fit.test_fraction:g}; the fit needs at least "
                             "9 training and 1 test row (and 12 valid rows): sample a larger design")
@@ -162,6 +173,10 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
                         kernel=cfg.fit.kernel, restarts=cfg.fit.restarts, target=cfg.fit.gp_target)
     seconds = time.perf_counter() - t0
     classifier, classifier_summary = _fit_valid_classifier(cfg, samples, box, progress)
+    test_summary = None
+    if held_out is not None:
+        test_summary = _score_on(res.model, classifier, held_out, cfg)
+        test_summary["file"] = str(test_data)
     gpr = res.model.gp.gpr_
     payload = {
         "affine": res.model.affine, "gp": res.model.gp, "box_low": low, "box_high": high,
@@ -173,9 +188,10 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
         "scores": {"affine": res.affine_scores, "affine_gp": res.affine_gp_scores},
         "n_train": int(len(res.train)), "n_test": int(len(res.test)),
         "valid_classifier": classifier, "valid_classifier_scores": classifier_summary,
+        "test_data_scores": test_summary,
     }
     files = [str(write_model_file(out / "model.joblib", payload))]
-    if plots:
+    if plots and len(res.test):
         from .plots.fit import plot_parity, plot_residuals
 
         pred = res.model.predict(X, warn=False)
@@ -188,8 +204,58 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
             "affine": res.affine_scores, "affine_gp": res.affine_gp_scores,
             "kernel": str(gpr.kernel_), "gp_target": res.model.target, "seconds": seconds,
             "valid_classifier": classifier_summary,
+            **({"test_data": test_summary} if test_summary is not None else {}),
             "data": str(data),
             "file": files[0], "files": files}
+
+
+#: config sections a test file must share with the training samples (the robot and its control)
+SAME_PLANT = ("model", "control")
+
+
+def _read_test_data(path: str | Path, samples, data: Path):
+    """The ``--test-data`` samples, refused in one line if made with another model or control."""
+    import yaml
+
+    from .errors import DataFileError
+    from .io.datasets import read_samples
+
+    test = read_samples(path)
+
+    def sections(s) -> dict:
+        try:
+            d = yaml.safe_load(str(s.attrs.get("config", ""))) or {}
+        except yaml.YAMLError:
+            d = {}
+        return {k: d.get(k) for k in SAME_PLANT} if isinstance(d, dict) else {}
+
+    mine, theirs = sections(samples), sections(test)
+    differ = [k for k in SAME_PLANT if mine.get(k) != theirs.get(k)]
+    if differ or str(samples.attrs.get("tracking")) != str(test.attrs.get("tracking")):
+        what = ", ".join(differ) or "control.tracking"
+        raise DataFileError(f"--test-data: {path} was made with another {what} than {data}; allowed: "
+                            "a samples file of the same robot and control (any design)")
+    return test
+
+
+def _score_on(model, classifier, test, cfg: Config) -> dict[str, Any]:
+    """The fit on a separate samples file's valid rows, and the classifier on all its rows."""
+    from .learn.fitting import accuracy
+    from .learn.viability import classifier_scores
+
+    Xt, yt = test.inputs[test.valid], test.next_speed[test.valid]
+    scores: dict[str, Any] = {"n": int(len(yt)), "n_samples": int(len(test.valid))}
+    if len(yt):
+        pred = model.predict(Xt, warn=False)
+        acc = accuracy(pred.mean, yt)
+        scores.update({k: acc[k] for k in ("within_2pct", "within_10pct", "rmse", "max_abs_error")},
+                      outside_box=int((~pred.in_box).sum()))
+    if classifier is not None:
+        margin = max(cfg.controller.valid_probability)
+        c = classifier_scores(classifier, test.inputs, test.valid, margin)
+        scores["valid_classifier"] = {k: c[k] for k in ("accuracy", "false_valid_rate", "allowed",
+                                                        "false_valid", "min_valid_probability")}
+    return scores
 
 
 def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
@@ -211,6 +277,8 @@ def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
                                  "classifier needs at least 5 of each"}
     progress(f"fitting the valid-region classifier on {len(valid)} samples")
     clf = ValidRegionClassifier(box, seed=cfg.fit.seed).fit(samples.inputs[tr], valid[tr])
+    if len(te) == 0:  # every sample trains: scored on --test-data only
+        return clf, {"n_train": int(len(tr)), "cv_accuracy": clf.cv_accuracy_}
     margins = sorted(cfg.controller.valid_probability, reverse=True)
     by_margin = [classifier_scores(clf, samples.inputs[te], valid[te], m) for m in margins]
     summary = {**by_margin[0], "n_train": int(len(tr)), "cv_accuracy": clf.cv_accuracy_,

@@ -65,5 +65,7 @@ def fit_and_score(X: np.ndarray, y: np.ndarray, box: Box, *, test_fraction: floa
     tr, te = split_indices(len(y), test_fraction, seed)
     model = fit_step_map(X[tr], y[tr], box, kernel=kernel, restarts=restarts, seed=seed,
                          target=target)
+    if len(te) == 0:  # every row trains (a separate test file scores the fit)
+        return FitResult(model, tr, te, {}, {})
     pred = model.predict(X[te], warn=False)
     return FitResult(model, tr, te, accuracy(pred.affine, y[te]), accuracy(pred.mean, y[te]))
