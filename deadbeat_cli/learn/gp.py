@@ -19,11 +19,17 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteK
 
 from .affine import ControlAffineModel
 
+#: length scales (in the unit box) below this are not allowed: on gridded data (the paper's grid
+#: has 9 foot placements, spacing 0.125) a length scale of 0.002 fits every training row and
+#: interpolates only along the grid lines; a test split drawn from the same grid cannot see it,
+#: but 2,000 random held-out steps do (26 % within 2 % instead of 99.5 %: bench/designs.py)
+MIN_LENGTH_SCALE = 0.05
+
 
 def make_kernel(kind: str) -> object:
     """``C * k(l_s, l_a, l_p) + White``, k RBF or Matern 5/2 over the unit box."""
     ls = np.ones(3)
-    bounds = (1e-3, 1e3)
+    bounds = (MIN_LENGTH_SCALE, 1e3)
     base = RBF(ls, bounds) if kind == "rbf" else Matern(ls, bounds, nu=2.5)
     return ConstantKernel(1.0, (1e-4, 1e6)) * base + WhiteKernel(1e-6, (1e-10, 1e-1))
 
