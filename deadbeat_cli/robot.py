@@ -29,25 +29,22 @@ import numpy as np
 from .config import AUTO, Config, replace
 from .errors import ConfigError
 
-PAPER_G, PAPER_LEG = 9.81, 1.0
-PAPER = {"foot_placement": 0.375, "mid_stance_speed": -1.0928, "speed_box": (-1.5, -0.7),
-         "grid_step": (0.1, 0.05, 0.1), "perturbation_speeds": (-0.9, -1.3), "tracking_amplitude": 0.08}
+#: the paper's robot and numbers: the config's defaults (config.py keeps them in one place)
+PAPER = Config()
 
 
 def speed_scale(cfg: Config) -> float:
     """rad/s of this robot per rad/s of the paper's at equal Froude number: sqrt(g/L) ratio."""
     leg = cfg.model.thigh.length + cfg.model.calf.length
-    return math.sqrt((cfg.model.g / leg) / (PAPER_G / PAPER_LEG))
+    paper_leg = PAPER.model.thigh.length + PAPER.model.calf.length
+    return math.sqrt((cfg.model.g / leg) / (PAPER.model.g / paper_leg))
 
 
-def _periodic_push_off(cfg: Config, speed: float, foot_placement: float) -> float | None:
+def _periodic_push_off(bp, st, cfg: Config, speed: float, foot_placement: float) -> float | None:
     """The push-off that makes ``speed`` periodic at ``foot_placement`` (eq. 16), by a scan of the
     fast map over ``gait.push_off_bracket`` and Brent's method; None if there is none."""
     from .sim.batch import evaluate_points
     from .sim.gait import bracketed_root
-    from .stages import build
-
-    bp, st = build(cfg)
 
     def residual(p: float) -> float:
         v = evaluate_points(bp, st, np.array([[speed, foot_placement, p]])).next_speed[0]
@@ -58,7 +55,7 @@ def _periodic_push_off(cfg: Config, speed: float, foot_placement: float) -> floa
 
 #: foot placements tried for an auto nominal gait, nearest the paper's 0.375 first (rad)
 AUTO_FOOT_PLACEMENTS = tuple(sorted(np.round(np.arange(0.25, 0.5501, 0.025), 3),
-                                    key=lambda a: (abs(a - 0.375), a)))
+                                    key=lambda a: (abs(a - PAPER.nominal.foot_placement), a)))
 
 
 #: the nominal gait should stay valid at these multiples of its speed (the paper's scenarios span
@@ -82,7 +79,7 @@ def _auto_gait(cfg: Config, speed: float, foot_placement: float | str) -> tuple[
     tried = AUTO_FOOT_PLACEMENTS if foot_placement == AUTO else (float(foot_placement),)
     found = []
     for a in tried:
-        p = _periodic_push_off(cfg, speed, a)
+        p = _periodic_push_off(bp, st, cfg, speed, a)
         if p is None:
             continue
         if len(tried) == 1:
@@ -124,21 +121,21 @@ def resolve(cfg: Config) -> Config:
             return changes[path]
         return value
 
-    speed = pick("nominal.mid_stance_speed", n.mid_stance_speed, PAPER["mid_stance_speed"] * k)
-    box = pick("sample.speed", s.speed, tuple(v * k for v in PAPER["speed_box"]))
-    step = PAPER["grid_step"]
+    speed = pick("nominal.mid_stance_speed", n.mid_stance_speed, PAPER.nominal.mid_stance_speed * k)
+    box = pick("sample.speed", s.speed, tuple(v * k for v in PAPER.sample.speed))
+    step = PAPER.sample.grid_step
     pick("sample.grid_step", s.grid_step, ((box[1] - box[0]) / 8, step[1], step[2]))
     pick("gait.speed_bracket", cfg.gait.speed_bracket, tuple(box))
     pick("scenarios.reference_speed", sc.reference_speed, speed)
     pick("scenarios.perturbation_speeds", sc.perturbation_speeds,
-         tuple(v * k for v in PAPER["perturbation_speeds"]))
-    pick("scenarios.tracking_amplitude", sc.tracking_amplitude, PAPER["tracking_amplitude"] * k)
+         tuple(v * k for v in PAPER.scenarios.perturbation_speeds))
+    pick("scenarios.tracking_amplitude", sc.tracking_amplitude, PAPER.scenarios.tracking_amplitude * k)
     partial = replace(cfg, **changes)
     if n.push_off == AUTO:
         alpha, push = _auto_gait(partial, speed, n.foot_placement)
         partial = replace(partial, **{"nominal.push_off": push, "nominal.foot_placement": alpha})
     elif n.foot_placement == AUTO:
-        partial = replace(partial, **{"nominal.foot_placement": PAPER["foot_placement"]})
+        partial = replace(partial, **{"nominal.foot_placement": PAPER.nominal.foot_placement})
     return partial
 
 
