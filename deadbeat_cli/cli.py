@@ -197,8 +197,10 @@ def sample(
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
     design: str = typer.Option(None, "--design", help="Override sample.design: grid | random | lhs | "
-                               "sobol | points."),
+                               "sobol | points | adaptive."),
     n: int = typer.Option(None, "--n", help="Override sample.n (random, lhs, sobol)."),
+    budget: int = typer.Option(None, "--budget", help="Override sample.budget: total simulations "
+                               "of --design adaptive (its Sobol seed included)."),
     seed: int = typer.Option(None, "--seed", help="Override sample.seed (random, lhs, sobol)."),
     points: Path = typer.Option(None, "--points", help="CSV with header mid_stance_speed,"
                                 "foot_placement,push_off; evaluated exactly, in order (--design points)."),
@@ -223,7 +225,9 @@ def sample(
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         _check_out(out)
         cfg = _load(config, {"sample.design": "points" if points is not None and design is None
-                             else design, "sample.n": n, "sample.seed": seed})
+                             else design, "sample.n": n, "sample.seed": seed, "sample.budget": budget})
+        if budget is not None and cfg.sample.design != "adaptive":
+            raise UserError(f"--budget needs --design adaptive (the design is {cfg.sample.design!r})")
         if cfg.sample.design == "points" and points is None:
             raise UserError("--design points needs --points FILE.csv (header: "
                             "mid_stance_speed,foot_placement,push_off)")
@@ -232,7 +236,8 @@ def sample(
                             console=err)
 
     def table(s: dict[str, Any]) -> None:
-        rows = [("design", s["design"]), ("steps", str(s["n"])),
+        rows = [("design", s["design"] + (f" ({s['batches']} batches)" if "batches" in s else "")),
+                ("steps", str(s["n"])),
                 ("valid", f"{s['valid']} ({100.0 * s['valid'] / max(1, s['n']):.1f} %)")]
         rows += [(f"failed: {k}", str(v)) for k, v in s["failed_by_reason"].items() if v]
         rate = s["steps_per_second"]

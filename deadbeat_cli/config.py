@@ -139,7 +139,7 @@ class GaitConfig:
 class SampleConfig:
     """Sampling box and design of the step-to-step map (paper 4.2)."""
 
-    design: Literal["grid", "random", "lhs", "sobol", "points"] = "grid"
+    design: Literal["grid", "random", "lhs", "sobol", "points", "adaptive"] = "grid"
     speed: tuple[float, float] | Auto = (-1.5, -0.7)
     foot_placement: tuple[float, float] = (0.2, 0.6)
     push_off: tuple[float, float] = (0.0, 1.0)
@@ -147,6 +147,15 @@ class SampleConfig:
     n: int = _num(1000, ge=1, le=10_000_000)
     seed: int = _num(0, ge=0, le=2**32 - 1)
     chunk_size: int = _num(32, ge=1, le=100_000)
+    # design "adaptive" (learn/adaptive.py): total simulations, Sobol seed, rows per batch, GP
+    # hyperparameters re-optimised every refit_every batches, candidates per batch, share of a batch
+    # spent on the valid-region classifier's boundary
+    budget: int = _num(200, ge=1, le=100_000)
+    seed_points: int = _num(16, ge=2, le=100_000)
+    batch_size: int = _num(16, ge=1, le=10_000)
+    refit_every: int = _num(2, ge=1, le=1000)
+    candidates: int = _num(2048, ge=16, le=8192)
+    boundary_fraction: float = _num(0.25, ge=0, le=1)
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ gait:                       # eq. 16 and the Poincare Jacobian
   animation_steps: 4
 
 sample:                     # section 4.2
-  design: grid              # grid | random | lhs | sobol | points
+  design: grid              # grid | random | lhs | sobol | points | adaptive
   speed: [-1.5, -0.7]
   foot_placement: [0.2, 0.6]
   push_off: [0.0, 1.0]
@@ -55,6 +55,12 @@ sample:                     # section 4.2
   n: 1000                   # for random, lhs, sobol
   seed: 0
   chunk_size: 32
+  budget: 200               # adaptive: total simulations, seed included
+  seed_points: 16           # adaptive: Sobol seed
+  batch_size: 16            # adaptive: rows per batch (keeps --jobs workers busy)
+  refit_every: 2            # adaptive: GP hyperparameters re-optimised every N batches
+  candidates: 2048          # adaptive: random candidates per batch
+  boundary_fraction: 0.25   # adaptive: share of a batch on the classifier's boundary
 
 fit:                        # sections 3.4 and 4.2, eq. 11
   test_fraction: 0.25

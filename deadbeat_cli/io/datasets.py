@@ -2,7 +2,9 @@
 
 Datasets (N rows): ``inputs`` (N, 3: mid-stance speed rad/s, foot placement rad, push-off fraction
 of M sqrt(g L)), ``next_speed`` (NaN where failed), ``valid``, ``failure`` (codes of
-``sim.step.Failure``; attr ``failure_names``), ``step_time`` (s), ``step_length`` (m). File attrs carry
+``sim.step.Failure``; attr ``failure_names``), ``step_time`` (s), ``step_length`` (m); an adaptive
+design adds ``batch`` (0: the space-filling seed), ``criterion`` (the value that chose the row; NaN
+for the seed) and ``chosen_by`` (code; attr ``names``). File attrs carry
 the provenance (format, config YAML, design, seed, version, created, impulse_scale, tracking,
 simulator). Datasets are chunked, gzip-compressed and Fletcher-32 checksummed, so corruption is
 detected on read.
@@ -28,8 +30,11 @@ from .atomic import atomic_path
 SAMPLES_FORMAT = "deadbeat-samples"
 
 _VECTORS = ("next_speed", "valid", "failure", "step_time", "step_length")
+#: optional per-row datasets (an adaptive design's provenance of each row)
+EXTRA = ("batch", "criterion", "chosen_by")
 _UNITS = {"inputs": "rad/s, rad, fraction of M sqrt(g L)", "next_speed": "rad/s", "valid": "",
-          "failure": "code", "step_time": "s", "step_length": "m"}
+          "failure": "code", "step_time": "s", "step_length": "m", "batch": "",
+          "criterion": "(rad/s)^2 (variance) or 1 (boundary)", "chosen_by": "code"}
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,7 @@ class SampleSet:
     step_time: np.ndarray  # (N,)
     step_length: np.ndarray  # (N,)
     attrs: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # optional per-row columns (EXTRA)
 
     @property
     def n(self) -> int:
@@ -57,14 +63,21 @@ class SampleSet:
 
 
 def write_samples(path: str | Path, inputs: np.ndarray, next_speed: np.ndarray, failure: np.ndarray,
-                  step_time: np.ndarray, step_length: np.ndarray, attrs: dict[str, Any]) -> Path:
-    """Write a samples file atomically; ``attrs`` adds to format/version/created."""
+                  step_time: np.ndarray, step_length: np.ndarray, attrs: dict[str, Any],
+                  extra: dict[str, np.ndarray] | None = None,
+                  extra_attrs: dict[str, dict[str, str]] | None = None) -> Path:
+    """Write a samples file atomically; ``attrs`` adds to format/version/created; ``extra`` holds
+    optional per-row columns named in EXTRA (``extra_attrs``: attributes of those datasets)."""
     inputs = np.asarray(inputs, dtype=float).reshape(-1, 3)
     failure = np.asarray(failure, dtype=np.int64)
     data = {"inputs": inputs, "next_speed": np.asarray(next_speed, dtype=float),
             "valid": failure == 0, "failure": failure,
             "step_time": np.asarray(step_time, dtype=float),
             "step_length": np.asarray(step_length, dtype=float)}
+    for name, arr in (extra or {}).items():
+        if name not in EXTRA or np.shape(arr) != (len(inputs),):
+            raise ValueError(f"extra column {name!r}: allowed names {EXTRA}, shape ({len(inputs)},)")
+        data[name] = np.asarray(arr)
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs["format"] = SAMPLES_FORMAT
@@ -76,6 +89,8 @@ def write_samples(path: str | Path, inputs: np.ndarray, next_speed: np.ndarray, 
                 d = f.create_dataset(name, data=arr, chunks=True, compression="gzip",
                                      compression_opts=4, shuffle=True, fletcher32=True)
                 d.attrs["units"] = _UNITS[name]
+                for k, v in (extra_attrs or {}).get(name, {}).items():
+                    d.attrs[k] = v
             f["inputs"].attrs["columns"] = ",".join(INPUT_COLUMNS)
             f["failure"].attrs["failure_names"] = json.dumps({str(k): v for k, v in FAILURE_NAMES.items()})
     return Path(path)
@@ -104,6 +119,7 @@ def read_samples(path: str | Path) -> SampleSet:
                 raise DataFileError(f"{p}: incomplete samples file; missing dataset(s) {', '.join(missing)}")
             attrs = {k: _attr(v) for k, v in f.attrs.items()}
             arrays = {k: f[k][()] for k in ("inputs", *_VECTORS)}
+            extra = {k: f[k][()] for k in EXTRA if k in f}
             names = _attr(f["failure"].attrs.get("failure_names", ""))
     except DataFileError:
         raise
@@ -118,9 +134,12 @@ def read_samples(path: str | Path) -> SampleSet:
     for k in _VECTORS:
         if arrays[k].shape != (n,):
             raise DataFileError(f"{p}: dataset {k} has shape {arrays[k].shape}; expected ({n},)")
+    for k, v in extra.items():
+        if v.shape != (n,):
+            raise DataFileError(f"{p}: dataset {k} has shape {v.shape}; expected ({n},)")
     if names:
         attrs["failure_names"] = names
     return SampleSet(inputs=x, next_speed=arrays["next_speed"].astype(float),
                      valid=arrays["valid"].astype(bool), failure=arrays["failure"].astype(np.int64),
                      step_time=arrays["step_time"].astype(float),
-                     step_length=arrays["step_length"].astype(float), attrs=attrs)
+                     step_length=arrays["step_length"].astype(float), attrs=attrs, extra=extra)

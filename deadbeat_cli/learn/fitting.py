@@ -46,12 +46,13 @@ def accuracy(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
 
 def fit_step_map(X: np.ndarray, y: np.ndarray, box: Box, *, kernel: str = "matern52",
                  restarts: int = 10, seed: int = 0, use_gp: bool = True,
-                 target: Target = "energy") -> StepMapModel:
-    """Fit the affine part by least squares, then the GP on its residual (see StepMapModel)."""
+                 target: Target = "energy", theta: np.ndarray | None = None) -> StepMapModel:
+    """Fit the affine part by least squares, then the GP on its residual (see StepMapModel);
+    ``theta`` fixes the GP's log-hyperparameters instead of optimising them."""
     aff = ControlAffineModel().fit(X, y)
     gp = None
     if use_gp:
-        gp = GPErrorModel(box, kernel=kernel, restarts=restarts, seed=seed).fit(
+        gp = GPErrorModel(box, kernel=kernel, restarts=restarts, seed=seed, theta=theta).fit(
             X, gp_target(np.asarray(y, float), aff.predict(X), target))
     return StepMapModel(aff, gp, box, target)
 

@@ -53,16 +53,21 @@ class Box:
 class GPErrorModel:
     """scikit-learn GaussianProcessRegressor on the affine residual, inputs scaled to ``box``."""
 
-    def __init__(self, box: Box, kernel: str = "matern52", restarts: int = 10, seed: int = 0):
+    def __init__(self, box: Box, kernel: str = "matern52", restarts: int = 10, seed: int = 0,
+                 theta: np.ndarray | None = None):
         self.box = box
         self.kernel = kernel
         self.restarts = restarts
         self.seed = seed
+        self.theta = theta  # fixed log-hyperparameters (no optimisation), e.g. from an earlier fit
 
     def fit(self, X: np.ndarray, residual: np.ndarray) -> GPErrorModel:
+        kernel = make_kernel(self.kernel)
+        if self.theta is not None:
+            kernel = kernel.clone_with_theta(np.asarray(self.theta, dtype=float))
         self.gpr_ = GaussianProcessRegressor(
-            kernel=make_kernel(self.kernel), normalize_y=True, n_restarts_optimizer=self.restarts,
-            random_state=self.seed)
+            kernel=kernel, normalize_y=True, n_restarts_optimizer=self.restarts,
+            random_state=self.seed, optimizer=None if self.theta is not None else "fmin_l_bfgs_b")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             self.gpr_.fit(self.box.scale(X), np.asarray(residual, dtype=float))

@@ -24,7 +24,7 @@ import shutil
 import tempfile
 import time
 import zipfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -161,28 +161,88 @@ class Checkpoint:
                     f.unlink()
         return done
 
+    def batch_file(self, i: int) -> Path:
+        return self.folder / f"batch-{i:06d}.npz"
+
+    def has_work(self) -> bool:
+        """Whether any chunk or batch has been kept."""
+        return any(self.folder.glob("chunk-*.npz")) or any(self.folder.glob("batch-*.npz"))
+
+    def write_batch(self, batch: Any, result: Chunk) -> None:
+        """Keep one simulated batch of an adaptive design (learn/adaptive.Batch) with its results."""
+        i, nxt, fail, t, length = result
+        with atomic_path(self.batch_file(i)) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, index=np.int64(i), fingerprint=np.str_(self.manifest["fingerprint"]),
+                         inputs=batch.inputs, criterion=batch.criterion, chosen_by=batch.chosen_by,
+                         theta=batch.theta, next_speed=nxt, failure=fail, step_time=t,
+                         step_length=length)
+                fh.flush()
+                os.fsync(fh.fileno())
+
+    def load_batches(self, n_batches: int) -> list[tuple[Any, Chunk]]:
+        """The finished batches 0, 1, ... up to the first missing or unreadable one (later files
+        are dropped: the choices after a gap depend on it)."""
+        from .adaptive import Batch
+
+        for stale in self.folder.glob(".batch-*.tmp.npz"):
+            with contextlib.suppress(OSError):
+                stale.unlink()
+        out: list[tuple[Any, Chunk]] = []
+        for i in range(n_batches):
+            f = self.batch_file(i)
+            try:
+                with np.load(f, allow_pickle=False) as z:
+                    ok = int(z["index"]) == i and str(z["fingerprint"]) == self.manifest["fingerprint"]
+                    arrs = {k: z[k] for k in z.files}
+                k = len(arrs["inputs"])
+                ok = ok and arrs["inputs"].shape == (k, 3) and all(
+                    arrs[c].shape == (k,) for c in ("criterion", "chosen_by", "next_speed", "failure",
+                                                    "step_time", "step_length"))
+            except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+                ok = False
+            if not ok:
+                break
+            out.append((Batch(arrs["inputs"], arrs["criterion"], arrs["chosen_by"], arrs["theta"]),
+                        (i, arrs["next_speed"].astype(float), arrs["failure"].astype(np.int64),
+                         arrs["step_time"].astype(float), arrs["step_length"].astype(float))))
+        for f in self.folder.glob("batch-*.npz"):
+            if int(f.stem.split("-")[1]) >= len(out):
+                with contextlib.suppress(OSError):
+                    f.unlink()
+        return out
+
     def remove(self) -> None:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
 # ------------------------------------------------------------------------------ executors
-def _in_process(cfg: Config, tasks: Iterable[tuple[int, np.ndarray]]) -> Iterator[Chunk]:
-    for i, x in tasks:
-        yield evaluate_chunk(cfg, i, x)
+Runner = Callable[[list[tuple[int, np.ndarray]]], Iterator[Chunk]]
 
 
-def _loky(cfg: Config, tasks: list[tuple[int, np.ndarray]], jobs: int) -> Iterator[Chunk]:
+@contextlib.contextmanager
+def executor(cfg: Config, mode: str, jobs: int, scheduler: str | None) -> Iterator[Runner]:
+    """A function that evaluates tasks ``(index, rows)`` and yields finished chunks in any order.
+
+    ``mode``: in-process, loky or dask (a local cluster of ``jobs`` workers, or ``scheduler``). The
+    workers (loky's reusable pool, the Dask client) live as long as the context, so an adaptive
+    design's batches reuse them.
+    """
+    if mode in ("in-process", "none"):
+        yield lambda tasks: (evaluate_chunk(cfg, i, x) for i, x in tasks)
+        return
     from joblib import Parallel, delayed
 
-    par = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky", return_as="generator_unordered",
-                   batch_size=1, pre_dispatch="2*n_jobs")
-    yield from par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
+    if mode == "loky":
+        def run(tasks: list[tuple[int, np.ndarray]]) -> Iterator[Chunk]:
+            par = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky",
+                           return_as="generator_unordered", batch_size=1, pre_dispatch="2*n_jobs")
+            return par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
 
-
-def _dask(cfg: Config, tasks: list[tuple[int, np.ndarray]], jobs: int,
-          scheduler: str | None) -> Iterator[Chunk]:
+        yield run
+        return
     import distributed
-    from joblib import Parallel, delayed, parallel_config
+    from joblib import parallel_config
 
     with contextlib.ExitStack() as stack:
         if scheduler:
@@ -193,13 +253,17 @@ def _dask(cfg: Config, tasks: list[tuple[int, np.ndarray]], jobs: int,
                                 f"({exc.__class__.__name__}: {exc})") from None
         else:
             cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=min(jobs, len(tasks)), threads_per_worker=1, processes=True,
+                n_workers=jobs, threads_per_worker=1, processes=True,
                 host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR))
             client = distributed.Client(cluster)
         stack.enter_context(client)
         stack.enter_context(parallel_config(backend="dask"))
-        par = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
-        yield from par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
+
+        def run_dask(tasks: list[tuple[int, np.ndarray]]) -> Iterator[Chunk]:
+            par = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
+            return par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
+
+        yield run_dask
 
 
 def dask_available() -> bool:
@@ -260,6 +324,117 @@ def _estimated_seconds(cfg: Config, rows: int) -> float:
     return rows * STEP_SECONDS.get(cfg.simulation.simulator, 0.25)
 
 
+def _mode(cfg: Config, jobs: int, backend: str, scheduler: str | None, tasks: int, rows: int) -> str:
+    """Where the work runs: ``none`` (nothing to do), ``in-process`` or the backend."""
+    if not tasks:
+        return "none"
+    if scheduler is None and (jobs == 1 or tasks < 2 or (
+            backend == "loky" and _estimated_seconds(cfg, rows) < WORKER_THRESHOLD_S)):
+        return "in-process"  # starting worker processes would cost more than the work
+    return backend
+
+
+def _open_checkpoint(ck_path: Path, manifest: dict[str, Any], resume: bool, force: bool,
+                     console: Console | None) -> tuple[Checkpoint, bool]:
+    """The run's checkpoint and whether it continues an earlier one (see sample_stage)."""
+    fp = manifest["fingerprint"]
+    if ck_path.exists():
+        if resume:
+            ck = Checkpoint.open(ck_path)
+            if ck.manifest.get("fingerprint") != fp:
+                raise UserError(f"{ck_path} was made with a different config or design (fingerprint "
+                                f"{str(ck.manifest.get('fingerprint'))[:12]} != {fp[:12]}); run with the "
+                                "same config and flags, or pass --force without --resume to discard it")
+            return ck, True
+        if force:
+            shutil.rmtree(ck_path)
+            return Checkpoint.create(ck_path, manifest), False
+        raise UserError(f"{ck_path} holds an interrupted run; pass --resume to continue it or "
+                        "--force to discard it and start over")
+    if resume and console is not None:
+        console.log(f"no checkpoint at {ck_path}; starting from the beginning")
+    return Checkpoint.create(ck_path, manifest), False
+
+
+def _label(mode: str, jobs: int, scheduler: str | None) -> str:
+    if mode in ("in-process", "none"):
+        return mode
+    return f"{mode}, {jobs} jobs" if scheduler is None else f"dask at {scheduler}"
+
+
+def _drain(results: Iterator[Chunk], bounds: list[tuple[int, int]], on_chunk: Callable[[Chunk], None],
+           bar: _Bar) -> None:
+    """Consume finished chunks (checkpointing each through ``on_chunk``); close the generator."""
+    try:
+        for chunk in results:
+            a, b = bounds[chunk[0]]
+            on_chunk(chunk)
+            bar.advance(b - a, int(np.sum(chunk[2] == 0)))
+    finally:
+        close = getattr(results, "close", None)
+        if close is not None:
+            close()
+
+
+def _fixed_design(cfg: Config, inputs: np.ndarray, ck: Checkpoint, resumed: bool, run: Runner,
+                  bar_for: Callable[[int, int], _Bar]) -> tuple[list[Chunk], int]:
+    """Evaluate a design known in advance, chunk by chunk; returns the chunks in order and the
+    number of rows taken from the checkpoint."""
+    bounds = chunk_bounds(len(inputs), cfg.sample.chunk_size)
+    done = ck.load(inputs, bounds) if resumed else {}
+    missing = [i for i in range(len(bounds)) if i not in done]
+    tasks = [(i, inputs[bounds[i][0]:bounds[i][1]]) for i in missing]
+    resumed_rows = sum(bounds[i][1] - bounds[i][0] for i in done)
+    bar = bar_for(resumed_rows, int(sum(np.sum(c[2] == 0) for c in done.values())))
+
+    def keep(chunk: Chunk) -> None:
+        a, b = bounds[chunk[0]]
+        ck.write(chunk, inputs[a:b])
+        done[chunk[0]] = chunk
+
+    try:
+        _drain(run(tasks), bounds, keep, bar)
+    finally:
+        bar.close()
+    return [done[i] for i in range(len(bounds))], resumed_rows
+
+
+def _adaptive_design(cfg: Config, ck: Checkpoint, resumed: bool, run: Runner,
+                     bar_for: Callable[[int, int], _Bar]) -> tuple[np.ndarray, list[Chunk], dict, int]:
+    """The adaptive design (learn/adaptive.py), batch by batch, each batch checkpointed once
+    simulated; a resumed run reloads the finished batches and chooses the rest as it would have."""
+    from .adaptive import batch_sizes, next_batch, seed_batch
+
+    sc = cfg.sample
+    sizes = batch_sizes(sc.budget, sc.seed_points, sc.batch_size)
+    batches = ck.load_batches(len(sizes)) if resumed else []
+    resumed_rows = sum(len(b[0].inputs) for b in batches)
+    bar = bar_for(resumed_rows, int(sum(np.sum(c[2] == 0) for _, c in batches)))
+    try:
+        for index in range(len(batches), len(sizes)):
+            rows = [np.concatenate([c[j] for _, c in batches]) for j in (1, 2)] if batches else []
+            if index == 0:
+                batch = seed_batch(sample_box(sc), sizes[0], sc.seed)
+            else:
+                X = np.vstack([b.inputs for b, _ in batches])
+                batch = next_batch(cfg, X, rows[0], rows[1], index, sizes[index], batches[-1][0].theta)
+            bounds = chunk_bounds(len(batch.inputs), sc.chunk_size)
+            parts: dict[int, Chunk] = {}
+            _drain(run([(i, batch.inputs[a:b]) for i, (a, b) in enumerate(bounds)]), bounds,
+                   lambda c, parts=parts: parts.__setitem__(c[0], c), bar)
+            result: Chunk = (index, *(np.concatenate([parts[i][j] for i in range(len(bounds))])
+                                      for j in (1, 2, 3, 4)))  # type: ignore[assignment]
+            ck.write_batch(batch, result)
+            batches.append((batch, result))
+    finally:
+        bar.close()
+    inputs = np.vstack([b.inputs for b, _ in batches])
+    extra = {"batch": np.concatenate([np.full(len(b.inputs), c[0], np.int64) for b, c in batches]),
+             "criterion": np.concatenate([b.criterion for b, _ in batches]),
+             "chosen_by": np.concatenate([b.chosen_by for b, _ in batches])}
+    return inputs, [c for _, c in batches], extra, resumed_rows
+
+
 def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
                  points_file: str | Path | None = None, jobs: int = 1, backend: str = "loky",
                  scheduler: str | None = None, resume: bool = False, force: bool = False,
@@ -275,16 +450,18 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     _check_args(jobs, backend, scheduler)
     cfg = resolve(cfg)
     sc = cfg.sample
+    adaptive = sc.design == "adaptive"
     if points_file is not None and sc.design != "points":
         raise UserError(f"--points needs --design points (the design is {sc.design!r})")
+    if adaptive and sc.budget < sc.seed_points:
+        raise UserError(f"--budget (sample.budget): {sc.budget} is out of range; allowed: >= "
+                        f"sample.seed_points ({sc.seed_points}), the adaptive design's Sobol seed")
     out = Path(out)
     data = Path(data) if data is not None else out / "samples.h5"
-    inputs = make_design(sc, points_file)
-    n = len(inputs)
+    inputs = np.zeros((0, 3)) if adaptive else make_design(sc, points_file)
+    n = sc.budget if adaptive else len(inputs)
     config_yaml = config_to_yaml(cfg)
     fp = fingerprint(config_yaml, inputs)
-    ck_path = checkpoint_path(data)
-
     if data.is_dir():
         raise UserError(f"{data} is a folder; --data must name a file")
     if data.exists() and not force:
@@ -292,71 +469,32 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     bounds = chunk_bounds(n, sc.chunk_size)
     manifest = {"format": CHECKPOINT_FORMAT, "fingerprint": fp, "n": n, "chunk_size": sc.chunk_size,
                 "n_chunks": len(bounds), "design": sc.design, "version": __version__}
-    done: dict[int, Chunk] = {}
-    if ck_path.exists():
-        if resume:
-            ck = Checkpoint.open(ck_path)
-            if ck.manifest.get("fingerprint") != fp:
-                raise UserError(f"{ck_path} was made with a different config or design (fingerprint "
-                                f"{str(ck.manifest.get('fingerprint'))[:12]} != {fp[:12]}); run with the "
-                                "same config and flags, or pass --force without --resume to discard it")
-            done = ck.load(inputs, bounds)
-        elif force:
-            shutil.rmtree(ck_path)
-            ck = Checkpoint.create(ck_path, manifest)
-        else:
-            raise UserError(f"{ck_path} holds an interrupted run; pass --resume to continue it or "
-                            "--force to discard it and start over")
-    else:
-        if resume and console is not None:
-            console.log(f"no checkpoint at {ck_path}; starting from the beginning")
-        ck = Checkpoint.create(ck_path, manifest)
+    ck, resumed = _open_checkpoint(checkpoint_path(data), manifest, resume, force, console)
+    # one batch of an adaptive design is the unit of parallel work; a fixed design is all of it
+    work = min(n, sc.batch_size) if adaptive else n
+    mode = _mode(cfg, jobs, backend, scheduler, len(chunk_bounds(work, sc.chunk_size)), n)
+    label = _label(mode, jobs, scheduler)
 
-    missing = [i for i in range(len(bounds)) if i not in done]
-    tasks = [(i, inputs[bounds[i][0]:bounds[i][1]]) for i in missing]
-    resumed_rows = sum(bounds[i][1] - bounds[i][0] for i in done)
-    if not tasks:
-        mode = "none"
-    elif scheduler is None and (jobs == 1 or len(tasks) < 2 or (
-            backend == "loky" and _estimated_seconds(cfg, n - resumed_rows) < WORKER_THRESHOLD_S)):
-        mode = "in-process"  # starting worker processes would cost more than the work
-    else:
-        mode = backend
-    if mode == "in-process" or mode == "none":
-        results: Iterator[Chunk] = _in_process(cfg, tasks)
-    elif mode == "loky":
-        results = _loky(cfg, tasks, jobs)
-    else:
-        results = _dask(cfg, tasks, jobs, scheduler)
+    def bar_for(done: int, valid: int) -> _Bar:
+        return _Bar(console, n, done, valid, label)
 
-    label = mode if mode in ("in-process", "none") else f"{mode}, {jobs} jobs" if scheduler is None \
-        else f"dask at {scheduler}"
-    bar = _Bar(console, n, resumed_rows, int(sum(np.sum(c[2] == 0) for c in done.values())), label)
     t0 = time.perf_counter()
+    extra: dict[str, np.ndarray] | None = None
     try:
-        for chunk in results:
-            i = chunk[0]
-            a, b = bounds[i]
-            ck.write(chunk, inputs[a:b])
-            done[i] = chunk
-            bar.advance(b - a, int(np.sum(chunk[2] == 0)))
+        with executor(cfg, mode, jobs, scheduler) as run:
+            if adaptive:
+                inputs, parts, extra, resumed_rows = _adaptive_design(cfg, ck, resumed, run, bar_for)
+            else:
+                parts, resumed_rows = _fixed_design(cfg, inputs, ck, resumed, run, bar_for)
     except BaseException:
-        if not done:  # nothing finished (e.g. no scheduler): leave no checkpoint to trip over
+        if not ck.has_work():  # nothing finished: leave no checkpoint to trip over
             ck.remove()
         raise
-    finally:
-        close = getattr(results, "close", None)
-        if close is not None:
-            close()
-        bar.close()
     seconds = time.perf_counter() - t0
     computed = n - resumed_rows
 
-    parts = [done[i] for i in range(len(bounds))]
-    next_speed = np.concatenate([p[1] for p in parts])
-    failure = np.concatenate([p[2] for p in parts])
-    step_time = np.concatenate([p[3] for p in parts])
-    step_length = np.concatenate([p[4] for p in parts])
+    next_speed, failure, step_time, step_length = (np.concatenate([p[j] for p in parts])
+                                                   for j in (1, 2, 3, 4))
     if not np.any(failure == 0):  # a dataset that nothing can be fitted on: say why, keep nothing
         ck.remove()
         reasons = ", ".join(f"{name} {int(np.sum(failure == code))}" for code, name in FAILURE_NAMES.items()
@@ -371,7 +509,12 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
              "box": json.dumps([list(b) for b in sample_box(sc)])}
     if points_file is not None:
         attrs["points_file"] = str(points_file)
-    write_samples(data, inputs, next_speed, failure, step_time, step_length, attrs)
+    extra_attrs = None
+    if extra is not None:
+        from .adaptive import CHOSEN_BY
+
+        extra_attrs = {"chosen_by": {"names": json.dumps({str(k): v for k, v in CHOSEN_BY.items()})}}
+    write_samples(data, inputs, next_speed, failure, step_time, step_length, attrs, extra, extra_attrs)
     ck.remove()
 
     files: list[str] = []
@@ -383,7 +526,7 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
         files.append(str(plot_next_speed(inputs, next_speed, data.with_name(f"{stem}-next-speed.png"),
                                          push_off=cfg.nominal.push_off)))
     valid = int(np.sum(failure == 0))
-    return {
+    summary = {
         "n": n,
         "valid": valid,
         "failed_by_reason": {name: int(np.sum(failure == code))
@@ -399,3 +542,6 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
         "design": sc.design,
         "plots": files,
     }
+    if extra is not None:
+        summary["batches"] = int(extra["batch"].max()) + 1
+    return summary
