@@ -93,9 +93,13 @@ _EV_NONE = -1  # time-out (or the integrator gave up)
 _EV_STOP = -2  # step size underflow
 
 # ---- layout of one output row -------------------------------------------------------------------
-(_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T) = (
-    0, 1, 6, 11, 12, 13, 14, 15, 17, 19)
-N_OUT = 20
+(_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,
+ _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19, 20)
+N_OUT = 21
+#: an external push: horizontal impulse (N s, + forward) on the torso, at a height above the hip
+#: (m), at a time after mid-stance (s); see _push
+_X_IMP, _X_HEIGHT, _X_TIME = 0, 1, 2
+NO_PUSH = np.zeros(3)
 
 _CTRL = np.array([0, 2, 3, 4], dtype=np.int64)
 _ANGLES = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 0, 1, 0, 0], [1, 1, 0, 1, 0], [1, 0, 1, 0, 1]],
@@ -510,10 +514,12 @@ def _event_failure(ev):
 
 
 @_jit
-def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout):
-    """Integrate eq. 8 over one stance phase until the first active event or ``t_end``.
+def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout, t0):
+    """Integrate eq. 8 over one stance phase from phase time ``t0`` until the first active event or
+    ``t_end``.
 
-    Returns (event index or -1 for time-out, time); ``yout`` receives (th1, th1d) there.
+    Returns (event index or -1 for time-out, time); ``yout`` receives (th1, th1d) there. The
+    failure conditions of START_GUARDS are checked at ``t0`` (a phase start, or just after a push).
     """
     th = np.zeros(5)
     thd = np.zeros(5)
@@ -532,7 +538,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout)
     ys = np.empty(2)
     T = ph[_P_T]
 
-    t = 0.0
+    t = t0
     y[0] = y_init[0]
     y[1] = y_init[1]
     f[0] = y[1]
@@ -542,7 +548,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout)
         if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
             yout[0] = y[0]
             yout[1] = y[1]
-            return e, 0.0
+            return e, t0
     h_abs = min(1e-3, hmax)
     while t < t_end:
         min_step = 10.0 * max(abs(t) * 2.220446049250313e-16, 5e-324)
@@ -628,6 +634,57 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout)
 
 
 @_jit
+def _push(tab, ph, t, y, impulse, height):
+    """A horizontal impulse on the torso under ideal tracking: th1dot jumps, the rest stays on its
+    reference.
+
+    With the stance foot pinned, ``M dthd = J^T P + B dtau`` (B = [0; I4]: impulsive joint torques
+    keep the controlled rates). The torso row has no actuator, and ``(J^T P)_0`` is the impulse's
+    moment about the stance foot, ``-y_p P`` (``th0`` turns the whole chain about the foot); with
+    only ``th1dot`` changing, ``M[0, 1] dth1dot = -y_p P``: the angular momentum about the stance
+    foot changes by the moment of the impulse.
+    """
+    th = np.zeros(5)
+    thd = np.zeros(5)
+    thdd = np.zeros(5)
+    _controlled(t, ph, th, thd, thdd)
+    th[1] = y[0]
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, thd, sa, ca, ad)
+    y_p = height * ca[0]  # the torso point: hip + height up the torso
+    for k in range(5):
+        y_p -= tab[_R_HIP, k] * ca[k]
+    Mth = np.empty((5, 5))
+    Mxy = np.empty((2, 5))
+    _full_dynamics(tab, th, Mth, Mxy)
+    y[1] -= y_p * impulse / Mth[0, 1]
+
+
+@_jit
+def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push):
+    """``_run_phase`` from 0 with the push applied at phase time ``t_push`` if the phase lasts that
+    long; returns (event, time, pushed)."""
+    if push[_X_IMP] == 0.0 or t_push < 0.0 or t_push >= tmax:
+        ev, t = _run_phase(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, 0.0)
+        return ev, t, False
+    if t_push > 0.0:
+        ev, t = _run_phase(tab, ph, y0, active, t_push, rtol, atol, hmax, dtc, y, 0.0)
+        if ev != _EV_NONE or t < t_push:  # an event first (or the integrator gave up)
+            return ev, t, False
+    else:
+        y[0] = y0[0]
+        y[1] = y0[1]
+    _push(tab, ph, t_push, y, push[_X_IMP], push[_X_HEIGHT])
+    yp = np.empty(2)
+    yp[0] = y[0]
+    yp[1] = y[1]
+    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push)
+    return ev, t, True
+
+
+@_jit
 def _foot_strike(tab, th, thd, push, qd_plus, imp_c2, imp_c1):
     """Eq. 3: ``[[M, -J2^T], [J2, 0]] [qd+; I_C2] = [M qd- + J1^T I_C1; 0]`` (stance foot at the origin).
 
@@ -701,10 +758,12 @@ def _phase_vector(start, target, duration, rates, kp, kd, ph):
 
 
 @_jit
-def _step_core(tab, cfg, speed, alpha, push_frac, out):
+def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     """One step of the Poincare map (eqs. 9-10) from mid-stance speed ``speed``; fills ``out`` (N_OUT,).
 
-    The order of the checks is that of ``sim.step.simulate_step``.
+    The order of the checks is that of ``sim.step.simulate_step``. ``push`` (3,): an external
+    impulse at a time after mid-stance (``_push``; in phase B if the foot-strike comes first, at
+    the start of phase B if it is the foot-strike time; not applied if the step ends first).
     """
     for i in range(N_OUT):
         out[i] = np.nan
@@ -735,7 +794,9 @@ def _step_core(tab, cfg, speed, alpha, push_frac, out):
     y0 = np.empty(2)
     y0[0] = th[1]
     y0[1] = thd[1]
-    ev, ta = _run_phase(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y)
+    ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
+                                      push[_X_TIME])
+    out[_O_PUSHED] = 1.0 if pushed else 0.0
     if ev != _EV_SWING:
         out[_O_FAIL] = _event_failure(ev)
         out[_O_FAIL_T] = ta
@@ -795,7 +856,11 @@ def _step_core(tab, cfg, speed, alpha, push_frac, out):
     _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph)
     y0[0] = thb[1]
     y0[1] = thdb[1]
-    ev, tb = _run_phase(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y)
+    t_push_b = -1.0 if pushed else push[_X_TIME] - ta
+    ev, tb, pushed_b = _phase_with_push(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y, push,
+                                        t_push_b)
+    if pushed_b:
+        out[_O_PUSHED] = 1.0
     out[_O_SWING_T] = ta
     out[_O_LEN] = foot_x
     out[_O_IMP] = imp2[0]
@@ -826,7 +891,17 @@ def _batch(tab, cfg, x):
     n = x.shape[0]
     out = np.empty((n, N_OUT))
     for i in range(n):
-        _step_core(tab, cfg, x[i, 0], x[i, 1], x[i, 2], out[i])
+        _step_core(tab, cfg, x[i, 0], x[i, 1], x[i, 2], NO_PUSH, out[i])
+    return out
+
+
+@_jit
+def _batch_push(tab, cfg, x, pushes):
+    """Like ``_batch`` with one push per row (``pushes`` (N, 3))."""
+    n = x.shape[0]
+    out = np.empty((n, N_OUT))
+    for i in range(n):
+        _step_core(tab, cfg, x[i, 0], x[i, 1], x[i, 2], pushes[i], out[i])
     return out
 
 
@@ -865,8 +940,23 @@ def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placeme
     _check_finite("push_off", push_off)
     out = np.empty(N_OUT)
     _step_core(model_table(bp), settings_vector(st, **kw), float(speed), float(foot_placement),
-               float(push_off), out)
+               float(push_off), NO_PUSH, out)
     return _result(out)
+
+
+def pushed_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, pushes: np.ndarray,
+                     **kw: float) -> np.ndarray:
+    """Raw (N, N_OUT) rows of steps with an external push each: ``pushes`` (N, 3) of (impulse N s,
+    + forward; height above the hip m; time after mid-stance s). Ideal tracking only (under
+    computed-torque the push knocks the controlled joints off their references, which the
+    compiled 1-D simulator does not represent). Column ``N_OUT - 1`` says whether it was applied."""
+    if st.tracking != "ideal":
+        raise ValueError("a push needs control.tracking: ideal in the compiled simulator")
+    x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
+    pu = np.ascontiguousarray(np.atleast_2d(np.asarray(pushes, dtype=float)))
+    if x.shape[1] != 3 or pu.shape != (len(x), 3) or not (np.all(np.isfinite(x)) and np.all(np.isfinite(pu))):
+        raise ValueError("inputs and pushes must be finite arrays of shape (N, 3)")
+    return _batch_push(model_table(bp), settings_vector(st, **kw), x, pu)
 
 
 def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:
@@ -889,5 +979,5 @@ def fast_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float)
     return _batch(model_table(bp), settings_vector(st, **kw), x)
 
 
-__all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "model_table",
-           "settings_vector", "FAST_RTOL", "FAST_ATOL", "FAST_HMAX"]
+__all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "pushed_step_rows",
+           "model_table", "settings_vector", "FAST_RTOL", "FAST_ATOL", "FAST_HMAX"]

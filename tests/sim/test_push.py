@@ -1,0 +1,91 @@
+"""An external push on the torso (sim/fast.py ``_push``): the impulse changes the angular momentum
+about the stance foot by its moment, zero changes nothing, a push at foot-strike is applied once."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from deadbeat_cli.model.kinematics import ANGLE_MATRIX, BODY_ANGLE, segment_angles
+from deadbeat_cli.sim import fast
+from deadbeat_cli.sim.step import mid_stance_state
+
+NEXT = fast._O_THD + 1
+X = np.array([[-1.1, 0.375, 0.14], [-0.9, 0.35, 0.3], [-1.3, 0.4, 0.05]])
+
+
+def _momentum_per_rate(bp, th: np.ndarray) -> tuple[float, float]:
+    """dH/dth1dot about the stance foot (sum of m r x v + J omega over the links, for th1dot = 1)
+    and the hip height, from the link geometry alone (not the simulator's mass matrix)."""
+    a = segment_angles(th)
+    u = np.stack([np.sin(a), -np.cos(a)], axis=-1)
+    du = np.stack([np.cos(a), np.sin(a)], axis=-1)
+    ad = ANGLE_MATRIX @ np.array([0.0, 1.0, 0.0, 0.0, 0.0])
+    H = 0.0
+    for i in range(5):
+        c = bp.com_coeffs[i]
+        r, v = c @ u, (c * ad) @ du
+        H += bp.masses[i] * (r[0] * v[1] - r[1] * v[0]) + bp.inertias[i] * ad[BODY_ANGLE[i]]
+    return H, float((bp.point_coeffs["hip"] @ u)[1])
+
+
+def test_zero_push_changes_nothing_bit_for_bit(biped) -> None:
+    bp, st = biped
+    plain = fast.fast_step_rows(bp, st, X)
+    for t in (0.0, 0.1, 0.3):
+        pushed = fast.pushed_step_rows(bp, st, X, np.tile([0.0, 0.3, t], (len(X), 1)))
+        np.testing.assert_array_equal(pushed[:, :-1], plain[:, :-1])
+        assert np.all(pushed[:, -1] == 0)
+
+
+@pytest.mark.parametrize("impulse, height", [(3.0, 0.3), (-4.0, 0.8), (2.0, 0.0)])
+def test_push_at_mid_stance_is_the_moment_of_the_impulse(biped, impulse, height) -> None:
+    bp, st = biped
+    for s, a, p in X:
+        th, _ = mid_stance_state(st, s)
+        H, hip_y = _momentum_per_rate(bp, th)
+        dv = -(hip_y + height * np.cos(th[0])) * impulse / H  # dH = r x P = -y_p P
+        assert abs(dv) > 1e-3
+        pushed = fast.pushed_step_rows(bp, st, [[s, a, p]], [[impulse, height, 0.0]])[0]
+        direct = fast.fast_step_rows(bp, st, [[s + dv, a, p]])[0]
+        assert pushed[-1] == 1 and pushed[0] == direct[0]
+        if direct[0] == 0:
+            np.testing.assert_allclose(pushed[NEXT], direct[NEXT], rtol=0, atol=1e-9)
+    # a forward push (+x, above the foot) speeds the walker up (th1dot more negative), and back
+    pushed = fast.pushed_step_rows(bp, st, X[:1], [[impulse, height, 0.1]])[0]
+    plain = fast.fast_step_rows(bp, st, X[:1])[0]
+    assert pushed[0] == plain[0] == 0 and np.sign(plain[NEXT] - pushed[NEXT]) == np.sign(impulse)
+
+
+def test_push_at_foot_strike_is_applied_once_and_continuously(biped) -> None:
+    """At the foot-strike time the push acts on the new stance leg (phase B, at its start), once;
+    just before it acts on the old one, whose pinned foot takes part of the impulse: a different
+    step (about 1 % here), as the impulsive model says it should be."""
+    bp, st = biped
+    row = fast.fast_step_rows(bp, st, X[:1])[0]
+    ta = row[fast._O_SWING_T]
+    out = {}
+    for dt in (-1e-7, 0.0, 1e-7):
+        r = fast.pushed_step_rows(bp, st, X[:1], [[3.0, 0.3, ta + dt]])[0]
+        assert r[0] == 0 and r[-1] == 1
+        out[dt] = r[NEXT]
+    assert out[0.0] != row[NEXT] and out[-1e-7] != out[0.0]
+    assert abs(out[1e-7] - out[0.0]) < 1e-5  # continuous inside phase B
+    twice = row[NEXT] + 2 * (out[0.0] - row[NEXT])
+    assert abs(out[0.0] - twice) > 1e-3  # not applied in both phases
+
+
+def test_push_after_the_step_is_not_applied(biped) -> None:
+    bp, st = biped
+    row = fast.fast_step_rows(bp, st, X[:1])[0]
+    r = fast.pushed_step_rows(bp, st, X[:1], [[3.0, 0.3, row[fast._O_STEP_T] + 0.01]])[0]
+    assert r[-1] == 0  # the integration stopped at the push time's boundary, so equal to rounding
+    np.testing.assert_allclose(r[:-1], row[:-1], rtol=1e-12, atol=1e-15)
+
+
+def test_push_needs_ideal_tracking(biped) -> None:
+    from dataclasses import replace
+
+    bp, st = biped
+    with pytest.raises(ValueError, match="tracking: ideal"):
+        fast.pushed_step_rows(bp, replace(st, tracking="computed-torque"), X[:1], [[1.0, 0.3, 0.1]])
