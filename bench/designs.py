@@ -1,13 +1,19 @@
 """Accuracy of the fitted map against the number of simulations, per sampling design.
 
     python bench/designs.py [--seeds 0 1 2] [--budgets 200 400 891] [--test-n 2000]
+                            [--adaptive-seeds 5 6 7] [--adaptive-budgets 100 200 400]
+                            [--only grid sobol random adaptive]
 
 Every design samples the paper's box (fast simulator, ideal tracking); every fit is the pipeline's
 (affine + GP, `fit_stage` with `fit.test_fraction: 0`, i.e. trained on all valid rows) and is
 scored on one held-out file of `--test-n` random steps (seed 12345, never used by a design) with
 `deadbeat fit --test-data`'s scoring. The grid has one size (891); sobol and random are drawn at
-each budget for each seed. Prints a table, writes `bench/designs-results.json` and
-`bench/designs.png` (within 2 % and RMSE against simulations).
+each budget for each seed; the adaptive design (`--design adaptive --budget N`, its default
+settings) at each adaptive budget for seeds 5-10, which were not used while its defaults were
+chosen (seeds 0-4 were). Each row records the failed fraction of the design and the wall time of
+sampling it. `--only` reruns some designs and keeps the other rows of the results file. Prints a
+table, writes `bench/designs-results.json` and `bench/designs.png` (within 2 % and RMSE against
+simulations).
 """
 
 from __future__ import annotations
@@ -26,11 +32,13 @@ from deadbeat_cli.stages import fit_stage
 
 HERE = Path(__file__).resolve().parent
 TEST_SEED = 12345
+DESIGNS = ("grid", "sobol", "random", "adaptive")
+MARKERS = {"grid": "s", "sobol": "o", "random": "^", "adaptive": "*"}
 
 
-def _sample(cfg: Config, folder: Path) -> Path:
-    sample_stage(cfg, folder, plots=False, force=True)
-    return folder / "samples.h5"
+def _sample(cfg: Config, folder: Path) -> tuple[Path, dict]:
+    s = sample_stage(cfg, folder, plots=False, force=True)
+    return folder / "samples.h5", s
 
 
 def _fit(cfg: Config, data: Path, test: Path, folder: Path) -> dict:
@@ -46,28 +54,40 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--budgets", type=int, nargs="+", default=[200, 400, 891])
     ap.add_argument("--test-n", type=int, default=2000)
+    ap.add_argument("--adaptive-seeds", type=int, nargs="+", default=[5, 6, 7, 8, 9, 10])
+    ap.add_argument("--adaptive-budgets", type=int, nargs="+", default=[100, 200, 400])
+    ap.add_argument("--only", nargs="+", choices=DESIGNS, default=list(DESIGNS))
     ap.add_argument("--results", type=Path, default=HERE / "designs-results.json")
     ap.add_argument("--plot", type=Path, default=HERE / "designs.png")
     args = ap.parse_args(argv)
     base = Config()
+    kept = []
+    if args.results.exists() and set(args.only) != set(DESIGNS):
+        kept = [r for r in json.loads(args.results.read_text())["rows"] if r["design"] not in args.only]
     rows = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        test = _sample(replace(base, **{"sample.design": "random", "sample.n": args.test_n,
-                                        "sample.seed": TEST_SEED}), tmp / "test")
+        test, _ = _sample(replace(base, **{"sample.design": "random", "sample.n": args.test_n,
+                                           "sample.seed": TEST_SEED}), tmp / "test")
         runs = [("grid", 891, 0)] + [(d, n, s) for d in ("sobol", "random") for n in args.budgets
                                      for s in args.seeds]
-        for design, n, seed in runs:
-            cfg = replace(base, **{"sample.design": design, "sample.n": n, "sample.seed": seed})
+        runs += [("adaptive", n, s) for n in args.adaptive_budgets for s in args.adaptive_seeds]
+        for design, n, seed in (r for r in runs if r[0] in args.only):
+            cfg = replace(base, **{"sample.design": design, "sample.n": n, "sample.budget": n,
+                                   "sample.seed": seed})
             folder = tmp / f"{design}-{n}-{seed}"
-            data = _sample(cfg, folder)
+            data, sampled = _sample(cfg, folder)
             score = _fit(cfg, data, test, folder)
-            row = {"design": design, "simulations": n, "seed": seed, **score}
+            row = {"design": design, "simulations": n, "seed": seed,
+                   "failed_fraction": 1 - sampled["valid"] / sampled["n"],
+                   "sample_seconds": sampled["seconds"], **score}
             rows.append(row)
-            print(f"{design:7} n={n:5d} seed={seed}: valid test rows {score['n']}, within 2 % "
+            print(f"{design:8} n={n:5d} seed={seed}: failed {100 * row['failed_fraction']:4.1f} %, "
+                  f"sampled in {sampled['seconds']:5.1f} s; valid test rows {score['n']}, within 2 % "
                   f"{100 * score['within_2pct']:5.1f} %, RMSE {score['rmse']:.5f}, classifier "
                   f"false-valid {100 * score['valid_classifier']['false_valid_rate']:.1f} %", flush=True)
+    rows = kept + rows
     wall = time.perf_counter() - t0
     args.results.write_text(json.dumps({"test_n": args.test_n, "test_seed": TEST_SEED, "rows": rows,
                                         "wall_seconds": wall}, indent=1, default=str))
@@ -77,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
-    for design, marker in (("grid", "s"), ("sobol", "o"), ("random", "^")):
+    for design, marker in MARKERS.items():
         pts = [r for r in rows if r["design"] == design]
         a1.scatter([r["simulations"] for r in pts], [100 * r["within_2pct"] for r in pts], marker=marker,
                    label=design)

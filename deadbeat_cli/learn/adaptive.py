@@ -8,8 +8,8 @@ and the valid-region classifier fitted on every row (``learn/viability``):
 - **variance** rows: greedy maximisers of the expected reduction of the GP's posterior variance of
   the next speed integrated over the probably-valid region (the integrated mean-squared-error
   criterion of Sacks et al., Statistical Science 1989, weighted by P(valid) as in constrained
-  sequential design), times the candidate's own P(valid): the expected information of a step
-  that may fail. The posterior variance does not depend on the observed values, so each pick
+  sequential design), times the candidate's own P(valid) squared (VALID_POWER): a step that
+  fails teaches the map nothing. The posterior variance does not depend on the observed values, so each pick
   updates the candidates' posterior covariance exactly by a rank-one downdate, and a batch is chosen
   without simulating it.
 - **boundary** rows (``sample.boundary_fraction`` of a batch): on the inside of the classifier's
