@@ -126,14 +126,18 @@ class Checkpoint:
     def chunk_file(self, i: int) -> Path:
         return self.folder / f"chunk-{i:06d}.npz"
 
-    def write(self, chunk: Chunk, inputs: np.ndarray) -> None:
-        i, nxt, fail, t, length = chunk
-        with atomic_path(self.chunk_file(i)) as tmp:
+    def _save(self, path: Path, index: int, result: Chunk, **arrays: np.ndarray) -> None:
+        """One ``.npz`` (index, fingerprint, the results and ``arrays``), fsynced, by atomic rename."""
+        _, nxt, fail, t, length = result
+        with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, index=np.int64(i), fingerprint=np.str_(self.manifest["fingerprint"]),
-                         inputs=inputs, next_speed=nxt, failure=fail, step_time=t, step_length=length)
+                np.savez(fh, index=np.int64(index), fingerprint=np.str_(self.manifest["fingerprint"]),
+                         next_speed=nxt, failure=fail, step_time=t, step_length=length, **arrays)
                 fh.flush()
                 os.fsync(fh.fileno())
+
+    def write(self, chunk: Chunk, inputs: np.ndarray) -> None:
+        self._save(self.chunk_file(chunk[0]), chunk[0], chunk, inputs=inputs)
 
     def load(self, inputs: np.ndarray, bounds: list[tuple[int, int]]) -> dict[int, Chunk]:
         """The finished chunks that match the design; unreadable or stale chunk files are dropped."""
@@ -170,15 +174,8 @@ class Checkpoint:
 
     def write_batch(self, batch: Any, result: Chunk) -> None:
         """Keep one simulated batch of an adaptive design (learn/adaptive.Batch) with its results."""
-        i, nxt, fail, t, length = result
-        with atomic_path(self.batch_file(i)) as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, index=np.int64(i), fingerprint=np.str_(self.manifest["fingerprint"]),
-                         inputs=batch.inputs, criterion=batch.criterion, chosen_by=batch.chosen_by,
-                         theta=batch.theta, next_speed=nxt, failure=fail, step_time=t,
-                         step_length=length)
-                fh.flush()
-                os.fsync(fh.fileno())
+        self._save(self.batch_file(result[0]), result[0], result, inputs=batch.inputs,
+                   criterion=batch.criterion, chosen_by=batch.chosen_by, theta=batch.theta)
 
     def load_batches(self, n_batches: int) -> list[tuple[Any, Chunk]]:
         """The finished batches 0, 1, ... up to the first missing or unreadable one (later files
@@ -376,63 +373,46 @@ def _drain(results: Iterator[Chunk], bounds: list[tuple[int, int]], on_chunk: Ca
             close()
 
 
-def _fixed_design(cfg: Config, inputs: np.ndarray, ck: Checkpoint, resumed: bool, run: Runner,
-                  bar_for: Callable[[int, int], _Bar]) -> tuple[list[Chunk], int]:
-    """Evaluate a design known in advance, chunk by chunk; returns the chunks in order and the
-    number of rows taken from the checkpoint."""
-    bounds = chunk_bounds(len(inputs), cfg.sample.chunk_size)
-    done = ck.load(inputs, bounds) if resumed else {}
-    missing = [i for i in range(len(bounds)) if i not in done]
-    tasks = [(i, inputs[bounds[i][0]:bounds[i][1]]) for i in missing]
-    resumed_rows = sum(bounds[i][1] - bounds[i][0] for i in done)
-    bar = bar_for(resumed_rows, int(sum(np.sum(c[2] == 0) for c in done.values())))
-
+def _fixed_design(inputs: np.ndarray, bounds: list[tuple[int, int]], done: dict[int, Chunk],
+                  ck: Checkpoint, run: Runner, bar: _Bar) -> list[Chunk]:
+    """Evaluate the missing chunks of a design known in advance; returns every chunk in order."""
     def keep(chunk: Chunk) -> None:
         a, b = bounds[chunk[0]]
         ck.write(chunk, inputs[a:b])
         done[chunk[0]] = chunk
 
-    try:
-        _drain(run(tasks), bounds, keep, bar)
-    finally:
-        bar.close()
-    return [done[i] for i in range(len(bounds))], resumed_rows
+    tasks = [(i, inputs[a:b]) for i, (a, b) in enumerate(bounds) if i not in done]
+    _drain(run(tasks), bounds, keep, bar)
+    return [done[i] for i in range(len(bounds))]
 
 
-def _adaptive_design(cfg: Config, ck: Checkpoint, resumed: bool, run: Runner,
-                     bar_for: Callable[[int, int], _Bar]) -> tuple[np.ndarray, list[Chunk], dict, int]:
-    """The adaptive design (learn/adaptive.py), batch by batch, each batch checkpointed once
-    simulated; a resumed run reloads the finished batches and chooses the rest as it would have."""
-    from .adaptive import batch_sizes, next_batch, seed_batch
+def _adaptive_design(cfg: Config, sizes: list[int], batches: list[tuple[Any, Chunk]], ck: Checkpoint,
+                     run: Runner, bar: _Bar) -> tuple[np.ndarray, list[Chunk], dict[str, np.ndarray]]:
+    """The adaptive design (learn/adaptive.py) from its finished ``batches`` on, batch by batch,
+    each checkpointed once simulated: a resumed run chooses the rest as it would have."""
+    from .adaptive import next_batch, seed_batch
 
     sc = cfg.sample
-    sizes = batch_sizes(sc.budget, sc.seed_points, sc.batch_size)
-    batches = ck.load_batches(len(sizes)) if resumed else []
-    resumed_rows = sum(len(b[0].inputs) for b in batches)
-    bar = bar_for(resumed_rows, int(sum(np.sum(c[2] == 0) for _, c in batches)))
-    try:
-        for index in range(len(batches), len(sizes)):
-            rows = [np.concatenate([c[j] for _, c in batches]) for j in (1, 2)] if batches else []
-            if index == 0:
-                batch = seed_batch(sample_box(sc), sizes[0], sc.seed)
-            else:
-                X = np.vstack([b.inputs for b, _ in batches])
-                batch = next_batch(cfg, X, rows[0], rows[1], index, sizes[index], batches[-1][0].theta)
-            bounds = chunk_bounds(len(batch.inputs), sc.chunk_size)
-            parts: dict[int, Chunk] = {}
-            _drain(run([(i, batch.inputs[a:b]) for i, (a, b) in enumerate(bounds)]), bounds,
-                   lambda c, parts=parts: parts.__setitem__(c[0], c), bar)
-            result: Chunk = (index, *(np.concatenate([parts[i][j] for i in range(len(bounds))])
-                                      for j in (1, 2, 3, 4)))  # type: ignore[assignment]
-            ck.write_batch(batch, result)
-            batches.append((batch, result))
-    finally:
-        bar.close()
+    for index in range(len(batches), len(sizes)):
+        if index == 0:
+            batch = seed_batch(sample_box(sc), sizes[0], sc.seed)
+        else:
+            X = np.vstack([b.inputs for b, _ in batches])
+            next_speed, failure = (np.concatenate([c[j] for _, c in batches]) for j in (1, 2))
+            batch = next_batch(cfg, X, next_speed, failure, index, sizes[index], batches[-1][0].theta)
+        bounds = chunk_bounds(len(batch.inputs), sc.chunk_size)
+        parts: dict[int, Chunk] = {}
+        _drain(run([(i, batch.inputs[a:b]) for i, (a, b) in enumerate(bounds)]), bounds,
+               lambda c, parts=parts: parts.__setitem__(c[0], c), bar)
+        result: Chunk = (index, *(np.concatenate([parts[i][j] for i in range(len(bounds))])
+                                  for j in (1, 2, 3, 4)))  # type: ignore[assignment]
+        ck.write_batch(batch, result)
+        batches.append((batch, result))
     inputs = np.vstack([b.inputs for b, _ in batches])
     extra = {"batch": np.concatenate([np.full(len(b.inputs), c[0], np.int64) for b, c in batches]),
              "criterion": np.concatenate([b.criterion for b, _ in batches]),
              "chosen_by": np.concatenate([b.chosen_by for b, _ in batches])}
-    return inputs, [c for _, c in batches], extra, resumed_rows
+    return inputs, [c for _, c in batches], extra
 
 
 def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
@@ -470,26 +450,38 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     manifest = {"format": CHECKPOINT_FORMAT, "fingerprint": fp, "n": n, "chunk_size": sc.chunk_size,
                 "n_chunks": len(bounds), "design": sc.design, "version": __version__}
     ck, resumed = _open_checkpoint(checkpoint_path(data), manifest, resume, force, console)
-    # one batch of an adaptive design is the unit of parallel work; a fixed design is all of it
-    work = min(n, sc.batch_size) if adaptive else n
-    mode = _mode(cfg, jobs, backend, scheduler, len(chunk_bounds(work, sc.chunk_size)), n)
-    label = _label(mode, jobs, scheduler)
+    # what an earlier run finished, and the parallel work left (an adaptive design's unit of
+    # parallel work is one batch)
+    if adaptive:
+        from .adaptive import batch_sizes
 
-    def bar_for(done: int, valid: int) -> _Bar:
-        return _Bar(console, n, done, valid, label)
+        sizes = batch_sizes(sc.budget, sc.seed_points, sc.batch_size)
+        batches = ck.load_batches(len(sizes)) if resumed else []
+        kept = [c for _, c in batches]
+        tasks = len(chunk_bounds(sc.batch_size, sc.chunk_size)) if len(batches) < len(sizes) else 0
+    else:
+        done = ck.load(inputs, bounds) if resumed else {}
+        kept = list(done.values())
+        tasks = len(bounds) - len(done)
+    resumed_rows = sum(len(c[1]) for c in kept)
+    mode = _mode(cfg, jobs, backend, scheduler, tasks, n - resumed_rows)
+    bar = _Bar(console, n, resumed_rows, int(sum(np.sum(c[2] == 0) for c in kept)),
+               _label(mode, jobs, scheduler))
 
     t0 = time.perf_counter()
     extra: dict[str, np.ndarray] | None = None
     try:
         with executor(cfg, mode, jobs, scheduler) as run:
             if adaptive:
-                inputs, parts, extra, resumed_rows = _adaptive_design(cfg, ck, resumed, run, bar_for)
+                inputs, parts, extra = _adaptive_design(cfg, sizes, batches, ck, run, bar)
             else:
-                parts, resumed_rows = _fixed_design(cfg, inputs, ck, resumed, run, bar_for)
+                parts = _fixed_design(inputs, bounds, done, ck, run, bar)
     except BaseException:
         if not ck.has_work():  # nothing finished: leave no checkpoint to trip over
             ck.remove()
         raise
+    finally:
+        bar.close()
     seconds = time.perf_counter() - t0
     computed = n - resumed_rows
 

@@ -169,3 +169,23 @@ def test_bad_adaptive_input_is_one_line_and_exit_2(tmp_path, args, needle) -> No
     assert len(lines) == 1 and needle in lines[0], r.stderr
     assert not (tmp_path / "samples.h5").exists()
     assert not checkpoint_path(tmp_path / "samples.h5").exists()
+
+
+@pytest.mark.parametrize("design", ["adaptive", "sobol"])
+def test_resume_with_every_row_done_runs_nothing(tmp_path, monkeypatch, design) -> None:
+    """Killed after the last batch or chunk was kept but before the file was written: the resumed
+    run computes nothing and starts no workers, whatever --jobs says."""
+    cfg = config_from_dict(_cfg(**{"sample.design": design, "sample.n": 40, "sample.budget": 40}))
+    real = sampling.write_samples
+
+    def stop(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sampling, "write_samples", stop)
+    with pytest.raises(KeyboardInterrupt):
+        sample_stage(cfg, tmp_path, plots=False)
+    assert checkpoint_path(tmp_path / "samples.h5").exists()
+    monkeypatch.setattr(sampling, "write_samples", real)
+    s = sample_stage(cfg, tmp_path, plots=False, resume=True, jobs=2)
+    assert s["backend"] == "none" and s["computed"] == 0 and s["resumed"] == 40
+    assert read_samples(tmp_path / "samples.h5").n == 40
