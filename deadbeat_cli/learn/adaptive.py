@@ -34,7 +34,7 @@ from ..config import Config
 from .designs import Box as Box3
 from .designs import random_design, sample_box, sobol_design
 from .fitting import fit_step_map
-from .gp import Box
+from .gp import Box, gp_per_speed
 from .viability import ValidRegionClassifier
 
 #: code -> name of the ``chosen_by`` column of an adaptive samples file
@@ -101,8 +101,8 @@ def variance_picks(model, C: np.ndarray, p_valid: np.ndarray, k: int,
 
     ``model`` is a fitted StepMapModel; the GP's latent posterior covariance over the candidates is
     downdated by each pick; a pick's score is P(valid)^VALID_POWER times the weighted reduction of
-    the integrated variance. Variances are in (rad/s)^2 of next speed: for the ``energy`` target the
-    GP's output is divided by 2 |F_bar| (floored at ``speed_floor``), as StepMapModel.predict does.
+    the integrated variance. Variances are in (rad/s)^2 of next speed (``gp.gp_per_speed``, with
+    2 |F_bar| floored at ``speed_floor`` for the ``energy`` target).
     """
     gpr = model.gp.gpr_
     kern = gpr.kernel_.k1  # C * Matern/RBF, without the white-noise term
@@ -110,15 +110,13 @@ def variance_picks(model, C: np.ndarray, p_valid: np.ndarray, k: int,
     V = np.linalg.solve(gpr.L_, kern(Z, gpr.X_train_).T)  # (n, m)
     S = kern(Z) - V.T @ V  # posterior covariance of the latent GP at the candidates
     y_std = float(np.ravel(gpr._y_train_std)[0])
-    if model.target == "speed":
-        scale = np.full(len(C), y_std)
-    else:
-        scale = y_std / np.maximum(2.0 * np.abs(model.predict(C, warn=False).mean), speed_floor)
+    scale = y_std / gp_per_speed(model.predict(C, warn=False).mean, model.target, speed_floor)
     w = p_valid * scale**2
+    own = p_valid**VALID_POWER
     picks, values = [], []
     for _ in range(k):
         d = np.maximum(np.diag(S), 1e-300)
-        score = p_valid**VALID_POWER * ((w @ (S * S)) / d)
+        score = own * ((w @ (S * S)) / d)
         score[picks] = -np.inf
         i = int(np.argmax(score))
         picks.append(i)

@@ -157,6 +157,14 @@ def gp_target(y: np.ndarray, affine_pred: np.ndarray, target: Target) -> np.ndar
     return y - affine_pred if target == "speed" else y * y - affine_pred * affine_pred
 
 
+def gp_per_speed(mean: np.ndarray, target: Target, floor: float = 1e-12) -> np.ndarray:
+    """d(GP output) / d(next speed) at F_bar = ``mean``, to first order: the GP's standard deviation
+    divided by it is one of next speed. 1 for ``speed``; 2 |F_bar| (at least ``floor``) for
+    ``energy``, since F_bar = -sqrt(F_affine^2 + GP)."""
+    mean = np.asarray(mean, dtype=float)
+    return np.ones_like(mean) if target == "speed" else np.maximum(2 * np.abs(mean), floor)
+
+
 def _combine(aff: np.ndarray | float, gp_mean: np.ndarray | float, target: Target):
     """F_bar from the affine part and the GP's output (next speeds are negative: walking forward)."""
     if target == "speed":
@@ -194,7 +202,7 @@ class StepMapModel:
             g, g_std = self.gp.predict(X, return_std=True)
             mean = _combine(aff, g, self.target)
             # first-order propagation of the GP's standard deviation to the speed
-            std = g_std if self.target == "speed" else g_std / np.maximum(2 * np.abs(mean), 1e-12)
+            std = g_std / gp_per_speed(mean, self.target)
         if warn and not inside.all():
             warnings.warn(f"{int((~inside).sum())} of {len(X)} queries lie outside the training "
                           "box; the fit is extrapolating there", stacklevel=2)
