@@ -26,7 +26,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal, NamedTuple, Protocol
 
 import numpy as np
 
@@ -96,6 +96,16 @@ def too_fast(nominal_next: float, speed: float, ref: float, rule: SideRule = "pr
     return abs(nominal_next) > abs(ref)
 
 
+def line_controls(model: StepMap, speed: float, ref: float, mode: str, foot_placement: float,
+                  push_off: float) -> tuple[str, float, float]:
+    """The affine law on one line: eq. 12 (``foot_placement``: alpha at the given push-off) or
+    eq. 13 (``push_off``: push-off at the given foot placement); returns (mode, alpha, push-off)."""
+    f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
+    if mode == "foot_placement":
+        return mode, (ref - f - g2 * push_off) / g1, push_off
+    return mode, foot_placement, (ref - f - g1 * foot_placement) / g2
+
+
 def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_placement: float,
                       nominal_push_off: float, fixed_foot_placement: float | None = None,
                       rule: SideRule = "predicted") -> tuple[str, float, float]:
@@ -103,17 +113,14 @@ def analytic_controls(model: StepMap, speed: float, ref: float, nominal_foot_pla
 
     The side is decided on the affine part (closed form, no GP call).
     """
-    f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
     if fixed_foot_placement is not None:
-        a = fixed_foot_placement
-        return "push_off", a, (ref - f - g1 * a) / g2
+        return line_controls(model, speed, ref, "push_off", fixed_foot_placement, nominal_push_off)
+    f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
     nominal_next = f + g1 * nominal_foot_placement + g2 * nominal_push_off
-    if too_fast(nominal_next, speed, ref, rule):
-        # too fast: foot placement at nominal push-off (eq. 12)
-        p = nominal_push_off
-        return "foot_placement", (ref - f - g2 * p) / g1, p
-    a = nominal_foot_placement  # too slow: push-off at nominal foot placement (eq. 13)
-    return "push_off", a, (ref - f - g1 * a) / g2
+    # too fast: foot placement at nominal push-off (eq. 12); too slow: push-off at nominal foot
+    # placement (eq. 13)
+    mode = "foot_placement" if too_fast(nominal_next, speed, ref, rule) else "push_off"
+    return line_controls(model, speed, ref, mode, nominal_foot_placement, nominal_push_off)
 
 
 #: a refinement whose observed contraction would need more evaluations than this (in all) falls
@@ -214,6 +221,18 @@ def _refine_1d(F: Callable[[float], float], u0: float, lo: float, hi: float, slo
     (a, ea), (b, eb) = min(pos, key=lambda t: t[1]), max(neg, key=lambda t: t[1])
     u, y, k, conv = _bracketed(F, a, ea, b, eb, ref, tol, max_iter - n)
     return u, y, n + k, conv, False, True
+
+
+class _Solved(NamedTuple):
+    """One refinement on one line of controls (``decide``)."""
+
+    foot_placement: float
+    push_off: float
+    next_speed: float  # predicted
+    evaluations: int
+    converged: bool
+    saturated: bool
+    fell_back: bool
 
 
 class Viability(Protocol):
@@ -317,7 +336,7 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
         u, y, n, conv, sat, fb = _refine_1d(F, u0, lo, hi, slope, ref, refinement, gain, tolerance,
                                             max_iterations)
         a, p = (u, p0) if mode == "foot_placement" else (a0, u)
-        return a, p, y, n, conv, sat, fb
+        return _Solved(a, p, y, n, conv, sat, fb)
 
     def line_bounds(mode: str) -> tuple[float, float]:
         return bounds.foot_placement if mode == "foot_placement" else bounds.push_off
@@ -336,10 +355,9 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
         # reach inside it; with none reaching it, the strictest margin's closest reachable speed
         lines = [(mode, a0, p0)]
         if fixed_foot_placement is None:
-            f, g1, g2 = model.f(speed), model.g1(speed), model.g2(speed)
-            lines.append(("foot_placement", (ref - f - g2 * nominal_push_off) / g1, nominal_push_off)
-                         if mode == "push_off" else
-                         ("push_off", nominal_foot_placement, (ref - f - g1 * nominal_foot_placement) / g2))
+            other = "foot_placement" if mode == "push_off" else "push_off"
+            lines.append(line_controls(model, speed, ref, other, nominal_foot_placement,
+                                       nominal_push_off))
         scans = [scan_validity(viability, speed, *line, *line_bounds(line[0])) for line in lines]
         fallback = None
         for margin in margins:
@@ -349,23 +367,23 @@ def decide(model: StepMap, speed: float, ref: float, *, nominal_foot_placement: 
                 if found is None:
                     continue
                 res = solve(*line, *found)
-                n += res[3]
+                n += res.evaluations
                 # a converged answer ends the search; else keep the strictest margin's closest
                 # reachable next speed (a saturated step should at least be a safe one)
-                closer = fallback is None or (fallback[2] == margin
-                                              and abs(res[2] - ref) < abs(fallback[1][2] - ref))
-                if res[4] or closer:
+                closer = fallback is None or (fallback[2] == margin and abs(res.next_speed - ref)
+                                              < abs(fallback[1].next_speed - ref))
+                if res.converged or closer:
                     fallback = (line, res, margin)
-                if res[4]:
+                if res.converged:
                     break
-            if fallback is not None and fallback[1][4]:
+            if fallback is not None and fallback[1].converged:
                 break
         if fallback is None:  # no control on either line passes any margin: the most probable one
             viable = False
             u_scan, p_scan = scans[0]
             u_best = float(u_scan[int(np.argmax(p_scan))])
             fallback = (lines[0], solve(*lines[0], u_best, u_best), 0.0)
-            n += fallback[1][3]
+            n += fallback[1].evaluations
         (mode, a0, p0), (a, p, y, _, conv, sat, fell_back), _ = fallback
         prob = p_valid(a, p)
     return Decision(
