@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .config import AUTO, Config, replace
+from .config import AUTO, AUTO_FIELDS, Config, replace
 from .errors import ConfigError
 
 #: the paper's robot and numbers: the config's defaults (config.py keeps them in one place)
@@ -100,11 +100,14 @@ def _auto_gait(cfg: Config, speed: float, foot_placement: float | str) -> tuple[
         "nominal.mid_stance_speed explicitly")
 
 
+#: auto fields that ``resolve`` leaves to a later stage (the stones need the fit)
+LATE_AUTO = ("scenarios.stone_foot_placement",)
+
+
 def is_resolved(cfg: Config) -> bool:
-    """True when no field but ``scenarios.stone_foot_placement`` is still ``auto``."""
-    n, s, g, sc = cfg.nominal, cfg.sample, cfg.gait, cfg.scenarios
-    return AUTO not in (n.foot_placement, n.push_off, n.mid_stance_speed, g.speed_bracket, s.speed,
-                        s.grid_step, sc.reference_speed, sc.perturbation_speeds, sc.tracking_amplitude)
+    """True when no field of AUTO_FIELDS but those of LATE_AUTO is still ``auto``."""
+    return all(getattr(getattr(cfg, section), name) != AUTO
+               for section, name in (f.split(".") for f in AUTO_FIELDS if f not in LATE_AUTO))
 
 
 def resolve(cfg: Config) -> Config:
