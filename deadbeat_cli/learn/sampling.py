@@ -16,9 +16,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
-import importlib.util
 import json
-import logging
 import os
 import shutil
 import tempfile
@@ -44,14 +42,14 @@ from ..config import Config, config_to_yaml
 from ..errors import UserError
 from ..io.atomic import atomic_path
 from ..io.datasets import write_samples
+from ..parallel import Runner, check_args, choose_mode
+from ..parallel import executor as parallel_executor
 from ..sim.batch import evaluate_points
 from ..sim.step import FAILURE_NAMES
 from .designs import make_design, sample_box
 
 CHECKPOINT_FORMAT = "deadbeat-samples-checkpoint"
 MANIFEST = "manifest.json"
-BACKENDS = ("loky", "dask")
-DASK_HINT = "install the dask extra: pip install -e '.[dask]'"
 
 Chunk = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # i, next, failure, time, length
 
@@ -214,57 +212,11 @@ class Checkpoint:
 
 
 # ------------------------------------------------------------------------------ executors
-Runner = Callable[[list[tuple[int, np.ndarray]]], Iterator[Chunk]]
-
-
 @contextlib.contextmanager
 def executor(cfg: Config, mode: str, jobs: int, scheduler: str | None) -> Iterator[Runner]:
-    """A function that evaluates tasks ``(index, rows)`` and yields finished chunks in any order.
-
-    ``mode``: in-process, loky or dask (a local cluster of ``jobs`` workers, or ``scheduler``). The
-    workers (loky's reusable pool, the Dask client) live as long as the context, so an adaptive
-    design's batches reuse them.
-    """
-    if mode in ("in-process", "none"):
-        yield lambda tasks: (evaluate_chunk(cfg, i, x) for i, x in tasks)
-        return
-    from joblib import Parallel, delayed
-
-    if mode == "loky":
-        def run(tasks: list[tuple[int, np.ndarray]]) -> Iterator[Chunk]:
-            par = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky",
-                           return_as="generator_unordered", batch_size=1, pre_dispatch="2*n_jobs")
-            return par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
-
+    """``parallel.executor`` over :func:`evaluate_chunk` of ``cfg``: tasks ``(index, rows)``."""
+    with parallel_executor(functools.partial(evaluate_chunk, cfg), mode, jobs, scheduler) as run:
         yield run
-        return
-    import distributed
-    from joblib import parallel_config
-
-    with contextlib.ExitStack() as stack:
-        if scheduler:
-            try:
-                client = distributed.Client(scheduler, timeout="15s")
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise UserError(f"--scheduler: cannot connect to the Dask scheduler at {scheduler!r} "
-                                f"({exc.__class__.__name__}: {exc})") from None
-        else:
-            cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=jobs, threads_per_worker=1, processes=True,
-                host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR))
-            client = distributed.Client(cluster)
-        stack.enter_context(client)
-        stack.enter_context(parallel_config(backend="dask"))
-
-        def run_dask(tasks: list[tuple[int, np.ndarray]]) -> Iterator[Chunk]:
-            par = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
-            return par(delayed(evaluate_chunk)(cfg, i, x) for i, x in tasks)
-
-        yield run_dask
-
-
-def dask_available() -> bool:
-    return all(importlib.util.find_spec(m) is not None for m in ("dask", "distributed"))
 
 
 # ------------------------------------------------------------------------------ progress
@@ -301,17 +253,6 @@ class _Bar:
 
 
 # ------------------------------------------------------------------------------ the stage
-def _check_args(jobs: int, backend: str, scheduler: str | None) -> None:
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise UserError(f"--jobs: {jobs!r} is out of range; allowed: an integer >= 1")
-    if backend not in BACKENDS:
-        raise UserError(f"--backend: {backend!r} is not allowed; choose one of {', '.join(BACKENDS)}")
-    if scheduler is not None and backend != "dask":
-        raise UserError("--scheduler needs --backend dask")
-    if backend == "dask" and not dask_available():
-        raise UserError(f"--backend dask: dask is not installed; {DASK_HINT}")
-
-
 #: rough cost of one step (s) per simulator, and the work below which workers are not worth it
 STEP_SECONDS = {"fast": 2e-4, "reference": 0.25}
 WORKER_THRESHOLD_S = 2.0
@@ -323,12 +264,8 @@ def _estimated_seconds(cfg: Config, rows: int) -> float:
 
 def _mode(cfg: Config, jobs: int, backend: str, scheduler: str | None, tasks: int, rows: int) -> str:
     """Where the work runs: ``none`` (nothing to do), ``in-process`` or the backend."""
-    if not tasks:
-        return "none"
-    if scheduler is None and (jobs == 1 or tasks < 2 or (
-            backend == "loky" and _estimated_seconds(cfg, rows) < WORKER_THRESHOLD_S)):
-        return "in-process"  # starting worker processes would cost more than the work
-    return backend
+    return choose_mode(jobs, backend, scheduler, tasks, _estimated_seconds(cfg, rows),
+                       WORKER_THRESHOLD_S)
 
 
 def _open_checkpoint(ck_path: Path, manifest: dict[str, Any], resume: bool, force: bool,
@@ -427,7 +364,7 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     """
     from ..robot import resolve
 
-    _check_args(jobs, backend, scheduler)
+    check_args(jobs, backend, scheduler)
     cfg = resolve(cfg)
     sc = cfg.sample
     adaptive = sc.design == "adaptive"
