@@ -332,6 +332,47 @@ def scenario(
     _run(body, as_json, table)
 
 
+# ------------------------------------------------------------------------------------ robustness
+@app.command()
+def robustness(
+    config: Path | None = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    model: Path = typer.Option(None, "--model", help="Model file (default: OUT/model.joblib)."),
+    jobs: int = typer.Option(2, "--jobs", "-j", help="Worker processes (>= 1); 1 runs in-process."),
+    backend: str = typer.Option("loky", "--backend", help="loky (local processes) | dask."),
+    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT "
+                                  "(with --backend dask; default: a local cluster of --jobs workers)."),
+    force: bool = typer.Option(False, "--force", help="Discard the finished tasks of an interrupted "
+                               "run instead of continuing it."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figures."),
+) -> None:
+    """Walks under pushes, sensor noise and model error for each controller, side by side:
+    mean steps to failure, errors, recovery basins (robustness/)."""
+    from .robustness.study import robustness_stage
+
+    def body() -> dict[str, Any]:
+        _check_out(out)
+        return robustness_stage(_load(config), out, model_path=model, jobs=jobs, backend=backend,
+                                scheduler=scheduler, force=force, plots=not no_plots, console=err)
+
+    def table(s: dict[str, Any]) -> None:
+        from .report import robustness_rows
+
+        ctrls = list(s["controllers"])
+        t = Table(title=f"mean steps to failure [95 % interval], {s['walks']} walks of at most "
+                        f"{s['max_steps']} steps")
+        for col in ["disturbance", "magnitude", *ctrls]:
+            t.add_column(col, justify="right")
+        for row in robustness_rows(s):
+            t.add_row(*row)
+        err.print(t)
+        err.print(f"{s['tasks']} tasks ({s['resumed']} resumed), {s['backend']}, {s['seconds']:.0f} s; "
+                  f"files in {Path(s['files'][-1]).parent}")
+
+    _run(body, as_json, table)
+
+
 # ------------------------------------------------------------------------------------------- run
 @app.command()
 def run(

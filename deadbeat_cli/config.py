@@ -200,6 +200,41 @@ class ScenarioConfig:
     seed: int = _num(0, ge=0, le=2**32 - 1)
 
 
+CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
+DISTURBANCE_NAMES = ("push", "sensor", "mismatch")
+
+
+@dataclass(frozen=True)
+class RobustnessConfig:
+    """``deadbeat robustness``: walks under pushes, sensor noise and model error (robustness/).
+
+    Each disturbance's magnitudes: ``push`` the standard deviation of a horizontal impulse on the
+    torso (N s) at ``push_height`` above the hip, once per step at a uniform time in the nominal
+    step; ``sensor`` that of Gaussian noise on the measured mid-stance speed (rad/s); ``mismatch``
+    the half-width of uniform scale factors 1 +- m on the plant's segment masses and COM offsets,
+    with pushes of ``mismatch_push`` N s so that a walk can fall.
+    """
+
+    controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal"], ...] = \
+        CONTROLLER_NAMES
+    push: tuple[float, ...] = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})
+    push_height: float = _num(0.5, ge=0, le=10)
+    sensor: tuple[float, ...] = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "le": 5})
+    mismatch: tuple[float, ...] = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "lt": 1})
+    mismatch_push: float = _num(4.0, ge=0, le=1000)
+    walks: int = _num(20, ge=1, le=100_000)
+    max_steps: int = _num(100, ge=1, le=1_000_000)
+    partial_gain: float = _num(0.5, gt=0, lt=1)
+    markov_speed: tuple[float, float] = (-2.4, -0.3)
+    markov_bins: int = _num(84, ge=2, le=10_000)
+    markov_samples: int = _num(6, ge=1, le=100_000)
+    markov_budget: int = _num(1500, ge=0, le=10_000_000)
+    basin_speed: tuple[float, float] = (-2.5, -0.3)
+    basin_points: int = _num(45, ge=2, le=100_000)
+    basin_steps: int = _num(5, ge=1, le=1000)
+    seed: int = _num(0, ge=0, le=2**32 - 1)
+
+
 @dataclass(frozen=True)
 class Config:
     """The root of the config tree."""
@@ -213,6 +248,7 @@ class Config:
     fit: FitConfig = FitConfig()
     controller: ControllerConfig = ControllerConfig()
     scenarios: ScenarioConfig = ScenarioConfig()
+    robustness: RobustnessConfig = RobustnessConfig()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -391,6 +427,16 @@ def _check_semantics(obj: Any, path: str) -> None:
             if not -MAX_SPEED <= s < 0:
                 raise ConfigError(f"{path}.perturbation_speeds[{i}]: {s:g} is out of range; "
                                   f"allowed: -{MAX_SPEED:g} <= speed < 0 rad/s (walking forward)")
+    elif isinstance(obj, RobustnessConfig):
+        for name in ("markov_speed", "basin_speed"):
+            pair = getattr(obj, name)
+            _ordered(pair, f"{path}.{name}")
+            if pair[0] < -MAX_SPEED or pair[1] >= 0:
+                raise ConfigError(f"{path}.{name}: allowed: -{MAX_SPEED:g} <= low < high < 0 rad/s "
+                                  f"(walking forward), got {list(pair)}")
+        if len(set(obj.controllers)) != len(obj.controllers):
+            raise ConfigError(f"{path}.controllers: each controller at most once, got "
+                              f"{list(obj.controllers)}")
     elif isinstance(obj, SimulationConfig):
         pass
 

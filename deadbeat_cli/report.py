@@ -97,3 +97,64 @@ def write_report(out: str | Path, summary: dict[str, Any]) -> Path:
         lines += [f"### {name}", "", _img(out, f"scenario-{name}/figure.png"),
                   _img(out, f"scenario-{name}/walk.gif")]
     return write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
+
+
+def _steps(x: float | None) -> str:
+    return "inf" if x is None else f"{x:.0f}" if x >= 10 else f"{x:.1f}"
+
+
+def _mfpt_cell(row: dict[str, Any]) -> str:
+    """'98 [57, 184]' (counted, 95 % interval), or '> 668 (Markov 2.1e4)' when no walk fell."""
+    lo, hi = row["ci95"]
+    if row["falls"] == 0:
+        m = row.get("markov_mfpt")
+        markov = ("" if not row.get("markov") else f" (Markov {m:.3g})" if m is not None
+                  else f" (Markov: no fall in {row['markov_sampled_steps']} sampled steps)")
+        return f"> {_steps(lo)}{markov}"
+    return f"{_steps(row['mean_steps_to_failure'])} [{_steps(lo)}, {_steps(hi)}]"
+
+
+def robustness_rows(summary: dict[str, Any]) -> list[list[str]]:
+    """One row per (disturbance, magnitude): the mean steps to failure of each controller."""
+    ctrls = list(summary["controllers"])
+    rows = []
+    for d, mags in summary["magnitudes"].items():
+        for i, m in enumerate(mags):
+            rows.append([d, f"{m:g}"] + [_mfpt_cell(summary["controllers"][c][d][i]) for c in ctrls])
+    return rows
+
+
+def robustness_markdown(summary: dict[str, Any]) -> str:
+    """``robustness/report.md``: mean steps to failure per controller and disturbance, errors, basins."""
+    ctrls = list(summary["controllers"])
+    head = "| disturbance | magnitude | " + " | ".join(ctrls) + " |"
+    sep = "|---|---|" + "---|" * len(ctrls)
+    u = summary["units"]
+    lines = ["# deadbeat: robustness", "",
+             f"Walks of at most {summary['max_steps']} steps from the periodic gait "
+             f"({summary['reference_speed']:.4f} rad/s), {summary['walks']} per cell, the same "
+             "disturbance sequence for every controller. Mean steps to failure (counted: steps walked "
+             "/ falls, exact Poisson 95 % interval); '> N' when no walk fell, with the Markov-chain "
+             "estimate (Byl & Tedrake 2009) where the disturbance allows one.", "",
+             f"Magnitudes: push {u['push']}; sensor {u['sensor']}; mismatch {u['mismatch']}.", "",
+             "## Mean steps to failure", "", head, sep]
+    lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
+    lines += ["", "## RMS next-speed error (% of the gait speed)", "", head, sep]
+    for d, mags in summary["magnitudes"].items():
+        for i, m in enumerate(mags):
+            cells = []
+            for c in ctrls:
+                v = summary["controllers"][c][d][i]["rms_error_pct"]
+                cells.append("-" if v is None else f"{v:.1f}")
+            lines.append(f"| {d} | {m:g} | " + " | ".join(cells) + " |")
+    lines += ["", "## Recovery basins (start speeds brought within 1 % of the gait speed)", "",
+              "| controller | in one step (rad/s) | in N steps (rad/s) |", "|---|---|---|"]
+    for c in ctrls:
+        b = summary["controllers"][c]["basin"]
+
+        def rng(pair: list[float | None]) -> str:
+            return "none" if pair[0] is None else f"[{pair[0]:.2f}, {pair[1]:.2f}]"
+
+        lines.append(f"| {c} | {rng(b['one_step'])} | {rng(b['n_step'])} (N = {b['steps']}) |")
+    lines += [""] + [f"![{f}]({f})" for f in ("mfpt.png", "basins.png", "errors.png")]
+    return "\n".join(lines) + "\n"

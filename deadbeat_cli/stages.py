@@ -309,21 +309,32 @@ def make_controller(model, cfg: Config, viability=None):
     ``viability`` is the model file's valid-region classifier (None: search the whole box).
     ``controller.kind: exact`` root-finds on the simulator instead (the fit then only gives bounds).
     """
-    from .control.deadbeat import bounds_from_box, decide
+    from .control.deadbeat import bounds_from_box
 
     bounds = bounds_from_box(model.box.low, model.box.high)
     c = cfg.controller
     if c.kind == "exact":
-        from .scenarios.exact import exact_decide
+        from .scenarios.exact import exact_decide, sim_map
 
         bp, st = build(cfg)
+        F = sim_map(bp, st)
 
         def exact(speed: float, ref: float, fixed: float | None = None):
             return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                                 nominal_push_off=cfg.nominal.push_off, bounds=bounds,
-                                fixed_foot_placement=fixed, rule=c.one_sided_rule)
+                                fixed_foot_placement=fixed, rule=c.one_sided_rule, step_map=F)
 
         return exact
+
+    return fit_controller(model, cfg, bounds, viability)
+
+
+def fit_controller(model, cfg: Config, bounds, viability=None):
+    """Eqs. 12-15 on any map with the ``control.deadbeat.StepMap`` interface, with the config's
+    refinement, side rule and valid-probability margins: (s, ref, fixed alpha) -> Decision."""
+    from .control.deadbeat import decide
+
+    c = cfg.controller
 
     def controller(speed: float, ref: float, fixed: float | None = None):
         return decide(model, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,

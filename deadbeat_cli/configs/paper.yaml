@@ -90,3 +90,22 @@ scenarios:                  # sections 4.3-4.5
   stones: 25
   stone_foot_placement: [0.375, 0.575]
   seed: 0
+
+robustness:                 # deadbeat robustness (not in the paper): walks under disturbances
+  controllers: [deadbeat, partial, exact, linear, nominal]
+  push: [4.0, 8.0, 12.0, 16.0]      # N s, std of a horizontal impulse on the torso, once per step
+  push_height: 0.5                  # m above the hip (the torso's COM)
+  sensor: [0.05, 0.1, 0.2, 0.3]     # rad/s, std of the noise on the measured mid-stance speed
+  mismatch: [0.05, 0.1, 0.2, 0.3]   # plant masses and COM offsets scaled by U(1 - m, 1 + m)
+  mismatch_push: 4.0                # N s, the pushes a mismatched walk also meets
+  walks: 20                         # per controller, disturbance and magnitude
+  max_steps: 100                    # a walk that lasts this long is censored
+  partial_gain: 0.5                 # partial asks for s* + k (s - s*)
+  markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
+  markov_bins: 84
+  markov_samples: 6                 # per bin, then markov_budget more where the walker lives
+  markov_budget: 1500
+  basin_speed: [-2.5, -0.3]         # rad/s, start speeds of the recovery basins
+  basin_points: 45
+  basin_steps: 5                    # the N of the N-step basin
+  seed: 0

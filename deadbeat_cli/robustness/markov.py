@@ -82,6 +82,49 @@ def _bins(edges: np.ndarray, speeds: np.ndarray) -> np.ndarray:
     return np.where(inside, idx, -1)
 
 
+def _check_edges(edges: np.ndarray) -> np.ndarray:
+    edges = np.asarray(edges, dtype=float)
+    if edges.ndim != 1 or edges.size < 2 or not np.all(np.isfinite(edges)) or np.any(np.diff(edges) <= 0):
+        raise ValueError("edges must be at least 2 finite, strictly increasing speeds")
+    return edges
+
+
+def sample_transitions(step: Callable[[np.ndarray, np.random.Generator], np.ndarray], edges: np.ndarray,
+                       samples: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Transition counts ``T`` (n, n + 1): ``samples[i]`` starts drawn uniformly in bin i, one
+    vectorised ``step(speeds, rng)`` call per bin that has any; column n counts the falls (a NaN
+    next speed, or one outside ``[edges[0], edges[-1]]``)."""
+    edges = _check_edges(edges)
+    n = edges.size - 1
+    T = np.zeros((n, n + 1), dtype=np.int64)
+    for i in range(n):
+        m = int(samples[i])
+        if m == 0:
+            continue
+        starts = rng.uniform(edges[i], edges[i + 1], size=m)
+        nxt = np.asarray(step(starts, rng), dtype=float)
+        if nxt.shape != starts.shape:
+            raise ValueError(f"step returned shape {nxt.shape} for {m} start speeds")
+        to = _bins(edges, nxt)
+        T[i] = np.bincount(np.where(to < 0, n, to), minlength=n + 1)
+    return T
+
+
+def chain_from_counts(edges: np.ndarray, T: np.ndarray) -> Chain:
+    """The maximum-likelihood chain of transition counts ``T`` (n, n + 1; last column: falls).
+    Every bin needs at least one sample."""
+    counts = T.sum(axis=1)
+    if np.any(counts == 0):
+        raise ValueError(f"bins {np.flatnonzero(counts == 0).tolist()} have no sampled step")
+    P = T / counts[:, None]
+    return Chain(edges=edges, Q=P[:, :-1], fail=P[:, -1], counts=counts)
+
+
+def _counts_of(chain: Chain) -> np.ndarray:
+    P = np.column_stack([chain.Q, chain.fail])
+    return np.rint(P * chain.counts[:, None]).astype(np.int64)
+
+
 def estimate_chain(step: Callable[[np.ndarray, np.random.Generator], np.ndarray], edges: np.ndarray,
                    samples_per_bin: int, rng: np.random.Generator) -> Chain:
     """Estimate the Markov chain of a stochastic step-to-step map (Byl & Tedrake 2009).
@@ -92,25 +135,42 @@ def estimate_chain(step: Callable[[np.ndarray, np.random.Generator], np.ndarray]
     covers only the speeds it models, so leaving that range is treated as absorbing (choose edges
     wide enough that this is a fall in fact, or the MFPT is an underestimate).
     """
-    edges = np.asarray(edges, dtype=float)
-    if edges.ndim != 1 or edges.size < 2 or not np.all(np.isfinite(edges)) or np.any(np.diff(edges) <= 0):
-        raise ValueError("edges must be at least 2 finite, strictly increasing speeds")
+    edges = _check_edges(edges)
     m = int(samples_per_bin)
     if m != samples_per_bin or m < 1:
         raise ValueError(f"samples_per_bin must be a positive integer; got {samples_per_bin!r}")
-    n = edges.size - 1
-    Q = np.zeros((n, n))
-    fail = np.zeros(n)
-    for i in range(n):
-        starts = rng.uniform(edges[i], edges[i + 1], size=m)
-        nxt = np.asarray(step(starts, rng), dtype=float)
-        if nxt.shape != starts.shape:
-            raise ValueError(f"step returned shape {nxt.shape} for {m} start speeds")
-        to = _bins(edges, nxt)
-        fallen = to < 0
-        Q[i] = np.bincount(to[~fallen], minlength=n) / m
-        fail[i] = np.count_nonzero(fallen) / m
-    return Chain(edges=edges, Q=Q, fail=fail, counts=np.full(n, m, dtype=np.int64))
+    return chain_from_counts(edges, sample_transitions(step, edges, np.full(edges.size - 1, m), rng))
+
+
+def expected_visits(chain: Chain, start_bin: int, horizon: int) -> np.ndarray:
+    """Expected number of visits to each bin in the first ``horizon`` steps from ``start_bin``:
+    ``sum_{k < horizon} e_start Q^k`` (finite even where the MFPT is not)."""
+    v = np.zeros(chain.n_bins)
+    v[start_bin] = 1.0
+    total = np.zeros(chain.n_bins)
+    for _ in range(int(horizon)):
+        total += v
+        v = v @ chain.Q
+        if v.sum() < 1e-12:
+            break
+    return total
+
+
+def refine_chain(step: Callable[[np.ndarray, np.random.Generator], np.ndarray], chain: Chain,
+                 start: float, budget: int, horizon: int, rng: np.random.Generator) -> Chain:
+    """Spend ``budget`` more sampled steps where a walk from ``start`` spends its time, and pool them
+    with the chain's own counts.
+
+    A fall probability of 1 % in the bins a walker lives in is invisible to a few samples per bin
+    spread over the whole range, and it is what sets the MFPT. So the budget goes to the bins in
+    proportion to their :func:`expected_visits` in ``horizon`` steps under the current estimate
+    (stratified sampling with a proportional allocation); the pooled counts are again a
+    maximum-likelihood chain.
+    """
+    visits = expected_visits(chain, bin_of(chain, start), horizon)
+    alloc = np.floor(budget * visits / visits.sum()).astype(np.int64)
+    extra = sample_transitions(step, chain.edges, alloc, rng)
+    return chain_from_counts(chain.edges, _counts_of(chain) + extra)
 
 
 def _reaches(adj: np.ndarray, targets: np.ndarray) -> np.ndarray:

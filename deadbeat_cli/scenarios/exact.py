@@ -20,7 +20,17 @@ from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
 
 
-def _sim_map(bp: Biped, st: StepSettings) -> Callable[[float, float, float], float]:
+def sim_map(bp: Biped, st: StepSettings) -> Callable[[float, float, float], float]:
+    """The simulated 1-D map (eq. 10) ``F(s, a, p)``, NaN where the step fails."""
+    if st.simulator == "fast":  # the compiled tables once, not at every evaluation
+        from ..sim.fast import CompiledPlant
+
+        plant = CompiledPlant.of(bp, st)
+
+        def F_fast(s: float, a: float, p: float) -> float:
+            return float(plant.steps(np.array([s, a, p])).next_speed[0])
+        return F_fast
+
     def F(s: float, a: float, p: float) -> float:
         return float(evaluate_points(bp, st, np.array([[s, a, p]])).next_speed[0])
     return F
@@ -29,17 +39,19 @@ def _sim_map(bp: Biped, st: StepSettings) -> Callable[[float, float, float], flo
 def exact_decide(bp: Biped, st: StepSettings, speed: float, ref: float, *,
                  nominal_foot_placement: float, nominal_push_off: float, bounds: ControlBounds,
                  fixed_foot_placement: float | None = None, xtol: float = 1e-10,
-                 scan: int = 9, rule: SideRule = "predicted") -> Decision:
+                 scan: int = 9, rule: SideRule = "predicted",
+                 step_map: Callable[[float, float, float], float] | None = None) -> Decision:
     """Root-find the deadbeat control on the simulator (NaN steps are skipped by a scan).
 
     ``rule`` decides the side of the two one-sided law as in :func:`control.deadbeat.too_fast`,
-    on the simulated nominal step.
+    on the simulated nominal step. ``step_map`` (from :func:`sim_map`, built once per controller)
+    is the simulated map ``F(s, a, p)``; None builds it here.
     """
     t0 = time.perf_counter()
     for name, v in (("mid-stance speed", speed), ("reference speed", ref)):
         if not math.isfinite(v):
             raise ValueError(f"{name} must be finite, got {v!r}")
-    F = _sim_map(bp, st)
+    F = sim_map(bp, st) if step_map is None else step_map
     nominal = F(speed, nominal_foot_placement, nominal_push_off)
     if fixed_foot_placement is None and too_fast(nominal, speed, ref, rule):
         mode, lo, hi = "foot_placement", *bounds.foot_placement

@@ -37,6 +37,7 @@ No Python runs per step inside :func:`evaluate_points_fast`: all rows go through
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -959,6 +960,47 @@ def pushed_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, pushes: np
     return _batch_push(model_table(bp), settings_vector(st, **kw), x, pu)
 
 
+@dataclass(frozen=True, eq=False)
+class CompiledPlant:
+    """One biped (``model_table``) under one set of step settings (``settings_vector``), ready for
+    compiled steps with pushes; a mismatched plant is another biped under the model's settings."""
+
+    table: np.ndarray
+    settings: np.ndarray
+
+    @classmethod
+    def of(cls, bp: Biped, st: StepSettings, **kw: float) -> CompiledPlant:
+        return cls(model_table(bp), settings_vector(st, **kw))
+
+    def steps(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> PushedSteps:
+        """One step per row of ``inputs`` (N, 3) with the push of the same row of ``pushes`` (N, 3;
+        None: no push). A push needs ideal tracking (see :func:`pushed_step_rows`)."""
+        x = np.ascontiguousarray(inputs, dtype=float).reshape(-1, 3)
+        if pushes is None:
+            out = _batch(self.table, self.settings, x)
+        else:
+            pu = np.ascontiguousarray(pushes, dtype=float).reshape(-1, 3)
+            if self.settings[_S_IDEAL] == 0.0 and np.any(pu[:, _X_IMP] != 0.0):
+                raise ValueError("a push needs control.tracking: ideal in the compiled simulator")
+            out = _batch_push(self.table, self.settings, x, pu)
+        failure = out[:, _O_FAIL].astype(np.int64)
+        return PushedSteps(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
+                           failure=failure, step_time=out[:, _O_STEP_T].copy(),
+                           step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0)
+
+
+@dataclass(frozen=True)
+class PushedSteps:
+    """Outcome of :meth:`CompiledPlant.steps`: like ``MapValues`` plus whether each push landed
+    (a push timed after the step's end is not applied)."""
+
+    next_speed: np.ndarray
+    failure: np.ndarray
+    step_time: np.ndarray
+    step_length: np.ndarray
+    pushed: np.ndarray
+
+
 def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:
     """``sim.batch.evaluate_points`` by the fast simulator: one compiled call over all rows (N, 3)."""
     x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
@@ -980,4 +1022,5 @@ def fast_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float)
 
 
 __all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "pushed_step_rows",
-           "model_table", "settings_vector", "FAST_RTOL", "FAST_ATOL", "FAST_HMAX"]
+           "model_table", "settings_vector", "CompiledPlant", "PushedSteps", "FAST_RTOL", "FAST_ATOL",
+           "FAST_HMAX"]

@@ -4,13 +4,13 @@
 part-way) on a small box where most steps are valid, chunks of 2 rows. ``ref_baseline``: the
 uninterrupted, in-process dataset of that config for ``BASELINE_N`` rows and ``BASELINE_SEED``,
 which interrupted-and-resumed runs and other backends must reproduce array for array.
-``small_model``: a 300-point sobol design with the fast simulator and a one-restart fit.
+``small_model`` (tests/conftest.py): a 300-point sobol design with the fast simulator and a
+one-restart fit.
 """
 
 from __future__ import annotations
 
 import shutil
-import warnings
 from pathlib import Path
 
 import pytest
@@ -30,12 +30,6 @@ simulation:
   simulator: reference
 """
 
-FIT_YAML = """\
-fit:
-  restarts: 1
-"""
-
-
 @pytest.fixture(scope="session")
 def robust_dir(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("robust")
@@ -45,13 +39,6 @@ def robust_dir(tmp_path_factory) -> Path:
 def narrow_yaml(robust_dir) -> Path:
     p = robust_dir / "narrow.yaml"
     p.write_text(NARROW_YAML)
-    return p
-
-
-@pytest.fixture(scope="session")
-def fit_yaml(robust_dir) -> Path:
-    p = robust_dir / "fit1.yaml"
-    p.write_text(FIT_YAML)
     return p
 
 
@@ -66,21 +53,6 @@ def ref_baseline(robust_dir, narrow_yaml):
     summary = sample_stage(cfg, out, jobs=1, plots=False)
     assert summary["backend"] == "in-process"
     return read_samples(out / "samples.h5"), summary
-
-
-@pytest.fixture(scope="session")
-def small_model(robust_dir, fit_yaml) -> Path:
-    """A folder with ``samples.h5`` (sobol 300, fast simulator) and ``model.joblib`` (1 restart)."""
-    from deadbeat_cli.learn.sampling import sample_stage
-    from deadbeat_cli.stages import fit_stage
-
-    out = robust_dir / "small-model"
-    cfg = replace(load_config(fit_yaml), **{"sample.design": "sobol", "sample.n": 300})
-    sample_stage(cfg, out, plots=False)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        fit_stage(cfg, out, plots=False)
-    return out
 
 
 @pytest.fixture()

@@ -1,0 +1,135 @@
+"""The controllers the robustness study compares, behind the scenarios' interface.
+
+Every controller is ``decide(measured speed, reference, fixed foot placement or None) -> Decision``
+(``scenarios.runner.Controller``), built from one :class:`Setting` by the :data:`CONTROLLERS`
+registry:
+
+- ``deadbeat``: the paper's one-step controller on the fitted map (eqs. 12-15), with the model
+  file's valid-region classifier (``stages.make_controller``);
+- ``partial``: the same, asked each step for ``s* + k (s - s*)`` instead of ``s*``, k in (0, 1): a
+  slower correction in the spirit of the discrete control Lyapunov function of Bhounsule et al.
+  (ASME J. Mechanisms Robotics 2017), which found one-step deadbeat the fastest but the most
+  sensitive to model error;
+- ``exact``: root finding on the model's simulator (``scenarios/exact.py``), no fit;
+- ``linear``: deadbeat on the map linearised at the periodic gait (:class:`LinearStepMap`), what a
+  user without the GP would do with the Poincare Jacobian and two control derivatives;
+- ``nominal``: open loop, the nominal controls every step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..config import Config, replace
+from ..control.deadbeat import ControlBounds, Decision
+from ..model.kinematics import Biped
+from ..scenarios.runner import Controller
+from ..sim.batch import evaluate_points
+from ..sim.step import StepSettings
+
+
+@dataclass(frozen=True, eq=False)
+class Setting:
+    """What a controller may use: the config, the fitted map and classifier, the model's biped and
+    step settings (never the plant's), the periodic gait's speed ``reference`` and the bounds."""
+
+    cfg: Config
+    model: Any  # learn.gp.StepMapModel
+    classifier: Any  # learn.viability.ValidRegionClassifier or None
+    bp: Biped
+    st: StepSettings
+    reference: float
+    bounds: ControlBounds
+
+
+@dataclass(frozen=True)
+class LinearStepMap:
+    """``F(s, a, p) ~ s* + J_s (s - s*) + J_a (a - a*) + J_p (p - p*)`` at the periodic gait
+    ``(s*, a*, p*)``: affine in the controls, so it satisfies ``control.deadbeat.StepMap`` with
+    constant ``g1 = J_a``, ``g2 = J_p`` and eqs. 12-13 are exact on it."""
+
+    speed: float
+    foot_placement: float
+    push_off: float
+    j_speed: float
+    j_foot_placement: float
+    j_push_off: float
+
+    def f(self, s: float) -> float:
+        return (self.speed + self.j_speed * (s - self.speed) - self.j_foot_placement * self.foot_placement
+                - self.j_push_off * self.push_off)
+
+    def g1(self, s: float) -> float:
+        return self.j_foot_placement
+
+    def g2(self, s: float) -> float:
+        return self.j_push_off
+
+    def mean(self, s: float, a: float, p: float) -> float:
+        return self.f(s) + self.j_foot_placement * a + self.j_push_off * p
+
+
+def linearise(bp: Biped, st: StepSettings, speed: float, foot_placement: float, push_off: float,
+              h: float = 1e-4) -> LinearStepMap:
+    """Central differences of the simulated 1-D map (eq. 10) at the gait; ``h`` in each input's unit."""
+    x0 = np.array([speed, foot_placement, push_off])
+    rows = [x0 + d * h * e for e in np.eye(3) for d in (1.0, -1.0)]
+    nxt = evaluate_points(bp, st, np.array(rows)).next_speed
+    if not np.all(np.isfinite(nxt)):
+        raise ValueError("linear controller: a step next to the periodic gait fails; cannot linearise")
+    j = (nxt[0::2] - nxt[1::2]) / (2 * h)
+    return LinearStepMap(speed, foot_placement, push_off, float(j[0]), float(j[1]), float(j[2]))
+
+
+def deadbeat(s: Setting) -> Controller:
+    from ..stages import make_controller
+
+    return make_controller(s.model, replace(s.cfg, **{"controller.kind": "fit"}), s.classifier)
+
+
+def partial(s: Setting) -> Controller:
+    k = s.cfg.robustness.partial_gain
+    inner = deadbeat(s)
+
+    def controller(speed: float, ref: float, fixed: float | None = None) -> Decision:
+        return inner(speed, ref + k * (speed - ref), fixed)
+
+    return controller
+
+
+def exact(s: Setting) -> Controller:
+    from ..stages import make_controller
+
+    return make_controller(s.model, replace(s.cfg, **{"controller.kind": "exact"}), None)
+
+
+def linear(s: Setting) -> Controller:
+    n = s.cfg.nominal
+    from ..stages import fit_controller
+
+    lin = linearise(s.bp, s.st, s.reference, n.foot_placement, n.push_off)
+    return fit_controller(lin, s.cfg, s.bounds, None)
+
+
+def nominal(s: Setting) -> Controller:
+    a, p = s.cfg.nominal.foot_placement, s.cfg.nominal.push_off
+
+    def controller(speed: float, ref: float, fixed: float | None = None) -> Decision:
+        t0 = time.perf_counter()
+        return Decision(foot_placement=a if fixed is None else fixed, push_off=p, mode="nominal",
+                        iterations=0, predicted_next_speed=float("nan"), analytic_foot_placement=a,
+                        analytic_push_off=p, converged=True, saturated=False, hit_iteration_cap=False,
+                        microseconds=(time.perf_counter() - t0) * 1e6)
+
+    return controller
+
+
+#: name -> factory; the order is the tables' and plots' order
+CONTROLLERS: dict[str, Callable[[Setting], Controller]] = {
+    "deadbeat": deadbeat, "partial": partial, "exact": exact, "linear": linear, "nominal": nominal,
+}

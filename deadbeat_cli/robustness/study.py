@@ -1,0 +1,379 @@
+"""``deadbeat robustness``: how long each controller walks under pushes, noise and model error.
+
+The study is cut into independent tasks, run in-process, on loky workers or a Dask cluster
+(``parallel.py``, as ``deadbeat sample``):
+
+- ``walks`` (controller, disturbance, magnitude): ``robustness.walks`` walks from the periodic
+  gait, each capped at ``max_steps``; steps to failure, the counted mean first-passage time with
+  its exact Poisson interval (``markov.counted_mfpt``), RMS and max next-speed error;
+- ``markov`` (controller, push or sensor, magnitude): the Markov chain of the disturbed closed loop
+  on the binned mid-stance speed and its MFPT from the gait's bin (Byl & Tedrake 2009), which
+  covers cells whose walks outlive the cap;
+- ``basin`` (controller): undisturbed recovery from a grid of start speeds: the one-step basin
+  (start speeds brought within 1 % of the gait speed in one step) and the N-step basin.
+
+Every finished task is kept in ``robustness/.partial/`` (atomic JSON files under a fingerprint of
+the config, the model file and the code version); an interrupted run continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import json
+import math
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from .. import __version__
+from ..config import Config, config_to_yaml
+from ..errors import UserError
+from ..io.atomic import write_text_atomic
+from ..io.tables import write_csv
+from ..parallel import check_args, choose_mode, executor
+from ..sim.fast import CompiledPlant
+from ..sim.step import FAILURE_NAMES
+from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
+from .walks import (
+    CONTROLLER_FAILED,
+    DISTURBANCES,
+    MARKOV,
+    basin,
+    markov_step,
+    periodic_gait,
+    plant_for,
+    recovery,
+    walk,
+    walk_rng,
+)
+
+#: a start is recovered when the next speed is within this fraction of the gait speed
+RECOVERED = 0.01
+PARTIAL = ".partial"
+FORMAT = "deadbeat-robustness-checkpoint"
+#: rough seconds per closed-loop step (fit controllers; exact root-finds on ~20 simulated steps)
+STEP_SECONDS = {"exact": 6e-3}
+DEFAULT_STEP_SECONDS = 6e-4
+
+
+@dataclass(frozen=True)
+class Study:
+    """What every task needs (picklable, hashable): the resolved config, the model file, the
+    periodic gait (speed and step time) the walks start from and aim at."""
+
+    cfg: Config
+    model_path: str
+    reference: float
+    step_time: float
+
+
+@dataclass(frozen=True)
+class Task:
+    kind: str  # walks | markov | basin
+    controller: str
+    disturbance: str = ""
+    index: int = -1  # magnitude index
+
+    @property
+    def key(self) -> str:
+        return "-".join(str(x) for x in (self.kind, self.controller, self.disturbance, self.index) if x != "")
+
+
+def magnitudes(cfg: Config, disturbance: str) -> tuple[float, ...]:
+    return getattr(cfg.robustness, disturbance)
+
+
+def plan(cfg: Config) -> list[Task]:
+    """Every task of the study, the slow controller's first (so workers finish together)."""
+    rc = cfg.robustness
+    tasks = []
+    for c in sorted(rc.controllers, key=lambda c: c != "exact"):
+        tasks.append(Task("basin", c))
+        for d in DISTURBANCES:
+            for i in range(len(magnitudes(cfg, d))):
+                tasks.append(Task("walks", c, d, i))
+                if d in MARKOV:
+                    tasks.append(Task("markov", c, d, i))
+    return tasks
+
+
+def estimated_seconds(cfg: Config, tasks: list[Task]) -> float:
+    rc = cfg.robustness
+    per = {"walks": rc.walks * rc.max_steps * 0.3,
+           "markov": rc.markov_bins * rc.markov_samples + rc.markov_budget,
+           "basin": rc.basin_points * rc.basin_steps}
+    return sum(per[t.kind] * STEP_SECONDS.get(t.controller, DEFAULT_STEP_SECONDS) for t in tasks)
+
+
+# ------------------------------------------------------------------------------ the unit of work
+@functools.lru_cache(maxsize=2)
+def _setting(study: Study):
+    from ..control.deadbeat import bounds_from_box
+    from ..stages import build, load_model_for
+    from .controllers import Setting
+
+    model, payload = load_model_for(study.cfg, study.model_path)
+    bp, st = build(study.cfg)
+    s = Setting(study.cfg, model, payload.get("valid_classifier"), bp, st, study.reference,
+                bounds_from_box(model.box.low, model.box.high))
+    return s, CompiledPlant.of(bp, st)
+
+
+@functools.lru_cache(maxsize=8)
+def _controller(study: Study, name: str):
+    from .controllers import CONTROLLERS
+
+    return CONTROLLERS[name](_setting(study)[0])
+
+
+def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
+    """One task (in a worker); returns (i, a JSON-able result)."""
+    s, plant = _setting(study)
+    ctrl = _controller(study, task.controller)
+    rc, ref = study.cfg.robustness, study.reference
+    t0 = time.perf_counter()
+    if task.kind == "basin":
+        starts = np.linspace(*rc.basin_speed, rc.basin_points)
+        nxt = recovery(plant, ctrl, starts, ref, rc.basin_steps)
+        out: dict[str, Any] = {"starts": starts.tolist(), "next_speeds": nxt.tolist()}
+    else:
+        m = magnitudes(study.cfg, task.disturbance)[task.index]
+        if task.kind == "walks":
+            out = {"walks": []}
+            for w in range(rc.walks):
+                d = DISTURBANCES[task.disturbance](rc, m, walk_rng(rc.seed, task.disturbance, task.index, w),
+                                                   rc.max_steps, study.step_time)
+                r = walk(plant_for(plant, s.bp, d.scales), ctrl, ref, ref, d)
+                out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
+                                     "errors": r.errors.tolist()})
+        else:
+            step = markov_step(plant, ctrl, ref, rc, task.disturbance, m, study.step_time)
+            rng = np.random.default_rng([rc.seed, 1000 + list(DISTURBANCES).index(task.disturbance),
+                                         task.index])
+            edges = np.linspace(*rc.markov_speed, rc.markov_bins + 1)
+            chain = estimate_chain(step, edges, rc.markov_samples, rng)
+            if rc.markov_budget:
+                chain = refine_chain(step, chain, ref, rc.markov_budget, rc.max_steps, rng)
+            falls = int(np.rint(chain.fail * chain.counts).sum())
+            out = {"mfpt": mfpt_from(chain, ref), "sampled_steps": int(chain.counts.sum()),
+                   "sampled_falls": falls}
+    out["seconds"] = time.perf_counter() - t0
+    return i, out
+
+
+# ------------------------------------------------------------------------------ checkpoint
+def fingerprint(study: Study) -> str:
+    h = hashlib.sha256(f"{FORMAT}-v1\0{__version__}\0".encode())
+    h.update(config_to_yaml(study.cfg).encode())
+    h.update(Path(study.model_path).read_bytes())
+    h.update(f"\0{study.reference!r}\0{study.step_time!r}".encode())
+    return h.hexdigest()
+
+
+def _open_partial(folder: Path, fp: str, force: bool) -> dict[str, dict[str, Any]]:
+    """The results kept by an earlier run with the same fingerprint (else the folder starts over)."""
+    manifest = folder / "manifest.json"
+    if folder.exists() and not force:
+        try:
+            if json.loads(manifest.read_text()).get("fingerprint") == fp:
+                kept = {}
+                for f in folder.glob("task-*.json"):
+                    with contextlib.suppress(OSError, ValueError):
+                        kept[f.stem[5:]] = json.loads(f.read_text())
+                return kept
+        except (OSError, ValueError, AttributeError):
+            pass
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    write_text_atomic(manifest, json.dumps({"format": FORMAT, "fingerprint": fp}))
+    return {}
+
+
+# ------------------------------------------------------------------------------ summary
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _basin(study: Study, r: dict[str, Any]) -> dict[str, Any]:
+    starts, nxt = np.array(r["starts"]), np.array(r["next_speeds"], dtype=float)
+    tol = RECOVERED * abs(study.reference)
+    one = np.abs(nxt[:, 0] - study.reference) <= tol
+    n_step = np.abs(nxt[:, -1] - study.reference) <= tol
+    return {"one_step": basin(starts, one, study.reference), "n_step": basin(starts, n_step, study.reference),
+            "steps": int(nxt.shape[1]), "within": RECOVERED}
+
+
+def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict[str, Any] | None,
+                 basin_one_step: list[float]) -> dict[str, Any]:
+    """One row of summary.json (see the issue): counted MFPT and interval, errors, basin, Markov."""
+    steps = np.array([w["steps"] for w in r["walks"]])
+    failed = np.array([w["failed"] for w in r["walks"]], dtype=bool)
+    c = counted_mfpt(steps, failed)
+    errs = np.concatenate([np.asarray(w["errors"], dtype=float) for w in r["walks"]] + [np.zeros(0)])
+    rms = float(np.sqrt(np.mean(errs ** 2))) if errs.size else math.nan
+    reasons: dict[str, int] = {}
+    for w in r["walks"]:
+        if w["failed"]:
+            name = "controller" if w["failure"] == CONTROLLER_FAILED else FAILURE_NAMES[w["failure"]]
+            reasons[name] = reasons.get(name, 0) + 1
+    m = None if markov is None else markov["mfpt"]
+    lo, hi = c["ci95"]
+    return {
+        "magnitude": magnitude, "walks": c["walks"], "falls": c["falls"], "censored": c["censored"],
+        "steps_walked": c["steps_walked"], "mean_steps_to_failure": _finite(c["mean_steps_to_failure"]),
+        "ci95": [_finite(lo), _finite(hi)], "markov": markov is not None,
+        "markov_sampled_steps": None if markov is None else markov["sampled_steps"],
+        "markov_sampled_falls": None if markov is None else markov["sampled_falls"],
+        "markov_mfpt": None if m is None else _finite(m),
+        "markov_within_ci": None if m is None or c["falls"] == 0 else bool(lo <= m <= hi),
+        "rms_error": _finite(rms), "rms_error_pct": _finite(100 * rms / abs(study.reference)),
+        "max_abs_error": _finite(float(np.max(np.abs(errs)))) if errs.size else None,
+        "failures": reasons, "basin": basin_one_step,
+    }
+
+
+def _summarise(study: Study, tasks: list[Task], results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    rc = study.cfg.robustness
+    out: dict[str, Any] = {}
+    for c in rc.controllers:
+        b = _basin(study, results[Task("basin", c).key])
+        entry: dict[str, Any] = {"basin": b}
+        for d in DISTURBANCES:
+            rows = []
+            for i, m in enumerate(magnitudes(study.cfg, d)):
+                mk = results.get(Task("markov", c, d, i).key)
+                rows.append(cell_summary(study, m, results[Task("walks", c, d, i).key], mk, b["one_step"]))
+            entry[d] = rows
+        out[c] = entry
+    return out
+
+
+def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]) -> list[str]:
+    rc = study.cfg.robustness
+    files = []
+    for d in DISTURBANCES:
+        rows = []
+        for c in rc.controllers:
+            for i, m in enumerate(magnitudes(study.cfg, d)):
+                for w, r in enumerate(results[Task("walks", c, d, i).key]["walks"]):
+                    e = np.asarray(r["errors"], dtype=float)
+                    name = "" if not r["failed"] else (
+                        "controller" if r["failure"] == CONTROLLER_FAILED else FAILURE_NAMES[r["failure"]])
+                    rows.append([c, m, w, r["steps"], int(r["failed"]), name,
+                                 float(np.sqrt(np.mean(e ** 2))) if e.size else "",
+                                 float(np.max(np.abs(e))) if e.size else ""])
+        files.append(str(write_csv(folder / f"{d}.csv", ["controller", "magnitude", "walk", "steps",
+                                                         "failed", "failure", "rms_error", "max_abs_error"],
+                                   rows)))
+    rows = []
+    for c in rc.controllers:
+        r = results[Task("basin", c).key]
+        for s0, nxt in zip(r["starts"], r["next_speeds"], strict=True):
+            rows.append([c, s0, *nxt])
+    files.append(str(write_csv(folder / "basins.csv", ["controller", "start_speed"] +
+                               [f"speed_after_{k + 1}" for k in range(rc.basin_steps)], rows)))
+    return files
+
+
+# ------------------------------------------------------------------------------ the stage
+def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | None = None,
+                     gait_path: str | Path | None = None, jobs: int = 1, backend: str = "loky",
+                     scheduler: str | None = None, force: bool = False, plots: bool = True,
+                     console: Console | None = None) -> dict[str, Any]:
+    """Run (or finish) the study and write ``OUT/robustness/``: CSVs, figures, summary.json, report.md."""
+    from ..robot import resolve
+    from ..stages import load_model_for
+
+    check_args(jobs, backend, scheduler)
+    cfg = resolve(cfg)
+    if cfg.control.tracking != "ideal":
+        raise UserError("robustness: needs control.tracking: ideal (the walks run on the compiled 1-D "
+                        "map; a computed-torque plant with pushes is not simulated yet)")
+    out = Path(out)
+    model_path = Path(model_path or out / "model.joblib")
+    load_model_for(cfg, model_path)  # a clear error before any work
+    t0 = time.perf_counter()
+    ref, step_time = periodic_gait(cfg)
+    study = Study(cfg, str(model_path.resolve()), ref, step_time)
+    folder = out / "robustness"
+    partial = folder / PARTIAL
+    tasks = plan(cfg)
+    results = _open_partial(partial, fingerprint(study), force)
+    todo = [(i, t) for i, t in enumerate(tasks) if t.key not in results]
+    mode = choose_mode(jobs, backend, scheduler, len(todo), estimated_seconds(cfg, [t for _, t in todo]))
+    bar = _bar(console, len(tasks), len(tasks) - len(todo))
+    try:
+        with executor(functools.partial(run_task, study), mode, jobs, scheduler) as run:
+            for i, r in run(todo):
+                key = tasks[i].key
+                write_text_atomic(partial / f"task-{key}.json", json.dumps(r))
+                results[key] = r
+                if bar is not None:
+                    bar.update(bar.task_ids[0], advance=1)
+    finally:
+        if bar is not None:
+            bar.stop()
+    summary_rows = _summarise(study, tasks, results)
+    files = _write_tables(folder, study, results)
+    summary = {
+        "reference_speed": ref, "step_time": step_time, "model": str(model_path),
+        "controllers": summary_rows, "magnitudes": {d: list(magnitudes(cfg, d)) for d in DISTURBANCES},
+        "units": {"push": "N s (standard deviation)", "sensor": "rad/s (standard deviation)",
+                  "mismatch": "relative half-width of the scale factors"},
+        "walks": cfg.robustness.walks, "max_steps": cfg.robustness.max_steps,
+        "tasks": len(tasks), "resumed": len(tasks) - len(todo), "backend": mode, "jobs": jobs,
+        "task_seconds": float(sum(r.get("seconds", 0.0) for r in results.values())),
+        "task_seconds_by_controller": {c: {k: float(sum(results[t.key]["seconds"] for t in tasks
+                                                        if t.controller == c and t.kind == k))
+                                           for k in ("walks", "markov", "basin")}
+                                       for c in cfg.robustness.controllers},
+    }
+    if plots:
+        from ..plots.robustness import robustness_figures
+
+        files += robustness_figures(summary, results, cfg, folder)
+    from ..report import robustness_markdown
+
+    text = robustness_markdown(summary)
+    files.append(str(write_text_atomic(folder / "report.md", text)))
+    summary["seconds"] = time.perf_counter() - t0
+    summary["files"] = files + [str(folder / "summary.json")]
+    write_text_atomic(folder / "summary.json", json.dumps(_json_clean(summary), indent=1))
+    shutil.rmtree(partial, ignore_errors=True)
+    return summary
+
+
+def _json_clean(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _json_clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_clean(v) for v in x]
+    return x
+
+
+def _bar(console: Console | None, total: int, done: int) -> Progress | None:
+    if console is None:
+        return None
+    p = Progress(TextColumn("robustness", markup=False), BarColumn(), MofNCompleteColumn(),
+                 TextColumn("tasks"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                 console=console, transient=False)
+    p.add_task("robustness", total=total, completed=done)
+    p.start()
+    return p

@@ -1,0 +1,197 @@
+"""Walks of one controller on the compiled plant under one disturbance (the robustness study's unit).
+
+Under ideal tracking the mid-stance state is the mid-stance speed ``s`` alone, so a walk is the
+closed loop ``s_{k+1} = F_plant(s_k, decide(s_k + noise_k), push_k)`` on the step-to-step map
+(eq. 10), each step simulated by the compiled simulator (``sim/fast.py``) with the disturbance of
+that step. A disturbance draws, per walk, everything random up front from a seed that depends on
+(study seed, disturbance, magnitude, walk) and not on the controller, so every controller meets
+the same sequence of pushes, noise and plants (:data:`DISTURBANCES`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Config, RobustnessConfig
+from ..errors import NoFixedPointError
+from ..model.kinematics import Biped
+from ..scenarios.runner import Controller
+from ..sim.fast import NO_PUSH, CompiledPlant, model_table
+from ..sim.gait import bracketed_root
+
+#: failure code of a walk whose controller returned controls that are not finite numbers
+CONTROLLER_FAILED = 100
+
+
+@dataclass(frozen=True)
+class Draws:
+    """One walk's disturbance: per-step sensor noise (rad/s) and pushes (impulse N s, height above the
+    hip m, time after mid-stance s), and the plant's scale factors on (torso, thigh, calf) masses
+    and COM offsets (ones: the model itself)."""
+
+    noise: np.ndarray  # (steps,)
+    pushes: np.ndarray  # (steps, 3)
+    scales: np.ndarray  # (6,): m0, m1, m2, c0, c1, c2
+
+
+def _pushes(rng: np.random.Generator, std: float, height: float, step_time: float, n: int) -> np.ndarray:
+    """``n`` pushes of N(0, std) N s at ``height`` and uniform times in ``[0, step_time)``."""
+    imp = rng.normal(0.0, std, n) if std > 0 else np.zeros(n)
+    return np.column_stack([imp, np.full(n, height), rng.uniform(0.0, step_time, n)])
+
+
+def push(rc: RobustnessConfig, m: float, rng: np.random.Generator, n: int, step_time: float) -> Draws:
+    return Draws(np.zeros(n), _pushes(rng, m, rc.push_height, step_time, n), np.ones(6))
+
+
+def sensor(rc: RobustnessConfig, m: float, rng: np.random.Generator, n: int, step_time: float) -> Draws:
+    return Draws(rng.normal(0.0, m, n), np.tile(NO_PUSH, (n, 1)), np.ones(6))
+
+
+def mismatch(rc: RobustnessConfig, m: float, rng: np.random.Generator, n: int, step_time: float) -> Draws:
+    scales = rng.uniform(1.0 - m, 1.0 + m, 6)
+    return Draws(np.zeros(n), _pushes(rng, rc.mismatch_push, rc.push_height, step_time, n), scales)
+
+
+DisturbanceFn = Callable[[RobustnessConfig, float, np.random.Generator, int, float], Draws]
+#: name -> per-walk draws; the code (index) enters the walks' seeds
+DISTURBANCES: dict[str, DisturbanceFn] = {"push": push, "sensor": sensor, "mismatch": mismatch}
+#: disturbances whose walk is a Markov chain on the mid-stance speed (fresh draws every step); a
+#: mismatched plant is a hidden parameter fixed for the whole walk, so it is not
+MARKOV = ("push", "sensor")
+
+
+def walk_rng(seed: int, disturbance: str, magnitude_index: int, walk: int) -> np.random.Generator:
+    return np.random.default_rng([seed, list(DISTURBANCES).index(disturbance), magnitude_index, walk])
+
+
+def mismatched(bp: Biped, scales: np.ndarray) -> Biped:
+    """The biped with its segment masses and COM offsets scaled (a COM stays within its link)."""
+    p = bp.params
+    m0, m1, m2, c0, c1, c2 = scales
+    q = dataclasses.replace(p, m0=p.m0 * m0, m1=p.m1 * m1, m2=p.m2 * m2, c0=min(p.c0 * c0, p.l0),
+                            c1=min(p.c1 * c1, p.l1), c2=min(p.c2 * c2, p.l2))
+    return Biped.from_params(q)
+
+
+def plant_for(model_plant: CompiledPlant, bp: Biped, scales: np.ndarray) -> CompiledPlant:
+    """The plant of one walk: the model's, or a mismatched biped under the model's settings (the
+    push-off command stays a fraction of the *model's* M sqrt(g L), as a controller would send it)."""
+    if np.all(scales == 1.0):
+        return model_plant
+    return CompiledPlant(model_table(mismatched(bp, scales)), model_plant.settings)
+
+
+@dataclass(frozen=True)
+class Walk:
+    """One walk: ``steps`` taken (the step it fell on counts), whether it ``failed`` and how
+    (``failure``: sim.step.Failure code, or CONTROLLER_FAILED), the next-speed errors of the steps
+    that succeeded (rad/s) and the steps' (speed, foot placement, push-off, step time, step length)."""
+
+    steps: int
+    failed: bool
+    failure: int
+    errors: np.ndarray
+    inputs: np.ndarray  # (steps, 3) the plant's true speed and the decided controls
+    step_time: np.ndarray
+    step_length: np.ndarray
+
+
+def walk(plant: CompiledPlant, controller: Controller, start: float, reference: float,
+         draws: Draws) -> Walk:
+    """Walk from mid-stance speed ``start`` toward ``reference`` until a fall or ``len(draws.noise)``
+    steps; the controller sees the speed plus that step's sensor noise."""
+    n = len(draws.noise)
+    s = float(start)
+    errors, rows, times, lengths = [], [], [], []
+    for k in range(n):
+        d = controller(s + float(draws.noise[k]), reference, None)
+        x = np.array([[s, d.foot_placement, d.push_off]])
+        if not np.all(np.isfinite(x)):
+            return Walk(k + 1, True, CONTROLLER_FAILED, np.array(errors), np.array(rows).reshape(-1, 3),
+                        np.array(times), np.array(lengths))
+        r = plant.steps(x, draws.pushes[k])
+        rows.append(x[0])
+        times.append(float(r.step_time[0]))
+        lengths.append(float(r.step_length[0]))
+        if r.failure[0] != 0:
+            return Walk(k + 1, True, int(r.failure[0]), np.array(errors), np.array(rows),
+                        np.array(times), np.array(lengths))
+        s = float(r.next_speed[0])
+        errors.append(s - reference)
+    return Walk(n, False, 0, np.array(errors), np.array(rows).reshape(-1, 3), np.array(times),
+                np.array(lengths))
+
+
+def markov_step(plant: CompiledPlant, controller: Controller, reference: float, rc: RobustnessConfig,
+                disturbance: str, magnitude: float, step_time: float
+                ) -> Callable[[np.ndarray, np.random.Generator], np.ndarray]:
+    """``step(speeds, rng)`` for ``markov.estimate_chain``: one disturbed closed-loop step from each
+    start speed (NaN where it falls); the disturbance is drawn fresh from ``rng`` for each start."""
+    fn = DISTURBANCES[disturbance]
+
+    def step(speeds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        d = fn(rc, magnitude, rng, len(speeds), step_time)
+        x = np.empty((len(speeds), 3))
+        for i, s in enumerate(speeds):
+            dec = controller(float(s + d.noise[i]), reference, None)
+            x[i] = (s, dec.foot_placement, dec.push_off)
+        bad = ~np.all(np.isfinite(x), axis=1)
+        x[bad] = (-1.0, 0.3, 0.0)  # a placeholder step whose outcome is discarded
+        nxt = plant.steps(x, d.pushes).next_speed
+        nxt[bad] = math.nan
+        return nxt
+
+    return step
+
+
+def recovery(plant: CompiledPlant, controller: Controller, starts: np.ndarray, reference: float,
+             steps: int) -> np.ndarray:
+    """Undisturbed walks of ``steps`` steps from each start: next speeds (len(starts), steps), NaN
+    from a fall on."""
+    out = np.full((len(starts), steps), math.nan)
+    quiet = Draws(np.zeros(steps), np.tile(NO_PUSH, (steps, 1)), np.ones(6))
+    for i, s0 in enumerate(starts):
+        w = walk(plant, controller, float(s0), reference, quiet)
+        out[i, :len(w.errors)] = reference + w.errors
+    return out
+
+
+def basin(starts: np.ndarray, recovered: np.ndarray, reference: float) -> list[float]:
+    """The contiguous run of recovered start speeds around ``reference``: [low, high] (rad/s), or
+    [nan, nan] when the start nearest the reference is not recovered."""
+    i = int(np.argmin(np.abs(starts - reference)))
+    if not recovered[i]:
+        return [math.nan, math.nan]
+    lo = hi = i
+    while lo > 0 and recovered[lo - 1]:
+        lo -= 1
+    while hi < len(starts) - 1 and recovered[hi + 1]:
+        hi += 1
+    return [float(starts[lo]), float(starts[hi])]
+
+
+def periodic_gait(cfg: Config) -> tuple[float, float]:
+    """The periodic gait at the nominal controls on the compiled map (eq. 16): (mid-stance speed,
+    step time). The walks start there and aim at it, so ``nominal`` walks from its fixed point."""
+    from ..stages import build
+
+    bp, st = build(cfg)
+    plant = CompiledPlant.of(bp, st)
+    a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
+
+    def residual(s: float) -> float:
+        return float(plant.steps(np.array([s, a, p]), NO_PUSH).next_speed[0]) - s
+
+    lo, hi = cfg.gait.speed_bracket
+    s = bracketed_root(residual, lo, hi, 9, 1e-12)
+    if s is None:
+        raise NoFixedPointError(f"robustness: no periodic gait at the nominal controls (foot placement "
+                                f"{a:g}, push-off {p:g}) for mid-stance speeds in gait.speed_bracket "
+                                f"[{lo:g}, {hi:g}] rad/s")
+    return s, float(plant.steps(np.array([s, a, p]), NO_PUSH).step_time[0])

@@ -1,0 +1,132 @@
+"""``deadbeat robustness`` end to end on a tiny study: files, summary.json, resume, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import warnings
+
+import pytest
+
+from deadbeat_cli.config import load_config
+from deadbeat_cli.robustness import study as S
+from tests.conftest import run_cli
+
+TINY = """\
+fit: {restarts: 1}
+robustness:
+  push: [8.0]
+  sensor: [0.1, 0.2]
+  mismatch: [0.1]
+  walks: 3
+  max_steps: 12
+  markov_bins: 12
+  markov_samples: 2
+  markov_budget: 60
+  basin_points: 7
+  basin_steps: 2
+"""
+KEYS = {"magnitude", "walks", "mean_steps_to_failure", "ci95", "censored", "rms_error", "basin"}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    p = tmp_path_factory.mktemp("tiny") / "tiny.yaml"
+    p.write_text(TINY)
+    return p
+
+
+def _stage(tiny, out, model, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return S.robustness_stage(load_config(tiny), out, model_path=model, **kw)
+
+
+def test_cli_writes_every_file_and_the_summary(tiny, small_model, tmp_path) -> None:
+    r = run_cli("robustness", "-c", str(tiny), "-o", str(tmp_path), "--model",
+                str(small_model / "model.joblib"), "--jobs", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    folder = tmp_path / "robustness"
+    on_disk = json.loads((folder / "summary.json").read_text())
+    assert on_disk["controllers"] == s["controllers"]
+    assert list(s["controllers"]) == ["deadbeat", "partial", "exact", "linear", "nominal"]
+    for c, entry in s["controllers"].items():
+        assert set(entry) == {"basin", "push", "sensor", "mismatch"}
+        for d, mags in (("push", [8.0]), ("sensor", [0.1, 0.2]), ("mismatch", [0.1])):
+            assert [row["magnitude"] for row in entry[d]] == mags
+            for row in entry[d]:
+                assert KEYS <= set(row), c
+                assert row["walks"] == 3 and 0 <= row["censored"] <= 3
+                # a fresh draw every step is a Markov chain; a mismatched plant fixed per walk is not
+                assert row["markov"] == (d != "mismatch")
+                assert not row["markov"] or row["markov_sampled_steps"] >= 12 * 2
+    for d, n in (("push", 1), ("sensor", 2), ("mismatch", 1)):
+        with open(folder / f"{d}.csv") as f:
+            rows = list(csv.DictReader(f))
+        assert len(rows) == 5 * n * 3
+        assert all(1 <= int(r["steps"]) <= 12 for r in rows)
+    for f in ("basins.csv", "mfpt.png", "basins.png", "errors.png", "report.md"):
+        assert (folder / f).stat().st_size > 0, f
+    assert "| push | 8 |" in (folder / "report.md").read_text()
+    assert not (folder / S.PARTIAL).exists()
+    # the deadbeat controller recovers the gait's neighbourhood in one step, nominal does not
+    b = s["controllers"]
+    # (start grid -2.5, -2.13, ..., -0.3: -1.03 is the start nearest the gait's -1.115)
+    assert b["deadbeat"]["basin"]["one_step"][0] <= -1.4 and b["deadbeat"]["basin"]["one_step"][1] >= -0.67
+    assert b["nominal"]["basin"]["one_step"] == [None, None]  # 0.75 of the error is left after a step
+
+
+def test_an_interrupted_study_resumes_its_finished_tasks(tiny, small_model, tmp_path, monkeypatch) -> None:
+    model = small_model / "model.joblib"
+    whole = _stage(tiny, tmp_path / "whole", model, plots=False)
+    real, calls = S.run_task, []
+
+    def interrupted(study, i, task):
+        if len(calls) == 7:
+            raise KeyboardInterrupt
+        calls.append(task.key)
+        return real(study, i, task)
+
+    monkeypatch.setattr(S, "run_task", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        _stage(tiny, tmp_path / "cut", model, plots=False)
+    kept = list((tmp_path / "cut" / "robustness" / S.PARTIAL).glob("task-*.json"))
+    assert len(kept) == 7
+    monkeypatch.setattr(S, "run_task", real)
+    resumed = _stage(tiny, tmp_path / "cut", model, plots=False)
+    assert resumed["resumed"] == 7
+    assert resumed["controllers"] == whole["controllers"]  # same seeds, same walks, same numbers
+
+
+@pytest.mark.parametrize("body, field", [
+    ("robustness: {walks: 0}", "robustness.walks"),
+    ("robustness: {controllers: [deadbeat, pid]}", "robustness.controllers[1]"),
+    ("robustness: {controllers: [deadbeat, deadbeat]}", "robustness.controllers"),
+    ("robustness: {partial_gain: 1.5}", "robustness.partial_gain"),
+    ("robustness: {mismatch: [0.1, 1.0]}", "robustness.mismatch[1]"),
+    ("robustness: {markov_speed: [-0.3, -2.0]}", "robustness.markov_speed"),
+    ("robustness: {sensor: []}", "robustness.sensor"),
+    ("robustness: {speed: 3}", "robustness.speed"),
+])
+def test_bad_robustness_section_is_one_line_and_exit_2(body, field, tmp_path, small_model) -> None:
+    p = tmp_path / "bad.yaml"
+    p.write_text(body + "\n")
+    r = run_cli("robustness", "-c", str(p), "-o", str(tmp_path), "--model",
+                str(small_model / "model.joblib"))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], r.stderr
+    assert not (tmp_path / "robustness").exists()
+
+
+def test_computed_torque_and_missing_model_are_refused(tmp_path, small_model) -> None:
+    p = tmp_path / "ct.yaml"
+    p.write_text("control: {tracking: computed-torque}\n")
+    r = run_cli("robustness", "-c", str(p), "-o", str(tmp_path), "--model", str(small_model / "model.joblib"))
+    assert r.returncode == 2 and "tracking" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = run_cli("robustness", "-o", str(tmp_path / "empty"))
+    assert r.returncode == 2 and "model" in r.stderr.lower()
+    r = run_cli("robustness", "-o", str(tmp_path), "--jobs", "0", "--model",
+                str(small_model / "model.joblib"))
+    assert r.returncode == 2 and "--jobs" in r.stderr
