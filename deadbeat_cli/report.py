@@ -139,14 +139,24 @@ def robustness_markdown(summary: dict[str, Any]) -> str:
              f"Magnitudes: push {u['push']}; sensor {u['sensor']}; mismatch {u['mismatch']}.", "",
              "## Mean steps to failure", "", head, sep]
     lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
-    lines += ["", "## RMS next-speed error (% of the gait speed)", "", head, sep]
-    for d, mags in summary["magnitudes"].items():
-        for i, m in enumerate(mags):
-            cells = []
-            for c in ctrls:
-                v = summary["controllers"][c][d][i]["rms_error_pct"]
-                cells.append("-" if v is None else f"{v:.1f}")
-            lines.append(f"| {d} | {m:g} | " + " | ".join(cells) + " |")
+    def table(title: str, cell) -> None:
+        lines.extend(["", title, "", head, sep])
+        for d, mags in summary["magnitudes"].items():
+            for i, m in enumerate(mags):
+                cells = [cell(summary["controllers"][c][d][i]) for c in ctrls]
+                lines.append(f"| {d} | {m:g} | " + " | ".join(cells) + " |")
+
+    table("## RMS next-speed error (% of the gait speed)",
+          lambda r: "-" if r["rms_error_pct"] is None else f"{r['rms_error_pct']:.1f}")
+    g = summary["gait"]
+    table(f"## Energy per step (J) and cost of transport (the gait: {g['energy_per_step']:.0f} J, "
+          f"{g['cost_of_transport']:.3f})",
+          lambda r: "-" if r["energy_per_step"] is None else
+          f"{r['energy_per_step']:.0f} J, {r['cost_of_transport']:.3f}")
+    lines.append("")
+    lines.append("Energy per step: the four joints' positive work plus the push-off impulse's work, "
+                 "over the steps that did not fall; cost of transport: that energy over weight times "
+                 "distance walked.")
     lines += ["", "## Recovery basins (start speeds brought within 1 % of the gait speed)", "",
               "| controller | in one step (rad/s) | in N steps (rad/s) |", "|---|---|---|"]
     for c in ctrls:

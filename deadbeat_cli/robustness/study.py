@@ -74,12 +74,20 @@ DEFAULT_STEP_SECONDS = 6e-4
 @dataclass(frozen=True)
 class Study:
     """What every task needs (picklable, hashable): the resolved config, the model file, the
-    periodic gait (speed and step time) the walks start from and aim at."""
+    periodic gait (speed, step time and length, energy per step) the walks start from and aim at."""
 
     cfg: Config
     model_path: str
     reference: float
     step_time: float
+    step_length: float
+    energy: float  # J per step of the gait (joints' positive work plus push-off)
+
+    @property
+    def total_mass(self) -> float:
+        from ..model.params import BipedParams
+
+        return BipedParams.from_config(self.cfg.model).total_mass
 
 
 @dataclass(frozen=True)
@@ -131,7 +139,7 @@ def _setting(study: Study):
     bp, st = build(study.cfg)
     s = Setting(study.cfg, model, payload.get("valid_classifier"), bp, st, study.reference,
                 bounds_from_box(model.box.low, model.box.high))
-    return s, CompiledPlant.of(bp, st)
+    return s, CompiledPlant.of(bp, st, work=True)
 
 
 @functools.lru_cache(maxsize=8)
@@ -160,7 +168,8 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                                                    rc.max_steps, study.step_time)
                 r = walk(plant_for(plant, s.bp, d.scales), ctrl, ref, ref, d)
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
-                                     "errors": r.errors.tolist()})
+                                     "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
+                                     "distance": float(r.step_length.sum())})
         else:
             step = markov_step(plant, ctrl, ref, rc, task.disturbance, m, study.step_time)
             rng = np.random.default_rng([rc.seed, 1000 + list(DISTURBANCES).index(task.disturbance),
@@ -181,7 +190,7 @@ def fingerprint(study: Study) -> str:
     h = hashlib.sha256(f"{FORMAT}-v1\0{__version__}\0".encode())
     h.update(config_to_yaml(study.cfg).encode())
     h.update(Path(study.model_path).read_bytes())
-    h.update(f"\0{study.reference!r}\0{study.step_time!r}".encode())
+    h.update(f"\0{study.reference!r}\0{study.step_time!r}\0{study.step_length!r}".encode())
     return h.hexdigest()
 
 
@@ -233,6 +242,10 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
             reasons[name] = reasons.get(name, 0) + 1
     m = None if markov is None else markov["mfpt"]
     lo, hi = c["ci95"]
+    energy = sum(w["energy"] for w in r["walks"])
+    distance = sum(w["distance"] for w in r["walks"])
+    good_steps = sum(len(w["errors"]) for w in r["walks"])
+    weight = study.total_mass * study.cfg.model.g
     return {
         "magnitude": magnitude, "walks": c["walks"], "falls": c["falls"], "censored": c["censored"],
         "steps_walked": c["steps_walked"], "mean_steps_to_failure": _finite(c["mean_steps_to_failure"]),
@@ -243,6 +256,8 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
         "markov_within_ci": None if m is None or c["falls"] == 0 else bool(lo <= m <= hi),
         "rms_error": _finite(rms), "rms_error_pct": _finite(100 * rms / abs(study.reference)),
         "max_abs_error": _finite(float(np.max(np.abs(errs)))) if errs.size else None,
+        "energy_per_step": _finite(energy / good_steps) if good_steps else None,
+        "cost_of_transport": _finite(energy / (weight * distance)) if distance > 0 else None,
         "failures": reasons, "basin": basin_one_step,
     }
 
@@ -308,8 +323,8 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     model_path = Path(model_path or out / "model.joblib")
     load_model_for(cfg, model_path)  # a clear error before any work
     t0 = time.perf_counter()
-    ref, step_time = periodic_gait(cfg)
-    study = Study(cfg, str(model_path.resolve()), ref, step_time)
+    ref, step_time, step_length, energy = periodic_gait(cfg)
+    study = Study(cfg, str(model_path.resolve()), ref, step_time, step_length, energy)
     folder = out / "robustness"
     partial = folder / PARTIAL
     tasks = plan(cfg)
@@ -332,6 +347,9 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     files = _write_tables(folder, study, results)
     summary = {
         "reference_speed": ref, "step_time": step_time, "model": str(model_path),
+        "gait": {"mid_stance_speed": ref, "step_time": step_time, "step_length": step_length,
+                 "energy_per_step": energy,
+                 "cost_of_transport": energy / (study.total_mass * cfg.model.g * step_length)},
         "controllers": summary_rows, "magnitudes": {d: list(magnitudes(cfg, d)) for d in DISTURBANCES},
         "units": {"push": "N s (standard deviation)", "sensor": "rad/s (standard deviation)",
                   "mismatch": "relative half-width of the scale factors"},

@@ -90,16 +90,19 @@ def plant_for(model_plant: CompiledPlant, bp: Biped, scales: np.ndarray) -> Comp
 @dataclass(frozen=True)
 class Walk:
     """One walk: ``steps`` taken (the step it fell on counts), whether it ``failed`` and how
-    (``failure``: sim.step.Failure code, or CONTROLLER_FAILED), the next-speed errors of the steps
-    that succeeded (rad/s) and the steps' (speed, foot placement, push-off, step time, step length)."""
+    (``failure``: sim.step.Failure code, or CONTROLLER_FAILED), and per step that succeeded: the
+    next-speed error (rad/s), the inputs (the plant's true speed and the decided controls), step
+    time and length, and the energy spent (J: the joints' positive work plus the push-off's work;
+    NaN unless the plant computes work, ``CompiledPlant.of(..., work=True)``)."""
 
     steps: int
     failed: bool
     failure: int
     errors: np.ndarray
-    inputs: np.ndarray  # (steps, 3) the plant's true speed and the decided controls
+    inputs: np.ndarray  # (successful steps, 3)
     step_time: np.ndarray
     step_length: np.ndarray
+    energy: np.ndarray
 
 
 def walk(plant: CompiledPlant, controller: Controller, start: float, reference: float,
@@ -108,24 +111,27 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
     steps; the controller sees the speed plus that step's sensor noise."""
     n = len(draws.noise)
     s = float(start)
-    errors, rows, times, lengths = [], [], [], []
+    errors, rows, times, lengths, energy = [], [], [], [], []
+
+    def done(steps: int, failure: int) -> Walk:
+        return Walk(steps, failure != 0, failure, np.array(errors), np.array(rows).reshape(-1, 3),
+                    np.array(times), np.array(lengths), np.array(energy))
+
     for k in range(n):
         d = controller(s + float(draws.noise[k]), reference, None)
         x = np.array([[s, d.foot_placement, d.push_off]])
         if not np.all(np.isfinite(x)):
-            return Walk(k + 1, True, CONTROLLER_FAILED, np.array(errors), np.array(rows).reshape(-1, 3),
-                        np.array(times), np.array(lengths))
+            return done(k + 1, CONTROLLER_FAILED)
         r = plant.steps(x, draws.pushes[k])
+        if r.failure[0] != 0:
+            return done(k + 1, int(r.failure[0]))
         rows.append(x[0])
         times.append(float(r.step_time[0]))
         lengths.append(float(r.step_length[0]))
-        if r.failure[0] != 0:
-            return Walk(k + 1, True, int(r.failure[0]), np.array(errors), np.array(rows),
-                        np.array(times), np.array(lengths))
+        energy.append(float(r.positive_work[0] + r.push_off_work[0]))
         s = float(r.next_speed[0])
         errors.append(s - reference)
-    return Walk(n, False, 0, np.array(errors), np.array(rows).reshape(-1, 3), np.array(times),
-                np.array(lengths))
+    return done(n, 0)
 
 
 def markov_step(plant: CompiledPlant, controller: Controller, reference: float, rc: RobustnessConfig,
@@ -176,13 +182,14 @@ def basin(starts: np.ndarray, recovered: np.ndarray, reference: float) -> list[f
     return [float(starts[lo]), float(starts[hi])]
 
 
-def periodic_gait(cfg: Config) -> tuple[float, float]:
+def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     """The periodic gait at the nominal controls on the compiled map (eq. 16): (mid-stance speed,
-    step time). The walks start there and aim at it, so ``nominal`` walks from its fixed point."""
+    step time, step length, energy per step). The walks start there and aim at it, so ``nominal``
+    walks from its fixed point."""
     from ..stages import build
 
     bp, st = build(cfg)
-    plant = CompiledPlant.of(bp, st)
+    plant = CompiledPlant.of(bp, st, work=True)
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
 
     def residual(s: float) -> float:
@@ -194,4 +201,5 @@ def periodic_gait(cfg: Config) -> tuple[float, float]:
         raise NoFixedPointError(f"robustness: no periodic gait at the nominal controls (foot placement "
                                 f"{a:g}, push-off {p:g}) for mid-stance speeds in gait.speed_bracket "
                                 f"[{lo:g}, {hi:g}] rad/s")
-    return s, float(plant.steps(np.array([s, a, p]), NO_PUSH).step_time[0])
+    r = plant.steps(np.array([s, a, p]), NO_PUSH)
+    return s, float(r.step_time[0]), float(r.step_length[0]), float(r.positive_work[0] + r.push_off_work[0])

@@ -75,8 +75,8 @@ _R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
 
 # ---- layout of the settings vector ------------------------------------------------------------
 (_S_KP, _S_KD, _S_IDEAL, _S_TA, _S_TB, _S_DA, _S_DB, _S_TMAX, _S_MINSW, _S_ISCALE, _S_RTOL,
- _S_ATOL, _S_HMAX, _S_DTC) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17, 18, 19)
-_N_SET = 20
+ _S_ATOL, _S_HMAX, _S_DTC, _S_WORK) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20)
+_N_SET = 21
 
 # ---- layout of the phase vector: reference start (4), end (4), duration, e'(0) (4), s, q, flag -
 _P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV = 0, 4, 8, 9, 13, 14, 15
@@ -95,8 +95,8 @@ _EV_STOP = -2  # step size underflow
 
 # ---- layout of one output row -------------------------------------------------------------------
 (_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,
- _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19, 20)
-N_OUT = 21
+ _O_WORK, _O_PWORK, _O_POWORK, _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19, 20, 21, 22, 23)
+N_OUT = 24
 #: an external push: horizontal impulse (N s, + forward) on the torso, at a height above the hip
 #: (m), at a time after mid-stance (s); see _push
 _X_IMP, _X_HEIGHT, _X_TIME = 0, 1, 2
@@ -128,7 +128,8 @@ def model_table(bp: Biped) -> np.ndarray:
 
 
 def settings_vector(st: StepSettings, *, rtol: float = FAST_RTOL, atol: float = FAST_ATOL,
-                    hmax: float = FAST_HMAX, dt_check: float | None = None) -> np.ndarray:
+                    hmax: float = FAST_HMAX, dt_check: float | None = None,
+                    work: bool = False) -> np.ndarray:
     """StepSettings (plus the fast integrator's own tolerances) as a flat float array.
 
     ``dt_check`` (default half of ``simulation.max_step``) is the largest spacing of the event checks.
@@ -144,6 +145,7 @@ def settings_vector(st: StepSettings, *, rtol: float = FAST_RTOL, atol: float = 
     v[_S_TMAX], v[_S_MINSW], v[_S_ISCALE] = st.max_phase_time, st.min_swing_time, st.impulse_scale
     v[_S_RTOL], v[_S_ATOL], v[_S_HMAX] = rtol, atol, hmax
     v[_S_DTC] = 0.5 * st.max_step if dt_check is None else dt_check
+    v[_S_WORK] = 1.0 if work else 0.0
     if not np.all(np.isfinite(v)) or min(rtol, atol, hmax, v[_S_DTC]) <= 0:
         raise ValueError("fast simulator settings must be finite and positive")
     return v
@@ -299,6 +301,50 @@ def _full_dynamics(tab, th, Mth, Mxy):
         for k in range(5):
             Mxy[0, i] += tab[_R_MC, k] * ca[k] * tab[_R_A + k, i]
             Mxy[1, i] += tab[_R_MC, k] * sa[k] * tab[_R_A + k, i]
+
+
+@_jit_inline
+def _power(tab, th, thd, thdd, sa, ca, ad):
+    """Joint power of eq. 2's torques ``tau = (M_theta thdd + h_theta)[1:]`` (``B_theta = [0; I4]``)
+    at the full state: (sum tau_i thd_i, sum max(tau_i thd_i, 0)) over the four actuated joints.
+
+    With the tables of the module docstring, ``tau = A^T z + R^T diag(J) R thdd``, ``z_k = sum_l
+    W_kl (cos(a_k - a_l) add_l + sin(a_k - a_l) ad_l^2) + g mc_k sin a_k``, ``add = A thdd``.
+    ``sa, ca, ad`` must be those of (th, thd) (``_eval`` leaves them so).
+    """
+    g = tab[_R_SCAL, 1]
+    z0 = z1 = z2 = z3 = z4 = 0.0
+    for k in range(5):
+        zk = g * tab[_R_MC, k] * sa[k]
+        for m in range(5):
+            add = 0.0
+            for j in range(5):
+                add += tab[_R_A + m, j] * thdd[j]
+            cos_km = ca[k] * ca[m] + sa[k] * sa[m]
+            sin_km = sa[k] * ca[m] - ca[k] * sa[m]
+            zk += tab[_R_W + k, m] * (cos_km * add + sin_km * ad[m] * ad[m])
+        if k == 0:
+            z0 = zk
+        elif k == 1:
+            z1 = zk
+        elif k == 2:
+            z2 = zk
+        elif k == 3:
+            z3 = zk
+        else:
+            z4 = zk
+    net = 0.0
+    pos = 0.0
+    for i in range(1, 5):
+        tau = (tab[_R_A, i] * z0 + tab[_R_A + 1, i] * z1 + tab[_R_A + 2, i] * z2
+               + tab[_R_A + 3, i] * z3 + tab[_R_A + 4, i] * z4)
+        for j in range(5):
+            tau += tab[_R_RJR + i, j] * thdd[j]
+        p = tau * thd[i]
+        net += p
+        if p > 0.0:
+            pos += p
+    return net, pos
 
 
 @_jit_inline
@@ -515,13 +561,18 @@ def _event_failure(ev):
 
 
 @_jit
-def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout, t0):
+def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout, t0, work):
     """Integrate eq. 8 over one stance phase from phase time ``t0`` until the first active event or
     ``t_end``.
 
     Returns (event index or -1 for time-out, time); ``yout`` receives (th1, th1d) there. The
     failure conditions of START_GUARDS are checked at ``t0`` (a phase start, or just after a push).
+    ``work`` (2,) accumulates the joints' net and positive work (J): the trapezoidal rule on the
+    event-check points (at most ``dt_check`` apart) of :func:`_power`; an empty ``work`` skips it
+    (it costs about half a step).
     """
+    dowork = work.size > 0
+    p_net = p_pos = q_net = q_pos = 0.0
     th = np.zeros(5)
     thd = np.zeros(5)
     thdd = np.zeros(5)
@@ -544,6 +595,8 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
     y[1] = y_init[1]
     f[0] = y[1]
     f[1] = _eval(tab, ph, t, y[0], y[1], th, thd, thdd, sa, ca, ad)
+    if dowork:
+        p_net, p_pos = _power(tab, th, thd, thdd, sa, ca, ad)
     _events(tab, th, thd, thdd, sa, ca, ad, gold)
     for e in _START:  # a failure condition that already holds at the phase start is a failure
         if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
@@ -603,6 +656,8 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                 tb = t + h * i / n
                 p, v = _hermite(t, h, y, f, ynew, fnew, tb)
                 _eval(tab, ph, tb, p, v, th, thd, thdd, sa, ca, ad)
+            if dowork:
+                q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad)
             _events(tab, th, thd, thdd, sa, ca, ad, gnew)
             best = -1
             tbest = 0.0
@@ -618,9 +673,19 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
             if best >= 0:
                 tr = _polish(tab, ph, t, h, y, f, ynew, fnew, tbest, best, K, ys,
                              th, thd, thdd, sa, ca, ad, gv)
+                if dowork:
+                    _eval(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad)
+                    q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad)
+                    work[0] += 0.5 * (tr - ta) * (p_net + q_net)
+                    work[1] += 0.5 * (tr - ta) * (p_pos + q_pos)
                 yout[0] = ys[0]
                 yout[1] = ys[1]
                 return best, tr
+            if dowork:
+                work[0] += 0.5 * (tb - ta) * (p_net + q_net)
+                work[1] += 0.5 * (tb - ta) * (p_pos + q_pos)
+                p_net = q_net
+                p_pos = q_pos
             for e in range(5):
                 gold[e] = gnew[e]
             ta = tb
@@ -664,14 +729,14 @@ def _push(tab, ph, t, y, impulse, height):
 
 
 @_jit
-def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push):
+def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work):
     """``_run_phase`` from 0 with the push applied at phase time ``t_push`` if the phase lasts that
     long; returns (event, time, pushed)."""
     if push[_X_IMP] == 0.0 or t_push < 0.0 or t_push >= tmax:
-        ev, t = _run_phase(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, 0.0)
+        ev, t = _run_phase(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, 0.0, work)
         return ev, t, False
     if t_push > 0.0:
-        ev, t = _run_phase(tab, ph, y0, active, t_push, rtol, atol, hmax, dtc, y, 0.0)
+        ev, t = _run_phase(tab, ph, y0, active, t_push, rtol, atol, hmax, dtc, y, 0.0, work)
         if ev != _EV_NONE or t < t_push:  # an event first (or the integrator gave up)
             return ev, t, False
     else:
@@ -681,7 +746,7 @@ def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, 
     yp = np.empty(2)
     yp[0] = y[0]
     yp[1] = y[1]
-    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push)
+    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push, work)
     return ev, t, True
 
 
@@ -795,8 +860,10 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     y0 = np.empty(2)
     y0[0] = th[1]
     y0[1] = thd[1]
+    # the joints' net and positive work (J), continuous and impulsive; empty: not wanted
+    work = np.zeros(2 if cfg[_S_WORK] != 0.0 else 0)
     ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
-                                      push[_X_TIME])
+                                      push[_X_TIME], work)
     out[_O_PUSHED] = 1.0 if pushed else 0.0
     if ev != _EV_SWING:
         out[_O_FAIL] = _event_failure(ev)
@@ -839,6 +906,8 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     for i in range(5):
         thb[i] = tha[_SWAP[i]]
         thdb[i] = qd_plus[2 + _SWAP[i]]
+    # the push-off's work: I_C1 . (v1- + v1+) / 2 with the trailing foot at rest before
+    out[_O_POWORK] = 0.5 * (imp1[0] * qd_plus[0] + imp1[1] * qd_plus[1])
     if cfg[_S_IDEAL] != 0.0:
         # impulsive internal torques bring th_c to rest: angular momentum about the new stance foot
         Mth = np.empty((5, 5))
@@ -847,9 +916,19 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
         mom = 0.0
         for j in range(5):
             mom += Mth[0, j] * thdb[j]
+        before = thdb.copy()
         for j in range(5):
             thdb[j] = 0.0
         thdb[1] = mom / Mth[0, 1]
+        # their work, joint by joint: impulse (M dthd)_i times the mean of the rates before and after
+        for i in range(1, 5 if work.size > 0 else 1):
+            imp = 0.0
+            for j in range(5):
+                imp += Mth[i, j] * (thdb[j] - before[j])
+            w = 0.5 * imp * (before[i] + thdb[i])
+            work[0] += w
+            if w > 0.0:
+                work[1] += w
     # ---- phase B: foot-strike -> next mid-stance
     tgtb = np.empty(4)
     for k in range(4):
@@ -859,7 +938,7 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     y0[1] = thdb[1]
     t_push_b = -1.0 if pushed else push[_X_TIME] - ta
     ev, tb, pushed_b = _phase_with_push(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y, push,
-                                        t_push_b)
+                                        t_push_b, work)
     if pushed_b:
         out[_O_PUSHED] = 1.0
     out[_O_SWING_T] = ta
@@ -879,6 +958,9 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     thm[1] = y[0]
     thdm[1] = y[1]
     out[_O_FAIL] = _F_OK
+    if work.size > 0:
+        out[_O_WORK] = work[0]
+        out[_O_PWORK] = work[1]
     for i in range(5):
         out[_O_TH + i] = thm[i]
         out[_O_THD + i] = thdm[i]
@@ -986,19 +1068,26 @@ class CompiledPlant:
         failure = out[:, _O_FAIL].astype(np.int64)
         return PushedSteps(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
                            failure=failure, step_time=out[:, _O_STEP_T].copy(),
-                           step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0)
+                           step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0,
+                           joint_work=out[:, _O_WORK].copy(), positive_work=out[:, _O_PWORK].copy(),
+                           push_off_work=out[:, _O_POWORK].copy())
 
 
 @dataclass(frozen=True)
 class PushedSteps:
     """Outcome of :meth:`CompiledPlant.steps`: like ``MapValues`` plus whether each push landed
-    (a push timed after the step's end is not applied)."""
+    (a push timed after the step's end is not applied) and the step's mechanical work (J, NaN
+    where it failed): the four joint torques' net and positive work (continuous, plus the
+    impulsive reset of ideal tracking) and the push-off impulse's ``I_C1 . v_C1+ / 2``."""
 
     next_speed: np.ndarray
     failure: np.ndarray
     step_time: np.ndarray
     step_length: np.ndarray
     pushed: np.ndarray
+    joint_work: np.ndarray
+    positive_work: np.ndarray
+    push_off_work: np.ndarray
 
 
 def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:

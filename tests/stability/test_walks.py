@@ -33,10 +33,10 @@ def setting(small_model, paper_cfg):
         warnings.simplefilter("ignore")
         model, payload = load_model_for(cfg, small_model / "model.joblib")
     bp, st = build(cfg)
-    ref, step_time = W.periodic_gait(cfg)
+    ref, step_time, _, _ = W.periodic_gait(cfg)
     s = Setting(cfg, model, payload.get("valid_classifier"), bp, st, ref,
                 bounds_from_box(model.box.low, model.box.high))
-    return s, CompiledPlant.of(bp, st), step_time
+    return s, CompiledPlant.of(bp, st, work=True), step_time
 
 
 def _quiet(n: int) -> W.Draws:
@@ -58,6 +58,10 @@ def test_nominal_walk_from_the_gait_stays_on_it(setting) -> None:
     w = W.walk(plant, CONTROLLERS["nominal"](s), s.reference, s.reference, _quiet(30))
     assert (w.steps, w.failed) == (30, False)
     assert np.max(np.abs(w.errors)) < 1e-8  # the open-loop eigenvalue 0.75 damps round-off
+    _, _, length, energy = W.periodic_gait(s.cfg)
+    np.testing.assert_allclose(w.energy, energy, rtol=1e-6)
+    np.testing.assert_allclose(w.step_length, length, rtol=1e-9)
+    assert 100 < energy < 1000  # J per step: this robot's heavy legs swing through 0.7 rad
 
 
 def test_walk_counts_the_step_it_falls_on(setting) -> None:
