@@ -109,7 +109,7 @@ def _mfpt_cell(row: dict[str, Any]) -> str:
     if row["falls"] == 0:
         m = row.get("markov_mfpt")
         markov = ("" if not row.get("markov") else f" (Markov {m:.3g})" if m is not None
-                  else f" (Markov: no fall in {row['markov_sampled_steps']} sampled steps)")
+                  else " (Markov inf: no sampled path from the gait to a fall)")
         return f"> {_steps(lo)}{markov}"
     return f"{_steps(row['mean_steps_to_failure'])} [{_steps(lo)}, {_steps(hi)}]"
 

@@ -62,8 +62,8 @@ def _basins(summary: dict[str, Any], path: Path) -> Path:
     ax.axvline(summary["reference_speed"], color="k", lw=0.8, ls="--", label="periodic gait")
     ax.set_yticks(range(len(names)), names)
     ax.set_xlabel("start mid-stance speed (rad/s)")
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title("recovery basins (undisturbed)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title("recovery basins (undisturbed; a point basin has no bar)")
     return save_figure(fig, path)
 
 
