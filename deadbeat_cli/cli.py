@@ -368,7 +368,7 @@ def robustness(
             t.add_row(*row)
         err.print(t)
         err.print(f"{s['tasks']} tasks ({s['resumed']} resumed), {s['backend']}, {s['seconds']:.0f} s; "
-                  f"files in {Path(s['files'][-1]).parent}")
+                  f"files in {s['folder']}")
 
     _run(body, as_json, table)
 

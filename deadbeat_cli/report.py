@@ -96,7 +96,39 @@ def write_report(out: str | Path, summary: dict[str, Any]) -> Path:
     for name in ("perturbation", "tracking", "stepping-stones"):
         lines += [f"### {name}", "", _img(out, f"scenario-{name}/figure.png"),
                   _img(out, f"scenario-{name}/walk.gif")]
-    return write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
+    return write_text_atomic(out / "report.md", "\n".join(lines) + "\n" + robustness_section(out))
+
+
+ROBUSTNESS_MARK = "<!-- deadbeat robustness -->"
+
+
+def robustness_section(out: Path) -> str:
+    """The robustness study's table for ``OUT/report.md`` ('' if ``OUT/robustness`` has no summary)."""
+    import json
+
+    path = Path(out) / "robustness" / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return ""
+    ctrls = list(summary["controllers"])
+    lines = ["", ROBUSTNESS_MARK, "## Robustness", "",
+             f"Mean steps to failure [95 % interval], {summary['walks']} walks of at most "
+             f"{summary['max_steps']} steps per cell (`deadbeat robustness`; the whole study with "
+             "errors, energy and basins: [robustness/report.md](robustness/report.md)).", "",
+             "| disturbance | magnitude | " + " | ".join(ctrls) + " |", "|---|---|" + "---|" * len(ctrls)]
+    lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
+    return "\n".join(lines + ["", _img(Path(out), "robustness/mfpt.png")])
+
+
+def update_robustness_section(out: str | Path) -> Path | None:
+    """Put the robustness table into an existing ``OUT/report.md`` (replacing an earlier one)."""
+    report = Path(out) / "report.md"
+    if not report.is_file():
+        return None
+    text = report.read_text()
+    head = text.split("\n" + ROBUSTNESS_MARK)[0].rstrip("\n") + "\n"
+    return write_text_atomic(report, head + robustness_section(Path(out)))
 
 
 def _steps(x: float | None) -> str:

@@ -346,7 +346,7 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     summary_rows = _summarise(study, tasks, results)
     files = _write_tables(folder, study, results)
     summary = {
-        "reference_speed": ref, "step_time": step_time, "model": str(model_path),
+        "reference_speed": ref, "step_time": step_time, "model": str(model_path), "folder": str(folder),
         "gait": {"mid_stance_speed": ref, "step_time": step_time, "step_length": step_length,
                  "energy_per_step": energy,
                  "cost_of_transport": energy / (study.total_mass * cfg.model.g * step_length)},
@@ -365,13 +365,16 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
         from ..plots.robustness import robustness_figures
 
         files += robustness_figures(summary, results, cfg, folder)
-    from ..report import robustness_markdown
+    from ..report import robustness_markdown, update_robustness_section
 
     text = robustness_markdown(summary)
     files.append(str(write_text_atomic(folder / "report.md", text)))
     summary["seconds"] = time.perf_counter() - t0
     summary["files"] = files + [str(folder / "summary.json")]
     write_text_atomic(folder / "summary.json", json.dumps(_json_clean(summary), indent=1))
+    main_report = update_robustness_section(out)  # the pipeline's report.md gets the table
+    if main_report is not None:
+        summary["files"].append(str(main_report))
     shutil.rmtree(partial, ignore_errors=True)
     return summary
 

@@ -43,6 +43,7 @@ def _stage(tiny, out, model, **kw):
 
 
 def test_cli_writes_every_file_and_the_summary(tiny, small_model, tmp_path) -> None:
+    (tmp_path / "report.md").write_text("# deadbeat: pipeline report\n\nbody\n")
     r = run_cli("robustness", "-c", str(tiny), "-o", str(tmp_path), "--model",
                 str(small_model / "model.joblib"), "--jobs", "1", "--json")
     assert r.returncode == 0, r.stderr
@@ -70,6 +71,13 @@ def test_cli_writes_every_file_and_the_summary(tiny, small_model, tmp_path) -> N
         assert (folder / f).stat().st_size > 0, f
     assert "| push | 8 |" in (folder / "report.md").read_text()
     assert not (folder / S.PARTIAL).exists()
+    # the pipeline's report gets one robustness table, replaced (not repeated) by a second study
+    from deadbeat_cli.report import update_robustness_section
+
+    update_robustness_section(tmp_path)
+    main = (tmp_path / "report.md").read_text()
+    assert main.startswith("# deadbeat: pipeline report\n\nbody\n")
+    assert main.count("## Robustness") == 1 and "| mismatch | 0.1 |" in main
     # the deadbeat controller recovers the gait's neighbourhood in one step, nominal does not
     b = s["controllers"]
     # (start grid -2.5, -2.13, ..., -0.3: -1.03 is the start nearest the gait's -1.115)
