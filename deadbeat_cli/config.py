@@ -175,6 +175,13 @@ class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
     kind: Literal["fit", "exact"] = "fit"  # exact: root finding on the simulator, no fit
+    #: learn from the robot's own steps: an online GP correction of the fitted map over the last
+    #: ``adapt_window`` steps, prior std ``adapt_sigma`` and noise ``adapt_noise`` (rad/s)
+    #: (learn/online.py)
+    adapt: bool = False
+    adapt_window: int = _num(30, ge=1, le=10_000)
+    adapt_sigma: float = _num(0.05, gt=0, le=10)
+    adapt_noise: float = _num(1e-4, gt=0, le=10)
     refinement: Literal["fixed-gain", "secant", "none"] = "fixed-gain"
     one_sided_rule: Literal["predicted", "measured"] = "predicted"
     gain: float = _num(0.5, gt=0)
@@ -240,6 +247,9 @@ class Config:
     """The root of the config tree."""
 
     model: ModelConfig = ModelConfig()
+    #: the robot that is simulated, when it differs from the model the controller is fitted on:
+    #: the keys of ``model`` (any subset), the rest taken from ``model`` (None: the model itself)
+    plant: ModelConfig | None = None
     control: ControlConfig = ControlConfig()
     nominal: NominalConfig = NominalConfig()
     simulation: SimulationConfig = SimulationConfig()
@@ -291,6 +301,10 @@ def _coerce_scalar(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
             raise ConfigError(f"{path}: expected an integer, got {value!r}")
         _check_range(value, meta, path, "integer")
         return int(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path}: expected true or false, got {value!r}")
+        return value
     if tp is str:
         if not isinstance(value, str):
             raise ConfigError(f"{path}: expected a string, got {value!r}")
@@ -475,7 +489,34 @@ def config_from_dict(data: Any, base_dir: str | Path | None = None) -> Config:
             sub = data.get(section, {})
             if isinstance(sub, dict) and name not in sub:
                 data[section] = {**sub, name: AUTO}
+    if isinstance(data, dict) and data.get("plant") is not None:
+        data = {**data, "plant": _plant_over_model(data.get("model"), data["plant"])}
     return _build(Config, data, "")
+
+
+def _plant_over_model(model: Any, plant: Any) -> dict[str, Any]:
+    """``plant:`` completed from ``model:`` key by key; a key ``model:`` does not have is an error."""
+    base = config_to_dict(Config(model=_build(ModelConfig, model, "model") if model is not None
+                                 else ModelConfig()))["model"]
+    if not isinstance(plant, dict):
+        raise ConfigError(f"plant: expected a mapping with keys of model: ({', '.join(base)}), got {plant!r}")
+    out = {}
+    for key, value in plant.items():
+        if key not in base:
+            name = key if isinstance(key, str) and key.isidentifier() else repr(key)
+            raise ConfigError(f"plant.{name}: not a key of model:; a plant takes the keys of model: "
+                              f"({', '.join(base)}; a URDF is not read here)")
+        if isinstance(base[key], dict):
+            if not isinstance(value, dict):
+                raise ConfigError(f"plant.{key}: expected a mapping, got {value!r}")
+            for sub in value:
+                if sub not in base[key]:
+                    raise ConfigError(f"plant.{key}.{sub}: not a key of model.{key}; allowed: "
+                                      f"{', '.join(base[key])}")
+            out[key] = {**base[key], **value}
+        else:
+            out[key] = value
+    return {**base, **out}
 
 
 def load_config(path: str | Path) -> Config:

@@ -28,7 +28,7 @@ STAGE_SECTIONS = {
     "gait": ("model", "control", "nominal", "simulation", "gait"),
     "sample": ("model", "control", "simulation", "sample"),
     "fit": ("fit", "controller"),  # the classifier's scores are reported at the controller's margin
-    "scenarios": ("model", "control", "nominal", "simulation", "controller", "scenarios"),
+    "scenarios": ("model", "plant", "control", "nominal", "simulation", "controller", "scenarios"),
 }
 
 

@@ -34,6 +34,12 @@ def build(cfg: Config) -> tuple[Biped, StepSettings]:
     return Biped.from_params(BipedParams.from_config(cfg.model)), StepSettings.from_config(cfg)
 
 
+def build_plant(cfg: Config) -> Biped:
+    """The robot that is simulated: ``plant:`` if the config has one, else the model. The step
+    settings stay the model's (a push-off command is a fraction of the model's M sqrt(g L))."""
+    return Biped.from_params(BipedParams.from_config(cfg.plant or cfg.model))
+
+
 def eigen_pairs(ev: np.ndarray) -> list:
     """Eigenvalues as reals where real, else [re, im] pairs (JSON-friendly)."""
     out: list = []
@@ -326,7 +332,30 @@ def make_controller(model, cfg: Config, viability=None):
 
         return exact
 
+    if c.adapt:
+        from .learn.online import AdaptiveStepMap
+
+        return AdaptiveController(AdaptiveStepMap(model, window=c.adapt_window, sigma=c.adapt_sigma,
+                                                  noise=c.adapt_noise), cfg, bounds, viability)
     return fit_controller(model, cfg, bounds, viability)
+
+
+class AdaptiveController:
+    """The deadbeat controller on an online-corrected map (``controller.adapt``, learn/online.py):
+    decides like :func:`fit_controller`; :meth:`observe` learns from the step the plant took and
+    returns the map's error at it before and after the update (rad/s)."""
+
+    def __init__(self, adaptive, cfg: Config, bounds, viability=None):
+        self.map = adaptive
+        self._decide = fit_controller(adaptive, cfg, bounds, viability)
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None):
+        return self._decide(speed, ref, fixed)
+
+    def observe(self, x: np.ndarray, next_speed: float) -> tuple[float, float]:
+        before = self.map.mean(*x) - next_speed
+        self.map.observe(x, next_speed)
+        return before, self.map.mean(*x) - next_speed
 
 
 def fit_controller(model, cfg: Config, bounds, viability=None):
@@ -466,15 +495,20 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     model, payload = load_model_for(cfg, model_path or out / "model.joblib")
     ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
-    bp, st = build(cfg)
-    controller = make_controller(model, cfg, payload.get("valid_classifier"))
+    _, st = build(cfg)
+    bp = build_plant(cfg)  # what is simulated; the controller knows only the model's fit
+
+    def controller_for_run():  # an adaptive controller starts each run from the fit alone
+        return make_controller(model, cfg, payload.get("valid_classifier"))
+
+    controller = controller_for_run()
     sc = cfg.scenarios
     runs = []
     if name == "perturbation":
         for s0 in sc.perturbation_speeds:
             progress(f"perturbation from {s0:g} rad/s")
-            runs.append(run_closed_loop(bp, st, controller, s0, [ref] * sc.perturbation_steps,
-                                        name=f"start {s0:g}"))
+            runs.append(run_closed_loop(bp, st, controller_for_run(), s0,
+                                        [ref] * sc.perturbation_steps, name=f"start {s0:g}"))
     elif name == "tracking":
         refs = sinusoid_references(ref, sc.tracking_amplitude, sc.tracking_period, sc.tracking_steps)
         runs.append(run_closed_loop(bp, st, controller, ref, refs, name="tracking"))

@@ -79,6 +79,13 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   max_iterations: 50
   valid_probability: [0.9, 0.5]  # margins on the classifier's P(valid): the answer must pass 0.9, or
                                  # 0.5 where 0.9 cannot reach the target; [0]: classifier off
+  adapt: false              # learn from the robot's own steps: an online GP correction of the fit
+  adapt_window: 30          #   over the last N steps (bounded memory and time per update),
+  adapt_sigma: 0.05         #   prior std of the correction (rad/s)
+  adapt_noise: 1.0e-4       #   and its observation noise (rad/s)
+
+# plant:                    # the simulated robot, when it differs from model: (not in the paper);
+#   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:
 
 scenarios:                  # sections 4.3-4.5
   reference_speed: -1.092

@@ -132,18 +132,19 @@ def estimated_seconds(cfg: Config, tasks: list[Task]) -> float:
 @functools.lru_cache(maxsize=2)
 def _setting(study: Study):
     from ..control.deadbeat import bounds_from_box
-    from ..stages import build, load_model_for
+    from ..stages import build, build_plant, load_model_for
     from .controllers import Setting
 
     model, payload = load_model_for(study.cfg, study.model_path)
     bp, st = build(study.cfg)
+    plant_bp = build_plant(study.cfg)
     s = Setting(study.cfg, model, payload.get("valid_classifier"), bp, st, study.reference,
                 bounds_from_box(model.box.low, model.box.high))
-    return s, CompiledPlant.of(bp, st, work=True)
+    return s, CompiledPlant.of(plant_bp, st, work=True), plant_bp
 
 
-@functools.lru_cache(maxsize=8)
 def _controller(study: Study, name: str):
+    """A fresh controller (an adaptive one must not carry what it learnt into another walk)."""
     from .controllers import CONTROLLERS
 
     return CONTROLLERS[name](_setting(study)[0])
@@ -151,7 +152,7 @@ def _controller(study: Study, name: str):
 
 def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
     """One task (in a worker); returns (i, a JSON-able result)."""
-    s, plant = _setting(study)
+    s, plant, plant_bp = _setting(study)
     ctrl = _controller(study, task.controller)
     rc, ref = study.cfg.robustness, study.reference
     t0 = time.perf_counter()
@@ -166,7 +167,9 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
             for w in range(rc.walks):
                 d = DISTURBANCES[task.disturbance](rc, m, walk_rng(rc.seed, task.disturbance, task.index, w),
                                                    rc.max_steps, study.step_time)
-                r = walk(plant_for(plant, s.bp, d.scales), ctrl, ref, ref, d)
+                if w:
+                    ctrl = _controller(study, task.controller)
+                r = walk(plant_for(plant, plant_bp, d.scales), ctrl, ref, ref, d)
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
                                      "distance": float(r.step_length.sum())})

@@ -125,6 +125,9 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
         r = plant.steps(x, draws.pushes[k])
         if r.failure[0] != 0:
             return done(k + 1, int(r.failure[0]))
+        observe = getattr(controller, "observe", None)  # controller.adapt: learn the step
+        if observe is not None:
+            observe(x[0], float(r.next_speed[0]))
         rows.append(x[0])
         times.append(float(r.step_time[0]))
         lengths.append(float(r.step_length[0]))

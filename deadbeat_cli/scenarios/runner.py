@@ -39,6 +39,10 @@ class StepRecord:
     fell_back: bool = False  # the refinement did not contract; a bracketed root finder decided
     hit_iteration_cap: bool = False
     valid_probability: float = math.nan  # the valid-region classifier at the chosen controls
+    # controller.adapt: the map's error at this step (predicted - simulated) before and after the
+    # controller learnt from it
+    model_error_before: float = math.nan
+    model_error_after: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -84,12 +88,17 @@ def run_closed_loop(bp: Biped, st: StepSettings, controller: Controller, start_s
         r = simulate_step(bp, st, th, thd, d.foot_placement, d.push_off, dense=dense,
                           samples_per_phase=60)
         nxt = r.next_speed
+        before = after = math.nan
+        observe = getattr(controller, "observe", None)  # an adaptive controller learns the step
+        if observe is not None and r.ok:
+            before, after = observe(np.array([s, d.foot_placement, d.push_off]), nxt)
         records.append(StepRecord(
             step=i + 1, measured_speed=s, reference=float(ref), foot_placement=d.foot_placement,
             push_off=d.push_off, iterations=d.iterations, predicted_next_speed=d.predicted_next_speed,
             simulated_next_speed=nxt, error=nxt - float(ref), saturated=d.saturated,
             status=r.status, mode=d.mode, microseconds=d.microseconds, fell_back=d.fell_back,
-            hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability))
+            hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability,
+            model_error_before=before, model_error_after=after))
         if not r.ok:
             return ScenarioResult(name, records, trajs, True, r.status)
         if r.trajectory is not None:
