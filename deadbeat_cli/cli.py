@@ -21,6 +21,7 @@ from rich.text import Text
 from . import __version__
 from .config import MAX_SPEED, PAPER_CONFIG, Config, load_config, replace
 from .errors import UserError
+from .io.jsonsafe import json_safe
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   pretty_exceptions_show_locals=False,
@@ -47,16 +48,6 @@ def _version(value: bool) -> None:
 def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
                                        help="Show the version and exit.")) -> None:
     """deadbeat command line."""
-
-
-def _clean(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return x
 
 
 def _check_out(out: Path) -> None:
@@ -89,7 +80,7 @@ def _run(body: Callable[[], dict[str, Any]], as_json: bool,
     if table is not None:
         table(summary)
     if as_json:
-        sys.stdout.write(json.dumps(_clean(summary)) + "\n")
+        sys.stdout.write(json.dumps(json_safe(summary)) + "\n")
         sys.stdout.flush()
 
 

@@ -7,7 +7,10 @@ MFPT from the step-to-step map viewed as a Markov chain: the state (here the 1-D
 bin to each bin or to an absorbing "fallen" state is estimated by simulating steps from points in
 the bin, and the MFPT from each bin is ``(I - Q)^{-1} 1`` with ``Q`` the transient-to-transient
 block (:func:`estimate_chain`, :func:`mean_first_passage`). The largest eigenvalue ``lambda`` of
-``Q`` gives the metastable MFPT ``1 / (1 - lambda)`` (:func:`metastable_mfpt`).
+``Q`` gives the metastable MFPT ``1 / (1 - lambda)`` (:func:`metastable_mfpt`). A fall probability
+of a few per cent in the bins a walker lives in needs many samples there and none elsewhere, so
+:func:`refine_chain` spends a second budget in proportion to the expected visits from a start speed
+(stratified sampling with proportional allocation).
 
 :func:`counted_mfpt` is the direct estimate from walks that were stopped at a cap (censored), with an
 exact Poisson confidence interval.

@@ -44,6 +44,7 @@ from .. import __version__
 from ..config import Config, config_to_yaml
 from ..errors import UserError
 from ..io.atomic import write_text_atomic
+from ..io.jsonsafe import json_safe
 from ..io.tables import write_csv
 from ..parallel import check_args, choose_mode, executor
 from ..sim.fast import CompiledPlant
@@ -115,7 +116,8 @@ def plan(cfg: Config) -> list[Task]:
         for d in DISTURBANCES:
             for i in range(len(magnitudes(cfg, d))):
                 tasks.append(Task("walks", c, d, i))
-                if d in MARKOV:
+                # an adapting controller carries state from step to step: not a chain on the speed
+                if d in MARKOV and not cfg.controller.adapt:
                     tasks.append(Task("markov", c, d, i))
     return tasks
 
@@ -374,22 +376,12 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     files.append(str(write_text_atomic(folder / "report.md", text)))
     summary["seconds"] = time.perf_counter() - t0
     summary["files"] = files + [str(folder / "summary.json")]
-    write_text_atomic(folder / "summary.json", json.dumps(_json_clean(summary), indent=1))
+    write_text_atomic(folder / "summary.json", json.dumps(json_safe(summary), indent=1))
     main_report = update_robustness_section(out)  # the pipeline's report.md gets the table
     if main_report is not None:
         summary["files"].append(str(main_report))
     shutil.rmtree(partial, ignore_errors=True)
     return summary
-
-
-def _json_clean(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _json_clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_clean(v) for v in x]
-    return x
 
 
 def _bar(console: Console | None, total: int, done: int) -> Progress | None:

@@ -313,7 +313,7 @@ def _power(tab, th, thd, thdd, sa, ca, ad):
     ``sa, ca, ad`` must be those of (th, thd) (``_eval`` leaves them so).
     """
     g = tab[_R_SCAL, 1]
-    z0 = z1 = z2 = z3 = z4 = 0.0
+    z = np.empty(5)
     for k in range(5):
         zk = g * tab[_R_MC, k] * sa[k]
         for m in range(5):
@@ -323,23 +323,13 @@ def _power(tab, th, thd, thdd, sa, ca, ad):
             cos_km = ca[k] * ca[m] + sa[k] * sa[m]
             sin_km = sa[k] * ca[m] - ca[k] * sa[m]
             zk += tab[_R_W + k, m] * (cos_km * add + sin_km * ad[m] * ad[m])
-        if k == 0:
-            z0 = zk
-        elif k == 1:
-            z1 = zk
-        elif k == 2:
-            z2 = zk
-        elif k == 3:
-            z3 = zk
-        else:
-            z4 = zk
+        z[k] = zk
     net = 0.0
     pos = 0.0
     for i in range(1, 5):
-        tau = (tab[_R_A, i] * z0 + tab[_R_A + 1, i] * z1 + tab[_R_A + 2, i] * z2
-               + tab[_R_A + 3, i] * z3 + tab[_R_A + 4, i] * z4)
+        tau = 0.0
         for j in range(5):
-            tau += tab[_R_RJR + i, j] * thdd[j]
+            tau += tab[_R_A + j, i] * z[j] + tab[_R_RJR + i, j] * thdd[j]
         p = tau * thd[i]
         net += p
         if p > 0.0:
