@@ -7,6 +7,7 @@ values outside their range with one line naming the field path (``model.thigh.ma
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import types
@@ -563,6 +564,8 @@ def replace(cfg: Any, **changes: Any) -> Any:
         node = data
         parts = key.split(".")
         for p in parts[:-1]:
+            if node is data and p == "plant" and data.get("plant") is None:
+                data["plant"] = copy.deepcopy(data["model"])  # a plant starts as the model
             node = node[p]
         node[parts[-1]] = list(value) if isinstance(value, tuple) else value
     return _build(type(cfg), data, "")

@@ -78,6 +78,8 @@ def test_plant_section_takes_model_values_for_missing_keys() -> None:
     assert cfg.plant.thigh.mass == 8.0  # the user's model, not the paper's
     assert config_from_dict({}).plant is None
     assert build_plant(cfg).params.c0 == 0.6 and build(cfg)[0].params.c0 == 0.5
+    via_replace = replace(config_from_dict({"model": {"thigh": {"mass": 8.0}}}), **{"plant.torso.com": 0.6})
+    assert via_replace.plant == cfg.plant  # a plant made by replace also starts as the model
 
 
 @pytest.mark.parametrize("body, field", [
