@@ -84,8 +84,15 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     try:
         run("gait", [out / "gait.h5"], [], lambda: gait_stage(cfg, out, progress=log, plots=plots))
     except NoFixedPointError as exc:  # e.g. tracking: computed-torque at the nominal controls
-        log(f"gait: {exc}; the scenarios use scenarios.reference_speed instead")
-        summary["stages"]["gait"] = {"skipped": False, "error": str(exc)}
+        speed = cfg.nominal.mid_stance_speed
+        log(f"gait: {exc}; solving instead for the push-off that makes the nominal mid-stance speed "
+            f"{speed:g} rad/s periodic (as `deadbeat gait --speed` does)")
+        try:
+            run("gait", [out / "gait.h5"], [],
+                lambda: gait_stage(cfg, out, speed=speed, progress=log, plots=plots))
+        except NoFixedPointError as exc2:
+            log(f"gait: {exc2}; the scenarios use scenarios.reference_speed instead")
+            summary["stages"]["gait"] = {"skipped": False, "error": f"{exc}; {exc2}"}
     def sample() -> dict:
         try:  # continue an interrupted run of the same design where there is one
             return sample_stage(cfg, out, jobs=jobs, force=True, resume=True, console=console,

@@ -429,8 +429,9 @@ def _reference_speed(cfg: Config, gait_path: Path, explicit: bool) -> tuple[floa
         with h5py.File(gait_path, "r") as f:
             if f.attrs.get("format") != "deadbeat-gait":
                 raise DataFileError(f"{gait_path}: not a deadbeat gait file")
+            # a gait solved for its speed, or for the push-off that makes a given speed periodic
             if f.attrs.get("tracking") == cfg.control.tracking and \
-                    f.attrs.get("solved_for") == "mid_stance_speed":
+                    f.attrs.get("solved_for") in ("mid_stance_speed", "push_off"):
                 return float(f["metrics"].attrs["mid_stance_speed"]), str(gait_path)
     except (OSError, KeyError):
         if explicit:

@@ -95,3 +95,30 @@ def test_control_verify(pipeline):
                       "microseconds", "simulated_next_speed"}
     assert abs(d["simulated_next_speed"] + 1.1) / 1.1 < 0.01
     assert d["push_off"] == pytest.approx(0.18)  # too fast: foot placement moves, push-off nominal
+
+
+def test_run_without_a_gait_solves_for_the_push_off(paper_cfg, tmp_path, monkeypatch):
+    """Under computed-torque there is no periodic gait at the nominal controls: `deadbeat run`
+    finds the push-off that makes the nominal mid-stance speed periodic and the scenarios use it."""
+    import h5py
+
+    from deadbeat_cli import pipeline
+    from deadbeat_cli.config import replace
+    from deadbeat_cli.learn import sampling
+    from deadbeat_cli.robot import resolve
+    from deadbeat_cli.stages import _reference_speed
+
+    cfg = resolve(replace(paper_cfg, **{"control.tracking": "computed-torque"}))
+    stub = lambda *a, **k: {}  # noqa: E731 (only the gait stage is under test)
+    monkeypatch.setattr(sampling, "sample_stage", stub)
+    monkeypatch.setattr(pipeline, "fit_stage", stub)
+    monkeypatch.setattr(pipeline, "scenario_stage", lambda cfg, out, name, **k: {"error": "stub"})
+    logs: list[str] = []
+    s = pipeline.run_pipeline(cfg, tmp_path, log=logs.append, plots=False)
+    assert "error" not in s["stages"]["gait"]
+    assert any("solving instead for the push-off" in m for m in logs)
+    with h5py.File(tmp_path / "gait.h5") as f:
+        assert f.attrs["solved_for"] == "push_off"
+        assert f["metrics"].attrs["push_off"] == pytest.approx(0.142, abs=0.001)  # README
+    assert _reference_speed(cfg, tmp_path / "gait.h5", explicit=True) == (cfg.nominal.mid_stance_speed,
+                                                                         str(tmp_path / "gait.h5"))
