@@ -92,14 +92,20 @@ def deadbeat(s: Setting) -> Controller:
     return make_controller(s.model, replace(s.cfg, **{"controller.kind": "fit"}), s.classifier)
 
 
+class _Partial:
+    """Asks the deadbeat controller for ``ref + k (s - ref)``; learns through it when it adapts."""
+
+    def __init__(self, inner: Controller, k: float):
+        self.inner, self.k = inner, k
+        if hasattr(inner, "observe"):
+            self.observe = inner.observe
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
+        return self.inner(speed, ref + self.k * (speed - ref), fixed)
+
+
 def partial(s: Setting) -> Controller:
-    k = s.cfg.robustness.partial_gain
-    inner = deadbeat(s)
-
-    def controller(speed: float, ref: float, fixed: float | None = None) -> Decision:
-        return inner(speed, ref + k * (speed - ref), fixed)
-
-    return controller
+    return _Partial(deadbeat(s), s.cfg.robustness.partial_gain)
 
 
 def exact(s: Setting) -> Controller:
