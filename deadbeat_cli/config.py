@@ -83,6 +83,12 @@ class ControlConfig:
     kp: float = _num(100.0, gt=0)
     kd: float | None = _num(None, gt=0)
     tracking: Literal["ideal", "computed-torque"] = "ideal"
+    #: where each phase's quintic starts: ``matched``: at the actuated joints' phase-start positions
+    #: and rates (a computed-torque plant then tracks it with zero error and reaches mid-stance on
+    #: it, so the map is 1-D; the velocity-matching of the hybrid-zero-dynamics literature);
+    #: ``rest``: at the positions with zero rates (the error e'(0) decays under the PD law). Under
+    #: ideal tracking the two are the same (the reset leaves the rates at zero).
+    reference_start: Literal["matched", "rest"] = "matched"
     phase_a: PhaseA = PhaseA()
     phase_b: PhaseB = PhaseB()
 

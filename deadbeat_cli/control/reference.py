@@ -11,25 +11,36 @@ from ..config import ControlConfig
 
 @dataclass(frozen=True)
 class QuinticReference:
-    """Quintic from ``start`` to ``end`` over ``duration`` s, zero rate and acceleration at both ends."""
+    """Quintic from ``start`` to ``end`` over ``duration`` s: rate ``start_rate`` (default zero) and
+    zero acceleration at the start, zero rate and acceleration at the end.
+
+    ``x(t) = start + d P(s) + v0 T H(s)``, ``s = t / T``, with the rest-to-rest quintic ``P`` and
+    ``H(s) = s - 6 s^3 + 8 s^4 - 3 s^5`` (``H(0) = 0``, ``H'(0) = 1``, zero ``H''(0)`` and zero
+    ``H, H', H''`` at 1): the velocity-matched reference (``control.reference_start: matched``).
+    """
 
     start: np.ndarray
     end: np.ndarray
     duration: float
+    start_rate: np.ndarray | None = None
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, rate, acceleration) at time ``t`` since the phase began."""
         T = self.duration
         d = self.end - self.start
+        v0 = np.zeros_like(d) if self.start_rate is None else np.asarray(self.start_rate, float)
         if t >= T:
             return self.end.copy(), np.zeros_like(d), np.zeros_like(d)
         if t <= 0.0:
-            return self.start.copy(), np.zeros_like(d), np.zeros_like(d)
+            return self.start.copy(), v0.copy(), np.zeros_like(d)
         s = t / T
         p = s**3 * (10 - 15 * s + 6 * s**2)
         v = 30 * s**2 * (1 - s) ** 2 / T
         a = 60 * s * (1 - s) * (1 - 2 * s) / T**2
-        return self.start + d * p, d * v, d * a
+        h = s - 6 * s**3 + 8 * s**4 - 3 * s**5
+        hd = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4
+        hdd = (-36 * s + 96 * s**2 - 60 * s**3) / T
+        return self.start + d * p + v0 * T * h, d * v + v0 * hd, d * a + v0 * hdd
 
 
 def phase_a_target(ctrl: ControlConfig, foot_placement: float) -> np.ndarray:

@@ -75,12 +75,13 @@ _R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
 
 # ---- layout of the settings vector ------------------------------------------------------------
 (_S_KP, _S_KD, _S_IDEAL, _S_TA, _S_TB, _S_DA, _S_DB, _S_TMAX, _S_MINSW, _S_ISCALE, _S_RTOL,
- _S_ATOL, _S_HMAX, _S_DTC, _S_WORK) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20)
-_N_SET = 21
+ _S_ATOL, _S_HMAX, _S_DTC, _S_WORK, _S_MATCH) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                                                 20, 21)
+_N_SET = 22
 
 # ---- layout of the phase vector: reference start (4), end (4), duration, e'(0) (4), s, q, flag -
-_P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV = 0, 4, 8, 9, 13, 14, 15
-_N_PH = 16
+_P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV, _P_MATCH = 0, 4, 8, 9, 13, 14, 15, 16
+_N_PH = 17
 
 # ---- events: [swing-foot height, th1dot, hip height, ground force y, th0 + th1] ---------------
 _EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = 0, 1, 2, 3, 4
@@ -146,6 +147,7 @@ def settings_vector(st: StepSettings, *, rtol: float = FAST_RTOL, atol: float = 
     v[_S_RTOL], v[_S_ATOL], v[_S_HMAX] = rtol, atol, hmax
     v[_S_DTC] = 0.5 * st.max_step if dt_check is None else dt_check
     v[_S_WORK] = 1.0 if work else 0.0
+    v[_S_MATCH] = 1.0 if st.matched else 0.0
     if not np.all(np.isfinite(v)) or min(rtol, atol, hmax, v[_S_DTC]) <= 0:
         raise ValueError("fast simulator settings must be finite and positive")
     return v
@@ -179,20 +181,32 @@ def _damped(t, sig, q):
 
 @_jit_inline
 def _controlled(t, ph, th, thd, thdd):
-    """Fill th_c, thd_c, thdd_c at phase time ``t``: quintic reference (paper 4.1) plus error e(t)."""
+    """Fill th_c, thd_c, thdd_c at phase time ``t``: quintic reference (paper 4.1) plus error e(t).
+
+    With ``_P_MATCH`` the reference itself starts at the rates ``v0`` (``control.reference``'s
+    ``H`` basis, ``x += v0 T H(t / T)``) and the error is zero; else ``e = v0 E(t)``.
+    """
     T = ph[_P_T]
     if t >= T:
         P, V, Acc = 1.0, 0.0, 0.0
+        H, Hd, Hdd = 0.0, 0.0, 0.0
     elif t <= 0.0:
         P, V, Acc = 0.0, 0.0, 0.0
+        H, Hd, Hdd = 0.0, 1.0, 0.0
     else:
         s = t / T
         s1 = 1.0 - s
         P = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
         V = 30.0 * s * s * s1 * s1 / T
         Acc = 60.0 * s * s1 * (1.0 - 2.0 * s) / (T * T)
+        s2 = s * s
+        H = T * (s - s2 * s * (6.0 - 8.0 * s + 3.0 * s2))
+        Hd = 1.0 - s2 * (18.0 - 32.0 * s + 15.0 * s2)
+        Hdd = (-36.0 * s + 96.0 * s2 - 60.0 * s2 * s) / T
     E, Ed, Edd = 0.0, 0.0, 0.0
-    if ph[_P_HASV] != 0.0:
+    if ph[_P_MATCH] != 0.0:
+        E, Ed, Edd = H, Hd, Hdd
+    elif ph[_P_HASV] != 0.0:
         E, Ed, Edd = _damped(t, ph[_P_SIG], ph[_P_Q])
     for k in range(4):
         j = 0 if k == 0 else k + 1  # th_c = [th0, th2, th3, th4]
@@ -798,8 +812,9 @@ def _foot_strike(tab, th, thd, push, qd_plus, imp_c2, imp_c1):
 
 
 @_jit
-def _phase_vector(start, target, duration, rates, kp, kd, ph):
-    """References from ``start`` (th_c at phase start) to ``target``; e'(0) = the start rates of th_c."""
+def _phase_vector(start, target, duration, rates, kp, kd, ph, matched):
+    """References from ``start`` (th_c at phase start) to ``target``; with ``matched`` starting at
+    the start rates of th_c (zero error), else at rest with e'(0) = the start rates."""
     hasv = 0.0
     for k in range(4):
         ph[_P_R0 + k] = start[_CTRL[k]]
@@ -811,6 +826,7 @@ def _phase_vector(start, target, duration, rates, kp, kd, ph):
     ph[_P_SIG] = 0.5 * kd
     ph[_P_Q] = 0.25 * kd * kd - kp
     ph[_P_HASV] = hasv
+    ph[_P_MATCH] = 1.0 if matched and hasv != 0.0 else 0.0
 
 
 @_jit
@@ -845,7 +861,7 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
         tgt[k] = cfg[_S_TA + k]
     tgt[1] = alpha
     ph = np.empty(_N_PH)
-    _phase_vector(th, tgt, cfg[_S_DA], thd, kp, kd, ph)
+    _phase_vector(th, tgt, cfg[_S_DA], thd, kp, kd, ph, cfg[_S_MATCH] != 0.0)
     y = np.empty(2)
     y0 = np.empty(2)
     y0[0] = th[1]
@@ -923,7 +939,7 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     tgtb = np.empty(4)
     for k in range(4):
         tgtb[k] = cfg[_S_TB + k]
-    _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph)
+    _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph, cfg[_S_MATCH] != 0.0)
     y0[0] = thb[1]
     y0[1] = thdb[1]
     t_push_b = -1.0 if pushed else push[_X_TIME] - ta

@@ -84,6 +84,7 @@ class StepSettings:
     min_swing_time: float
     impulse_scale: float
     simulator: str = "reference"
+    matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
 
     @classmethod
     def from_config(cls, cfg: Config) -> StepSettings:
@@ -96,6 +97,7 @@ class StepSettings:
             method=s.method, rtol=s.rtol, atol=s.atol, max_step=s.max_step,
             max_phase_time=s.max_phase_time, min_swing_time=s.min_swing_time,
             impulse_scale=p.impulse_scale, simulator=s.simulator,
+            matched=cfg.control.reference_start == "matched",
         )
 
 
@@ -178,7 +180,8 @@ def _run_phase(bp: Biped, st: StepSettings, th0: np.ndarray, thd0: np.ndarray, t
     ``events`` maps a name to ``(g(th, thd, thdd) -> float, direction)``.
     """
     ref = QuinticReference(start=th0[CONTROLLED].copy(), end=np.asarray(target, float),
-                           duration=duration)
+                           duration=duration,
+                           start_rate=thd0[CONTROLLED].copy() if st.matched else None)
     kp, kd = st.kp, st.kd
 
     if integration == "reduced":

@@ -47,9 +47,13 @@ def test_gait_file(ideal_gait):
         assert (out / name).stat().st_size > 1000
 
 
+REST = "control: {reference_start: rest}\n"  # the model notes' literal computed-torque plant
+
+
 def test_computed_torque_gait_at_paper_speed(tmp_path):
+    (tmp_path / "rest.yaml").write_text(REST)
     r = run_cli("gait", "--json", "--tracking", "computed-torque", "--speed", "-1.0928",
-                "--no-plots", "--out", str(tmp_path))
+                "-c", str(tmp_path / "rest.yaml"), "--no-plots", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     mags = [abs(complex(*e)) if isinstance(e, list) else abs(e) for e in s["eigenvalues"]]
@@ -59,7 +63,20 @@ def test_computed_torque_gait_at_paper_speed(tmp_path):
 
 
 def test_computed_torque_nominal_has_no_fixed_point(tmp_path):
+    (tmp_path / "rest.yaml").write_text(REST)
     r = run_cli("gait", "--json", "--tracking", "computed-torque", "--no-plots",
-                "--out", str(tmp_path))
+                "-c", str(tmp_path / "rest.yaml"), "--out", str(tmp_path))
     assert r.returncode != 0 and "no periodic gait" in r.stderr and "Traceback" not in r.stderr
     assert r.stdout == "" and not (tmp_path / "gait.h5").exists()
+
+
+def test_matched_computed_torque_gait_is_the_papers(tmp_path):
+    """With references that start at the phase-start rates (the default) the computed-torque plant
+    has a periodic gait at the nominal controls, at the paper's published -1.0928 rad/s (README)."""
+    r = run_cli("gait", "--json", "--tracking", "computed-torque", "--no-plots", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["solved_for"] == "mid_stance_speed"
+    assert s["mid_stance_speed"] == pytest.approx(-1.0928, abs=2e-4)  # the paper's eq. 16 value
+    assert s["step_time"] == pytest.approx(0.58, abs=0.005) and s["speed"] == pytest.approx(1.27, abs=0.01)
+

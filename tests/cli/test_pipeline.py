@@ -108,7 +108,8 @@ def test_run_without_a_gait_solves_for_the_push_off(paper_cfg, tmp_path, monkeyp
     from deadbeat_cli.robot import resolve
     from deadbeat_cli.stages import _reference_speed
 
-    cfg = resolve(replace(paper_cfg, **{"control.tracking": "computed-torque"}))
+    cfg = resolve(replace(paper_cfg, **{"control.tracking": "computed-torque",
+                                        "control.reference_start": "rest"}))
     stub = lambda *a, **k: {}  # noqa: E731 (only the gait stage is under test)
     monkeypatch.setattr(sampling, "sample_stage", stub)
     monkeypatch.setattr(pipeline, "fit_stage", stub)

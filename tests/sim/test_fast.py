@@ -33,7 +33,11 @@ from deadbeat_cli.sim.step import Failure, StepSettings, step_from_speed
 CFG = Config()
 BP = Biped.from_params(BipedParams.from_config(CFG.model))
 ST_IDEAL = StepSettings.from_config(CFG)
-ST_CT = StepSettings.from_config(replace(CFG, **{"control.tracking": "computed-torque"}))
+#: the literal plant of the model notes: references start at rest, the impact's rate jumps decay
+ST_CT = StepSettings.from_config(replace(CFG, **{"control.tracking": "computed-torque",
+                                                 "control.reference_start": "rest"}))
+#: the default: references start at the phase-start rates (zero tracking error)
+ST_CTM = StepSettings.from_config(replace(CFG, **{"control.tracking": "computed-torque"}))
 SPEED_TOL = 1e-7  # rad/s, on the next mid-stance speed
 FIELD_TOL = 1e-7  # s, m
 
@@ -121,7 +125,8 @@ def _assert_same_step(r, f) -> None:
         assert math.isnan(f.next_speed)
 
 
-@pytest.mark.parametrize("st", [ST_IDEAL, ST_CT], ids=["ideal", "computed-torque"])
+@pytest.mark.parametrize("st", [ST_IDEAL, ST_CT, ST_CTM], ids=["ideal", "computed-torque",
+                                                                 "computed-torque-matched"])
 @pytest.mark.parametrize("pt", SINGLE)
 def test_single_step_field_by_field(st, pt):
     _assert_same_step(step_from_speed(BP, st, *pt), fast_step_from_speed(BP, st, *pt))
@@ -150,6 +155,9 @@ def test_nominal_step_matches_the_model_notes():
     assert abs(r.step_length - 0.73255) < 1e-5
     r = fast_step_from_speed(BP, ST_CT, -1.0928, 0.375, 0.18)
     assert abs(r.next_speed - -1.17723) < 1e-5 and abs(r.step_time - 0.5896) < 1e-4
+    # matched references: the paper's periodic speed -1.0928 and step time 0.58 (README)
+    r = fast_step_from_speed(BP, ST_CTM, -1.0928, 0.375, 0.18)
+    assert abs(r.next_speed - -1.0928174) < 1e-6 and abs(r.step_time - 0.57884) < 1e-4
     # ideal tracking: the next mid-stance has every controlled coordinate on target, at rest
     r = fast_step_from_speed(BP, ST_IDEAL, -1.2, 0.4, 0.3)
     np.testing.assert_allclose(r.th[CONTROLLED], [0.0, 0.0, 0.0, -0.5], atol=1e-12)

@@ -15,7 +15,9 @@ from deadbeat_cli.sim.step import Failure, StepSettings, simulate_step, step_fro
 CFG = Config()
 BP = Biped.from_params(BipedParams.from_config(CFG.model))
 ST_IDEAL = StepSettings.from_config(CFG)
-ST_CT = StepSettings.from_config(replace(CFG, **{"control.tracking": "computed-torque"}))
+ST_CT = StepSettings.from_config(replace(CFG, **{"control.tracking": "computed-torque",
+                                                 "control.reference_start": "rest"}))
+ST_CTM = StepSettings.from_config(replace(CFG, **{"control.tracking": "computed-torque"}))
 
 #: (mid-stance speed, foot placement, push-off fraction): all succeed under both trackings
 POINTS = [(-1.0928, 0.375, 0.18), (-1.2, 0.4, 0.3), (-0.9, 0.35, 0.25)]
@@ -216,12 +218,12 @@ def _simpson(t, f):
     return cumulative_simpson(f, x=t, initial=0.0)
 
 
-@pytest.mark.parametrize("tracking", ["ideal", "computed-torque"])
+@pytest.mark.parametrize("tracking", ["ideal", "computed-torque", "computed-torque-matched"])
 def test_stance_phases_obey_momentum_and_work_balance(tracking):
     """Within each stance phase the only external force is the ground's at the (fixed) stance foot
     and gravity, and the torques act between bodies. So, independently of any equation of motion:
     dH/dt = moment of gravity about the foot, and dE/dt = sum of joint torque times joint rate."""
-    st = ST_IDEAL if tracking == "ideal" else ST_CT
+    st = {"ideal": ST_IDEAL, "computed-torque": ST_CT, "computed-torque-matched": ST_CTM}[tracking]
     r = step_from_speed(BP, st, -1.0928, 0.375, 0.18, dense=True, samples_per_phase=2001)
     assert r.ok
     tr = r.trajectory
@@ -267,3 +269,29 @@ def test_reduced_integration_refused_under_computed_torque():
     st = StepSettings.from_config(replace(Config(), **{"control.tracking": "computed-torque"}))
     with pytest.raises(ValueError, match="tracking: ideal"):
         step_from_speed(bp, st, -1.0928, 0.375, 0.18, integration="reduced")
+
+
+def test_matched_reference_has_zero_tracking_error_under_computed_torque():
+    """control.reference_start: matched: each quintic starts at the actuated joints' phase-start
+    rates, so the full 10-state plant under the PD law (eqs. 4-7) stays on it: the rates are
+    continuous across the start of phase B, and the next mid-stance has every controlled coordinate
+    on target and at rest, as ideal tracking has it, without the impulsive reset."""
+    from deadbeat_cli.control.reference import QuinticReference
+    from deadbeat_cli.sim.step import mid_stance_state, simulate_step
+
+    for pt in [(-1.0928, 0.375, 0.18), (-1.2, 0.4, 0.3), (-0.9, 0.35, 0.25)]:
+        th, thd = mid_stance_state(ST_CTM, pt[0])
+        r = simulate_step(BP, ST_CTM, th, thd, pt[1], pt[2], dense=True, samples_per_phase=400)
+        assert r.ok
+        np.testing.assert_allclose(r.th[CONTROLLED], ST_CTM.target_b, atol=1e-9)
+        np.testing.assert_allclose(r.thd[CONTROLLED], 0.0, atol=1e-9)
+        rest = step_from_speed(BP, ST_CT, *pt)
+        assert np.max(np.abs(rest.thd[CONTROLLED])) > 1e-3  # at rest the impact's jumps linger
+        tr = r.trajectory
+        b = np.flatnonzero(tr.phase == 1)
+        ref = QuinticReference(tr.th[b[0]][CONTROLLED], ST_CTM.target_b, ST_CTM.duration_b,
+                               tr.thd[b[0]][CONTROLLED])
+        t0 = tr.t[b[0]]
+        err = max(np.max(np.abs(tr.th[i][CONTROLLED] - ref(tr.t[i] - t0)[0])) for i in b)
+        assert err < 1e-8  # on the reference through phase B (integration tolerance 1e-10)
+
