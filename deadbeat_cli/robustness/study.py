@@ -223,6 +223,11 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def failure_name(code: int) -> str:
+    """A walk's failure: the step's (sim.step.Failure) or ``controller`` (no finite controls)."""
+    return "controller" if code == CONTROLLER_FAILED else FAILURE_NAMES[code]
+
+
 def _basin(study: Study, r: dict[str, Any]) -> dict[str, Any]:
     starts, nxt = np.array(r["starts"]), np.array(r["next_speeds"], dtype=float)
     tol = RECOVERED * abs(study.reference)
@@ -243,8 +248,7 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
     reasons: dict[str, int] = {}
     for w in r["walks"]:
         if w["failed"]:
-            name = "controller" if w["failure"] == CONTROLLER_FAILED else FAILURE_NAMES[w["failure"]]
-            reasons[name] = reasons.get(name, 0) + 1
+            reasons[failure_name(w["failure"])] = reasons.get(failure_name(w["failure"]), 0) + 1
     m = None if markov is None else markov["mfpt"]
     lo, hi = c["ci95"]
     energy = sum(w["energy"] for w in r["walks"])
@@ -292,8 +296,7 @@ def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]
             for i, m in enumerate(magnitudes(study.cfg, d)):
                 for w, r in enumerate(results[Task("walks", c, d, i).key]["walks"]):
                     e = np.asarray(r["errors"], dtype=float)
-                    name = "" if not r["failed"] else (
-                        "controller" if r["failure"] == CONTROLLER_FAILED else FAILURE_NAMES[r["failure"]])
+                    name = failure_name(r["failure"]) if r["failed"] else ""
                     rows.append([c, m, w, r["steps"], int(r["failed"]), name,
                                  float(np.sqrt(np.mean(e ** 2))) if e.size else "",
                                  float(np.max(np.abs(e))) if e.size else ""])
