@@ -118,8 +118,12 @@ def popen_cli(*args: str, stderr_file: Path) -> subprocess.Popen:
     """``deadbeat ARGS`` in the background, stderr to a file (so the test can watch its progress)."""
     fh = open(stderr_file, "w")  # noqa: SIM115 - closed by the OS when the child exits
     try:
+        # the child starts with SIGINT at its default, as from a terminal: a disposition of SIG_IGN
+        # would be inherited from this process if a library in it had set one, and Python then
+        # leaves Ctrl-C ignored (seen once in a full CI run, never in these tests alone)
         return subprocess.Popen([sys.executable, "-m", "deadbeat_cli.cli", *args], cwd=ROOT,
-                                stdout=subprocess.DEVNULL, stderr=fh)
+                                stdout=subprocess.DEVNULL, stderr=fh,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     finally:
         fh.close()
 

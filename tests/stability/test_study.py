@@ -138,3 +138,11 @@ def test_computed_torque_and_missing_model_are_refused(tmp_path, small_model) ->
     r = run_cli("robustness", "-o", str(tmp_path), "--jobs", "0", "--model",
                 str(small_model / "model.joblib"))
     assert r.returncode == 2 and "--jobs" in r.stderr
+
+
+def test_dask_cluster_gives_the_same_study(tiny, small_model, tmp_path) -> None:
+    model = small_model / "model.joblib"
+    here = _stage(tiny, tmp_path / "here", model, plots=False)
+    there = _stage(tiny, tmp_path / "there", model, plots=False, jobs=2, backend="dask")
+    assert (here["backend"], there["backend"]) == ("in-process", "dask")
+    assert there["controllers"] == here["controllers"]  # every task depends only on its seeds
