@@ -146,7 +146,8 @@ def _setting(study: Study):
 
 
 def _controller(study: Study, name: str):
-    """A fresh controller (an adaptive one must not carry what it learnt into another walk)."""
+    """A fresh controller (rebuilt per walk only when it adapts: it must not carry what it learnt
+    into another walk; the others are stateless, and ``linear`` linearises on every build)."""
     from .controllers import CONTROLLERS
 
     return CONTROLLERS[name](_setting(study)[0])
@@ -169,7 +170,7 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
             for w in range(rc.walks):
                 d = DISTURBANCES[task.disturbance](rc, m, walk_rng(rc.seed, task.disturbance, task.index, w),
                                                    rc.max_steps, study.step_time)
-                if w:
+                if w and hasattr(ctrl, "observe"):  # only an adapting controller carries state
                     ctrl = _controller(study, task.controller)
                 r = walk(plant_for(plant, plant_bp, d.scales), ctrl, ref, ref, d)
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
@@ -271,7 +272,7 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
     }
 
 
-def _summarise(study: Study, tasks: list[Task], results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def _summarise(study: Study, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
     rc = study.cfg.robustness
     out: dict[str, Any] = {}
     for c in rc.controllers:
@@ -351,7 +352,7 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     finally:
         if bar is not None:
             bar.stop()
-    summary_rows = _summarise(study, tasks, results)
+    summary_rows = _summarise(study, results)
     files = _write_tables(folder, study, results)
     summary = {
         "reference_speed": ref, "step_time": step_time, "model": str(model_path), "folder": str(folder),
