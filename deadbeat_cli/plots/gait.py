@@ -63,6 +63,10 @@ def _segments(bp: Biped, stance_x: float, th: np.ndarray) -> dict[str, np.ndarra
     }
 
 
+#: the segments in the order of _draw's artists
+_DRAW_ORDER = ("stance", "swing", "torso")
+
+
 def _draw(ax: plt.Axes, segs: dict[str, np.ndarray], alpha: float = 1.0) -> list:
     art = []
     art += ax.plot(*segs["stance"].T, "-o", color="tab:blue", lw=3, ms=3, alpha=alpha)
@@ -109,23 +113,33 @@ def animate_steps(bp: Biped, trajs: Sequence[Trajectory], path: str | Path, fps:
     ax.set_ylim(-0.1, 2.1)
     ax.set_aspect("equal")
     ax.set_title(title or "deadbeat: periodic gait")
-    artists: list = []
+    # the figure is drawn once; each frame restores that background and draws only the biped
+    artists = _draw(ax, _segments(bp, frames[0][0], frames[0][1]))
+    for a in artists:
+        a.set_animated(True)
 
     def update(k: int) -> list:
-        for a in artists:
-            a.remove()
-        artists.clear()
         sx, th = frames[k]
-        artists.extend(_draw(ax, _segments(bp, sx, th)))
+        segs = _segments(bp, sx, th)
+        for a, name in zip(artists, _DRAW_ORDER, strict=True):
+            a.set_data(*segs[name].T)
         return artists
 
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     # frames rendered straight to PIL images: no writer whose clean-up could mask a Ctrl-C
     images = []
     for k in range(len(frames)):
         update(k)
-        fig.canvas.draw()
-        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]).convert(
-            "P", palette=Image.Palette.ADAPTIVE))
+        fig.canvas.restore_region(background)
+        for a in artists:
+            ax.draw_artist(a)
+        rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+        # one adaptive palette (the frames share their colours), then a plain nearest-colour map
+        images.append(rgb.convert("P", palette=Image.Palette.ADAPTIVE) if not images
+                      else rgb.quantize(palette=images[0], dither=Image.Dither.NONE))
+    for a in artists:  # drawn normally again for the MP4 writer below
+        a.set_animated(False)
     out = [Path(path)]
     with atomic_path(path) as tmp:
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
