@@ -1,7 +1,8 @@
 """The fast simulator (sim/fast.py) against the reference (sim/step.py, scipy DOP853 at 1e-10).
 
-- the paper's 891-point grid (paper 4.2) under ideal tracking: identical failure codes, next
-  mid-stance speed within 1e-7 rad/s; a 60-point subset under computed-torque tracking;
+- every 4th point of the paper's 891-point grid (paper 4.2) under ideal tracking: identical failure
+  codes, next mid-stance speed within 1e-7 rad/s (the whole grid, both trackings:
+  ``python bench/grid_agreement.py``); a 60-point subset under computed-torque tracking;
 - single steps field by field, including a non-critical Kd (over- and under-damped error dynamics);
 - the compiled kernels one by one: eq. 8's torso row and bias, the ground force, eq. 3;
 - the event-dip point of tests/sim/test_events.py: the interior event checks catch a 6 ms graze.
@@ -83,8 +84,8 @@ def _compare(st: StepSettings, x: np.ndarray, min_fraction: float = 0.2) -> None
 
 @pytest.mark.slow
 def test_paper_grid_ideal_tracking_agrees_with_reference():
-    x = _grid()
-    assert len(x) == 891
+    x = _grid()[::4]  # 223 of the 891 points, spread over the box; all 891: bench/grid_agreement.py
+    assert len(x) == 223
     _compare(ST_IDEAL, x)
 
 
