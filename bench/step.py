@@ -3,6 +3,11 @@
     python bench/step.py                    # 50 random valid inputs, paper config, both trackings
     python bench/step.py --n 20 --tracking ideal --no-cold
 
+A second table times one step from a full mid-stance state (all ten states off the 1-D map's
+section, as a closed loop meets them), reference ``simulate_step`` against the compiled plant's
+``step`` with the peak torques and work on (what the scenarios use), with and without dense output,
+on both tracking models; key "full_state" of the same results entry.
+
 Both simulators run on the same random valid inputs (mid-stance speed, foot placement, push-off
 drawn from the paper's sampling box, kept if the step succeeds). The fast simulator is timed after
 a warm-up call; its compile time is reported separately: ``cold`` compiles in a fresh process with
@@ -120,6 +125,59 @@ def bench_tracking(cfg: Config, tracking: str, n: int, seed: int, repeat: int) -
     return res
 
 
+def full_state_inputs(plant, n: int, seed: int) -> list[tuple]:
+    """``n`` mid-stance states with every actuated angle and rate off the 1-D map, with controls."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        th, thd = plant.mid_stance(rng.uniform(-1.3, -0.9))
+        th = th + np.r_[0.02, 0.0, 0.03, 0.03, 0.03] * rng.uniform(-1, 1, 5)
+        th[1] = -th[0]
+        thd = thd + np.r_[0.1, 0.05, 0.1, 0.1, 0.1] * rng.uniform(-1, 1, 5)
+        out.append((th, thd, rng.uniform(0.32, 0.42), rng.uniform(0.1, 0.3)))
+    return out
+
+
+def bench_full_state(cfg: Config, case: str, overrides: dict, n: int, seed: int, repeat: int) -> dict:
+    from deadbeat_cli.sim.plant import make_plant
+
+    cfg = replace(cfg, **overrides)
+    bp = Biped.from_params(BipedParams.from_config(cfg.model))
+    ref = make_plant(bp, StepSettings.from_config(replace(cfg, **{"simulation.simulator": "reference"})))
+    fast = make_plant(bp, StepSettings.from_config(replace(cfg, **{"simulation.simulator": "fast"})),
+                      metrics=True)
+    rows = full_state_inputs(ref, n, seed)
+    ref_out: list = []
+    fast.step(*rows[0], dense=True)  # warm-up (compile or load the cache)
+
+    cpu_ref, _ = _timed(lambda: ref_out.extend(ref.step(*r) for r in rows))
+    cpu_fast, _ = _timed(lambda: [fast.step(*r) for _ in range(repeat) for r in rows])
+    cpu_dense, _ = _timed(lambda: [fast.step(*r, dense=True) for _ in range(repeat) for r in rows])
+    fast_out = [fast.step(*r) for r in rows]
+    pairs = list(zip(ref_out, fast_out, strict=True))
+    flags = sum(a.failure == b.failure for a, b in pairs)
+    diffs = [np.max(np.abs(np.r_[a.th - b.th, a.thd - b.thd])) for a, b in pairs if a.ok]
+    rate = {"reference": n / cpu_ref, "fast": n * repeat / cpu_fast, "fast_dense": n * repeat / cpu_dense}
+    res = {"n": n, "ok": len(diffs), "flags_equal": flags, "steps_per_second": rate,
+           "us_per_step": {k: 1e6 / v for k, v in rate.items()},
+           "ratio": {"fast": rate["fast"] / rate["reference"],
+                     "fast_dense": rate["fast_dense"] / rate["reference"]},
+           "max_abs_state_diff": float(max(diffs)) if diffs else None}
+    print(f"[full state, {case}] reference {1e3 / rate['reference']:.0f} ms/step; compiled "
+          f"{1e6 / rate['fast']:.0f} us ({res['ratio']['fast']:.0f}x), dense {1e6 / rate['fast_dense']:.0f}"
+          f" us ({res['ratio']['fast_dense']:.0f}x); flags equal {flags}/{n}, {len(diffs)} walked, "
+          f"max |d state| {res['max_abs_state_diff']:.1e}", flush=True)
+    return res
+
+
+FULL_STATE_CASES = {
+    "ideal": {"control.tracking": "ideal"},
+    "computed-torque": {"control.tracking": "computed-torque"},
+    "computed-torque, reference_start rest": {"control.tracking": "computed-torque",
+                                              "control.reference_start": "rest"},
+}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.yaml"))
@@ -146,6 +204,9 @@ def main() -> None:
     out = {"compile_seconds": {"cold": cold, "first_call": first}}
     for tracking in args.tracking:
         out[tracking] = bench_tracking(cfg, tracking, args.n, args.seed, args.repeat)
+    out["full_state"] = {case: bench_full_state(cfg, case, ov, args.n, args.seed, args.repeat)
+                         for case, ov in FULL_STATE_CASES.items()
+                         if ov["control.tracking"] in args.tracking}
     machine = finish(machine)
     out.update(cpu_count=machine["cpu_count"], python=machine["python"],
                timing="process CPU time, single thread", machine=machine, date=now())

@@ -89,6 +89,9 @@ class ControlConfig:
     #: ``rest``: at the positions with zero rates (the error e'(0) decays under the PD law). Under
     #: ideal tracking the two are the same (the reset leaves the rates at zero).
     reference_start: Literal["matched", "rest"] = "matched"
+    #: |torque| each actuator can give (N m, every joint); the computed torques of eq. 7 saturate
+    #: there (None: unlimited). Needs computed-torque tracking on the reference simulator.
+    torque_limit: float | None = _num(None, gt=0)
     phase_a: PhaseA = PhaseA()
     phase_b: PhaseB = PhaseB()
 
@@ -498,7 +501,19 @@ def config_from_dict(data: Any, base_dir: str | Path | None = None) -> Config:
                 data[section] = {**sub, name: AUTO}
     if isinstance(data, dict) and data.get("plant") is not None:
         data = {**data, "plant": _plant_over_model(data.get("model"), data["plant"])}
-    return _build(Config, data, "")
+    return _check_combinations(_build(Config, data, ""))
+
+
+def _check_combinations(cfg: Config) -> Config:
+    """Settings that are valid one by one but not together."""
+    if cfg.control.torque_limit is not None:
+        if cfg.control.tracking != "computed-torque":
+            raise ConfigError("control.torque_limit: needs control.tracking: computed-torque (ideal "
+                              "tracking resets the joints by impulsive torques, which no limit bounds)")
+        if cfg.simulation.simulator != "reference":
+            raise ConfigError("control.torque_limit: the fast simulator does not saturate torques; "
+                              "set simulation.simulator: reference")
+    return cfg
 
 
 def _plant_over_model(model: Any, plant: Any) -> dict[str, Any]:
@@ -574,4 +589,5 @@ def replace(cfg: Any, **changes: Any) -> Any:
                 data["plant"] = copy.deepcopy(data["model"])  # a plant starts as the model
             node = node[p]
         node[parts[-1]] = list(value) if isinstance(value, tuple) else value
-    return _build(type(cfg), data, "")
+    out = _build(type(cfg), data, "")
+    return _check_combinations(out) if isinstance(out, Config) else out

@@ -20,7 +20,8 @@ from .config import AUTO, MAX_SPEED, Config, config_to_yaml
 from .model.kinematics import Biped
 from .model.params import BipedParams
 from .sim.gait import GaitResult, find_gait
-from .sim.step import StepSettings, simulate_step
+from .sim.plant import Plant, make_plant
+from .sim.step import StepSettings
 
 Progress = Callable[[str], None]
 
@@ -38,6 +39,12 @@ def build_plant(cfg: Config) -> Biped:
     """The robot that is simulated: ``plant:`` if the config has one, else the model. The step
     settings stay the model's (a push-off command is a fraction of the model's M sqrt(g L))."""
     return Biped.from_params(BipedParams.from_config(cfg.plant or cfg.model))
+
+
+def simulated_plant(cfg: Config, *, metrics: bool = True) -> Plant:
+    """The plant that closed loops walk: :func:`build_plant`'s robot under the model's step settings,
+    on ``simulation.simulator``'s backend (with each step's peak torques and work)."""
+    return make_plant(build_plant(cfg), StepSettings.from_config(cfg), metrics=metrics)
 
 
 def eigen_pairs(ev: np.ndarray) -> list:
@@ -96,9 +103,9 @@ def gait_plots(bp: Biped, st: StepSettings, g: GaitResult, out: Path, n_steps: i
              str(plot_strip(bp, tr, out / "gait-strip.png"))]
     trajs = [tr]
     th, thd = g.step.th, g.step.thd
+    plant = make_plant(bp, st)
     for _ in range(n_steps - 1):
-        r = simulate_step(bp, st, th, thd, g.foot_placement, g.push_off, dense=True,
-                          samples_per_phase=60)
+        r = plant.step(th, thd, g.foot_placement, g.push_off, dense=True, samples_per_phase=60)
         if not r.ok:
             break
         trajs.append(r.trajectory)
@@ -381,8 +388,6 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
     """``deadbeat control``: one decision (and, with ``verify``, the step in the full simulator)."""
     from .errors import UserError
     from .robot import resolve
-    from .sim.step import step_from_speed
-
     cfg = resolve(cfg)
     for name, v in (("--speed", speed), ("--ref", ref)):
         if not (np.isfinite(v) and -MAX_SPEED <= v < 0):
@@ -405,8 +410,8 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
         "fell_back": d.fell_back, "viable": d.viable, "valid_probability": d.valid_probability,
     }
     if verify:
-        bp, st = build(cfg)
-        r = step_from_speed(bp, st, speed, d.foot_placement, d.push_off)
+        plant = simulated_plant(cfg, metrics=False)
+        r = plant.step(*plant.mid_stance(speed), d.foot_placement, d.push_off)
         summary["simulated_next_speed"] = r.next_speed
         summary["simulated_status"] = r.status
     return summary
@@ -496,8 +501,8 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     model, payload = load_model_for(cfg, model_path or out / "model.joblib")
     ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
-    _, st = build(cfg)
-    bp = build_plant(cfg)  # what is simulated; the controller knows only the model's fit
+    plant = simulated_plant(cfg)  # what is simulated; the controller knows only the model's fit
+    bp = build_plant(cfg)
 
     def controller_for_run():  # an adaptive controller starts each run from the fit alone
         return make_controller(model, cfg, payload.get("valid_classifier"))
@@ -508,11 +513,11 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     if name == "perturbation":
         for s0 in sc.perturbation_speeds:
             progress(f"perturbation from {s0:g} rad/s")
-            runs.append(run_closed_loop(bp, st, controller_for_run(), s0,
+            runs.append(run_closed_loop(plant, controller_for_run(), s0,
                                         [ref] * sc.perturbation_steps, name=f"start {s0:g}"))
     elif name == "tracking":
         refs = sinusoid_references(ref, sc.tracking_amplitude, sc.tracking_period, sc.tracking_steps)
-        runs.append(run_closed_loop(bp, st, controller, ref, refs, name="tracking"))
+        runs.append(run_closed_loop(plant, controller, ref, refs, name="tracking"))
     else:
         if stones_file is not None:
             try:
@@ -532,7 +537,7 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
             if not lo <= a <= hi:
                 raise UserError(f"--stones: stone {i + 1} asks for foot placement {a:.4f} rad; "
                                 f"allowed: {lo:g}..{hi:g} rad (the training box)")
-        runs.append(run_closed_loop(bp, st, controller, ref, [ref] * len(alphas),
+        runs.append(run_closed_loop(plant, controller, ref, [ref] * len(alphas),
                                     name="stepping-stones", foot_placements=alphas))
     records = [r for run in runs for r in run.records]
     cols = ["run", *(f.name for f in dataclasses.fields(StepRecord))]

@@ -13,6 +13,10 @@ control:                    # sections 3.2 and 4.1
   kp: 100.0
   kd: null                  # null: 2 sqrt(kp), critical damping
   tracking: ideal           # ideal (the paper's eq. 8 model) | computed-torque (literal full model)
+  reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
+  torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
+  reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
+  torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
   phase_a:                  # mid-stance -> foot-strike; the swing-thigh target is the foot placement
     duration: 0.2
     torso: 0.0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..model.dynamics import B_THETA, stance_dynamics
@@ -32,11 +34,14 @@ def control_torques(bp: Biped, th: np.ndarray, thd: np.ndarray, v: np.ndarray) -
     return _eq7(Mth, h, v)[0]
 
 
-def closed_loop_acceleration(bp: Biped, th: np.ndarray, thd: np.ndarray,
-                             v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 4 under the torques of eq. 7: ``thdd = M^-1 (B u - h)``; returns (thdd, u)."""
+def closed_loop_acceleration(bp: Biped, th: np.ndarray, thd: np.ndarray, v: np.ndarray,
+                             torque_limit: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4 under the torques of eq. 7, each saturated at ``+-torque_limit`` (N m):
+    ``thdd = M^-1 (B u - h)``; returns (thdd, u)."""
     Mth, h, _, _ = stance_dynamics(bp, th, thd)
     u, Minv = _eq7(Mth, h, v)
+    if torque_limit < math.inf:
+        u = np.clip(u, -torque_limit, torque_limit)
     return Minv @ (B_THETA @ u - h), u
 
 

@@ -67,3 +67,11 @@ def ideal_tracking_reset(bp: Biped, th: np.ndarray, thd: np.ndarray,
     out[1] = 0.0
     out[1] = (row @ thd - row @ out) / row[1]
     return out
+
+
+def impulsive_work(Mth: np.ndarray, before: np.ndarray, after: np.ndarray) -> float:
+    """Work (J) of impulsive joint torques that take the rates from ``before`` to ``after``:
+    joint by joint, the impulse ``(M_theta (after - before))_i`` times the mean of the joint's rates
+    (i = 1..4; the torso row has no actuator)."""
+    impulse = Mth @ (after - before)
+    return float(np.sum(impulse[1:] * 0.5 * (before[1:] + after[1:])))

@@ -1,7 +1,8 @@
-"""Closed loop: measure the mid-stance speed -> decide the controls -> the FULL simulator steps.
+"""Closed loop: measure the mid-stance speed -> decide the controls -> the plant steps.
 
-The fit only chooses the controls; every step is taken by :func:`deadbeat_cli.sim.step.simulate_step`
-from the full mid-stance state, so the recorded error is the real one-step deadbeat error.
+The fit only chooses the controls; every step is taken by the plant (``sim.plant``: the compiled or
+the reference backend) from the full mid-stance state the previous step left, so the recorded error
+is the real one-step deadbeat error.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..control.deadbeat import Decision
-from ..model.kinematics import Biped
-from ..sim.step import StepSettings, Trajectory, mid_stance_state, simulate_step
+from ..sim.plant import Plant
+from ..sim.step import Trajectory
 
 #: decide(measured speed, reference, fixed foot placement or None) -> Decision
 Controller = Callable[[float, float, "float | None"], Decision]
@@ -43,6 +44,8 @@ class StepRecord:
     # controller learnt from it
     model_error_before: float = math.nan
     model_error_after: float = math.nan
+    peak_torque: float = math.nan  # max |torque| over the four joints and the step (N m)
+    joint_work: float = math.nan  # the joints' net work over the step (J)
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ class ScenarioResult:
         return sum(r.saturated for r in self.records)
 
 
-def run_closed_loop(bp: Biped, st: StepSettings, controller: Controller, start_speed: float,
+def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
                     references: Sequence[float], *, name: str = "scenario",
                     foot_placements: Sequence[float] | None = None,
                     dense: bool = True) -> ScenarioResult:
@@ -78,15 +81,14 @@ def run_closed_loop(bp: Biped, st: StepSettings, controller: Controller, start_s
     given, fixes each step's foot placement (stepping stones) and the controller solves for push-off.
     The loop stops cleanly at the first failed step and records why.
     """
-    th, thd = mid_stance_state(st, start_speed)
+    th, thd = plant.mid_stance(start_speed)
     records: list[StepRecord] = []
     trajs: list[Trajectory] = []
     for i, ref in enumerate(references):
         s = float(thd[1])
         fixed = None if foot_placements is None else float(foot_placements[i])
         d = controller(s, float(ref), fixed)
-        r = simulate_step(bp, st, th, thd, d.foot_placement, d.push_off, dense=dense,
-                          samples_per_phase=60)
+        r = plant.step(th, thd, d.foot_placement, d.push_off, dense=dense, samples_per_phase=60)
         nxt = r.next_speed
         before = after = math.nan
         observe = getattr(controller, "observe", None)  # an adaptive controller learns the step
@@ -98,7 +100,8 @@ def run_closed_loop(bp: Biped, st: StepSettings, controller: Controller, start_s
             simulated_next_speed=nxt, error=nxt - float(ref), saturated=d.saturated,
             status=r.status, mode=d.mode, microseconds=d.microseconds, fell_back=d.fell_back,
             hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability,
-            model_error_before=before, model_error_after=after))
+            model_error_before=before, model_error_after=after,
+            peak_torque=float(np.max(r.peak_torque)), joint_work=r.joint_work))
         if not r.ok:
             return ScenarioResult(name, records, trajs, True, r.status)
         if r.trajectory is not None:

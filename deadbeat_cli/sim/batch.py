@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.kinematics import Biped
-from .step import StepSettings, step_from_speed
+from .step import StepSettings
 
 #: columns of an input row
 INPUT_COLUMNS = ("mid_stance_speed", "foot_placement", "push_off")
@@ -27,27 +27,19 @@ class MapValues:
         return self.failure == 0
 
 
-def evaluate_points(bp: Biped, st: StepSettings, inputs: np.ndarray) -> MapValues:
-    """Run one step per row of ``inputs`` (N, 3): mid-stance speed, foot placement, push-off.
-
-    Uses the simulator selected by ``st.simulator`` (``reference`` or ``fast``).
-    """
+def check_inputs(inputs: np.ndarray) -> np.ndarray:
+    """``inputs`` as a finite (N, 3) float array of rows (mid-stance speed, foot placement, push-off)."""
     x = np.atleast_2d(np.asarray(inputs, dtype=float))
-    if x.shape[1] != 3:
+    if x.ndim != 2 or x.shape[1] != 3:
         raise ValueError(f"inputs must have 3 columns {INPUT_COLUMNS}, got shape {x.shape}")
     if not np.all(np.isfinite(x)):
         raise ValueError("inputs must be finite")
-    if st.simulator == "fast":
-        from .fast import evaluate_points_fast  # noqa: PLC0415 (optional compiled path)
+    return np.ascontiguousarray(x)
 
-        return evaluate_points_fast(bp, st, x)
-    n = len(x)
-    out = MapValues(np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.full(n, np.nan),
-                    np.full(n, np.nan))
-    for i, (s, a, p) in enumerate(x):
-        r = step_from_speed(bp, st, s, a, p)
-        out.failure[i] = int(r.failure)
-        out.next_speed[i] = r.next_speed
-        out.step_time[i] = r.step_time
-        out.step_length[i] = r.step_length
-    return out
+
+def evaluate_points(bp: Biped, st: StepSettings, inputs: np.ndarray) -> MapValues:
+    """Run one step per row of ``inputs`` (N, 3): mid-stance speed, foot placement, push-off, on
+    the plant of ``st.simulator`` (``sim.plant``)."""
+    from .plant import make_plant  # noqa: PLC0415 (plant imports this module)
+
+    return make_plant(bp, st).evaluate(inputs)

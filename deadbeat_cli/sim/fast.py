@@ -44,8 +44,8 @@ from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from ..model.kinematics import ANGLE_MATRIX, BODY_ANGLE, Biped
-from .batch import MapValues
-from .step import START_GUARDS, Failure, StepResult, StepSettings
+from .batch import MapValues, check_inputs
+from .step import START_GUARDS, Failure, StepResult, StepSettings, Trajectory
 
 #: every kernel: cached, and numpy's float semantics (no ZeroDivisionError checks, which block
 #: LLVM's optimisation of the branches in the inner loop)
@@ -96,8 +96,9 @@ _EV_STOP = -2  # step size underflow
 
 # ---- layout of one output row -------------------------------------------------------------------
 (_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,
- _O_WORK, _O_PWORK, _O_POWORK, _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19, 20, 21, 22, 23)
-N_OUT = 24
+ _O_WORK, _O_PWORK, _O_POWORK, _O_PEAK, _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19, 20, 21, 22,
+                                                     23, 27)
+N_OUT = 28
 #: an external push: horizontal impulse (N s, + forward) on the torso, at a height above the hip
 #: (m), at a time after mid-stance (s); see _push
 _X_IMP, _X_HEIGHT, _X_TIME = 0, 1, 2
@@ -137,6 +138,9 @@ def settings_vector(st: StepSettings, *, rtol: float = FAST_RTOL, atol: float = 
     """
     if st.tracking not in ("ideal", "computed-torque"):
         raise ValueError(f"unknown tracking {st.tracking!r}")
+    if st.torque_limit < math.inf:  # the closed-form tracking error of the module docstring is lost
+        raise ValueError("control.torque_limit: the fast simulator does not saturate torques; "
+                         "use simulation.simulator: reference")
     v = np.zeros(_N_SET)
     v[_S_KP], v[_S_KD] = st.kp, st.kd
     v[_S_IDEAL] = 1.0 if st.tracking == "ideal" else 0.0
@@ -318,13 +322,12 @@ def _full_dynamics(tab, th, Mth, Mxy):
 
 
 @_jit_inline
-def _power(tab, th, thd, thdd, sa, ca, ad):
-    """Joint power of eq. 2's torques ``tau = (M_theta thdd + h_theta)[1:]`` (``B_theta = [0; I4]``)
-    at the full state: (sum tau_i thd_i, sum max(tau_i thd_i, 0)) over the four actuated joints.
+def _joint_torques(tab, thdd, sa, ca, ad, tau):
+    """Eq. 2's actuated torques ``tau = (M_theta thdd + h_theta)[1:]`` (``B_theta = [0; I4]``), N m.
 
     With the tables of the module docstring, ``tau = A^T z + R^T diag(J) R thdd``, ``z_k = sum_l
     W_kl (cos(a_k - a_l) add_l + sin(a_k - a_l) ad_l^2) + g mc_k sin a_k``, ``add = A thdd``.
-    ``sa, ca, ad`` must be those of (th, thd) (``_eval`` leaves them so).
+    ``sa, ca, ad`` must be those of the state (``_eval`` leaves them so).
     """
     g = tab[_R_SCAL, 1]
     z = np.empty(5)
@@ -338,16 +341,28 @@ def _power(tab, th, thd, thdd, sa, ca, ad):
             sin_km = sa[k] * ca[m] - ca[k] * sa[m]
             zk += tab[_R_W + k, m] * (cos_km * add + sin_km * ad[m] * ad[m])
         z[k] = zk
+    for i in range(1, 5):
+        t = 0.0
+        for j in range(5):
+            t += tab[_R_A + j, i] * z[j] + tab[_R_RJR + i, j] * thdd[j]
+        tau[i - 1] = t
+
+
+@_jit_inline
+def _power(tab, th, thd, thdd, sa, ca, ad, work):
+    """Joint power at the full state: (sum tau_i thd_i, sum max(tau_i thd_i, 0)) over the four
+    actuated joints (:func:`_joint_torques`); ``work[2:6]`` keep the peak |tau_i| seen so far."""
+    tau = np.empty(4)
+    _joint_torques(tab, thdd, sa, ca, ad, tau)
     net = 0.0
     pos = 0.0
-    for i in range(1, 5):
-        tau = 0.0
-        for j in range(5):
-            tau += tab[_R_A + j, i] * z[j] + tab[_R_RJR + i, j] * thdd[j]
-        p = tau * thd[i]
+    for i in range(4):
+        p = tau[i] * thd[i + 1]
         net += p
         if p > 0.0:
             pos += p
+        if abs(tau[i]) > work[2 + i]:
+            work[2 + i] = abs(tau[i])
     return net, pos
 
 
@@ -565,7 +580,19 @@ def _event_failure(ev):
 
 
 @_jit
-def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout, t0, work):
+def _record(rec, nrec, t, p, v):
+    """Append (t, th1, th1d) to the dense samples ``rec`` (R, 3) while there is room."""
+    n = nrec[0]
+    if n < rec.shape[0]:
+        rec[n, 0] = t
+        rec[n, 1] = p
+        rec[n, 2] = v
+        nrec[0] = n + 1
+
+
+@_jit
+def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout, t0, work, rec,
+               nrec):
     """Integrate eq. 8 over one stance phase from phase time ``t0`` until the first active event or
     ``t_end``.
 
@@ -573,7 +600,8 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
     failure conditions of START_GUARDS are checked at ``t0`` (a phase start, or just after a push).
     ``work`` (2,) accumulates the joints' net and positive work (J): the trapezoidal rule on the
     event-check points (at most ``dt_check`` apart) of :func:`_power`; an empty ``work`` skips it
-    (it costs about half a step).
+    (it costs about half a step); ``work[2:6]`` receive the peak |torque| of each joint there.
+    ``rec`` (R, 3) receives (t, th1, th1d) at the same points while it has room (R = 0: none).
     """
     dowork = work.size > 0
     p_net = p_pos = q_net = q_pos = 0.0
@@ -600,7 +628,8 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
     f[0] = y[1]
     f[1] = _eval(tab, ph, t, y[0], y[1], th, thd, thdd, sa, ca, ad)
     if dowork:
-        p_net, p_pos = _power(tab, th, thd, thdd, sa, ca, ad)
+        p_net, p_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
+    _record(rec, nrec, t, y[0], y[1])
     _events(tab, th, thd, thdd, sa, ca, ad, gold)
     for e in _START:  # a failure condition that already holds at the phase start is a failure
         if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
@@ -655,13 +684,13 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
         for i in range(1, n + 1):
             if i == n:
                 tb = t_new
-                _eval(tab, ph, tb, ynew[0], ynew[1], th, thd, thdd, sa, ca, ad)
+                p, v = ynew[0], ynew[1]
             else:
                 tb = t + h * i / n
                 p, v = _hermite(t, h, y, f, ynew, fnew, tb)
-                _eval(tab, ph, tb, p, v, th, thd, thdd, sa, ca, ad)
+            _eval(tab, ph, tb, p, v, th, thd, thdd, sa, ca, ad)
             if dowork:
-                q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad)
+                q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
             _events(tab, th, thd, thdd, sa, ca, ad, gnew)
             best = -1
             tbest = 0.0
@@ -679,17 +708,19 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                              th, thd, thdd, sa, ca, ad, gv)
                 if dowork:
                     _eval(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad)
-                    q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad)
+                    q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
                     work[0] += 0.5 * (tr - ta) * (p_net + q_net)
                     work[1] += 0.5 * (tr - ta) * (p_pos + q_pos)
                 yout[0] = ys[0]
                 yout[1] = ys[1]
+                _record(rec, nrec, tr, ys[0], ys[1])
                 return best, tr
             if dowork:
                 work[0] += 0.5 * (tb - ta) * (p_net + q_net)
                 work[1] += 0.5 * (tb - ta) * (p_pos + q_pos)
                 p_net = q_net
                 p_pos = q_pos
+            _record(rec, nrec, tb, p, v)
             for e in range(5):
                 gold[e] = gnew[e]
             ta = tb
@@ -733,14 +764,17 @@ def _push(tab, ph, t, y, impulse, height):
 
 
 @_jit
-def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work):
+def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work, rec,
+                     nrec):
     """``_run_phase`` from 0 with the push applied at phase time ``t_push`` if the phase lasts that
     long; returns (event, time, pushed)."""
     if push[_X_IMP] == 0.0 or t_push < 0.0 or t_push >= tmax:
-        ev, t = _run_phase(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, 0.0, work)
+        ev, t = _run_phase(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, 0.0, work, rec,
+                           nrec)
         return ev, t, False
     if t_push > 0.0:
-        ev, t = _run_phase(tab, ph, y0, active, t_push, rtol, atol, hmax, dtc, y, 0.0, work)
+        ev, t = _run_phase(tab, ph, y0, active, t_push, rtol, atol, hmax, dtc, y, 0.0, work, rec,
+                           nrec)
         if ev != _EV_NONE or t < t_push:  # an event first (or the integrator gave up)
             return ev, t, False
     else:
@@ -750,7 +784,7 @@ def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, 
     yp = np.empty(2)
     yp[0] = y[0]
     yp[1] = y[1]
-    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push, work)
+    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push, work, rec, nrec)
     return ev, t, True
 
 
@@ -830,12 +864,29 @@ def _phase_vector(start, target, duration, rates, kp, kd, ph, matched):
 
 
 @_jit
-def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
-    """One step of the Poincare map (eqs. 9-10) from mid-stance speed ``speed``; fills ``out`` (N_OUT,).
+def _mid_stance(cfg, speed, th, thd):
+    """The 1-D map's mid-stance state: controlled coordinates on the phase-B target, ``th1 = -th0``,
+    at rest but for ``th1d = speed``."""
+    th[0] = cfg[_S_TB]
+    th[1] = -cfg[_S_TB]
+    th[2] = cfg[_S_TB + 1]
+    th[3] = cfg[_S_TB + 2]
+    th[4] = cfg[_S_TB + 3]
+    for i in range(5):
+        thd[i] = 0.0
+    thd[1] = speed
+
+
+@_jit
+def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
+    """One step of the Poincare map (eq. 9) from the mid-stance state (th, thd) (5 + 5); fills
+    ``out`` (N_OUT,).
 
     The order of the checks is that of ``sim.step.simulate_step``. ``push`` (3,): an external
     impulse at a time after mid-stance (``_push``; in phase B if the foot-strike comes first, at
     the start of phase B if it is the foot-strike time; not applied if the step ends first).
+    ``rec`` (2, R, 3) and ``nrec`` (2,) receive each phase's dense samples (``_record``; R = 0:
+    none) and ``phs`` (2, _N_PH) the phases' reference vectors.
     """
     for i in range(N_OUT):
         out[i] = np.nan
@@ -846,15 +897,6 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     hmax = cfg[_S_HMAX]
     dtc = cfg[_S_DTC]
     tmax = cfg[_S_TMAX]
-    # mid-stance state: controlled coordinates on the phase-B target, th1 = -th0
-    th = np.empty(5)
-    thd = np.zeros(5)
-    th[0] = cfg[_S_TB]
-    th[1] = -cfg[_S_TB]
-    th[2] = cfg[_S_TB + 1]
-    th[3] = cfg[_S_TB + 2]
-    th[4] = cfg[_S_TB + 3]
-    thd[1] = speed
     # ---- phase A: mid-stance -> foot-strike
     tgt = np.empty(4)
     for k in range(4):
@@ -867,9 +909,11 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     y0[0] = th[1]
     y0[1] = thd[1]
     # the joints' net and positive work (J), continuous and impulsive; empty: not wanted
-    work = np.zeros(2 if cfg[_S_WORK] != 0.0 else 0)
+    # and the peak |torque| of each joint (N m)
+    work = np.zeros(6 if cfg[_S_WORK] != 0.0 else 0)
     ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
-                                      push[_X_TIME], work)
+                                      push[_X_TIME], work, rec[0], nrec[0:1])
+    phs[0, :] = ph
     out[_O_PUSHED] = 1.0 if pushed else 0.0
     if ev != _EV_SWING:
         out[_O_FAIL] = _event_failure(ev)
@@ -927,7 +971,7 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
             thdb[j] = 0.0
         thdb[1] = mom / Mth[0, 1]
         # their work, joint by joint: impulse (M dthd)_i times the mean of the rates before and after
-        for i in range(1, 5 if work.size > 0 else 1):
+        for i in range(1, 5 if work.size > 0 else 1):  # (the impulsive torques have no peak)
             imp = 0.0
             for j in range(5):
                 imp += Mth[i, j] * (thdb[j] - before[j])
@@ -944,7 +988,8 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     y0[1] = thdb[1]
     t_push_b = -1.0 if pushed else push[_X_TIME] - ta
     ev, tb, pushed_b = _phase_with_push(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y, push,
-                                        t_push_b, work)
+                                        t_push_b, work, rec[1], nrec[1:2])
+    phs[1, :] = ph
     if pushed_b:
         out[_O_PUSHED] = 1.0
     out[_O_SWING_T] = ta
@@ -967,6 +1012,8 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
     if work.size > 0:
         out[_O_WORK] = work[0]
         out[_O_PWORK] = work[1]
+        for i in range(4):
+            out[_O_PEAK + i] = work[2 + i]
     for i in range(5):
         out[_O_TH + i] = thm[i]
         out[_O_THD + i] = thdm[i]
@@ -975,23 +1022,66 @@ def _step_core(tab, cfg, speed, alpha, push_frac, push, out):
 
 
 @_jit
-def _batch(tab, cfg, x):
-    """All rows of ``x`` (N, 3) in one compiled loop; returns (N, N_OUT)."""
+def _batch(tab, cfg, x, pushes):
+    """All rows of ``x`` (N, 3: speed, foot placement, push-off) in one compiled loop, with the push
+    of the same row of ``pushes`` (N, 3; or (0, 3): none); returns (N, N_OUT)."""
     n = x.shape[0]
     out = np.empty((n, N_OUT))
+    th = np.empty(5)
+    thd = np.empty(5)
+    rec = np.empty((2, 0, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.empty((2, _N_PH))
     for i in range(n):
-        _step_core(tab, cfg, x[i, 0], x[i, 1], x[i, 2], NO_PUSH, out[i])
+        _mid_stance(cfg, x[i, 0], th, thd)
+        _step_core(tab, cfg, th, thd, x[i, 1], x[i, 2], pushes[i] if pushes.shape[0] > 0 else NO_PUSH,
+                   out[i], rec, nrec, phs)
     return out
 
 
 @_jit
-def _batch_push(tab, cfg, x, pushes):
-    """Like ``_batch`` with one push per row (``pushes`` (N, 3))."""
-    n = x.shape[0]
+def _batch_state(tab, cfg, states, controls, pushes):
+    """Like ``_batch`` from full mid-stance states ``states`` (N, 10: th, thd) with ``controls``
+    (N, 2: foot placement, push-off)."""
+    n = states.shape[0]
     out = np.empty((n, N_OUT))
+    rec = np.empty((2, 0, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.empty((2, _N_PH))
     for i in range(n):
-        _step_core(tab, cfg, x[i, 0], x[i, 1], x[i, 2], pushes[i], out[i])
+        _step_core(tab, cfg, states[i, :5].copy(), states[i, 5:].copy(), controls[i, 0],
+                   controls[i, 1], pushes[i] if pushes.shape[0] > 0 else NO_PUSH, out[i], rec,
+                   nrec, phs)
     return out
+
+
+@_jit
+def _dense_step(tab, cfg, th, thd, alpha, push_frac, push, rows):
+    """One step from (th, thd) with dense samples: returns (out, traj (2, rows, 15), counts (2,)),
+    each sample (t, th 5, thd 5, tau 4) in its phase's own labelling and time."""
+    out = np.empty(N_OUT)
+    rec = np.empty((2, rows, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.full((2, _N_PH), np.nan)
+    _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs)
+    traj = np.full((2, rows, 15), np.nan)
+    q = np.zeros(5)
+    qd = np.zeros(5)
+    qdd = np.zeros(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    tau = np.empty(4)
+    for k in range(2):
+        for r in range(nrec[k]):
+            t = rec[k, r, 0]
+            _eval(tab, phs[k], t, rec[k, r, 1], rec[k, r, 2], q, qd, qdd, sa, ca, ad)
+            _joint_torques(tab, qdd, sa, ca, ad, tau)
+            traj[k, r, 0] = t
+            traj[k, r, 1:6] = q
+            traj[k, r, 6:11] = qd
+            traj[k, r, 11:15] = tau
+    return out, traj, nrec
 
 
 # ==============================================================================================
@@ -1002,7 +1092,7 @@ def _check_finite(name: str, x: float) -> None:
         raise ValueError(f"{name} must be finite, got {x!r}")
 
 
-def _result(row: np.ndarray) -> StepResult:
+def _result(row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult:
     failure = Failure(int(row[_O_FAIL]))
     ok = failure == Failure.OK
     nan5 = np.full(5, np.nan)
@@ -1013,8 +1103,36 @@ def _result(row: np.ndarray) -> StepResult:
         step_time=float(row[_O_STEP_T]), swing_time=float(row[_O_SWING_T]),
         phase_b_time=float(row[_O_B_T]), step_length=float(row[_O_LEN]),
         impact_impulse=row[_O_IMP:_O_IMP + 2].copy(), push_off_impulse=row[_O_PUSH:_O_PUSH + 2].copy(),
-        failure_time=float(row[_O_FAIL_T]),
+        failure_time=float(row[_O_FAIL_T]), peak_torque=row[_O_PEAK:_O_PEAK + 4].copy(),
+        joint_work=float(row[_O_WORK]), trajectory=trajectory,
     )
+
+
+def _trajectory(traj: np.ndarray, counts: np.ndarray, step_length: float,
+                samples_per_phase: int) -> Trajectory:
+    """The dense samples of :func:`_dense_step` as a ``Trajectory`` (about ``samples_per_phase``
+    evenly spread samples of each phase, its end included)."""
+    parts = []
+    t_off = 0.0
+    for k in range(2):
+        rows = traj[k, :int(counts[k])]
+        if len(rows) == 0:
+            continue
+        pick = np.unique(np.round(np.linspace(0, len(rows) - 1, min(samples_per_phase, len(rows))))
+                         .astype(int))
+        rows = rows[pick]
+        parts.append(dict(t=rows[:, 0] + t_off, th=rows[:, 1:6], thd=rows[:, 6:11],
+                          torque=rows[:, 11:15], phase=np.full(len(rows), k),
+                          stance_x=np.full(len(rows), 0.0 if k == 0 else step_length)))
+        t_off += rows[-1, 0]
+    return Trajectory(**{key: np.concatenate([p[key] for p in parts]) for key in parts[0]})
+
+
+def _rows(x: np.ndarray, width: int, name: str) -> np.ndarray:
+    a = np.ascontiguousarray(np.asarray(x, dtype=float)).reshape(-1, width)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
 
 
 def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
@@ -1022,36 +1140,27 @@ def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placeme
     """The 1-D step-to-step map (eq. 10) by the fast simulator; like ``sim.step.step_from_speed``.
 
     ``push_off`` is the fraction of M sqrt(g L). No dense trajectory. ``kw`` go to
-    :func:`settings_vector` (``rtol``, ``atol``, ``hmax``, ``dt_check``).
+    :func:`settings_vector` (``rtol``, ``atol``, ``hmax``, ``dt_check``, ``work``).
     """
     _check_finite("mid_stance_speed", speed)
     _check_finite("foot_placement", foot_placement)
     _check_finite("push_off", push_off)
-    out = np.empty(N_OUT)
-    _step_core(model_table(bp), settings_vector(st, **kw), float(speed), float(foot_placement),
-               float(push_off), NO_PUSH, out)
-    return _result(out)
+    x = np.array([[speed, foot_placement, push_off]], dtype=float)
+    return _result(_batch(model_table(bp), settings_vector(st, **kw), x, _NO_PUSHES)[0])
 
 
-def pushed_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, pushes: np.ndarray,
-                     **kw: float) -> np.ndarray:
-    """Raw (N, N_OUT) rows of steps with an external push each: ``pushes`` (N, 3) of (impulse N s,
-    + forward; height above the hip m; time after mid-stance s). Ideal tracking only (under
-    computed-torque the push knocks the controlled joints off their references, which the
-    compiled 1-D simulator does not represent). Column ``N_OUT - 1`` says whether it was applied."""
-    if st.tracking != "ideal":
-        raise ValueError("a push needs control.tracking: ideal in the compiled simulator")
-    x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
-    pu = np.ascontiguousarray(np.atleast_2d(np.asarray(pushes, dtype=float)))
-    if x.shape[1] != 3 or pu.shape != (len(x), 3) or not (np.all(np.isfinite(x)) and np.all(np.isfinite(pu))):
-        raise ValueError("inputs and pushes must be finite arrays of shape (N, 3)")
-    return _batch_push(model_table(bp), settings_vector(st, **kw), x, pu)
+_NO_PUSHES = np.empty((0, 3))
 
 
 @dataclass(frozen=True, eq=False)
 class CompiledPlant:
-    """One biped (``model_table``) under one set of step settings (``settings_vector``), ready for
-    compiled steps with pushes; a mismatched plant is another biped under the model's settings."""
+    """One biped (``model_table``) under one set of step settings (``settings_vector``), stepped by
+    the compiled kernels; a mismatched plant is another biped under the model's settings.
+
+    The compiled backend of the plant: :meth:`step` from a full mid-stance state is the
+    counterpart of :func:`deadbeat_cli.sim.step.simulate_step`, :meth:`evaluate` of
+    ``sim.batch.evaluate_points``.
+    """
 
     table: np.ndarray
     settings: np.ndarray
@@ -1060,23 +1169,85 @@ class CompiledPlant:
     def of(cls, bp: Biped, st: StepSettings, **kw: float) -> CompiledPlant:
         return cls(model_table(bp), settings_vector(st, **kw))
 
-    def steps(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> PushedSteps:
-        """One step per row of ``inputs`` (N, 3) with the push of the same row of ``pushes`` (N, 3;
-        None: no push). A push needs ideal tracking (see :func:`pushed_step_rows`)."""
-        x = np.ascontiguousarray(inputs, dtype=float).reshape(-1, 3)
+    def _pushes(self, pushes: np.ndarray | None, n: int) -> np.ndarray:
         if pushes is None:
-            out = _batch(self.table, self.settings, x)
-        else:
-            pu = np.ascontiguousarray(pushes, dtype=float).reshape(-1, 3)
-            if self.settings[_S_IDEAL] == 0.0 and np.any(pu[:, _X_IMP] != 0.0):
-                raise ValueError("a push needs control.tracking: ideal in the compiled simulator")
-            out = _batch_push(self.table, self.settings, x, pu)
+            return _NO_PUSHES
+        pu = _rows(pushes, 3, "pushes")
+        if len(pu) != n:
+            raise ValueError(f"pushes: {len(pu)} rows for {n} steps")
+        if self.settings[_S_IDEAL] == 0.0 and np.any(pu[:, _X_IMP] != 0.0):
+            raise ValueError("a push needs control.tracking: ideal in the compiled simulator")
+        return pu
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The 1-D map's mid-stance state (``sim.step.mid_stance_state``)."""
+        th = np.empty(5)
+        thd = np.empty(5)
+        _mid_stance(self.settings, float(speed), th, thd)
+        return th, thd
+
+    def rows(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> np.ndarray:
+        """Raw (N, N_OUT) rows of one step per row of ``inputs`` (N, 3: mid-stance speed, foot
+        placement, push-off) from the 1-D map's mid-stance state, with the push of the same row of
+        ``pushes`` (N, 3: impulse N s, + forward; height above the hip m; time after mid-stance
+        s; None: no push). A push needs ideal tracking: under computed torque it would knock the
+        controlled joints off their references, which this simulator does not represent."""
+        x = _rows(inputs, 3, "inputs")
+        return _batch(self.table, self.settings, x, self._pushes(pushes, len(x)))
+
+    def steps(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> PushedSteps:
+        """:meth:`rows` as a ``PushedSteps``."""
+        out = self.rows(inputs, pushes)
         failure = out[:, _O_FAIL].astype(np.int64)
         return PushedSteps(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
                            failure=failure, step_time=out[:, _O_STEP_T].copy(),
                            step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0,
                            joint_work=out[:, _O_WORK].copy(), positive_work=out[:, _O_PWORK].copy(),
                            push_off_work=out[:, _O_POWORK].copy())
+
+    def evaluate(self, inputs: np.ndarray) -> MapValues:
+        """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3), in one compiled call."""
+        out = self.rows(check_inputs(inputs))
+        failure = out[:, _O_FAIL].astype(np.int64)
+        return MapValues(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
+                         failure=failure, step_time=out[:, _O_STEP_T].copy(),
+                         step_length=out[:, _O_LEN].copy())
+
+    def state_rows(self, states: np.ndarray, controls: np.ndarray,
+                   pushes: np.ndarray | None = None) -> np.ndarray:
+        """Raw (N, N_OUT) rows of one step per row of ``states`` (N, 10: the mid-stance angles and
+        rates, any of them) with ``controls`` (N, 2: foot placement, push-off)."""
+        x = _rows(states, 10, "mid-stance states")
+        u = _rows(controls, 2, "controls")
+        if len(u) != len(x):
+            raise ValueError(f"controls: {len(u)} rows for {len(x)} states")
+        return _batch_state(self.table, self.settings, x, u, self._pushes(pushes, len(x)))
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, dense: bool = False,
+             samples_per_phase: int = 120) -> StepResult:
+        """One step (eq. 9) from the full mid-stance state (th, thd); like ``simulate_step``, with
+        the peak joint torques and (with ``work=True`` settings) the joints' work. ``dense`` adds
+        the trajectory, sampled on the event-check grid."""
+        th = np.asarray(th, dtype=float)
+        thd = np.asarray(thd, dtype=float)
+        for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
+            if v.shape != (5,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
+        _check_finite("foot_placement", foot_placement)
+        _check_finite("push_off", push_off)
+        pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
+        if not dense:
+            u = np.array([[foot_placement, push_off]])
+            return _result(_batch_state(self.table, self.settings, np.concatenate([th, thd])[None],
+                                        u, pu[None])[0])
+        cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64
+        out, traj, counts = _dense_step(self.table, self.settings, th.copy(), thd.copy(),
+                                        float(foot_placement), float(push_off), pu, cap)
+        tr = None
+        if out[_O_FAIL] == _F_OK:
+            tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)
+        return _result(out, tr)
 
 
 @dataclass(frozen=True)
@@ -1098,24 +1269,13 @@ class PushedSteps:
 
 def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:
     """``sim.batch.evaluate_points`` by the fast simulator: one compiled call over all rows (N, 3)."""
-    x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
-    if x.ndim != 2 or x.shape[1] != 3:
-        raise ValueError(f"inputs must have 3 columns, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("inputs must be finite")
-    out = _batch(model_table(bp), settings_vector(st, **kw), x)
-    failure = out[:, _O_FAIL].astype(np.int64)
-    ok = failure == 0
-    return MapValues(next_speed=np.where(ok, out[:, _O_THD + 1], np.nan), failure=failure,
-                     step_time=out[:, _O_STEP_T].copy(), step_length=out[:, _O_LEN].copy())
+    return CompiledPlant.of(bp, st, **kw).evaluate(inputs)
 
 
 def fast_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> np.ndarray:
     """Raw (N, N_OUT) output rows of the compiled batch (for diagnostics and benchmarks)."""
-    x = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
-    return _batch(model_table(bp), settings_vector(st, **kw), x)
+    return CompiledPlant.of(bp, st, **kw).rows(inputs)
 
 
-__all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "pushed_step_rows",
-           "model_table", "settings_vector", "CompiledPlant", "PushedSteps", "FAST_RTOL", "FAST_ATOL",
-           "FAST_HMAX"]
+__all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "model_table",
+           "settings_vector", "CompiledPlant", "PushedSteps", "FAST_RTOL", "FAST_ATOL", "FAST_HMAX"]

@@ -1,8 +1,9 @@
-"""Periodic gait (eq. 16), the Jacobian of the 10-D Poincare map and its eigenvalues (paper 4.1)."""
+"""Periodic gait (eq. 16), the Jacobian of the 10-D Poincare map and its eigenvalues (paper 4.1).
+
+Every step is taken by the plant of ``st.simulator`` (``sim.plant``)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +11,8 @@ from scipy.optimize import brentq
 
 from ..errors import NoFixedPointError
 from ..model.kinematics import Biped
-from .step import StepResult, StepSettings, mid_stance_state, simulate_step, step_from_speed
+from .plant import Plant, make_plant
+from .step import StepResult, StepSettings
 
 
 @dataclass(frozen=True)
@@ -33,10 +35,14 @@ class GaitResult:
     step: StepResult
 
 
-def _residual(bp: Biped, st: StepSettings, alpha: float, push_off: float):
+def _map(plant: Plant, speed: float, foot_placement: float, push_off: float) -> float:
+    """The 1-D map (eq. 10); NaN where the step fails."""
+    return plant.step(*plant.mid_stance(speed), foot_placement, push_off).next_speed
+
+
+def _residual(plant: Plant, alpha: float, push_off: float):
     def f(s: float) -> float:
-        r = step_from_speed(bp, st, s, alpha, push_off)
-        return r.next_speed - s if r.ok else math.nan
+        return _map(plant, s, alpha, push_off) - s
     return f
 
 
@@ -56,8 +62,8 @@ def bracketed_root(f, lo: float, hi: float, n: int, xtol: float) -> float | None
 def periodic_speed(bp: Biped, st: StepSettings, foot_placement: float, push_off: float,
                    bracket: tuple[float, float], xtol: float = 1e-12, scan: int = 9) -> float:
     """Mid-stance speed s with F(s, alpha, I) = s (eq. 16 on the 1-D map)."""
-    root = bracketed_root(_residual(bp, st, foot_placement, push_off), bracket[0], bracket[1],
-                           scan, xtol)
+    root = bracketed_root(_residual(make_plant(bp, st), foot_placement, push_off), bracket[0],
+                          bracket[1], scan, xtol)
     if root is None:
         raise NoFixedPointError(
             f"no periodic gait at foot_placement={foot_placement:g}, push_off={push_off:g} "
@@ -71,9 +77,10 @@ def periodic_push_off(bp: Biped, st: StepSettings, speed: float, foot_placement:
                       bracket: tuple[float, float], xtol: float = 1e-12, scan: int = 11) -> float:
     """Push-off (fraction) that makes mid-stance speed ``speed`` periodic at ``foot_placement``."""
 
+    plant = make_plant(bp, st)
+
     def f(p: float) -> float:
-        r = step_from_speed(bp, st, speed, foot_placement, p)
-        return r.next_speed - speed if r.ok else math.nan
+        return _map(plant, speed, foot_placement, p) - speed
 
     root = bracketed_root(f, bracket[0], bracket[1], scan, xtol)
     if root is None:
@@ -83,22 +90,22 @@ def periodic_push_off(bp: Biped, st: StepSettings, speed: float, foot_placement:
     return root
 
 
-def poincare_map(bp: Biped, st: StepSettings, state: np.ndarray, foot_placement: float,
+def poincare_map(plant: Plant, state: np.ndarray, foot_placement: float,
                  push_off: float) -> np.ndarray:
     """The 10-D map Theta -> Theta' (eq. 9), state ``[th, thd]``; NaN where the step fails."""
-    r = simulate_step(bp, st, state[:5], state[5:], foot_placement, push_off)
+    r = plant.step(state[:5], state[5:], foot_placement, push_off)
     return np.concatenate([r.th, r.thd])
 
 
-def poincare_jacobian(bp: Biped, st: StepSettings, state: np.ndarray, foot_placement: float,
+def poincare_jacobian(plant: Plant, state: np.ndarray, foot_placement: float,
                       push_off: float, h: float) -> np.ndarray:
     """Central-difference Jacobian (10, 10) of the Poincare map at ``state``."""
     J = np.empty((10, 10))
     for j in range(10):
         e = np.zeros(10)
         e[j] = h
-        fp = poincare_map(bp, st, state + e, foot_placement, push_off)
-        fm = poincare_map(bp, st, state - e, foot_placement, push_off)
+        fp = poincare_map(plant, state + e, foot_placement, push_off)
+        fm = poincare_map(plant, state - e, foot_placement, push_off)
         J[:, j] = (fp - fm) / (2 * h)
     return J
 
@@ -125,10 +132,11 @@ def find_gait(bp: Biped, st: StepSettings, foot_placement: float, push_off: floa
         s = float(speed)
         p = periodic_push_off(bp, st, s, foot_placement, push_off_bracket, xtol)
         solved = "push_off"
-    th, thd = mid_stance_state(st, s)
-    step = simulate_step(bp, st, th, thd, foot_placement, p, dense=True)
+    plant = make_plant(bp, st)
+    th, thd = plant.mid_stance(s)
+    step = plant.step(th, thd, foot_placement, p, dense=True)
     state = np.concatenate([th, thd])
-    J = poincare_jacobian(bp, st, state, foot_placement, p, jacobian_step)
+    J = poincare_jacobian(plant, state, foot_placement, p, jacobian_step)
     return GaitResult(
         mid_stance_speed=s, foot_placement=foot_placement, push_off=p, th=th, thd=thd,
         next_speed=step.next_speed, step_time=step.step_time, step_length=step.step_length,

@@ -35,7 +35,7 @@ from ..control.computed_torque import (
 )
 from ..control.reference import QuinticReference, phase_a_target, phase_b_target
 from ..model.dynamics import stance_dynamics
-from ..model.impact import foot_strike, ideal_tracking_reset, swap_legs
+from ..model.impact import foot_strike, ideal_tracking_reset, impulsive_work, swap_legs
 from ..model.kinematics import Biped, point, swing_foot_height
 from ..model.params import BipedParams
 
@@ -85,6 +85,7 @@ class StepSettings:
     impulse_scale: float
     simulator: str = "reference"
     matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
+    torque_limit: float = math.inf  # control.torque_limit (N m); the computed torques saturate
 
     @classmethod
     def from_config(cls, cfg: Config) -> StepSettings:
@@ -98,6 +99,7 @@ class StepSettings:
             max_phase_time=s.max_phase_time, min_swing_time=s.min_swing_time,
             impulse_scale=p.impulse_scale, simulator=s.simulator,
             matched=cfg.control.reference_start == "matched",
+            torque_limit=math.inf if cfg.control.torque_limit is None else cfg.control.torque_limit,
         )
 
 
@@ -132,6 +134,10 @@ class StepResult:
     push_off_impulse: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     failure_time: float = math.nan
     trajectory: Trajectory | None = None
+    #: peak |torque| of each actuated joint over the step (N m; the impulsive reset of ideal
+    #: tracking has none) and the joints' net work (J, continuous plus that reset's impulses)
+    peak_torque: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    joint_work: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -165,6 +171,8 @@ class _PhaseOutcome:
     th: np.ndarray
     thd: np.ndarray
     sol: object
+    peak_torque: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    work: float = math.nan
 
 
 def _check_finite(name: str, x: np.ndarray | float) -> None:
@@ -205,7 +213,7 @@ def _run_phase(bp: Biped, st: StepSettings, th0: np.ndarray, thd0: np.ndarray, t
         def unpack(t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             th, thd = y[:5], y[5:]
             v = outer_loop(ref(t), th, thd, kp, kd)
-            thdd, _ = closed_loop_acceleration(bp, th, thd, v)
+            thdd, _ = closed_loop_acceleration(bp, th, thd, v, st.torque_limit)
             return th, thd, thdd
 
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -236,13 +244,30 @@ def _run_phase(bp: Biped, st: StepSettings, th0: np.ndarray, thd0: np.ndarray, t
     sol = solve_ivp(rhs, (0.0, st.max_phase_time), y0, method=st.method, rtol=st.rtol,
                     atol=st.atol, max_step=st.max_step, events=ev_funcs, dense_output=dense)
     hit = [(sol.t_events[i][0], i) for i in range(len(names)) if len(sol.t_events[i])]
+    peak, work = _torque_profile(bp, unpack, sol.t, sol.y)
     if hit:
         t_ev, i = min(hit)
         y_ev = sol.y_events[i][0]
         th, thd, _ = unpack(t_ev, y_ev)
-        return _PhaseOutcome(names[i], float(t_ev), th.copy(), thd.copy(), (sol, unpack))
+        return _PhaseOutcome(names[i], float(t_ev), th.copy(), thd.copy(), (sol, unpack), peak, work)
     th, thd, _ = unpack(sol.t[-1], sol.y[:, -1])
-    return _PhaseOutcome("timeout", float(sol.t[-1]), th.copy(), thd.copy(), (sol, unpack))
+    return _PhaseOutcome("timeout", float(sol.t[-1]), th.copy(), thd.copy(), (sol, unpack), peak,
+                         work)
+
+
+def _torque_profile(bp: Biped, unpack: Callable, ts: np.ndarray, ys: np.ndarray
+                    ) -> tuple[np.ndarray, float]:
+    """Peak |torque| of each actuated joint (N m) and the joints' work (J, trapezoid) over the
+    integrator's points of one phase (eq. 2 rows 1-4)."""
+    tau = np.empty((len(ts), 4))
+    rates = np.empty((len(ts), 4))
+    for k, t in enumerate(ts):
+        th, thd, thdd = unpack(t, ys[:, k])
+        Mth, h, _, _ = stance_dynamics(bp, th, thd)
+        tau[k] = prescribed_torques(Mth, h, thdd)
+        rates[k] = thd[1:]
+    power = np.sum(tau * rates, axis=1)
+    return np.max(np.abs(tau), axis=0), float(np.sum(0.5 * np.diff(ts) * (power[1:] + power[:-1])))
 
 
 def _ground_force_y(bp: Biped) -> Callable:
@@ -318,14 +343,16 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     _check_finite("mid-stance rates", thd)
     _check_finite("foot_placement", foot_placement)
     _check_finite("push_off", push_off)
-    if integration == "reduced" and (st.tracking != "ideal" or np.any(thd[CONTROLLED] != 0.0)):
-        raise ValueError("reduced integration (eq. 8 alone) needs tracking: ideal and the actuated "
-                         "rates on their references (zero) at mid-stance")
+    if integration == "reduced" and (st.tracking != "ideal" or np.any(thd[CONTROLLED] != 0.0)
+                                     or st.torque_limit < math.inf):
+        raise ValueError("reduced integration (eq. 8 alone) needs tracking: ideal, unlimited "
+                         "torques and the actuated rates on their references (zero) at mid-stance")
 
     def pick(rates: np.ndarray) -> str:
         if integration != "auto":
             return integration
-        on_ref = st.tracking == "ideal" and not np.any(rates[CONTROLLED] != 0.0)
+        on_ref = (st.tracking == "ideal" and st.torque_limit == math.inf
+                  and not np.any(rates[CONTROLLED] != 0.0))
         return "reduced" if on_ref else "full"
 
     ev_common = {
@@ -350,8 +377,11 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     if imp.contact_impulse[1] <= 0.0:  # the ground would have to pull the new stance foot
         return _fail(Failure.FLIGHT, a.t, swing_time=a.t)
     th_b, thd_b = swap_legs(a.th, imp.qd_plus[2:])
+    reset_work = 0.0
     if st.tracking == "ideal":
+        before = thd_b
         thd_b = ideal_tracking_reset(bp, th_b, thd_b, np.zeros(4))
+        reset_work = impulsive_work(stance_dynamics(bp, th_b, thd_b)[0], before, thd_b)
     # ---- phase B: foot-strike -> next mid-stance
     ev_b = {"mid_stance": (_stance_thigh_angle, -1), "stubbing": (_swing_height(bp), -1),
             **ev_common}
@@ -366,7 +396,9 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
         pb = _sample_phase(bp, b, a.t, float(foot[0]), 1, samples_per_phase)
         traj = Trajectory(**{k: np.concatenate([pa[k], pb[k]]) for k in pa})
     return StepResult(failure=Failure.OK, th=b.th, thd=b.thd, step_time=a.t + b.t,
-                      phase_b_time=b.t, trajectory=traj, **common)
+                      phase_b_time=b.t, trajectory=traj,
+                      peak_torque=np.maximum(a.peak_torque, b.peak_torque),
+                      joint_work=a.work + reset_work + b.work, **common)
 
 
 def step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,

@@ -33,7 +33,7 @@ def test_zero_push_changes_nothing_bit_for_bit(biped) -> None:
     bp, st = biped
     plain = fast.fast_step_rows(bp, st, X)
     for t in (0.0, 0.1, 0.3):
-        pushed = fast.pushed_step_rows(bp, st, X, np.tile([0.0, 0.3, t], (len(X), 1)))
+        pushed = fast.CompiledPlant.of(bp, st).rows(X, np.tile([0.0, 0.3, t], (len(X), 1)))
         np.testing.assert_array_equal(pushed[:, :-1], plain[:, :-1])
         assert np.all(pushed[:, -1] == 0)
 
@@ -46,13 +46,13 @@ def test_push_at_mid_stance_is_the_moment_of_the_impulse(biped, impulse, height)
         H, hip_y = _momentum_per_rate(bp, th)
         dv = -(hip_y + height * np.cos(th[0])) * impulse / H  # dH = r x P = -y_p P
         assert abs(dv) > 1e-3
-        pushed = fast.pushed_step_rows(bp, st, [[s, a, p]], [[impulse, height, 0.0]])[0]
+        pushed = fast.CompiledPlant.of(bp, st).rows([[s, a, p]], [[impulse, height, 0.0]])[0]
         direct = fast.fast_step_rows(bp, st, [[s + dv, a, p]])[0]
         assert pushed[-1] == 1 and pushed[0] == direct[0]
         if direct[0] == 0:
             np.testing.assert_allclose(pushed[NEXT], direct[NEXT], rtol=0, atol=1e-9)
     # a forward push (+x, above the foot) speeds the walker up (th1dot more negative), and back
-    pushed = fast.pushed_step_rows(bp, st, X[:1], [[impulse, height, 0.1]])[0]
+    pushed = fast.CompiledPlant.of(bp, st).rows(X[:1], [[impulse, height, 0.1]])[0]
     plain = fast.fast_step_rows(bp, st, X[:1])[0]
     assert pushed[0] == plain[0] == 0 and np.sign(plain[NEXT] - pushed[NEXT]) == np.sign(impulse)
 
@@ -66,7 +66,7 @@ def test_push_at_foot_strike_is_applied_once_and_continuously(biped) -> None:
     ta = row[fast._O_SWING_T]
     out = {}
     for dt in (-1e-7, 0.0, 1e-7):
-        r = fast.pushed_step_rows(bp, st, X[:1], [[3.0, 0.3, ta + dt]])[0]
+        r = fast.CompiledPlant.of(bp, st).rows(X[:1], [[3.0, 0.3, ta + dt]])[0]
         assert r[0] == 0 and r[-1] == 1
         out[dt] = r[NEXT]
     assert out[0.0] != row[NEXT] and out[-1e-7] != out[0.0]
@@ -78,7 +78,7 @@ def test_push_at_foot_strike_is_applied_once_and_continuously(biped) -> None:
 def test_push_after_the_step_is_not_applied(biped) -> None:
     bp, st = biped
     row = fast.fast_step_rows(bp, st, X[:1])[0]
-    r = fast.pushed_step_rows(bp, st, X[:1], [[3.0, 0.3, row[fast._O_STEP_T] + 0.01]])[0]
+    r = fast.CompiledPlant.of(bp, st).rows(X[:1], [[3.0, 0.3, row[fast._O_STEP_T] + 0.01]])[0]
     assert r[-1] == 0  # the integration stopped at the push time's boundary, so equal to rounding
     np.testing.assert_allclose(r[:-1], row[:-1], rtol=1e-12, atol=1e-15)
 
@@ -88,4 +88,4 @@ def test_push_needs_ideal_tracking(biped) -> None:
 
     bp, st = biped
     with pytest.raises(ValueError, match="tracking: ideal"):
-        fast.pushed_step_rows(bp, replace(st, tracking="computed-torque"), X[:1], [[1.0, 0.3, 0.1]])
+        fast.CompiledPlant.of(bp, replace(st, tracking="computed-torque")).rows(X[:1], [[1.0, 0.3, 0.1]])

@@ -65,7 +65,7 @@ def test_work_is_off_unless_asked_and_changes_nothing_else(biped) -> None:
     bp, st = biped
     plain = fast.fast_step_rows(bp, st, X)
     worked = fast.fast_step_rows(bp, st, X, work=True)
-    cols = [fast._O_WORK, fast._O_PWORK]
+    cols = [fast._O_WORK, fast._O_PWORK, *range(fast._O_PEAK, fast._O_PEAK + 4)]
     assert np.all(np.isnan(plain[:, cols])) and np.all(np.isfinite(worked[:, cols]))
     keep = np.setdiff1d(np.arange(fast.N_OUT), cols)
     np.testing.assert_array_equal(plain[:, keep], worked[:, keep])

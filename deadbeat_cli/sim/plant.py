@@ -1,0 +1,105 @@
+"""The plant: one biped under one set of step settings, behind one step interface, two backends.
+
+Every user of the physics (closed loops, gait search, sampling, the exact controller) takes a
+:class:`Plant` instead of calling a simulator function:
+
+- ``step(th, thd, foot_placement, push_off, *, push=None, dense=False) -> StepResult``: one step of
+  the Poincare map (eq. 9) from a full mid-stance state;
+- ``evaluate(inputs) -> MapValues``: the 1-D map (eq. 10) at many (speed, foot placement,
+  push-off) rows.
+
+Backends (``simulation.simulator``), a registry: ``reference`` (``sim.step``, scipy's ``solve_ivp``
+on eq. 2 or eq. 8, dense trajectories from its interpolant) and ``fast`` (``sim.fast``, compiled).
+Both read the failure conditions checked at a phase start from ``sim.step.START_GUARDS`` and
+follow ``simulate_step``'s order of checks; they agree on flags and to about 1e-11 on the next
+state (tests/sim/test_plant.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..model.kinematics import Biped
+from .batch import MapValues, check_inputs
+from .step import StepResult, StepSettings, mid_stance_state, simulate_step, step_from_speed
+
+
+class Plant(Protocol):
+    """What every closed loop, gait search, sampler and controller takes."""
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, dense: bool = False,
+             samples_per_phase: int = 120) -> StepResult: ...
+
+    def evaluate(self, inputs: np.ndarray) -> MapValues: ...
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The 1-D map's mid-stance state at mid-stance speed ``speed``."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class ReferencePlant:
+    """The reference backend: :func:`deadbeat_cli.sim.step.simulate_step`, step by step."""
+
+    biped: Biped
+    settings: StepSettings
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, dense: bool = False,
+             samples_per_phase: int = 120) -> StepResult:
+        if push is not None and np.any(np.asarray(push, dtype=float)[..., 0] != 0.0):
+            raise ValueError("a push during the step needs simulation.simulator: fast")
+        return simulate_step(self.biped, self.settings, th, thd, foot_placement, push_off,
+                             dense=dense, samples_per_phase=samples_per_phase)
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        return mid_stance_state(self.settings, speed)
+
+    def evaluate(self, inputs: np.ndarray) -> MapValues:
+        x = check_inputs(inputs)
+        n = len(x)
+        out = MapValues(np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.full(n, np.nan),
+                        np.full(n, np.nan))
+        for i, (s, a, p) in enumerate(x):
+            r = step_from_speed(self.biped, self.settings, s, a, p)
+            out.failure[i] = int(r.failure)
+            out.next_speed[i] = r.next_speed
+            out.step_time[i] = r.step_time
+            out.step_length[i] = r.step_length
+        return out
+
+
+def _reference(bp: Biped, st: StepSettings, metrics: bool) -> Plant:
+    return ReferencePlant(bp, st)
+
+
+def _compiled(bp: Biped, st: StepSettings, metrics: bool) -> Plant:
+    from .fast import CompiledPlant  # noqa: PLC0415 (numba is imported only when used)
+
+    return CompiledPlant.of(bp, st, work=metrics)
+
+
+#: simulation.simulator -> backend(biped, settings, metrics)
+BACKENDS: dict[str, Callable[[Biped, StepSettings, bool], Plant]] = {
+    "reference": _reference,
+    "fast": _compiled,
+}
+
+
+def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False) -> Plant:
+    """The plant of ``st.simulator``. ``metrics``: the compiled backend also integrates each step's
+    joint work and peak torques (about 30 % more per step; the reference one always does)."""
+    try:
+        backend = BACKENDS[st.simulator]
+    except KeyError:
+        raise ValueError(f"simulation.simulator: {st.simulator!r} is not one of "
+                         f"{', '.join(BACKENDS)}") from None
+    return backend(bp, st, metrics)
+
+
+__all__ = ["Plant", "ReferencePlant", "BACKENDS", "make_plant"]
