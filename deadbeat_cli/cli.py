@@ -253,7 +253,7 @@ def control(
     foot_placement: float = typer.Option(None, "--foot-placement", help="Fix the foot placement "
                                          "(stepping stone) and solve for push-off alone."),
     model: Path = typer.Option(None, "--model", help="Model file (default: OUT/model.joblib)."),
-    verify: bool = typer.Option(False, "--verify", help="Also take the step in the full simulator."),
+    verify: bool = typer.Option(False, "--verify", help="Also take the step on the plant."),
 ) -> None:
     """One deadbeat decision (equations 12-15): foot placement and push-off for the next step."""
     from .stages import control_stage
@@ -296,13 +296,13 @@ def scenario(
                                         "simulator, slow)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:
-    """Closed-loop scenario in the full simulator (Figures 4-6): steps.csv, plots, GIF."""
+    """Closed-loop scenario on the plant (Figures 4-6): steps.csv, plots, GIF."""
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
         _check_out(out)
         cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
-        with err.status(Text(f"scenario {name}: closed loop in the full simulator")):
+        with err.status(Text(f"scenario {name}: closed loop on the plant")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
                                   stones_file=stones, plots=not no_plots,
                                   progress=lambda m: err.log(m))

@@ -506,6 +506,9 @@ def config_from_dict(data: Any, base_dir: str | Path | None = None) -> Config:
 
 def _check_combinations(cfg: Config) -> Config:
     """Settings that are valid one by one but not together."""
+    if cfg.simulation.simulator == "fast" and cfg.simulation.method != "DOP853":
+        raise ConfigError(f"simulation.method: {cfg.simulation.method} needs simulation.simulator: "
+                          "reference; the fast simulator integrates with DOP853 only")
     if cfg.control.torque_limit is not None:
         if cfg.control.tracking != "computed-torque":
             raise ConfigError("control.torque_limit: needs control.tracking: computed-torque (ideal "

@@ -95,3 +95,27 @@ def executor(work: Callable[[int, Any], Any], mode: str, jobs: int,
             return par(delayed(work)(i, x) for i, x in tasks)
 
         yield run_dask
+
+
+def progress_bar(console: Any, label: str, unit: str, total: int, done: int, *columns: Any,
+                 **fields: Any) -> Any:
+    """A started rich progress bar of ``total`` ``unit`` on ``console`` (None: no bar, returns None):
+    label, bar, done/total, ``columns`` (rich columns reading ``fields``), elapsed time and ETA.
+    Its one task is ``bar.task_ids[0]``."""
+    if console is None:
+        return None
+    from rich.progress import (  # noqa: PLC0415 (rich is imported only with a console)
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(TextColumn(label, markup=False), BarColumn(), MofNCompleteColumn(), TextColumn(unit),
+                   *columns, TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                   console=console, transient=False)
+    bar.add_task(label, total=total, completed=done, **fields)
+    bar.start()
+    return bar

@@ -385,7 +385,7 @@ def fit_controller(model, cfg: Config, bounds, viability=None):
 def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
                   foot_placement: float | None = None, model_path: str | Path | None = None,
                   verify: bool = False) -> dict[str, Any]:
-    """``deadbeat control``: one decision (and, with ``verify``, the step in the full simulator)."""
+    """``deadbeat control``: one decision (and, with ``verify``, the step on the plant)."""
     from .errors import UserError
     from .robot import resolve
     cfg = resolve(cfg)
@@ -481,7 +481,7 @@ def auto_stones(controller, ref: float, low: float, high: float, n: int = 41) ->
 def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str | Path | None = None,
                    gait_path: str | Path | None = None, stones_file: str | Path | None = None,
                    plots: bool = True, progress: Progress = _noop) -> dict[str, Any]:
-    """``deadbeat scenario NAME``: closed loop in the full simulator; CSV, plots, GIF."""
+    """``deadbeat scenario NAME``: closed loop on the plant; CSV, plots, GIF."""
     from .errors import UserError
     from .io.tables import read_column_csv, write_csv
     from .robot import resolve

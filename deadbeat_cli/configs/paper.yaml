@@ -15,8 +15,6 @@ control:                    # sections 3.2 and 4.1
   tracking: ideal           # ideal (the paper's eq. 8 model) | computed-torque (literal full model)
   reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
   torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
-  reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
-  torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
   phase_a:                  # mid-stance -> foot-strike; the swing-thigh target is the foot placement
     duration: 0.2
     torso: 0.0
@@ -36,8 +34,8 @@ nominal:                    # section 4.1
 
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)
   simulator: fast            # fast (compiled, default) | reference (scipy, the ground truth)
-  method: DOP853
-  rtol: 1.0e-10
+  method: DOP853            # the fast simulator integrates with DOP853 only; others need reference
+  rtol: 1.0e-10             # both simulators
   atol: 1.0e-10
   max_step: 0.002           # s; caps the step so swing-foot dips of a few ms are seen
   max_phase_time: 2.0       # s; a phase longer than this is a time-out failure

@@ -29,12 +29,7 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
     TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
 )
 
 from .. import __version__
@@ -42,7 +37,7 @@ from ..config import Config, config_to_yaml
 from ..errors import UserError
 from ..io.atomic import atomic_path
 from ..io.datasets import write_samples
-from ..parallel import Runner, check_args, choose_mode
+from ..parallel import Runner, check_args, choose_mode, progress_bar
 from ..parallel import executor as parallel_executor
 from ..sim.batch import evaluate_points
 from ..sim.step import FAILURE_NAMES
@@ -224,28 +219,20 @@ class _Bar:
     """A rich progress bar on ``console`` (points done/total, valid so far, rate, ETA); no-op if None."""
 
     def __init__(self, console: Console | None, total: int, done: int, valid: int, label: str) -> None:
-        self.progress = None
         self.t0 = time.perf_counter()
         self.computed = 0
         self.valid = valid
-        if console is None:
-            return
-        self.progress = Progress(
-            TextColumn(f"sample ({label})", markup=False), BarColumn(), MofNCompleteColumn(),
-            TextColumn("steps"),
-            TextColumn("{task.fields[valid]} valid"), TextColumn("{task.fields[rate]}"),
-            TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-            console=console, transient=False)
-        self.task = self.progress.add_task("sample", total=total, completed=done, valid=valid,
-                                           rate="")
-        self.progress.start()
+        self.progress = progress_bar(console, f"sample ({label})", "steps", total, done,
+                                     TextColumn("{task.fields[valid]} valid"),
+                                     TextColumn("{task.fields[rate]}"), valid=valid, rate="")
 
     def advance(self, n: int, valid: int) -> None:
         self.computed += n
         self.valid += valid
         if self.progress is not None:
             rate = self.computed / max(time.perf_counter() - self.t0, 1e-9)
-            self.progress.update(self.task, advance=n, valid=self.valid, rate=f"{rate:.2f} steps/s")
+            self.progress.update(self.progress.task_ids[0], advance=n, valid=self.valid,
+                                 rate=f"{rate:.2f} steps/s")
 
     def close(self) -> None:
         if self.progress is not None:

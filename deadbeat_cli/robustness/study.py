@@ -31,14 +31,6 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 
 from .. import __version__
 from ..config import Config, config_to_yaml
@@ -46,7 +38,7 @@ from ..errors import UserError
 from ..io.atomic import write_text_atomic
 from ..io.jsonsafe import json_safe
 from ..io.tables import write_csv
-from ..parallel import check_args, choose_mode, executor
+from ..parallel import check_args, choose_mode, executor, progress_bar
 from ..sim.fast import CompiledPlant
 from ..sim.step import FAILURE_NAMES
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
@@ -340,7 +332,7 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     results = _open_partial(partial, fingerprint(study), force)
     todo = [(i, t) for i, t in enumerate(tasks) if t.key not in results]
     mode = choose_mode(jobs, backend, scheduler, len(todo), estimated_seconds(cfg, [t for _, t in todo]))
-    bar = _bar(console, len(tasks), len(tasks) - len(todo))
+    bar = progress_bar(console, "robustness", "tasks", len(tasks), len(tasks) - len(todo))
     try:
         with executor(functools.partial(run_task, study), mode, jobs, scheduler) as run:
             for i, r in run(todo):
@@ -386,14 +378,3 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
         summary["files"].append(str(main_report))
     shutil.rmtree(partial, ignore_errors=True)
     return summary
-
-
-def _bar(console: Console | None, total: int, done: int) -> Progress | None:
-    if console is None:
-        return None
-    p = Progress(TextColumn("robustness", markup=False), BarColumn(), MofNCompleteColumn(),
-                 TextColumn("tasks"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                 console=console, transient=False)
-    p.add_task("robustness", total=total, completed=done)
-    p.start()
-    return p

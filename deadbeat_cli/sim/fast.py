@@ -54,9 +54,6 @@ _jit = njit(cache=True, error_model="numpy")
 #: with many array arguments cost more than the arithmetic)
 _jit_inline = njit(cache=True, error_model="numpy", inline="always")
 
-#: default tolerances of the fast integrator (much tighter than needed for 1e-7 on the next speed)
-FAST_RTOL = 1e-12
-FAST_ATOL = 1e-12
 #: largest integrator step (s); events are still checked every ``dt_check`` inside a step
 FAST_HMAX = 0.02
 
@@ -129,13 +126,17 @@ def model_table(bp: Biped) -> np.ndarray:
     return np.ascontiguousarray(tab, dtype=np.float64)
 
 
-def settings_vector(st: StepSettings, *, rtol: float = FAST_RTOL, atol: float = FAST_ATOL,
+def settings_vector(st: StepSettings, *, rtol: float | None = None, atol: float | None = None,
                     hmax: float = FAST_HMAX, dt_check: float | None = None,
                     work: bool = False) -> np.ndarray:
-    """StepSettings (plus the fast integrator's own tolerances) as a flat float array.
+    """StepSettings as a flat float array.
 
+    The integrator honours ``simulation.rtol`` and ``atol`` (``rtol``, ``atol`` override them) and
+    is always DOP853 (the config refuses another ``simulation.method`` with this simulator).
     ``dt_check`` (default half of ``simulation.max_step``) is the largest spacing of the event checks.
     """
+    rtol = st.rtol if rtol is None else rtol
+    atol = st.atol if atol is None else atol
     if st.tracking not in ("ideal", "computed-torque"):
         raise ValueError(f"unknown tracking {st.tracking!r}")
     if st.torque_limit < math.inf:  # the closed-form tracking error of the module docstring is lost
@@ -1278,4 +1279,4 @@ def fast_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float)
 
 
 __all__ = ["fast_step_from_speed", "evaluate_points_fast", "fast_step_rows", "model_table",
-           "settings_vector", "CompiledPlant", "PushedSteps", "FAST_RTOL", "FAST_ATOL", "FAST_HMAX"]
+           "settings_vector", "CompiledPlant", "PushedSteps", "FAST_HMAX"]

@@ -38,6 +38,14 @@ def test_paper_yaml_is_the_paper():
     (lambda d: d["sample"].__setitem__("speed", [-0.7, -1.5]), "sample.speed", "ordered"),
     (lambda d: d["sample"].__setitem__("grid_step", [0.3, 0.05, 0.1]), "sample.grid_step[0]",
      "divide"),
+    (lambda d: d["control"].__setitem__("torque_limit", -5), "control.torque_limit", "> 0"),
+    # valid one by one, not together
+    (lambda d: d["control"].__setitem__("torque_limit", 500), "control.torque_limit",
+     "tracking: computed-torque"),
+    (lambda d: d["control"].update(torque_limit=500, tracking="computed-torque"),
+     "control.torque_limit", "simulator: reference"),
+    (lambda d: d["simulation"].__setitem__("method", "RK45"), "simulation.method",
+     "simulator: reference"),
 ])
 def test_bad_value_names_field(mutate, field, allowed):
     d = _paper()

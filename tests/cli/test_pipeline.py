@@ -1,4 +1,4 @@
-"""The whole pipeline on the paper's defaults, closed loop in the full simulator (paper 4.3-4.5).
+"""The whole pipeline on the paper's defaults, closed loop on the plant (paper 4.3-4.5).
 
 One `deadbeat run` (gait, the 891-point grid, the fit, the three scenarios), then the acceptance
 figures of each stage read from its outputs, then a second run that must skip every stage.

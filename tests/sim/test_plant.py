@@ -98,3 +98,25 @@ def test_backends_registry_and_refusals():
     fast = make_plant(bp, st)
     with pytest.raises(ValueError, match="mid-stance rates"):
         fast.step(th, thd[:4], 0.375, 0.18)
+
+
+def test_torque_limit_saturates_the_computed_torques():
+    """control.torque_limit (reference backend, computed-torque): a limit above the step's peak
+    changes nothing; one below it caps every joint's torque there and changes the step."""
+    cfg = replace(CFG, **{"control.tracking": "computed-torque", "simulation.simulator": "reference"})
+    bp, st = build(cfg)
+    free = make_plant(bp, st)
+    th, thd = free.mid_stance(-1.0929)
+    r = free.step(th, thd, 0.375, 0.18)
+    assert r.ok
+    peak = float(np.max(r.peak_torque))  # the swing hip accelerating the swing leg (phase A)
+    above = make_plant(bp, dataclasses.replace(st, torque_limit=peak + 1.0)).step(th, thd, 0.375, 0.18)
+    np.testing.assert_array_equal(above.thd, r.thd)
+    limit = 0.95 * peak
+    capped = make_plant(bp, dataclasses.replace(st, torque_limit=limit)).step(th, thd, 0.375, 0.18,
+                                                                               dense=True)
+    assert capped.ok and np.max(capped.peak_torque) <= limit * (1 + 1e-12)
+    assert np.max(np.abs(capped.trajectory.torque)) <= limit * (1 + 1e-12)
+    assert abs(capped.next_speed - r.next_speed) > 1e-6  # the saturated swing is a different step
+    with pytest.raises(ValueError, match="torque_limit"):  # the compiled backend cannot saturate
+        make_plant(bp, dataclasses.replace(st, simulator="fast", torque_limit=limit))
