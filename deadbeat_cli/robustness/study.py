@@ -108,8 +108,10 @@ def plan(cfg: Config) -> list[Task]:
         for d in DISTURBANCES:
             for i in range(len(magnitudes(cfg, d))):
                 tasks.append(Task("walks", c, d, i))
-                # an adapting controller carries state from step to step: not a chain on the speed
-                if d in MARKOV and not cfg.controller.adapt:
+                # a chain on the speed needs the speed to be the state: not for an adapting
+                # controller (it carries what it learnt), nor under computed torque (a push leaves
+                # tracking errors that the next step inherits)
+                if d in MARKOV and not cfg.controller.adapt and cfg.control.tracking == "ideal":
                     tasks.append(Task("markov", c, d, i))
     return tasks
 
@@ -317,9 +319,9 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
 
     check_args(jobs, backend, scheduler)
     cfg = resolve(cfg)
-    if cfg.control.tracking != "ideal":
-        raise UserError("robustness: needs control.tracking: ideal (the walks run on the compiled 1-D "
-                        "map; a computed-torque plant with pushes is not simulated yet)")
+    if cfg.control.torque_limit is not None:
+        raise UserError("robustness: control.torque_limit needs the reference simulator, and the "
+                        "study walks on the compiled plant; remove the limit for this study")
     out = Path(out)
     model_path = Path(model_path or out / "model.joblib")
     load_model_for(cfg, model_path)  # a clear error before any work

@@ -1,9 +1,11 @@
 """Walks of one controller on the compiled plant under one disturbance (the robustness study's unit).
 
-Under ideal tracking the mid-stance state is the mid-stance speed ``s`` alone, so a walk is the
-closed loop ``s_{k+1} = F_plant(s_k, decide(s_k + noise_k), push_k)`` on the step-to-step map
-(eq. 10), each step simulated by the compiled simulator (``sim/fast.py``) with the disturbance of
-that step. A disturbance draws, per walk, everything random up front from a seed that depends on
+A walk is the closed loop ``x_{k+1} = P_plant(x_k, decide(s_k + noise_k), push_k)`` on the full
+mid-stance state ``x`` (eq. 9), each step simulated by the compiled plant (``sim/fast.py``) with
+the disturbance of that step; the controller sees the mid-stance speed ``s = th1dot`` only. Under
+ideal tracking, and under matched computed torque without a push, ``x`` stays on the 1-D map's
+section (eq. 10); a push under computed torque leaves tracking errors that the next step inherits.
+A disturbance draws, per walk, everything random up front from a seed that depends on
 (study seed, disturbance, magnitude, walk) and not on the controller, so every controller meets
 the same sequence of pushes, noise and plants (:data:`DISTURBANCES`).
 """
@@ -110,7 +112,8 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
     """Walk from mid-stance speed ``start`` toward ``reference`` until a fall or ``len(draws.noise)``
     steps; the controller sees the speed plus that step's sensor noise."""
     n = len(draws.noise)
-    s = float(start)
+    state = np.concatenate(plant.mid_stance(float(start)))
+    s = float(state[6])
     errors, rows, times, lengths, energy = [], [], [], [], []
 
     def done(steps: int, failure: int) -> Walk:
@@ -122,7 +125,7 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
         x = np.array([[s, d.foot_placement, d.push_off]])
         if not np.all(np.isfinite(x)):
             return done(k + 1, CONTROLLER_FAILED)
-        r = plant.steps(x, draws.pushes[k])
+        r = plant.state_steps(state[None], x[:, 1:], draws.pushes[k][None])
         if r.failure[0] != 0:
             return done(k + 1, int(r.failure[0]))
         observe = getattr(controller, "observe", None)  # controller.adapt: learn the step
@@ -132,7 +135,8 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
         times.append(float(r.step_time[0]))
         lengths.append(float(r.step_length[0]))
         energy.append(float(r.positive_work[0] + r.push_off_work[0]))
-        s = float(r.next_speed[0])
+        state = r.next_state[0]
+        s = float(state[6])
         errors.append(s - reference)
     return done(n, 0)
 

@@ -77,8 +77,11 @@ _R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
 _N_SET = 22
 
 # ---- layout of the phase vector: reference start (4), end (4), duration, e'(0) (4), s, q, flag -
-_P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV, _P_MATCH = 0, 4, 8, 9, 13, 14, 15, 16
-_N_PH = 17
+#: ... and a push's jump of the controlled rates (4) at phase time tp (< 0: no push) under
+#: computed torque, which the PD law then damps like e'(0)
+_P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV, _P_MATCH, _P_V1, _P_TP = (0, 4, 8, 9, 13, 14, 15,
+                                                                           16, 17, 21)
+_N_PH = 22
 
 # ---- events: [swing-foot height, th1dot, hip height, ground force y, th0 + th1] ---------------
 _EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = 0, 1, 2, 3, 4
@@ -213,14 +216,19 @@ def _controlled(t, ph, th, thd, thdd):
         E, Ed, Edd = H, Hd, Hdd
     elif ph[_P_HASV] != 0.0:
         E, Ed, Edd = _damped(t, ph[_P_SIG], ph[_P_Q])
+    tp = ph[_P_TP]
+    F, Fd, Fdd = 0.0, 0.0, 0.0
+    if tp >= 0.0 and t >= tp:  # a push's rate jump at tp, damped by the PD law from e(tp) = 0
+        F, Fd, Fdd = _damped(t - tp, ph[_P_SIG], ph[_P_Q])
     for k in range(4):
         j = 0 if k == 0 else k + 1  # th_c = [th0, th2, th3, th4]
         r0 = ph[_P_R0 + k]
         d = ph[_P_R1 + k] - r0
         v0 = ph[_P_V0 + k]
-        th[j] = r0 + d * P + v0 * E
-        thd[j] = d * V + v0 * Ed
-        thdd[j] = d * Acc + v0 * Edd
+        v1 = ph[_P_V1 + k]
+        th[j] = r0 + d * P + v0 * E + v1 * F
+        thd[j] = d * V + v0 * Ed + v1 * Fd
+        thdd[j] = d * Acc + v0 * Edd + v1 * Fdd
 
 
 @_jit_inline
@@ -736,15 +744,17 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
 
 
 @_jit
-def _push(tab, ph, t, y, impulse, height):
-    """A horizontal impulse on the torso under ideal tracking: th1dot jumps, the rest stays on its
-    reference.
+def _push(tab, ph, t, y, impulse, height, ideal):
+    """A horizontal impulse ``P`` on the torso at ``height`` above the hip, stance foot pinned:
+    ``M_theta dthd = J^T P + B dtau`` (eq. 2's impulsive form, B = [0; I4]).
 
-    With the stance foot pinned, ``M dthd = J^T P + B dtau`` (B = [0; I4]: impulsive joint torques
-    keep the controlled rates). The torso row has no actuator, and ``(J^T P)_0`` is the impulse's
-    moment about the stance foot, ``-y_p P`` (``th0`` turns the whole chain about the foot); with
-    only ``th1dot`` changing, ``M[0, 1] dth1dot = -y_p P``: the angular momentum about the stance
-    foot changes by the moment of the impulse.
+    ``(J^T P)_j = P dx_p/dth_j`` with ``x_p = sum_k c_hip,k sin a_k - height sin a_0``; its torso
+    entry is the impulse's moment about the stance foot, ``-y_p P``.
+
+    - ``ideal``: impulsive joint torques keep the controlled rates, so only ``th1dot`` jumps,
+      ``M[0, 1] dth1dot = -y_p P`` (the angular momentum about the foot changes by the moment);
+    - computed torque: the torques are finite, ``dtau = 0`` and ``dthd = M^-1 J^T P``; the
+      controlled rates' jump becomes a tracking error that the PD law damps (``_P_V1``, ``_P_TP``).
     """
     th = np.zeros(5)
     thd = np.zeros(5)
@@ -755,18 +765,27 @@ def _push(tab, ph, t, y, impulse, height):
     ca = np.empty(5)
     ad = np.empty(5)
     _trig(tab, th, thd, sa, ca, ad)
-    y_p = height * ca[0]  # the torso point: hip + height up the torso
-    for k in range(5):
-        y_p -= tab[_R_HIP, k] * ca[k]
     Mth = np.empty((5, 5))
     Mxy = np.empty((2, 5))
     _full_dynamics(tab, th, Mth, Mxy)
-    y[1] -= y_p * impulse / Mth[0, 1]
+    Q = np.zeros(5)
+    for k in range(5):
+        dx = tab[_R_HIP, k] * ca[k] - (height * ca[0] if k == 0 else 0.0)  # d x_p / d a_k
+        for jj in range(5):
+            Q[jj] += impulse * dx * tab[_R_A + k, jj]
+    if ideal:
+        y[1] += Q[0] / Mth[0, 1]
+        return
+    dthd = np.linalg.solve(Mth, Q)
+    y[1] += dthd[1]
+    for k in range(4):
+        ph[_P_V1 + k] = dthd[_CTRL[k]]
+    ph[_P_TP] = t
 
 
 @_jit
 def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work, rec,
-                     nrec):
+                     nrec, ideal):
     """``_run_phase`` from 0 with the push applied at phase time ``t_push`` if the phase lasts that
     long; returns (event, time, pushed)."""
     if push[_X_IMP] == 0.0 or t_push < 0.0 or t_push >= tmax:
@@ -781,7 +800,7 @@ def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, 
     else:
         y[0] = y0[0]
         y[1] = y0[1]
-    _push(tab, ph, t_push, y, push[_X_IMP], push[_X_HEIGHT])
+    _push(tab, ph, t_push, y, push[_X_IMP], push[_X_HEIGHT], ideal)
     yp = np.empty(2)
     yp[0] = y[0]
     yp[1] = y[1]
@@ -862,6 +881,9 @@ def _phase_vector(start, target, duration, rates, kp, kd, ph, matched):
     ph[_P_Q] = 0.25 * kd * kd - kp
     ph[_P_HASV] = hasv
     ph[_P_MATCH] = 1.0 if matched and hasv != 0.0 else 0.0
+    for k in range(4):
+        ph[_P_V1 + k] = 0.0
+    ph[_P_TP] = -1.0
 
 
 @_jit
@@ -913,7 +935,7 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     # and the peak |torque| of each joint (N m)
     work = np.zeros(6 if cfg[_S_WORK] != 0.0 else 0)
     ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
-                                      push[_X_TIME], work, rec[0], nrec[0:1])
+                                      push[_X_TIME], work, rec[0], nrec[0:1], cfg[_S_IDEAL] != 0.0)
     phs[0, :] = ph
     out[_O_PUSHED] = 1.0 if pushed else 0.0
     if ev != _EV_SWING:
@@ -989,7 +1011,7 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     y0[1] = thdb[1]
     t_push_b = -1.0 if pushed else push[_X_TIME] - ta
     ev, tb, pushed_b = _phase_with_push(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y, push,
-                                        t_push_b, work, rec[1], nrec[1:2])
+                                        t_push_b, work, rec[1], nrec[1:2], cfg[_S_IDEAL] != 0.0)
     phs[1, :] = ph
     if pushed_b:
         out[_O_PUSHED] = 1.0
@@ -1176,8 +1198,6 @@ class CompiledPlant:
         pu = _rows(pushes, 3, "pushes")
         if len(pu) != n:
             raise ValueError(f"pushes: {len(pu)} rows for {n} steps")
-        if self.settings[_S_IDEAL] == 0.0 and np.any(pu[:, _X_IMP] != 0.0):
-            raise ValueError("a push needs control.tracking: ideal in the compiled simulator")
         return pu
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -1191,20 +1211,20 @@ class CompiledPlant:
         """Raw (N, N_OUT) rows of one step per row of ``inputs`` (N, 3: mid-stance speed, foot
         placement, push-off) from the 1-D map's mid-stance state, with the push of the same row of
         ``pushes`` (N, 3: impulse N s, + forward; height above the hip m; time after mid-stance
-        s; None: no push). A push needs ideal tracking: under computed torque it would knock the
-        controlled joints off their references, which this simulator does not represent."""
+        s; None: no push). Under computed torque a push knocks the controlled joints off their
+        references (``_push``) and the next mid-stance state is off the 1-D map's section: see
+        :meth:`state_steps`."""
         x = _rows(inputs, 3, "inputs")
         return _batch(self.table, self.settings, x, self._pushes(pushes, len(x)))
 
     def steps(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> PushedSteps:
         """:meth:`rows` as a ``PushedSteps``."""
-        out = self.rows(inputs, pushes)
-        failure = out[:, _O_FAIL].astype(np.int64)
-        return PushedSteps(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
-                           failure=failure, step_time=out[:, _O_STEP_T].copy(),
-                           step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0,
-                           joint_work=out[:, _O_WORK].copy(), positive_work=out[:, _O_PWORK].copy(),
-                           push_off_work=out[:, _O_POWORK].copy())
+        return PushedSteps.of(self.rows(inputs, pushes))
+
+    def state_steps(self, states: np.ndarray, controls: np.ndarray,
+                    pushes: np.ndarray | None = None) -> PushedSteps:
+        """:meth:`state_rows` (full mid-stance states, N x 10) as a ``PushedSteps``."""
+        return PushedSteps.of(self.state_rows(states, controls, pushes))
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
         """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3), in one compiled call."""
@@ -1266,6 +1286,18 @@ class PushedSteps:
     joint_work: np.ndarray
     positive_work: np.ndarray
     push_off_work: np.ndarray
+    next_state: np.ndarray  # (N, 10): the next mid-stance angles and rates (NaN where it failed)
+
+    @classmethod
+    def of(cls, out: np.ndarray) -> PushedSteps:
+        failure = out[:, _O_FAIL].astype(np.int64)
+        ok = (failure == 0)[:, None]
+        return cls(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
+                   failure=failure, step_time=out[:, _O_STEP_T].copy(),
+                   step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0,
+                   joint_work=out[:, _O_WORK].copy(), positive_work=out[:, _O_PWORK].copy(),
+                   push_off_work=out[:, _O_POWORK].copy(),
+                   next_state=np.where(ok, out[:, _O_TH:_O_THD + 5], np.nan))
 
 
 def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:

@@ -1,5 +1,6 @@
-"""An external push on the torso (sim/fast.py ``_push``): the impulse changes the angular momentum
-about the stance foot by its moment, zero changes nothing, a push at foot-strike is applied once."""
+"""An external push on the torso (sim/fast.py ``_push``): under ideal tracking the impulse changes the
+angular momentum about the stance foot by its moment; under computed torque it jumps every rate by
+M^-1 J^T P; zero changes nothing, a push at foot-strike is applied once."""
 
 from __future__ import annotations
 
@@ -83,9 +84,54 @@ def test_push_after_the_step_is_not_applied(biped) -> None:
     np.testing.assert_allclose(r[:-1], row[:-1], rtol=1e-12, atol=1e-15)
 
 
-def test_push_needs_ideal_tracking(biped) -> None:
+def _jump_under_computed_torque(bp, th, impulse, height):
+    """The rate jump of a horizontal torso impulse with finite joint torques, ``M dthd = J^T P``,
+    from the model's mass matrix and a finite-difference Jacobian of the pushed point (the hip,
+    plus ``height`` up the torso: the ``torso_top`` point scaled), not the simulator's kernel."""
+    from deadbeat_cli.model.dynamics import stance_dynamics
+    from deadbeat_cli.model.kinematics import point
+
+    def x_p(q):
+        full = np.concatenate([[0.0, 0.0], q])
+        hip, top = point(bp, full, "hip"), point(bp, full, "torso_top")
+        return (hip + (top - hip) * height / bp.params.l0)[0]
+
+    h = 1e-6
+    J = np.array([(x_p(th + h * e) - x_p(th - h * e)) / (2 * h) for e in np.eye(5)])
+    return np.linalg.solve(stance_dynamics(bp, th, np.zeros(5))[0], J * impulse)
+
+
+@pytest.mark.parametrize("impulse, height", [(3.0, 0.3), (-4.0, 0.8), (2.0, 0.0)])
+def test_push_under_computed_torque_is_a_jump_of_every_rate(biped, impulse, height):
+    """Under computed torque a push at mid-stance jumps all five rates by M^-1 J^T P; the PD law then
+    damps the controlled rates' jump like an initial tracking error. From the 1-D map's state (rates
+    zero) and with references that start at rest, that is the step from the jumped state. (With
+    matched references phase B would start on the impact's rates in both, but phase A differs.)"""
     from dataclasses import replace
 
     bp, st = biped
-    with pytest.raises(ValueError, match="tracking: ideal"):
-        fast.CompiledPlant.of(bp, replace(st, tracking="computed-torque")).rows(X[:1], [[1.0, 0.3, 0.1]])
+    ct = rest = fast.CompiledPlant.of(bp, replace(st, tracking="computed-torque", matched=False))
+    for s, a, p in X:
+        th, thd = ct.mid_stance(s)
+        jumped = thd + _jump_under_computed_torque(bp, th, impulse, height)
+        assert np.all(np.abs(jumped[[0, 2, 3, 4]]) > 1e-3)  # the controlled rates jump too
+        pushed = ct.state_steps(np.concatenate([th, thd])[None], [[a, p]], [[impulse, height, 0.0]])
+        direct = rest.state_steps(np.concatenate([th, jumped])[None], [[a, p]])
+        assert pushed.pushed[0] and pushed.failure[0] == direct.failure[0]
+        if direct.failure[0] == 0:
+            np.testing.assert_allclose(pushed.next_state[0], direct.next_state[0], atol=1e-7)
+
+
+def test_late_push_under_computed_torque_leaves_the_next_state_off_the_map(biped) -> None:
+    """A push late in phase B, under matched computed torque: the next mid-stance state carries
+    tracking errors (the 1-D map's state has the controlled rates at zero); without it, none."""
+    from dataclasses import replace
+
+    bp, st = biped
+    ct = fast.CompiledPlant.of(bp, replace(st, tracking="computed-torque"))
+    quiet = ct.steps(X[:1])
+    t = quiet.step_time[0] - 0.05
+    late = ct.steps(X[:1], [[3.0, 0.3, t]])
+    assert quiet.failure[0] == 0 and late.failure[0] == 0 and late.pushed[0]
+    assert np.all(quiet.next_state[0, [5, 7, 8, 9]] == 0.0)
+    assert np.max(np.abs(late.next_state[0, [5, 7, 8, 9]])) > 1e-2

@@ -128,11 +128,12 @@ def test_bad_robustness_section_is_one_line_and_exit_2(body, field, tmp_path, sm
     assert not (tmp_path / "robustness").exists()
 
 
-def test_computed_torque_and_missing_model_are_refused(tmp_path, small_model) -> None:
-    p = tmp_path / "ct.yaml"
-    p.write_text("control: {tracking: computed-torque}\n")
+def test_torque_limit_and_missing_model_are_refused(tmp_path, small_model) -> None:
+    p = tmp_path / "tl.yaml"
+    p.write_text("control: {tracking: computed-torque, torque_limit: 700}\n"
+                 "simulation: {simulator: reference}\n")
     r = run_cli("robustness", "-c", str(p), "-o", str(tmp_path), "--model", str(small_model / "model.joblib"))
-    assert r.returncode == 2 and "tracking" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.returncode == 2 and "torque_limit" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = run_cli("robustness", "-o", str(tmp_path / "empty"))
     assert r.returncode == 2 and "model" in r.stderr.lower()
     r = run_cli("robustness", "-o", str(tmp_path), "--jobs", "0", "--model",
