@@ -45,7 +45,16 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from ..model.kinematics import ANGLE_MATRIX, BODY_ANGLE, Biped
 from .batch import MapValues, check_inputs
-from .step import START_GUARDS, Failure, StepResult, StepSettings, Trajectory
+from .step import (
+    EVENT_FAILURE,
+    GUARD_DIRECTIONS,
+    PHASE_EVENTS,
+    START_GUARDS,
+    Failure,
+    StepResult,
+    StepSettings,
+    Trajectory,
+)
 
 #: every kernel: cached, and numpy's float semantics (no ZeroDivisionError checks, which block
 #: LLVM's optimisation of the branches in the inner loop)
@@ -83,16 +92,28 @@ _P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV, _P_MATCH, _P_V1, _P_TP = (0, 4
                                                                            16, 17, 21)
 _N_PH = 22
 
-# ---- events: [swing-foot height, th1dot, hip height, ground force y, th0 + th1] ---------------
-_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = 0, 1, 2, 3, 4
-_EV_DIR = np.array([-1.0, 1.0, -1.0, -1.0, -1.0])
-_ACTIVE_A = np.array([1, 1, 1, 1, 0], dtype=np.int64)
-_ACTIVE_B = np.array([1, 1, 1, 1, 1], dtype=np.int64)
-#: the failure conditions checked at each phase start, in sim.step.START_GUARDS' order
-_START = np.array([{"fell_backward": _EV_RATE, "hip_below_ground": _EV_HIP, "flight": _EV_FORCE}[n]
-                   for n in START_GUARDS], dtype=np.int64)
+# ---- events: the guards of sim.step, in the order _events fills them -------------------------
+_GUARDS = ("swing_foot_height", "stance_rate", "hip_height", "ground_force", "stance_thigh_angle")
+_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = range(5)
+_EV_DIR = np.array([GUARD_DIRECTIONS[g] for g in _GUARDS], dtype=float)
 _EV_NONE = -1  # time-out (or the integrator gave up)
 _EV_STOP = -2  # step size underflow
+
+
+def _phase_tables(phase: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """sim.step.PHASE_EVENTS[phase] as (active guards, failure code per guard, goal guard)."""
+    events = PHASE_EVENTS[phase]
+    active = np.array([int(g in events.values()) for g in _GUARDS], dtype=np.int64)
+    codes = np.full(len(_GUARDS), int(Failure.TIMEOUT), dtype=np.int64)
+    for name, g in events.items():
+        codes[_GUARDS.index(g)] = int(EVENT_FAILURE.get(name, Failure.OK))
+    return active, codes, _GUARDS.index(next(iter(events.values())))
+
+
+_ACTIVE_A, _FAIL_A, _GOAL_A = _phase_tables("A")
+_ACTIVE_B, _FAIL_B, _GOAL_B = _phase_tables("B")
+#: the failure conditions checked at each phase start, in sim.step.START_GUARDS' order
+_START = np.array([_GUARDS.index(PHASE_EVENTS["A"][n]) for n in START_GUARDS], dtype=np.int64)
 
 # ---- layout of one output row -------------------------------------------------------------------
 (_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,
@@ -107,9 +128,10 @@ NO_PUSH = np.zeros(3)
 _CTRL = np.array([0, 2, 3, 4], dtype=np.int64)
 _ANGLES = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 0, 1, 0, 0], [1, 1, 0, 1, 0], [1, 0, 1, 0, 1]],
                    dtype=float)
-_F_OK, _F_STUB, _F_SHORT, _F_BACK, _F_HIP, _F_FLIGHT, _F_TIMEOUT = (
-    int(Failure.OK), int(Failure.STUBBING), int(Failure.SWING_TOO_SHORT), int(Failure.FELL_BACKWARD),
-    int(Failure.HIP_BELOW_GROUND), int(Failure.FLIGHT), int(Failure.TIMEOUT))
+#: the failures decided outside the guards (at foot-strike), as in sim.step.simulate_step
+_F_OK, _F_STUB, _F_SHORT, _F_FLIGHT, _F_TIMEOUT = (
+    int(Failure.OK), int(Failure.STUBBING), int(Failure.SWING_TOO_SHORT), int(Failure.FLIGHT),
+    int(Failure.TIMEOUT))
 _SWAP = np.array([0, 2, 1, 4, 3], dtype=np.int64)
 
 
@@ -575,17 +597,10 @@ def _triggered(gold, gnew, direction):
 
 
 @_jit
-def _event_failure(ev):
-    """Failure code of a terminal event other than the phase's goal (as in sim/step.py)."""
-    if ev == _EV_SWING:
-        return _F_STUB
-    if ev == _EV_RATE:
-        return _F_BACK
-    if ev == _EV_HIP:
-        return _F_HIP
-    if ev == _EV_FORCE:
-        return _F_FLIGHT
-    return _F_TIMEOUT
+def _event_failure(ev, codes):
+    """Failure code of a terminal event other than the phase's goal (``codes``: _FAIL_A or _FAIL_B,
+    from sim.step.PHASE_EVENTS); a time-out or an integrator that gave up is a time-out."""
+    return codes[ev] if ev >= 0 else _F_TIMEOUT
 
 
 @_jit
@@ -938,8 +953,8 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
                                       push[_X_TIME], work, rec[0], nrec[0:1], cfg[_S_IDEAL] != 0.0)
     phs[0, :] = ph
     out[_O_PUSHED] = 1.0 if pushed else 0.0
-    if ev != _EV_SWING:
-        out[_O_FAIL] = _event_failure(ev)
+    if ev != _GOAL_A:
+        out[_O_FAIL] = _event_failure(ev, _FAIL_A)
         out[_O_FAIL_T] = ta
         return
     tha = np.zeros(5)
@@ -1021,8 +1036,8 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     out[_O_IMP + 1] = imp2[1]
     out[_O_PUSH] = imp1[0]
     out[_O_PUSH + 1] = imp1[1]
-    if ev != _EV_MID:
-        out[_O_FAIL] = _event_failure(ev)  # a swing-foot touchdown in phase B is a stub
+    if ev != _GOAL_B:
+        out[_O_FAIL] = _event_failure(ev, _FAIL_B)
         out[_O_FAIL_T] = ta + tb
         return
     thm = np.zeros(5)

@@ -64,6 +64,20 @@ FAILURE_NAMES = {int(f): f.label for f in Failure}
 #: not among them: it is zero by construction right after the foot-strike.
 START_GUARDS = ("fell_backward", "hip_below_ground", "flight")
 
+#: the guards of a stance phase (event functions of the state) and the sign change that fires each
+#: (scipy's ``direction``: -1 falling through zero, +1 rising): swing-foot height, th1dot, hip
+#: height, vertical ground force (eq. 1) and th0 + th1. Both backends evaluate these five.
+GUARD_DIRECTIONS = {"swing_foot_height": -1, "stance_rate": +1, "hip_height": -1,
+                    "ground_force": -1, "stance_thigh_angle": -1}
+#: each phase's terminal events, outcome -> guard; the first is the phase's goal, any other ends
+#: the step as the failure of its name (a swing-foot touchdown in phase B is a stub)
+PHASE_EVENTS = {
+    "A": {"touchdown": "swing_foot_height", "fell_backward": "stance_rate",
+          "hip_below_ground": "hip_height", "flight": "ground_force"},
+    "B": {"mid_stance": "stance_thigh_angle", "stubbing": "swing_foot_height",
+          "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force"},
+}
+
 
 @dataclass(frozen=True)
 class StepSettings:
@@ -318,7 +332,8 @@ def _fail(failure: Failure, t: float, **kw: object) -> StepResult:
     return StepResult(failure=failure, th=nan5, thd=nan5.copy(), failure_time=t, **kw)
 
 
-_EVENT_FAILURE = {
+#: the failure that each terminal event other than a phase's goal stands for (both backends)
+EVENT_FAILURE = {
     "fell_backward": Failure.FELL_BACKWARD,
     "hip_below_ground": Failure.HIP_BELOW_GROUND,
     "flight": Failure.FLIGHT,
@@ -355,18 +370,19 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
                   and not np.any(rates[CONTROLLED] != 0.0))
         return "reduced" if on_ref else "full"
 
-    ev_common = {
-        "fell_backward": (_stance_rate, +1),
-        "hip_below_ground": (_hip_height(bp), -1),
-        "flight": (_ground_force_y(bp), -1),
-    }
+    guards = {"swing_foot_height": _swing_height(bp), "stance_rate": _stance_rate,
+              "hip_height": _hip_height(bp), "ground_force": _ground_force_y(bp),
+              "stance_thigh_angle": _stance_thigh_angle}
+
+    def events(phase: str) -> dict[str, tuple[Callable, int]]:
+        return {name: (guards[g], GUARD_DIRECTIONS[g]) for name, g in PHASE_EVENTS[phase].items()}
+
     # ---- phase A: mid-stance -> foot-strike
     tgt_a = st.target_a.copy()
     tgt_a[1] = foot_placement
-    ev_a = {"touchdown": (_swing_height(bp), -1), **ev_common}
-    a = _run_phase(bp, st, th, thd, tgt_a, st.duration_a, pick(thd), ev_a, dense)
+    a = _run_phase(bp, st, th, thd, tgt_a, st.duration_a, pick(thd), events("A"), dense)
     if a.event != "touchdown":
-        return _fail(_EVENT_FAILURE[a.event], a.t)
+        return _fail(EVENT_FAILURE[a.event], a.t)
     foot = point(bp, np.concatenate([[0.0, 0.0], a.th]), "swing_foot")
     if foot[0] <= 0.0:
         return _fail(Failure.STUBBING, a.t)
@@ -383,13 +399,11 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
         thd_b = ideal_tracking_reset(bp, th_b, thd_b, np.zeros(4))
         reset_work = impulsive_work(stance_dynamics(bp, th_b, thd_b)[0], before, thd_b)
     # ---- phase B: foot-strike -> next mid-stance
-    ev_b = {"mid_stance": (_stance_thigh_angle, -1), "stubbing": (_swing_height(bp), -1),
-            **ev_common}
-    b = _run_phase(bp, st, th_b, thd_b, st.target_b, st.duration_b, pick(thd_b), ev_b, dense)
+    b = _run_phase(bp, st, th_b, thd_b, st.target_b, st.duration_b, pick(thd_b), events("B"), dense)
     common = dict(swing_time=a.t, step_length=float(foot[0]), impact_impulse=imp.contact_impulse,
                   push_off_impulse=imp.push_off_impulse)
     if b.event != "mid_stance":
-        return _fail(_EVENT_FAILURE[b.event], a.t + b.t, **common)
+        return _fail(EVENT_FAILURE[b.event], a.t + b.t, **common)
     traj = None
     if dense:
         pa = _sample_phase(bp, a, 0.0, 0.0, 0, samples_per_phase)
@@ -409,5 +423,6 @@ def step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: f
     return simulate_step(bp, st, th, thd, foot_placement, push_off, **kw)
 
 
-__all__ = ["Failure", "FAILURE_NAMES", "StepSettings", "StepResult", "Trajectory",
+__all__ = ["Failure", "FAILURE_NAMES", "EVENT_FAILURE", "START_GUARDS", "GUARD_DIRECTIONS", "PHASE_EVENTS",
+           "StepSettings", "StepResult", "Trajectory",
            "simulate_step", "step_from_speed", "mid_stance_state"]
