@@ -131,6 +131,9 @@ def gait(
             ("step time (s)", f"{s['step_time']:.4f}"),
             ("step length (m)", f"{s['step_length']:.4f}"),
             ("eigenvalues (largest 3)", ", ".join(_fmt_ev(e) for e in s["eigenvalues"][:3])),
+            ("peak torques (N m): stance hip, swing hip, stance knee, swing knee",
+             " / ".join(f"{x:.1f}" for x in s["peak_torque"])),
+            ("joints' net work per step (J)", f"{s['joint_work']:.2f}"),
         ])
 
     _run(body, as_json, table)

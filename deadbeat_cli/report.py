@@ -89,7 +89,13 @@ def write_report(out: str | Path, summary: dict[str, Any]) -> Path:
     if "failed_by_reason" in s:
         lines += ["", "## Sampling", "", f"{s['valid']} valid of {s['n']}; failed by reason: "
                   + ", ".join(f"{k} {v}" for k, v in s["failed_by_reason"].items() if v), ""]
-    lines += ["", "## Gait", "", _img(out, "gait-joints.png"), _img(out, "gait-strip.png"),
+    g = summary["stages"].get("gait", {})
+    lines += ["", "## Gait", ""]
+    if g.get("peak_torque"):  # what the actuators must give over the gait's step
+        lines += ["Peak joint torques over the gait's step (N m): stance hip / swing hip / stance "
+                  "knee / swing knee " + " / ".join(f"{x:.1f}" for x in g["peak_torque"])
+                  + f"; the joints' net work {g['joint_work']:.2f} J per step.", ""]
+    lines += [_img(out, "gait-joints.png"), _img(out, "gait-strip.png"),
               _img(out, "gait.gif"), "## Samples", "", _img(out, "samples-valid.png"),
               _img(out, "samples-next-speed.png"), "## Fit", "", _img(out, "fit-parity.png"),
               _img(out, "fit-residuals.png"), "## Scenarios", ""]

@@ -67,6 +67,9 @@ def gait_summary(g: GaitResult, tracking: str, files: list[str]) -> dict[str, An
         "step_length": g.step_length,
         "swing_time": g.swing_time,
         "eigenvalues": eigen_pairs(g.eigenvalues),
+        # what the actuators give over the gait's step (control.torque_limit bounds the first)
+        "peak_torque": [float(x) for x in g.step.peak_torque],
+        "joint_work": float(g.step.joint_work),
         "files": files,
     }
 

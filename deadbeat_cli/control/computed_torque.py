@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 
+from ..model.chain import FIVE_LINK
 from ..model.dynamics import B_THETA, stance_dynamics
 from ..model.kinematics import Biped
 
 #: indices of th_c = [th0, th2, th3, th4] in th (S_c) and of th_u = th1 (S_u)
-CONTROLLED = np.array([0, 2, 3, 4])
-UNCONTROLLED = 1
+CONTROLLED = np.array(FIVE_LINK.controlled)
+UNCONTROLLED = FIVE_LINK.uncontrolled
 
 
 def outer_loop(ref: tuple[np.ndarray, np.ndarray, np.ndarray], th: np.ndarray, thd: np.ndarray,

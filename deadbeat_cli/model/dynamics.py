@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .chain import FIVE_LINK
 from .kinematics import ANGLE_MATRIX, BODY_ANGLE, Biped, coeff_jacobian, coeff_jdot_qd, com_positions
 
 _ROT_ROWS = ANGLE_MATRIX[list(BODY_ANGLE)]  # (5 bodies, 5): d(angle of body)/d(th)
@@ -71,7 +72,7 @@ def stance_dynamics(bp: Biped, th: np.ndarray, thd: np.ndarray) -> tuple[np.ndar
 
 
 #: torque selection of eq. 2: torques act on th1..th4, the torso row is unactuated
-B_THETA = np.vstack([np.zeros((1, 4)), np.eye(4)])
+B_THETA = np.eye(5)[:, list(FIVE_LINK.actuated)]
 
 
 def potential_energy(bp: Biped, q: np.ndarray) -> float:

@@ -6,11 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .chain import FIVE_LINK
 from .dynamics import mass_matrix, stance_dynamics
 from .kinematics import Biped, point_jacobian, segment_angles
 
 #: leg swap: th0, th1<->th2, th3<->th4
-SWAP = np.array([0, 2, 1, 4, 3])
+SWAP = np.array(FIVE_LINK.leg_swap)
 
 
 @dataclass(frozen=True)

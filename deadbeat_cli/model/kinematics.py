@@ -18,25 +18,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .chain import FIVE_LINK
 from .params import BipedParams
 
-#: absolute angles as rows over th = [th0..th4]
-ANGLE_MATRIX = np.array(
-    [
-        [1, 0, 0, 0, 0],  # a0  torso
-        [1, 1, 0, 0, 0],  # a1  stance thigh
-        [1, 0, 1, 0, 0],  # a2  swing thigh
-        [1, 1, 0, 1, 0],  # a13 stance calf
-        [1, 0, 1, 0, 1],  # a24 swing calf
-    ],
-    dtype=float,
-)
-
-BODY_NAMES = ("torso", "stance_thigh", "stance_calf", "swing_thigh", "swing_calf")
+#: absolute angles as rows over th = [th0..th4] (the chain's declaration, model/chain.py)
+ANGLE_MATRIX = FIVE_LINK.A
+BODY_NAMES = FIVE_LINK.body_names
 #: which absolute angle each body turns with (index into a)
-BODY_ANGLE = (0, 1, 3, 2, 4)
-
-POINT_NAMES = ("stance_foot", "stance_knee", "hip", "torso_top", "swing_knee", "swing_foot")
+BODY_ANGLE = FIVE_LINK.body_angle
+POINT_NAMES = FIVE_LINK.point_names
 
 
 @dataclass(frozen=True)

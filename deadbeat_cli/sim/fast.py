@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from ..model.chain import FIVE_LINK
 from ..model.kinematics import ANGLE_MATRIX, BODY_ANGLE, Biped
 from .batch import MapValues, check_inputs
 from .step import (
@@ -125,9 +126,11 @@ N_OUT = 28
 _X_IMP, _X_HEIGHT, _X_TIME = 0, 1, 2
 NO_PUSH = np.zeros(3)
 
-_CTRL = np.array([0, 2, 3, 4], dtype=np.int64)
+#: the kernels below write this chain out (the absolute angles in _trig, _accel, _events, the
+#: controlled set and the leg swap); model_table refuses a biped of another chain
 _ANGLES = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 0, 1, 0, 0], [1, 1, 0, 1, 0], [1, 0, 1, 0, 1]],
                    dtype=float)
+_CTRL = np.array([0, 2, 3, 4], dtype=np.int64)
 #: the failures decided outside the guards (at foot-strike), as in sim.step.simulate_step
 _F_OK, _F_STUB, _F_SHORT, _F_FLIGHT, _F_TIMEOUT = (
     int(Failure.OK), int(Failure.STUBBING), int(Failure.SWING_TOO_SHORT), int(Failure.FLIGHT),
@@ -138,8 +141,11 @@ _SWAP = np.array([0, 2, 1, 4, 3], dtype=np.int64)
 def model_table(bp: Biped) -> np.ndarray:
     """Constant tables of the 5-link chain as one (19, 5) array (see the module docstring)."""
     A = np.asarray(ANGLE_MATRIX, dtype=float)
-    if not np.array_equal(A, _ANGLES):  # the compiled kernels write this topology out
-        raise ValueError("fast simulator: kinematics.ANGLE_MATRIX is not the 5-link chain it was written for")
+    ch = FIVE_LINK
+    if not (np.array_equal(ch.A, _ANGLES) and np.array_equal(A, _ANGLES) and ch.controlled == tuple(_CTRL)
+            and ch.leg_swap == tuple(_SWAP)):  # the compiled kernels write this topology out
+        raise ValueError("fast simulator: model.chain.FIVE_LINK is not the 5-link chain its kernels "
+                         "were written for")
     R = A[list(BODY_ANGLE)]
     C = bp.com_coeffs
     m = bp.masses

@@ -132,7 +132,7 @@ def find_gait(bp: Biped, st: StepSettings, foot_placement: float, push_off: floa
         s = float(speed)
         p = periodic_push_off(bp, st, s, foot_placement, push_off_bracket, xtol)
         solved = "push_off"
-    plant = make_plant(bp, st)
+    plant = make_plant(bp, st, metrics=True)  # the gait's peak torques and work too
     th, thd = plant.mid_stance(s)
     step = plant.step(th, thd, foot_placement, p, dense=True)
     state = np.concatenate([th, thd])

@@ -43,6 +43,12 @@ def test_gait_file(ideal_gait):
         np.testing.assert_allclose(x[[0, 2, 3, 4]], [0, 0, 0, -0.5], atol=1e-12)
         assert f["jacobian"].shape == (10, 10)
         assert abs(f["metrics"].attrs["next_speed"] - s["mid_stance_speed"]) < 1e-9
+        # the summary's peak torques are the step's, sampled more finely than the trajectory
+        torque = np.abs(f["trajectory/torque"][()]).max(axis=0)
+    assert np.all(torque <= np.array(s["peak_torque"]) * (1 + 1e-9))
+    np.testing.assert_allclose(torque, s["peak_torque"], rtol=5e-3)
+    assert s["peak_torque"][1] == max(s["peak_torque"])  # the swing hip: the swing leg's acceleration
+    assert 0 < s["joint_work"] < 50
     for name in ("gait-joints.png", "gait-strip.png", "gait.gif"):
         assert (out / name).stat().st_size > 1000
 

@@ -33,6 +33,12 @@ def test_all_artifacts_and_report(pipeline):
             assert (out / f"scenario-{sc}" / name).is_file(), (sc, name)
     report = (out / "report.md").read_text()
     assert "| mid-stance speed (rad/s) | -1.0928 |" in report and "![fit-parity.png]" in report
+    assert "Peak joint torques over the gait's step (N m)" in report
+    with open(out / "scenario-perturbation" / "steps.csv") as f:  # what the actuators gave
+        rows = list(csv.DictReader(f))
+    peaks = [float(r["peak_torque"]) for r in rows]
+    work = [float(r["joint_work"]) for r in rows]
+    assert np.all(np.isfinite(peaks)) and min(peaks) > 100 and np.all(np.isfinite(work))
 
 
 def test_grid_and_fit(pipeline):
