@@ -552,12 +552,13 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
 
         a0, p0 = cfg.nominal.foot_placement, cfg.nominal.push_off
         ok_runs = [r for r in runs if r.records]
+        lim = cfg.control.torque_limit
         if name == "perturbation":
-            files.append(str(plot_perturbation(ok_runs, ref, a0, p0, folder / "figure.png")))
+            files.append(str(plot_perturbation(ok_runs, ref, a0, p0, folder / "figure.png", lim)))
         elif name == "tracking":
-            files.append(str(plot_tracking(runs[0], a0, p0, folder / "figure.png")))
+            files.append(str(plot_tracking(runs[0], a0, p0, folder / "figure.png", lim)))
         else:
-            files.append(str(plot_stepping_stones(runs[0], ref, folder / "figure.png")))
+            files.append(str(plot_stepping_stones(runs[0], ref, folder / "figure.png", lim)))
         trajs = [t for run in runs[:1] for t in run.trajectories]
         if trajs:
             progress("animating")

@@ -21,10 +21,32 @@ def _speeds(res: ScenarioResult) -> tuple[np.ndarray, np.ndarray]:
     return np.arange(1, len(s) + 1), np.array(s)
 
 
+def _effort(ax: plt.Axes, results: Sequence[ScenarioResult], torque_limit: float | None) -> None:
+    """(c): each step's peak joint torque (the largest of the four joints, N m), and the limit."""
+    styles = ["-", "--", "-.", ":"]
+    for k, res in enumerate(results):
+        ax.plot([r.step for r in res.records], [r.peak_torque for r in res.records],
+                styles[k % len(styles)], marker="d", ms=4, color="tab:purple",
+                label=res.name if len(results) > 1 else "peak |torque| over the step")
+    if torque_limit is not None:
+        ax.axhline(torque_limit, color="tab:red", lw=1, label=f"control.torque_limit {torque_limit:g}")
+    ax.set_ylabel("peak joint torque (N m)")
+    ax.set_xlabel("step")
+    ax.set_title("(c) actuator effort")
+    ax.legend(fontsize=7)
+
+
+def _figure() -> tuple[plt.Figure, tuple[plt.Axes, plt.Axes, plt.Axes]]:
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9.5), sharex=True,
+                             gridspec_kw={"height_ratios": [3, 3, 2]})
+    return fig, tuple(axes)
+
+
 def plot_perturbation(results: Sequence[ScenarioResult], reference: float, nominal_a: float,
-                      nominal_p: float, path: str | Path) -> Path:
-    """Figure 4: (a) mid-stance speed / reference, (b) controls minus nominal, per perturbation."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+                      nominal_p: float, path: str | Path, torque_limit: float | None = None) -> Path:
+    """Figure 4: (a) mid-stance speed / reference, (b) controls minus nominal, per perturbation,
+    (c) peak joint torque per step."""
+    fig, (ax1, ax2, ax3) = _figure()
     styles = ["-", "--", "-.", ":"]
     for k, res in enumerate(results):
         n, s = _speeds(res)
@@ -41,18 +63,19 @@ def plot_perturbation(results: Sequence[ScenarioResult], reference: float, nomin
     ax1.legend(fontsize=8)
     ax2.axhline(0.0, color="k", lw=0.6)
     ax2.set_ylabel("control - nominal")
-    ax2.set_xlabel("step")
     ax2.set_title("(b) controls")
     ax2.legend(fontsize=7, ncol=2)
-    for ax in (ax1, ax2):
+    _effort(ax3, results, torque_limit)
+    for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
     return save_figure(fig, path)
 
 
 def plot_tracking(res: ScenarioResult, nominal_a: float, nominal_p: float,
-                  path: str | Path) -> Path:
-    """Figure 5: (a) reference and simulated mid-stance speed, (b) controls minus nominal."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+                  path: str | Path, torque_limit: float | None = None) -> Path:
+    """Figure 5: (a) reference and simulated mid-stance speed, (b) controls minus nominal,
+    (c) peak joint torque per step."""
+    fig, (ax1, ax2, ax3) = _figure()
     steps = np.array([r.step for r in res.records])
     ax1.plot(steps + 1, [r.reference for r in res.records], "k--", label="reference")
     ax1.plot(steps + 1, [r.simulated_next_speed for r in res.records], "o", color="tab:red",
@@ -66,17 +89,19 @@ def plot_tracking(res: ScenarioResult, nominal_a: float, nominal_p: float,
              label=f"push-off - {nominal_p:g}")
     ax2.axhline(0.0, color="k", lw=0.6)
     ax2.set_ylabel("control - nominal")
-    ax2.set_xlabel("step")
     ax2.set_title("(b) controls")
     ax2.legend(fontsize=8)
-    for ax in (ax1, ax2):
+    _effort(ax3, [res], torque_limit)
+    for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
     return save_figure(fig, path)
 
 
-def plot_stepping_stones(res: ScenarioResult, reference: float, path: str | Path) -> Path:
-    """Figure 6: (a) the imposed foot placements, (b) speed error and the push-off used."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+def plot_stepping_stones(res: ScenarioResult, reference: float, path: str | Path,
+                         torque_limit: float | None = None) -> Path:
+    """Figure 6: (a) the imposed foot placements, (b) speed error and the push-off used, (c) peak
+    joint torque per step."""
+    fig, (ax1, ax2, ax3) = _figure()
     steps = np.array([r.step for r in res.records])
     ax1.bar(steps, [r.foot_placement for r in res.records], color="0.6")
     ax1.set_ylabel("foot placement (rad)")
@@ -88,9 +113,9 @@ def plot_stepping_stones(res: ScenarioResult, reference: float, path: str | Path
     ax2.plot(steps, [r.push_off for r in res.records], "k--", marker="^", ms=4,
              label="push-off (fraction of M sqrt(gL))")
     ax2.axhline(0.0, color="k", lw=0.6)
-    ax2.set_xlabel("step")
     ax2.set_title("(b) speed regulation and push-off")
     ax2.legend(fontsize=8)
-    for ax in (ax1, ax2):
+    _effort(ax3, [res], torque_limit)
+    for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
     return save_figure(fig, path)
