@@ -147,3 +147,35 @@ def test_dask_cluster_gives_the_same_study(tiny, small_model, tmp_path) -> None:
     there = _stage(tiny, tmp_path / "there", model, plots=False, jobs=2, backend="dask")
     assert (here["backend"], there["backend"]) == ("in-process", "dask")
     assert there["controllers"] == here["controllers"]  # every task depends only on its seeds
+
+
+def test_study_on_the_computed_torque_plant(tmp_path, fit_yaml) -> None:
+    """Under computed torque the walks step the full state (a push leaves tracking errors), every
+    cell gets its walks and no Markov chain is planned (its state would be the speed alone)."""
+    from deadbeat_cli.config import replace
+    from deadbeat_cli.learn.sampling import sample_stage
+    from deadbeat_cli.stages import fit_stage
+
+    cfg = replace(load_config(fit_yaml), **{"control.tracking": "computed-torque",
+                                            "sample.design": "sobol", "sample.n": 300})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sample_stage(cfg, tmp_path, plots=False)
+        fit_stage(cfg, tmp_path, plots=False)
+    cfg = replace(cfg, **{"robustness.controllers": ["deadbeat", "nominal"], "robustness.push": [8.0],
+                          "robustness.sensor": [0.1], "robustness.mismatch": [0.1],
+                          "robustness.walks": 4, "robustness.max_steps": 12,
+                          "robustness.basin_points": 7, "robustness.basin_steps": 2})
+    assert [t for t in S.plan(cfg) if t.kind == "markov"] == []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = S.robustness_stage(cfg, tmp_path, model_path=tmp_path / "model.joblib", plots=False)
+    for c in ("deadbeat", "nominal"):
+        for d in ("push", "sensor", "mismatch"):
+            (row,) = s["controllers"][c][d]
+            assert row["walks"] == 4 and row.get("markov_mfpt") is None
+    # feedback beats the open loop under the pushes here too (steps walked, all four walks)
+    walked = {c: s["controllers"][c]["push"][0]["mean_steps_to_failure"]
+              for c in ("deadbeat", "nominal")}
+    assert walked["nominal"] is not None
+    assert walked["deadbeat"] is None or walked["deadbeat"] > walked["nominal"]
