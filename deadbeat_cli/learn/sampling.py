@@ -31,6 +31,7 @@ from rich.console import Console
 from rich.progress import (
     TextColumn,
 )
+from threadpoolctl import threadpool_limits
 
 from .. import __version__
 from ..config import Config, config_to_yaml
@@ -323,7 +324,12 @@ def _adaptive_design(cfg: Config, sizes: list[int], batches: list[tuple[Any, Chu
         else:
             X = np.vstack([b.inputs for b, _ in batches])
             next_speed, failure = (np.concatenate([c[j] for _, c in batches]) for j in (1, 2))
-            batch = next_batch(cfg, X, next_speed, failure, index, sizes[index], batches[-1][0].theta)
+            # the fits between batches are small (<= budget rows): one BLAS thread is as fast, does
+            # not fight the simulation workers for the cores, and makes the choices independent of
+            # the machine's thread count
+            with threadpool_limits(limits=1, user_api="blas"):
+                batch = next_batch(cfg, X, next_speed, failure, index, sizes[index],
+                                   batches[-1][0].theta)
         bounds = chunk_bounds(len(batch.inputs), sc.chunk_size)
         parts: dict[int, Chunk] = {}
         _drain(run([(i, batch.inputs[a:b]) for i, (a, b) in enumerate(bounds)]), bounds,
