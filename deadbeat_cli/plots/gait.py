@@ -63,16 +63,17 @@ def _segments(bp: Biped, stance_x: float, th: np.ndarray) -> dict[str, np.ndarra
     }
 
 
-#: the segments in the order of _draw's artists
-_DRAW_ORDER = ("stance", "swing", "torso")
+#: how each segment of the stick figure is drawn, in drawing order (stance leg blue, swing orange)
+_STYLES = {
+    "stance": ("-o", dict(color="tab:blue", lw=3, ms=3)),
+    "swing": ("-o", dict(color="tab:orange", lw=3, ms=3)),
+    "torso": ("-", dict(color="0.25", lw=4)),
+}
 
 
 def _draw(ax: plt.Axes, segs: dict[str, np.ndarray], alpha: float = 1.0) -> list:
-    art = []
-    art += ax.plot(*segs["stance"].T, "-o", color="tab:blue", lw=3, ms=3, alpha=alpha)
-    art += ax.plot(*segs["swing"].T, "-o", color="tab:orange", lw=3, ms=3, alpha=alpha)
-    art += ax.plot(*segs["torso"].T, "-", color="0.25", lw=4, alpha=alpha)
-    return art
+    """One line artist per segment of :data:`_STYLES`, in its order."""
+    return [ax.plot(*segs[name].T, fmt, alpha=alpha, **kw)[0] for name, (fmt, kw) in _STYLES.items()]
 
 
 def plot_strip(bp: Biped, traj: Trajectory, path: str | Path, frames: int = 9,
@@ -121,7 +122,7 @@ def animate_steps(bp: Biped, trajs: Sequence[Trajectory], path: str | Path, fps:
     def update(k: int) -> list:
         sx, th = frames[k]
         segs = _segments(bp, sx, th)
-        for a, name in zip(artists, _DRAW_ORDER, strict=True):
+        for a, name in zip(artists, _STYLES, strict=True):
             a.set_data(*segs[name].T)
         return artists
 

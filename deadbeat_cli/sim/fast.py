@@ -140,9 +140,9 @@ _SWAP = np.array([0, 2, 1, 4, 3], dtype=np.int64)
 
 def model_table(bp: Biped) -> np.ndarray:
     """Constant tables of the 5-link chain as one (19, 5) array (see the module docstring)."""
-    A = np.asarray(ANGLE_MATRIX, dtype=float)
+    A = np.asarray(ANGLE_MATRIX, dtype=float)  # kinematics reads it from model.chain.FIVE_LINK
     ch = FIVE_LINK
-    if not (np.array_equal(ch.A, _ANGLES) and np.array_equal(A, _ANGLES) and ch.controlled == tuple(_CTRL)
+    if not (np.array_equal(A, _ANGLES) and ch.controlled == tuple(_CTRL)
             and ch.leg_swap == tuple(_SWAP)):  # the compiled kernels write this topology out
         raise ValueError("fast simulator: model.chain.FIVE_LINK is not the 5-link chain its kernels "
                          "were written for")
@@ -1172,6 +1172,10 @@ def _trajectory(traj: np.ndarray, counts: np.ndarray, step_length: float,
     return Trajectory(**{key: np.concatenate([p[key] for p in parts]) for key in parts[0]})
 
 
+#: ``pushes`` of the compiled batches meaning "no push in any row"
+_NO_PUSHES = np.empty((0, 3))
+
+
 def _rows(x: np.ndarray, width: int, name: str) -> np.ndarray:
     a = np.ascontiguousarray(np.asarray(x, dtype=float)).reshape(-1, width)
     if not np.all(np.isfinite(a)):
@@ -1191,9 +1195,6 @@ def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placeme
     _check_finite("push_off", push_off)
     x = np.array([[speed, foot_placement, push_off]], dtype=float)
     return _result(_batch(model_table(bp), settings_vector(st, **kw), x, _NO_PUSHES)[0])
-
-
-_NO_PUSHES = np.empty((0, 3))
 
 
 @dataclass(frozen=True, eq=False)
@@ -1249,11 +1250,9 @@ class CompiledPlant:
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
         """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3), in one compiled call."""
-        out = self.rows(check_inputs(inputs))
-        failure = out[:, _O_FAIL].astype(np.int64)
-        return MapValues(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
-                         failure=failure, step_time=out[:, _O_STEP_T].copy(),
-                         step_length=out[:, _O_LEN].copy())
+        r = self.steps(check_inputs(inputs))
+        return MapValues(next_speed=r.next_speed, failure=r.failure, step_time=r.step_time,
+                         step_length=r.step_length)
 
     def state_rows(self, states: np.ndarray, controls: np.ndarray,
                    pushes: np.ndarray | None = None) -> np.ndarray:

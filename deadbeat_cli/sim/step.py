@@ -358,17 +358,20 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     _check_finite("mid-stance rates", thd)
     _check_finite("foot_placement", foot_placement)
     _check_finite("push_off", push_off)
-    if integration == "reduced" and (st.tracking != "ideal" or np.any(thd[CONTROLLED] != 0.0)
-                                     or st.torque_limit < math.inf):
+
+    def on_reference(rates: np.ndarray) -> bool:
+        """Eq. 8 alone is exact: ideal tracking, unlimited torques, actuated rates at zero."""
+        return (st.tracking == "ideal" and st.torque_limit == math.inf
+                and not np.any(rates[CONTROLLED] != 0.0))
+
+    if integration == "reduced" and not on_reference(thd):
         raise ValueError("reduced integration (eq. 8 alone) needs tracking: ideal, unlimited "
                          "torques and the actuated rates on their references (zero) at mid-stance")
 
     def pick(rates: np.ndarray) -> str:
         if integration != "auto":
             return integration
-        on_ref = (st.tracking == "ideal" and st.torque_limit == math.inf
-                  and not np.any(rates[CONTROLLED] != 0.0))
-        return "reduced" if on_ref else "full"
+        return "reduced" if on_reference(rates) else "full"
 
     guards = {"swing_foot_height": _swing_height(bp), "stance_rate": _stance_rate,
               "hip_height": _hip_height(bp), "ground_force": _ground_force_y(bp),
