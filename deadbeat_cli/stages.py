@@ -517,10 +517,11 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         for s0 in sc.perturbation_speeds:
             progress(f"perturbation from {s0:g} rad/s")
             runs.append(run_closed_loop(plant, controller_for_run(), s0,
-                                        [ref] * sc.perturbation_steps, name=f"start {s0:g}"))
+                                        [ref] * sc.perturbation_steps, name=f"start {s0:g}",
+                                        dense=plots and not runs))  # only the first is animated
     elif name == "tracking":
         refs = sinusoid_references(ref, sc.tracking_amplitude, sc.tracking_period, sc.tracking_steps)
-        runs.append(run_closed_loop(plant, controller, ref, refs, name="tracking"))
+        runs.append(run_closed_loop(plant, controller, ref, refs, name="tracking", dense=plots))
     else:
         if stones_file is not None:
             try:
@@ -541,7 +542,7 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
                 raise UserError(f"--stones: stone {i + 1} asks for foot placement {a:.4f} rad; "
                                 f"allowed: {lo:g}..{hi:g} rad (the training box)")
         runs.append(run_closed_loop(plant, controller, ref, [ref] * len(alphas),
-                                    name="stepping-stones", foot_placements=alphas))
+                                    name="stepping-stones", foot_placements=alphas, dense=plots))
     records = [r for run in runs for r in run.records]
     cols = ["run", *(f.name for f in dataclasses.fields(StepRecord))]
     rows = [[run.name, *dataclasses.astuple(r)] for run in runs for r in run.records]
