@@ -28,7 +28,7 @@ import numpy as np
 from ..config import Config, replace
 from ..control.deadbeat import ControlBounds, Decision
 from ..model.kinematics import Biped
-from ..scenarios.runner import Controller
+from ..scenarios.loop import Controller
 from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
 

@@ -1,10 +1,11 @@
 """Walks of one controller on the compiled plant under one disturbance (the robustness study's unit).
 
-A walk is the closed loop ``x_{k+1} = P_plant(x_k, decide(s_k + noise_k), push_k)`` on the full
-mid-stance state ``x`` (eq. 9), each step simulated by the compiled plant (``sim/fast.py``) with
-the disturbance of that step; the controller sees the mid-stance speed ``s = th1dot`` only. Under
-ideal tracking, and under matched computed torque without a push, ``x`` stays on the 1-D map's
-section (eq. 10); a push under computed torque leaves tracking errors that the next step inherits.
+A walk is the closed loop of ``scenarios.loop``, ``x_{k+1} = P_plant(x_k, decide(s_k + noise_k),
+push_k)`` on the full mid-stance state ``x`` (eq. 9), each step simulated by the compiled plant
+(``sim/fast.py``) with the disturbance of that step; the controller sees the mid-stance speed
+``s = th1dot`` only. Under ideal tracking, and under matched computed torque without a push, ``x``
+stays on the 1-D map's section (eq. 10); a push under computed torque leaves tracking errors that
+the next step inherits.
 A disturbance draws, per walk, everything random up front from a seed that depends on
 (study seed, disturbance, magnitude, walk) and not on the controller, so every controller meets
 the same sequence of pushes, noise and plants (:data:`DISTURBANCES`).
@@ -22,7 +23,7 @@ import numpy as np
 from ..config import Config, RobustnessConfig
 from ..errors import NoFixedPointError
 from ..model.kinematics import Biped
-from ..scenarios.runner import Controller
+from ..scenarios.loop import Controller, closed_loop
 from ..sim.fast import NO_PUSH, CompiledPlant, model_table
 from ..sim.gait import bracketed_root
 
@@ -110,35 +111,23 @@ class Walk:
 def walk(plant: CompiledPlant, controller: Controller, start: float, reference: float,
          draws: Draws) -> Walk:
     """Walk from mid-stance speed ``start`` toward ``reference`` until a fall or ``len(draws.noise)``
-    steps; the controller sees the speed plus that step's sensor noise."""
-    n = len(draws.noise)
-    state = np.concatenate(plant.mid_stance(float(start)))
-    s = float(state[6])
+    steps (``scenarios.loop``); the controller sees the speed plus that step's sensor noise."""
     errors, rows, times, lengths, energy = [], [], [], [], []
-
-    def done(steps: int, failure: int) -> Walk:
-        return Walk(steps, failure != 0, failure, np.array(errors), np.array(rows).reshape(-1, 3),
-                    np.array(times), np.array(lengths), np.array(energy))
-
-    for k in range(n):
-        d = controller(s + float(draws.noise[k]), reference, None)
-        x = np.array([[s, d.foot_placement, d.push_off]])
-        if not np.all(np.isfinite(x)):
-            return done(k + 1, CONTROLLER_FAILED)
-        r = plant.state_steps(state[None], x[:, 1:], draws.pushes[k][None])
-        if r.failure[0] != 0:
-            return done(k + 1, int(r.failure[0]))
-        observe = getattr(controller, "observe", None)  # controller.adapt: learn the step
-        if observe is not None:
-            observe(x[0], float(r.next_speed[0]))
-        rows.append(x[0])
-        times.append(float(r.step_time[0]))
-        lengths.append(float(r.step_length[0]))
-        energy.append(float(r.positive_work[0] + r.push_off_work[0]))
-        state = r.next_state[0]
-        s = float(state[6])
-        errors.append(s - reference)
-    return done(n, 0)
+    steps, failure = 0, 0
+    for st in closed_loop(plant, controller, start, [reference] * len(draws.noise),
+                          noise=draws.noise, pushes=draws.pushes):
+        steps = st.index + 1
+        r = st.result
+        if r is None or not r.ok:
+            failure = CONTROLLER_FAILED if r is None else int(r.failure)
+            break
+        rows.append(st.inputs)
+        times.append(r.step_time)
+        lengths.append(r.step_length)
+        energy.append(r.positive_work + r.push_off_work)
+        errors.append(r.next_speed - reference)
+    return Walk(steps, failure != 0, failure, np.array(errors), np.array(rows).reshape(-1, 3),
+                np.array(times), np.array(lengths), np.array(energy))
 
 
 def markov_step(plant: CompiledPlant, controller: Controller, reference: float, rc: RobustnessConfig,

@@ -1,4 +1,4 @@
-"""Closed loop: measure the mid-stance speed -> decide the controls -> the plant steps.
+"""Closed-loop scenarios: the loop of ``scenarios.loop``, recorded step by step.
 
 The fit only chooses the controls; every step is taken by the plant (``sim.plant``: the compiled or
 the reference backend) from the full mid-stance state the previous step left, so the recorded error
@@ -8,17 +8,18 @@ is the real one-step deadbeat error.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control.deadbeat import Decision
 from ..sim.plant import Plant
 from ..sim.step import Trajectory
+from .loop import Controller, closed_loop
 
-#: decide(measured speed, reference, fixed foot placement or None) -> Decision
-Controller = Callable[[float, float, "float | None"], Decision]
+#: status of a step whose controller returned controls that are not finite numbers
+CONTROLLER_FAILED = "controller_failed"
+
 
 @dataclass(frozen=True)
 class StepRecord:
@@ -81,32 +82,27 @@ def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
     given, fixes each step's foot placement (stepping stones) and the controller solves for push-off.
     The loop stops cleanly at the first failed step and records why.
     """
-    th, thd = plant.mid_stance(start_speed)
     records: list[StepRecord] = []
     trajs: list[Trajectory] = []
-    for i, ref in enumerate(references):
-        s = float(thd[1])
-        fixed = None if foot_placements is None else float(foot_placements[i])
-        d = controller(s, float(ref), fixed)
-        r = plant.step(th, thd, d.foot_placement, d.push_off, dense=dense, samples_per_phase=60)
-        nxt = r.next_speed
-        before = after = math.nan
-        observe = getattr(controller, "observe", None)  # an adaptive controller learns the step
-        if observe is not None and r.ok:
-            before, after = observe(np.array([s, d.foot_placement, d.push_off]), nxt)
+    for st in closed_loop(plant, controller, start_speed, references,
+                          foot_placements=foot_placements, dense=dense):
+        d, r = st.decision, st.result
+        nxt = r.next_speed if r is not None else math.nan
         records.append(StepRecord(
-            step=i + 1, measured_speed=s, reference=float(ref), foot_placement=d.foot_placement,
-            push_off=d.push_off, iterations=d.iterations, predicted_next_speed=d.predicted_next_speed,
-            simulated_next_speed=nxt, error=nxt - float(ref), saturated=d.saturated,
-            status=r.status, mode=d.mode, microseconds=d.microseconds, fell_back=d.fell_back,
+            step=st.index + 1, measured_speed=st.measured_speed, reference=st.reference,
+            foot_placement=d.foot_placement, push_off=d.push_off, iterations=d.iterations,
+            predicted_next_speed=d.predicted_next_speed, simulated_next_speed=nxt,
+            error=nxt - st.reference, saturated=d.saturated,
+            status=r.status if r is not None else CONTROLLER_FAILED, mode=d.mode,
+            microseconds=d.microseconds, fell_back=d.fell_back,
             hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability,
-            model_error_before=before, model_error_after=after,
-            peak_torque=float(np.max(r.peak_torque)), joint_work=r.joint_work))
-        if not r.ok:
-            return ScenarioResult(name, records, trajs, True, r.status)
+            model_error_before=st.model_error_before, model_error_after=st.model_error_after,
+            peak_torque=float(np.max(r.peak_torque)) if r is not None else math.nan,
+            joint_work=r.joint_work if r is not None else math.nan))
+        if not st.ok:
+            return ScenarioResult(name, records, trajs, True, records[-1].status)
         if r.trajectory is not None:
             trajs.append(r.trajectory)
-        th, thd = r.th, r.thd
     return ScenarioResult(name, records, trajs, False, "")
 
 

@@ -1148,7 +1148,8 @@ def _result(row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult
         phase_b_time=float(row[_O_B_T]), step_length=float(row[_O_LEN]),
         impact_impulse=row[_O_IMP:_O_IMP + 2].copy(), push_off_impulse=row[_O_PUSH:_O_PUSH + 2].copy(),
         failure_time=float(row[_O_FAIL_T]), peak_torque=row[_O_PEAK:_O_PEAK + 4].copy(),
-        joint_work=float(row[_O_WORK]), trajectory=trajectory,
+        joint_work=float(row[_O_WORK]), positive_work=float(row[_O_PWORK]),
+        push_off_work=float(row[_O_POWORK]), trajectory=trajectory,
     )
 
 

@@ -152,6 +152,10 @@ class StepResult:
     #: tracking has none) and the joints' net work (J, continuous plus that reset's impulses)
     peak_torque: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
     joint_work: float = math.nan
+    #: the joints' positive work and the push-off impulse's work (J): the compiled backend with
+    #: ``work=True`` settings only (``sim.fast.PushedSteps``); NaN otherwise
+    positive_work: float = math.nan
+    push_off_work: float = math.nan
 
     @property
     def ok(self) -> bool:

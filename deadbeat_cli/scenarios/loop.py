@@ -1,0 +1,82 @@
+"""The closed loop, once: measure the mid-stance speed -> decide the controls -> the plant steps.
+
+``x_{k+1} = P(x_k, decide(s_k + noise_k, r_k), push_k)`` on the full mid-stance state ``x`` (eq. 9):
+the controller sees the speed ``s = th1dot`` only (plus that step's sensor noise), and every step is
+taken by the plant (``sim.plant``, either backend) from the state the previous one left, with that
+step's push. The scenarios (``scenarios.runner``) and the robustness walks (``robustness.walks``)
+are both this loop; they differ only in what they record of it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.deadbeat import Decision
+from ..sim.plant import Plant
+from ..sim.step import StepResult
+
+#: decide(measured speed, reference, fixed foot placement or None) -> Decision
+Controller = Callable[[float, float, "float | None"], Decision]
+
+
+@dataclass(frozen=True)
+class LoopStep:
+    """One pass of the loop. ``result`` is None when the controller's controls were not finite
+    numbers (nothing was simulated; the loop stops there). ``model_error_before/after``: an adaptive
+    controller's map error at this step (predicted - simulated) before and after it learnt it."""
+
+    index: int  # 0-based
+    speed: float  # the true mid-stance speed the step started from
+    measured_speed: float  # what the controller saw
+    reference: float
+    decision: Decision
+    result: StepResult | None
+    model_error_before: float = math.nan
+    model_error_after: float = math.nan
+
+    @property
+    def ok(self) -> bool:
+        return self.result is not None and self.result.ok
+
+    @property
+    def inputs(self) -> np.ndarray:
+        """The map's row of this step: (true speed, foot placement, push-off)."""
+        return np.array([self.speed, self.decision.foot_placement, self.decision.push_off])
+
+
+def closed_loop(plant: Plant, controller: Controller, start_speed: float,
+                references: Sequence[float], *, foot_placements: Sequence[float] | None = None,
+                noise: Sequence[float] | None = None, pushes: np.ndarray | None = None,
+                dense: bool = False, samples_per_phase: int = 60) -> Iterator[LoopStep]:
+    """Walk from the mid-stance state of speed ``start_speed``, one step per entry of ``references``
+    (the target of the mid-stance after that step); stop after the first step that fails.
+
+    ``foot_placements`` fixes each step's foot placement (stepping stones: the controller solves for
+    push-off); ``noise`` adds to each measured speed; ``pushes`` (steps, 3) is each step's torso push
+    (impulse, height, time; ``sim.fast.NO_PUSH`` for none). ``dense`` records each step's trajectory.
+    An adaptive controller (one with ``observe(inputs, next_speed)``) learns every step that succeeds.
+    """
+    th, thd = plant.mid_stance(float(start_speed))
+    observe = getattr(controller, "observe", None)
+    for i, ref in enumerate(references):
+        s = float(thd[1])
+        seen = s if noise is None else s + float(noise[i])
+        fixed = None if foot_placements is None else float(foot_placements[i])
+        d = controller(seen, float(ref), fixed)
+        if not (math.isfinite(d.foot_placement) and math.isfinite(d.push_off)):
+            yield LoopStep(i, s, seen, float(ref), d, None)
+            return
+        r = plant.step(th, thd, d.foot_placement, d.push_off,
+                       push=None if pushes is None else pushes[i], dense=dense,
+                       samples_per_phase=samples_per_phase)
+        before = after = math.nan
+        if observe is not None and r.ok:
+            before, after = observe(np.array([s, d.foot_placement, d.push_off]), r.next_speed)
+        yield LoopStep(i, s, seen, float(ref), d, r, before, after)
+        if not r.ok:
+            return
+        th, thd = r.th, r.thd
