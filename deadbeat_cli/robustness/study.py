@@ -39,6 +39,7 @@ from ..io.atomic import write_text_atomic
 from ..io.jsonsafe import json_safe
 from ..io.tables import write_csv
 from ..parallel import check_args, choose_mode, executor, progress_bar
+from ..scenarios.loop import CONTROLLER_STATUS
 from ..sim.fast import CompiledPlant
 from ..sim.step import FAILURE_NAMES
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
@@ -220,7 +221,7 @@ def _finite(x: float) -> float | None:
 
 def failure_name(code: int) -> str:
     """A walk's failure: the step's (sim.step.Failure) or ``controller`` (no finite controls)."""
-    return "controller" if code == CONTROLLER_FAILED else FAILURE_NAMES[code]
+    return CONTROLLER_STATUS if code == CONTROLLER_FAILED else FAILURE_NAMES[code]
 
 
 def _basin(study: Study, r: dict[str, Any]) -> dict[str, Any]:

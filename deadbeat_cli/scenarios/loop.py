@@ -21,6 +21,8 @@ from ..sim.step import StepResult
 
 #: decide(measured speed, reference, fixed foot placement or None) -> Decision
 Controller = Callable[[float, float, "float | None"], Decision]
+#: status (failure name) of a step whose controller returned controls that are not finite numbers
+CONTROLLER_STATUS = "controller"
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,7 @@ import numpy as np
 
 from ..sim.plant import Plant
 from ..sim.step import Trajectory
-from .loop import Controller, closed_loop
-
-#: status of a step whose controller returned controls that are not finite numbers
-CONTROLLER_FAILED = "controller_failed"
+from .loop import CONTROLLER_STATUS, Controller, closed_loop
 
 
 @dataclass(frozen=True)
@@ -93,7 +90,7 @@ def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
             foot_placement=d.foot_placement, push_off=d.push_off, iterations=d.iterations,
             predicted_next_speed=d.predicted_next_speed, simulated_next_speed=nxt,
             error=nxt - st.reference, saturated=d.saturated,
-            status=r.status if r is not None else CONTROLLER_FAILED, mode=d.mode,
+            status=r.status if r is not None else CONTROLLER_STATUS, mode=d.mode,
             microseconds=d.microseconds, fell_back=d.fell_back,
             hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability,
             model_error_before=st.model_error_before, model_error_after=st.model_error_after,

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from deadbeat_cli.control.deadbeat import Decision
-from deadbeat_cli.scenarios.loop import closed_loop
-from deadbeat_cli.scenarios.runner import CONTROLLER_FAILED, run_closed_loop
+from deadbeat_cli.scenarios.loop import CONTROLLER_STATUS, closed_loop
+from deadbeat_cli.scenarios.runner import run_closed_loop
 from deadbeat_cli.stages import simulated_plant
 
 
@@ -63,8 +63,8 @@ def test_non_finite_controls_stop_the_scenario_with_a_status(plant, paper_cfg) -
         return _decision(a, math.nan if len(calls) == 3 else p)
 
     res = run_closed_loop(plant, ctrl, -1.1, [-1.1] * 6, dense=False)
-    assert res.failed and res.failure == CONTROLLER_FAILED
-    assert [r.status for r in res.records] == ["ok", "ok", CONTROLLER_FAILED]
+    assert res.failed and res.failure == CONTROLLER_STATUS
+    assert [r.status for r in res.records] == ["ok", "ok", CONTROLLER_STATUS]
     assert math.isnan(res.records[-1].simulated_next_speed)
 
 
