@@ -9,6 +9,7 @@ are both this loop; they differ only in what they record of it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -75,10 +76,11 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
         r = plant.step(th, thd, d.foot_placement, d.push_off,
                        push=None if pushes is None else pushes[i], dense=dense,
                        samples_per_phase=samples_per_phase)
-        before = after = math.nan
+        step = LoopStep(i, s, seen, float(ref), d, r)
         if observe is not None and r.ok:
-            before, after = observe(np.array([s, d.foot_placement, d.push_off]), r.next_speed)
-        yield LoopStep(i, s, seen, float(ref), d, r, before, after)
+            before, after = observe(step.inputs, r.next_speed)
+            step = dataclasses.replace(step, model_error_before=before, model_error_after=after)
+        yield step
         if not r.ok:
             return
         th, thd = r.th, r.thd
