@@ -1,7 +1,7 @@
 """How often does `--design adaptive --budget 200` reach issue 13's goal? Many seeds, two test files.
 
     python bench/adaptive_seeds.py [--seeds 0 1 ... 28] [--budget 200] [--jobs 2]
-                                   [--tests 2000:12345 20000:777]
+                                   [--tests 2000:12345 20000:777] [--known-valid 2000:4242]
 
 The goal (issue 13): at least 99 % of a held-out file's valid steps within 2 % and RMSE under
 0.0015 rad/s, with under 35 % of the design's steps failed. One adaptive run per seed (default
@@ -12,6 +12,12 @@ settings, fast simulator, ideal tracking), fitted like the pipeline (`fit_stage`
 891-step grid is scored on the same files as the reference. Seeds run in `--jobs` processes, each
 with one BLAS thread. Prints one row per seed and the pass counts; writes
 `bench/adaptive-seeds-results.json` and `bench/adaptive-seeds.png` (RMSE per seed, both files).
+
+`--known-valid N:SEED` is a diagnostic, not a design: the design's valid-region classifier is fitted
+once on the outcomes of N random steps (seed SEED) and kept, instead of being refitted on the
+design's own rows each batch. It measures how much of the goal's shortfall is the classifier's:
+what the same criterion and GP reach when the valid region is known. Those N steps are not counted
+in the budget.
 """
 
 from __future__ import annotations
@@ -30,7 +36,32 @@ GOAL_RMSE = 0.0015
 GOAL_FAILED = 0.35
 
 
-def _run(design: str, n: int, seed: int, tests: dict[str, str], tmp: str) -> dict:
+def _know_valid_region(path: str) -> None:
+    """Make the adaptive design use one classifier fitted on ``path``'s outcomes (``--known-valid``)."""
+    import deadbeat_cli.learn.adaptive as adaptive
+    from deadbeat_cli.config import Config
+    from deadbeat_cli.io.datasets import read_samples
+    from deadbeat_cli.learn.viability import ValidRegionClassifier
+
+    known = read_samples(path)
+    box = adaptive._as_box(adaptive.sample_box(Config().sample))
+    fixed = ValidRegionClassifier(box).fit(known.inputs, known.valid)
+
+    class KnownValidRegion:
+        def __init__(self, box, seed=0):
+            pass
+
+        def fit(self, X, valid):
+            return self
+
+        def probability(self, X):
+            return fixed.probability(X)
+
+    adaptive.ValidRegionClassifier = KnownValidRegion
+
+
+def _run(design: str, n: int, seed: int, tests: dict[str, str], tmp: str,
+         known_valid: str | None = None) -> dict:
     """Sample one design, fit it on every valid row, score it on every test file."""
     if str(HERE) not in sys.path:  # a joblib worker
         sys.path.insert(0, str(HERE))
@@ -38,6 +69,9 @@ def _run(design: str, n: int, seed: int, tests: dict[str, str], tmp: str) -> dic
     from threadpoolctl import threadpool_limits
 
     from deadbeat_cli.config import Config, replace
+
+    if known_valid is not None and design == "adaptive":
+        _know_valid_region(known_valid)
 
     cfg = replace(Config(), **{"sample.design": design, "sample.n": n, "sample.budget": n,
                                "sample.seed": seed})
@@ -64,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=int, default=200)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tests", nargs="+", default=["2000:12345", "20000:777"])
+    ap.add_argument("--known-valid", metavar="N:SEED", default=None,
+                    help="diagnostic: the design's classifier fitted once on N random steps")
     ap.add_argument("--results", type=Path, default=HERE / "adaptive-seeds-results.json")
     ap.add_argument("--plot", type=Path, default=HERE / "adaptive-seeds.png")
     args = ap.parse_args(argv)
@@ -76,14 +112,17 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        tests = {}
-        for spec in args.tests:
+        def random_file(spec: str) -> str:
             n, seed = (int(x) for x in spec.split(":"))
             path, _ = _sample(replace(Config(), **{"sample.design": "random", "sample.n": n,
-                                                   "sample.seed": seed}), Path(tmp) / f"test-{spec}")
-            tests[spec] = str(path)
+                                                   "sample.seed": seed}), Path(tmp) / f"random-{spec}")
+            return str(path)
+
+        tests = {spec: random_file(spec) for spec in args.tests}
+        known = None if args.known_valid is None else random_file(args.known_valid)
         runs = [("grid", 891, 0)] + [("adaptive", args.budget, s) for s in args.seeds]
-        rows = Parallel(n_jobs=args.jobs)(delayed(_run)(d, n, s, tests, tmp) for d, n, s in runs)
+        rows = Parallel(n_jobs=args.jobs)(delayed(_run)(d, n, s, tests, tmp, known)
+                                          for d, n, s in runs)
     wall = time.perf_counter() - t0
     grid, rows = rows[0], rows[1:]
     print("seed  failed  " + "  ".join(f"{t:>12} w2 / RMSE" for t in tests))
@@ -105,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{100 * summary[t]['within_2pct_min']:.2f} %")
     failed = [r["failed_fraction"] for r in rows]
     print(f"failed steps {100 * min(failed):.1f}-{100 * max(failed):.1f} %; wall {wall:.0f} s")
-    args.results.write_text(json.dumps({"budget": args.budget, "tests": list(tests), "grid": grid,
+    args.results.write_text(json.dumps({"budget": args.budget, "tests": list(tests),
+                                        "known_valid": args.known_valid, "grid": grid,
                                         "rows": rows, "summary": summary, "wall_seconds": wall},
                                        indent=1))
     import matplotlib
@@ -117,7 +157,8 @@ def main(argv: list[str] | None = None) -> int:
     seeds = [r["seed"] for r in rows]
     for k, t in enumerate(tests):
         ax.plot(seeds, [r["tests"][t]["rmse"] for r in rows], "o*"[k % 2],
-                label=f"adaptive {args.budget}, test {t}")
+                label=f"adaptive {args.budget}"
+                      f"{'' if known is None else ', valid region known'}, test {t}")
         ax.axhline(grid["tests"][t]["rmse"], ls=":", color=f"C{k}", label=f"grid (891), test {t}")
     ax.axhline(GOAL_RMSE, color="k", lw=1, label="goal")
     ax.set(xlabel="seed", ylabel="RMSE (rad/s)")
