@@ -1,7 +1,8 @@
 """How often does `--design adaptive --budget 200` reach issue 13's goal? Many seeds, two test files.
 
     python bench/adaptive_seeds.py [--seeds 0 1 ... 28] [--budget 200] [--jobs 2]
-                                   [--tests 2000:12345 20000:777] [--known-valid 2000:4242]
+                                   [--tests 2000:12345 20000:777] [--valid-region margins|svm]
+                                   [--known-valid 2000:4242]
 
 The goal (issue 13): at least 99 % of a held-out file's valid steps within 2 % and RMSE under
 0.0015 rad/s, with under 35 % of the design's steps failed. One adaptive run per seed (default
@@ -12,6 +13,8 @@ settings, fast simulator, ideal tracking), fitted like the pipeline (`fit_stage`
 891-step grid is scored on the same files as the reference. Seeds run in `--jobs` processes, each
 with one BLAS thread. Prints one row per seed and the pass counts; writes
 `bench/adaptive-seeds-results.json` and `bench/adaptive-seeds.png` (RMSE per seed, both files).
+`--valid-region svm` runs the design with the pass/fail classifier instead of the failure margins
+(`sample.valid_region`; `bench/adaptive-seeds-svm*-results.json`).
 
 `--known-valid N:SEED` is a diagnostic, not a design: the design's valid-region classifier is fitted
 once on the outcomes of N random steps (seed SEED) and kept, instead of being refitted on the
@@ -46,22 +49,11 @@ def _know_valid_region(path: str) -> None:
     known = read_samples(path)
     box = adaptive._as_box(adaptive.sample_box(Config().sample))
     fixed = ValidRegionClassifier(box).fit(known.inputs, known.valid)
-
-    class KnownValidRegion:
-        def __init__(self, box, seed=0):
-            pass
-
-        def fit(self, X, valid):
-            return self
-
-        def probability(self, X):
-            return fixed.probability(X)
-
-    adaptive.ValidRegionClassifier = KnownValidRegion
+    adaptive.VALID_REGION = {name: lambda *_: fixed for name in adaptive.VALID_REGION}
 
 
 def _run(design: str, n: int, seed: int, tests: dict[str, str], tmp: str,
-         known_valid: str | None = None) -> dict:
+         known_valid: str | None = None, valid_region: str = "margins") -> dict:
     """Sample one design, fit it on every valid row, score it on every test file."""
     if str(HERE) not in sys.path:  # a joblib worker
         sys.path.insert(0, str(HERE))
@@ -74,7 +66,7 @@ def _run(design: str, n: int, seed: int, tests: dict[str, str], tmp: str,
         _know_valid_region(known_valid)
 
     cfg = replace(Config(), **{"sample.design": design, "sample.n": n, "sample.budget": n,
-                               "sample.seed": seed})
+                               "sample.seed": seed, "sample.valid_region": valid_region})
     folder = Path(tmp) / f"{design}-{n}-{seed}"
     with threadpool_limits(limits=1, user_api="blas"):
         data, sampled = _sample(cfg, folder)
@@ -98,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=int, default=200)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tests", nargs="+", default=["2000:12345", "20000:777"])
+    ap.add_argument("--valid-region", choices=("margins", "svm"), default="margins",
+                    help="sample.valid_region of the adaptive runs")
     ap.add_argument("--known-valid", metavar="N:SEED", default=None,
                     help="diagnostic: the design's classifier fitted once on N random steps")
     ap.add_argument("--results", type=Path, default=HERE / "adaptive-seeds-results.json")
@@ -121,8 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         tests = {spec: random_file(spec) for spec in args.tests}
         known = None if args.known_valid is None else random_file(args.known_valid)
         runs = [("grid", 891, 0)] + [("adaptive", args.budget, s) for s in args.seeds]
-        rows = Parallel(n_jobs=args.jobs)(delayed(_run)(d, n, s, tests, tmp, known)
-                                          for d, n, s in runs)
+        rows = Parallel(n_jobs=args.jobs)(delayed(_run)(d, n, s, tests, tmp, known,
+                                                        args.valid_region) for d, n, s in runs)
     wall = time.perf_counter() - t0
     grid, rows = rows[0], rows[1:]
     print("seed  failed  " + "  ".join(f"{t:>12} w2 / RMSE" for t in tests))
@@ -145,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     failed = [r["failed_fraction"] for r in rows]
     print(f"failed steps {100 * min(failed):.1f}-{100 * max(failed):.1f} %; wall {wall:.0f} s")
     args.results.write_text(json.dumps({"budget": args.budget, "tests": list(tests),
+                                        "valid_region": args.valid_region,
                                         "known_valid": args.known_valid, "grid": grid,
                                         "rows": rows, "summary": summary, "wall_seconds": wall},
                                        indent=1))
@@ -157,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     seeds = [r["seed"] for r in rows]
     for k, t in enumerate(tests):
         ax.plot(seeds, [r["tests"][t]["rmse"] for r in rows], "o*"[k % 2],
-                label=f"adaptive {args.budget}"
-                      f"{'' if known is None else ', valid region known'}, test {t}")
+                label=f"adaptive {args.budget} ({args.valid_region}"
+                      f"{'' if known is None else ', valid region known'}), test {t}")
         ax.axhline(grid["tests"][t]["rmse"], ls=":", color=f"C{k}", label=f"grid (891), test {t}")
     ax.axhline(GOAL_RMSE, color="k", lw=1, label="goal")
     ax.set(xlabel="seed", ylabel="RMSE (rad/s)")

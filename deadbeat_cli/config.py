@@ -166,6 +166,10 @@ class SampleConfig:
     refit_every: int = _num(2, ge=1, le=1000)
     candidates: int = _num(2048, ge=16, le=8192)
     boundary_fraction: float = _num(0.25, ge=0, le=1)
+    # what the adaptive design's valid-region model learns from (learn/viability.py): each step's
+    # failure margins (the compiled simulator's ground forces, swing time, impact impulse) or its
+    # pass/fail outcome alone
+    valid_region: Literal["margins", "svm"] = "margins"
 
 
 @dataclass(frozen=True)

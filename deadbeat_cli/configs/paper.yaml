@@ -63,6 +63,7 @@ sample:                     # section 4.2
   refit_every: 2            # adaptive: GP hyperparameters re-optimised every N batches
   candidates: 2048          # adaptive: random candidates per batch
   boundary_fraction: 0.25   # adaptive: share of a batch on the classifier's boundary
+  valid_region: margins     # adaptive: margins (each step's ground forces, swing time) | svm (pass/fail)
 
 fit:                        # sections 3.4 and 4.2, eq. 11
   test_fraction: 0.25

@@ -3,7 +3,10 @@
 A sequential design in batches. Batch 0 is a small scrambled Sobol seed (``sample.seed_points``).
 Every later batch of ``sample.batch_size`` rows is chosen from ``sample.candidates`` random points
 of the box, using the map fitted so far (affine + GP of eq. 11 on the valid rows, ``learn/fitting``)
-and the valid-region classifier fitted on every row (``learn/viability``):
+and the valid-region model fitted on every row (``sample.valid_region``, ``learn/viability``): by
+default GPs of each step's failure margins (how far it kept from a flight or a short swing) times
+an SVM for the other failures; ``svm``: the pass/fail SVM alone, which places the flight boundary
+too roughly from 200 outcomes (measured in ``bench/adaptive_seeds.py``):
 
 - **variance** rows: greedy maximisers of the expected reduction of the GP's posterior variance of
   the next speed integrated over the probably-valid region (the integrated mean-squared-error
@@ -35,7 +38,7 @@ from .designs import Box as Box3
 from .designs import random_design, sample_box, sobol_design
 from .fitting import fit_step_map
 from .gp import Box, gp_per_speed
-from .viability import ValidRegionClassifier
+from .viability import MarginClassifier, ValidRegionClassifier
 
 #: code -> name of the ``chosen_by`` column of an adaptive samples file
 CHOSEN_BY = {0: "seed", 1: "variance", 2: "boundary", 3: "space-filling"}
@@ -126,6 +129,24 @@ def variance_picks(model, C: np.ndarray, p_valid: np.ndarray, k: int,
     return picks, values
 
 
+def _pass_fail_region(cfg: Config, box: Box, X: np.ndarray, failure: np.ndarray):
+    return ValidRegionClassifier(box, seed=cfg.fit.seed).fit(X, failure == 0)
+
+
+def _margin_region(cfg: Config, box: Box, X: np.ndarray, failure: np.ndarray):
+    """The rows' failure margins are read from the compiled simulator: it is deterministic, so they
+    are those of the steps that were taken (a robot would log them with each step)."""
+    from ..sim.fast import CompiledPlant  # noqa: PLC0415 (the simulator is not needed otherwise)
+    from ..stages import build  # noqa: PLC0415 (stages imports this package)
+
+    _, margins = CompiledPlant.of(*build(cfg)).failure_margins(X)
+    return MarginClassifier(box, seed=cfg.fit.seed).fit(X, failure, margins)
+
+
+#: sample.valid_region -> the valid-region model fitted on the rows so far (``learn.viability``)
+VALID_REGION = {"svm": _pass_fail_region, "margins": _margin_region}
+
+
 def next_batch(cfg: Config, X: np.ndarray, next_speed: np.ndarray, failure: np.ndarray, index: int,
                k: int, theta: np.ndarray | None) -> Batch:
     """Batch ``index`` (>= 1) of ``k`` rows from the rows so far (see the module docstring).
@@ -140,7 +161,7 @@ def next_batch(cfg: Config, X: np.ndarray, next_speed: np.ndarray, failure: np.n
     Z = box.scale(C)
     valid = failure == 0
     try:
-        clf = ValidRegionClassifier(box, seed=fc.seed).fit(X, valid)
+        clf = VALID_REGION[sc.valid_region](cfg, box, X, failure)
         p = clf.probability(C)
     except ValueError:  # one outcome only (or < 2 of one): no boundary to learn yet
         clf, p = None, np.full(len(C), float(valid.mean()))

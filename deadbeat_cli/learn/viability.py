@@ -21,6 +21,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
 from sklearn.svm import SVC
 
+from ..sim.step import Failure
 from .gp import Box
 
 
@@ -101,3 +102,90 @@ def classifier_scores(clf: ValidRegionClassifier, X: np.ndarray, valid: np.ndarr
         "false_valid_rate": float(false_valid / max(int(allowed.sum()), 1)),
         "missed_valid_rate": float(np.sum(~allowed & valid) / max(int(valid.sum()), 1)),
     }
+
+
+#: the failures whose margins the simulator records (``sim.fast.MARGINS``): a flight (a vertical
+#: ground force or foot-strike impulse <= 0) and a swing shorter than allowed
+MARGIN_FAILURES = (int(Failure.FLIGHT), int(Failure.SWING_TOO_SHORT))
+
+
+class MarginClassifier:
+    """P(step valid | s, a, p) from each step's failure margins, not its pass/fail outcome alone.
+
+    Every simulated step says how far it kept from a flight and a short swing (``sim.fast.MARGINS``:
+    least vertical ground force of each phase, foot-strike impulse, swing time over the shortest
+    allowed); each is a smooth function of the inputs, regressed by its own GP on the rows that
+    reached it (Matern 5/2, per-input length scales), so the boundary where it crosses zero is
+    placed from values on both sides instead of from labels. P(valid) = prod_m Phi(mu_m / sigma_m),
+    times the pass/fail SVM (:class:`ValidRegionClassifier`) for the failures without a margin
+    (stubbing, falling backward), fitted on the rows that did not fail by flight or a short swing.
+    The product treats the conditions as independent, as constrained Bayesian optimisation does
+    with its constraints (Gardner et al., ICML 2014; Sui et al., ICML 2015).
+    """
+
+    def __init__(self, box: Box, seed: int = 0, restarts: int = 1):
+        self.box = box
+        self.seed = seed
+        self.restarts = restarts
+
+    def fit(self, X: np.ndarray, failure: np.ndarray, margins: np.ndarray) -> MarginClassifier:
+        import warnings
+
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+        X = np.asarray(X, dtype=float)
+        failure = np.asarray(failure, dtype=np.int64)
+        valid = failure == int(Failure.OK)
+        if valid.all() or not valid.any() or min(valid.sum(), (~valid).sum()) < 2:
+            raise ValueError("the valid-region model needs at least 2 valid and 2 failed samples")
+        Z = self.box.scale(X)
+        self.gps_ = []
+        for m in range(margins.shape[1]):
+            seen = np.isfinite(margins[:, m])
+            if seen.sum() < 3:
+                continue
+            kernel = (ConstantKernel(1.0) * Matern([0.3] * Z.shape[1], (0.01, 100.0), nu=2.5)
+                      + WhiteKernel(1e-4, (1e-8, 1e-1)))
+            gp = GaussianProcessRegressor(kernel, normalize_y=True, random_state=self.seed,
+                                          n_restarts_optimizer=self.restarts)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                self.gps_.append(gp.fit(Z[seen], margins[seen, m]))
+        rest = ~np.isin(failure, MARGIN_FAILURES)
+        self.svm_ = None
+        if (~valid[rest]).sum() >= 2:
+            self.svm_ = ValidRegionClassifier(self.box, seed=self.seed).fit(X[rest], valid[rest])
+        return self
+
+    def probability(self, X: np.ndarray) -> np.ndarray:
+        """P(valid) at each row of X (N, 3)."""
+        from scipy.stats import norm
+
+        Z = self.box.scale(np.asarray(X, dtype=float))
+        p = np.ones(len(Z))
+        for gp in self.gps_:
+            mu, sd = gp.predict(Z, return_std=True)
+            p *= norm.cdf(mu / np.maximum(sd, 1e-12))
+        if self.svm_ is not None:
+            p *= self.svm_.probability(X)
+        return p
+
+
+def distilled_classifier(box: Box, X: np.ndarray, failure: np.ndarray, margins: np.ndarray,
+                         seed: int = 0, n_points: int = 2000) -> ValidRegionClassifier:
+    """The pass/fail SVM that the controller reads (fast, plain numpy), fitted on the samples plus
+    ``n_points`` uniform points of the box labelled valid where the :class:`MarginClassifier` of the
+    same samples gives P >= 0.5 (model compression: Bucilua, Caruana and Niculescu-Mizil, KDD 2006).
+
+    A design that places the boundary from margins steps on few failures near it, too few for an
+    SVM on the outcomes alone (measured, budget 200, seed 5: 5.4 % of the steps such an SVM admits
+    at P >= 0.9 fail on 20,000 random steps; 0.9 % for this one)."""
+    X = np.asarray(X, dtype=float)
+    teacher = MarginClassifier(box, seed=seed).fit(X, failure, margins)
+    rng = np.random.default_rng(seed)
+    extra = box.low + rng.random((n_points, X.shape[1])) * (box.high - box.low)
+    labels = np.concatenate([np.asarray(failure) == int(Failure.OK),
+                             teacher.probability(extra) >= 0.5])
+    return ValidRegionClassifier(box, seed=seed).fit(np.vstack([X, extra]), labels)

@@ -118,9 +118,14 @@ _START = np.array([_GUARDS.index(PHASE_EVENTS["A"][n]) for n in START_GUARDS], d
 
 # ---- layout of one output row -------------------------------------------------------------------
 (_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,
- _O_WORK, _O_PWORK, _O_POWORK, _O_PEAK, _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19, 20, 21, 22,
-                                                     23, 27)
-N_OUT = 28
+ _O_WORK, _O_PWORK, _O_POWORK, _O_PEAK, _O_MARGIN, _O_PUSHED) = (0, 1, 6, 11, 12, 13, 14, 15, 17, 19,
+                                                                20, 21, 22, 23, 27, 31)
+#: the failure margins of a step (``_O_MARGIN`` onwards; NaN where the step ended before): phase A's
+#: least vertical ground force (N), swing time minus the shortest allowed (s), the foot-strike's
+#: vertical impulse on the new stance foot (N s), phase B's least vertical ground force (N). A step
+#: fails by flight or a short swing exactly when one of them is <= 0 (``learn.viability``).
+MARGINS = ("ground_force_a", "swing_time", "impact_impulse", "ground_force_b")
+N_OUT = 28 + len(MARGINS)
 #: an external push: horizontal impulse (N s, + forward) on the torso, at a height above the hip
 #: (m), at a time after mid-stance (s); see _push
 _X_IMP, _X_HEIGHT, _X_TIME = 0, 1, 2
@@ -622,7 +627,7 @@ def _record(rec, nrec, t, p, v):
 
 @_jit
 def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout, t0, work, rec,
-               nrec):
+               nrec, fmin):
     """Integrate eq. 8 over one stance phase from phase time ``t0`` until the first active event or
     ``t_end``.
 
@@ -632,6 +637,8 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
     event-check points (at most ``dt_check`` apart) of :func:`_power`; an empty ``work`` skips it
     (it costs about half a step); ``work[2:6]`` receive the peak |torque| of each joint there.
     ``rec`` (R, 3) receives (t, th1, th1d) at the same points while it has room (R = 0: none).
+    ``fmin`` (1,) receives the least vertical ground force at the phase start and those points (0
+    where the flight guard fires).
     """
     dowork = work.size > 0
     p_net = p_pos = q_net = q_pos = 0.0
@@ -661,6 +668,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
         p_net, p_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
     _record(rec, nrec, t, y[0], y[1])
     _events(tab, th, thd, thdd, sa, ca, ad, gold)
+    fmin[0] = min(fmin[0], gold[_EV_FORCE])
     for e in _START:  # a failure condition that already holds at the phase start is a failure
         if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
             yout[0] = y[0]
@@ -744,6 +752,8 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                 yout[0] = ys[0]
                 yout[1] = ys[1]
                 _record(rec, nrec, tr, ys[0], ys[1])
+                if best == _EV_FORCE:
+                    fmin[0] = min(fmin[0], 0.0)
                 return best, tr
             if dowork:
                 work[0] += 0.5 * (tb - ta) * (p_net + q_net)
@@ -751,6 +761,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                 p_net = q_net
                 p_pos = q_pos
             _record(rec, nrec, tb, p, v)
+            fmin[0] = min(fmin[0], gnew[_EV_FORCE])
             for e in range(5):
                 gold[e] = gnew[e]
             ta = tb
@@ -806,16 +817,16 @@ def _push(tab, ph, t, y, impulse, height, ideal):
 
 @_jit
 def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work, rec,
-                     nrec, ideal):
+                     nrec, ideal, fmin):
     """``_run_phase`` from 0 with the push applied at phase time ``t_push`` if the phase lasts that
     long; returns (event, time, pushed)."""
     if push[_X_IMP] == 0.0 or t_push < 0.0 or t_push >= tmax:
         ev, t = _run_phase(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, 0.0, work, rec,
-                           nrec)
+                           nrec, fmin)
         return ev, t, False
     if t_push > 0.0:
         ev, t = _run_phase(tab, ph, y0, active, t_push, rtol, atol, hmax, dtc, y, 0.0, work, rec,
-                           nrec)
+                           nrec, fmin)
         if ev != _EV_NONE or t < t_push:  # an event first (or the integrator gave up)
             return ev, t, False
     else:
@@ -825,7 +836,8 @@ def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, 
     yp = np.empty(2)
     yp[0] = y[0]
     yp[1] = y[1]
-    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push, work, rec, nrec)
+    ev, t = _run_phase(tab, ph, yp, active, tmax, rtol, atol, hmax, dtc, y, t_push, work, rec, nrec,
+                       fmin)
     return ev, t, True
 
 
@@ -955,9 +967,12 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     # the joints' net and positive work (J), continuous and impulsive; empty: not wanted
     # and the peak |torque| of each joint (N m)
     work = np.zeros(6 if cfg[_S_WORK] != 0.0 else 0)
+    fmin = np.full(1, np.inf)
     ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
-                                      push[_X_TIME], work, rec[0], nrec[0:1], cfg[_S_IDEAL] != 0.0)
+                                      push[_X_TIME], work, rec[0], nrec[0:1], cfg[_S_IDEAL] != 0.0,
+                                      fmin)
     phs[0, :] = ph
+    out[_O_MARGIN] = fmin[0]
     out[_O_PUSHED] = 1.0 if pushed else 0.0
     if ev != _GOAL_A:
         out[_O_FAIL] = _event_failure(ev, _FAIL_A)
@@ -976,6 +991,7 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     foot_x = 0.0
     for k in range(5):
         foot_x += tab[_R_SW, k] * sa[k]
+    out[_O_MARGIN + 1] = ta - cfg[_S_MINSW]
     if foot_x <= 0.0:
         out[_O_FAIL] = _F_STUB
         out[_O_FAIL_T] = ta
@@ -990,6 +1006,7 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     imp2 = np.empty(2)
     imp1 = np.empty(2)
     _foot_strike(tab, tha, thda, push_frac * cfg[_S_ISCALE], qd_plus, imp2, imp1)
+    out[_O_MARGIN + 2] = imp2[1]
     if imp2[1] <= 0.0:
         out[_O_FAIL] = _F_FLIGHT
         out[_O_FAIL_T] = ta
@@ -1031,9 +1048,12 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     y0[0] = thb[1]
     y0[1] = thdb[1]
     t_push_b = -1.0 if pushed else push[_X_TIME] - ta
+    fmin[0] = np.inf
     ev, tb, pushed_b = _phase_with_push(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y, push,
-                                        t_push_b, work, rec[1], nrec[1:2], cfg[_S_IDEAL] != 0.0)
+                                        t_push_b, work, rec[1], nrec[1:2], cfg[_S_IDEAL] != 0.0,
+                                        fmin)
     phs[1, :] = ph
+    out[_O_MARGIN + 3] = fmin[0]
     if pushed_b:
         out[_O_PUSHED] = 1.0
     out[_O_SWING_T] = ta
@@ -1239,6 +1259,13 @@ class CompiledPlant:
         :meth:`state_steps`."""
         x = _rows(inputs, 3, "inputs")
         return _batch(self.table, self.settings, x, self._pushes(pushes, len(x)))
+
+    def failure_margins(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's failure code and its :data:`MARGINS` (N, 4; NaN where the step ended first):
+        how far the step kept from a flight or a short swing, which a pass/fail outcome does not
+        say (``learn.viability.MarginClassifier``)."""
+        out = self.rows(inputs)
+        return out[:, _O_FAIL].astype(np.int64), out[:, _O_MARGIN:_O_MARGIN + len(MARGINS)].copy()
 
     def steps(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> PushedSteps:
         """:meth:`rows` as a ``PushedSteps``."""

@@ -189,3 +189,15 @@ def test_resume_with_every_row_done_runs_nothing(tmp_path, monkeypatch, design) 
     s = sample_stage(cfg, tmp_path, plots=False, resume=True, jobs=2)
     assert s["backend"] == "none" and s["computed"] == 0 and s["resumed"] == 40
     assert read_samples(tmp_path / "samples.h5").n == 40
+
+
+def test_margins_need_the_fast_simulator(tmp_path) -> None:
+    """The default valid-region model reads each step's margins from the compiled simulator; on
+    the reference one it says so and how to choose the pass/fail model instead."""
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(_cfg(**{"simulation.simulator": "reference"})))
+    r = run_cli("sample", "-c", str(tmp_path / "c.yaml"), "-o", str(tmp_path), "--no-plots")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == ("error: sample.valid_region: margins reads each step's margins from "
+                                "the fast simulator without torque limits; set "
+                                "sample.valid_region: svm"), r.stderr
+    assert not (tmp_path / "samples.h5").exists()

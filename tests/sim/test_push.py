@@ -35,8 +35,9 @@ def test_zero_push_changes_nothing_bit_for_bit(biped) -> None:
     plain = fast.fast_step_rows(bp, st, X)
     for t in (0.0, 0.1, 0.3):
         pushed = fast.CompiledPlant.of(bp, st).rows(X, np.tile([0.0, 0.3, t], (len(X), 1)))
-        np.testing.assert_array_equal(pushed[:, :-1], plain[:, :-1])
-        assert np.all(pushed[:, -1] == 0)
+        others = np.arange(fast.N_OUT) != fast._O_PUSHED
+        np.testing.assert_array_equal(pushed[:, others], plain[:, others])
+        assert np.all(pushed[:, fast._O_PUSHED] == 0)
 
 
 @pytest.mark.parametrize("impulse, height", [(3.0, 0.3), (-4.0, 0.8), (2.0, 0.0)])
