@@ -281,7 +281,13 @@ def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
     config says ``fit.classifier: none`` or the samples hold too few steps of one outcome.
     """
     from .learn.fitting import split_indices
-    from .learn.viability import ValidRegionClassifier, classifier_scores, distilled_classifier
+    from .learn.viability import (
+        ValidRegionClassifier,
+        classifier_scores,
+        distilled_classifier,
+        margins_readable,
+        step_margins,
+    )
 
     if cfg.fit.classifier == "none":
         return None, {"skipped": "fit.classifier: none"}
@@ -292,17 +298,13 @@ def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
         return None, {"skipped": f"{n_ok} valid and {n_fail} failed training samples; the "
                                  "classifier needs at least 5 of each"}
     progress(f"fitting the valid-region classifier on {len(valid)} samples")
-    sc = cfg.sample
-    if (sc.design == "adaptive" and sc.valid_region == "margins"
-            and cfg.simulation.simulator == "fast" and cfg.control.torque_limit is None):
-        from .sim.fast import CompiledPlant  # noqa: PLC0415
-
-        # the compiled simulator is deterministic: these are the margins of the sampled steps
-        _, margins = CompiledPlant.of(*build(cfg)).failure_margins(samples.inputs[tr])
-        clf = distilled_classifier(box, samples.inputs[tr], samples.failure[tr], margins,
+    X = samples.inputs[tr]
+    if (cfg.sample.design == "adaptive" and cfg.sample.valid_region == "margins"
+            and margins_readable(cfg)):
+        clf = distilled_classifier(box, X, samples.failure[tr], step_margins(cfg, X),
                                    seed=cfg.fit.seed)
     else:
-        clf = ValidRegionClassifier(box, seed=cfg.fit.seed).fit(samples.inputs[tr], valid[tr])
+        clf = ValidRegionClassifier(box, seed=cfg.fit.seed).fit(X, valid[tr])
     if len(te) == 0:  # every sample trains: scored on --test-data only
         return clf, {"n_train": int(len(tr)), "cv_accuracy": clf.cv_accuracy_}
     margins = sorted(cfg.controller.valid_probability, reverse=True)

@@ -38,7 +38,7 @@ from .designs import Box as Box3
 from .designs import random_design, sample_box, sobol_design
 from .fitting import fit_step_map
 from .gp import Box, gp_per_speed
-from .viability import MarginClassifier, ValidRegionClassifier
+from .viability import MarginClassifier, ValidRegionClassifier, step_margins
 
 #: code -> name of the ``chosen_by`` column of an adaptive samples file
 CHOSEN_BY = {0: "seed", 1: "variance", 2: "boundary", 3: "space-filling"}
@@ -134,13 +134,7 @@ def _pass_fail_region(cfg: Config, box: Box, X: np.ndarray, failure: np.ndarray)
 
 
 def _margin_region(cfg: Config, box: Box, X: np.ndarray, failure: np.ndarray):
-    """The rows' failure margins are read from the compiled simulator: it is deterministic, so they
-    are those of the steps that were taken (a robot would log them with each step)."""
-    from ..sim.fast import CompiledPlant  # noqa: PLC0415 (the simulator is not needed otherwise)
-    from ..stages import build  # noqa: PLC0415 (stages imports this package)
-
-    _, margins = CompiledPlant.of(*build(cfg)).failure_margins(X)
-    return MarginClassifier(box, seed=cfg.fit.seed).fit(X, failure, margins)
+    return MarginClassifier(box, seed=cfg.fit.seed).fit(X, failure, step_margins(cfg, X))
 
 
 #: sample.valid_region -> the valid-region model fitted on the rows so far (``learn.viability``)

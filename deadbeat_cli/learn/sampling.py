@@ -363,10 +363,12 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
     adaptive = sc.design == "adaptive"
     if points_file is not None and sc.design != "points":
         raise UserError(f"--points needs --design points (the design is {sc.design!r})")
-    if adaptive and sc.valid_region == "margins" and (cfg.simulation.simulator != "fast"
-                                                      or cfg.control.torque_limit is not None):
-        raise UserError("sample.valid_region: margins reads each step's margins from the fast "
-                        "simulator without torque limits; set sample.valid_region: svm")
+    if adaptive and sc.valid_region == "margins":
+        from .viability import margins_readable  # noqa: PLC0415 (sklearn only when adaptive)
+
+        if not margins_readable(cfg):
+            raise UserError("sample.valid_region: margins reads each step's margins from the "
+                            "fast simulator without torque limits; set sample.valid_region: svm")
     if adaptive and sc.budget < sc.seed_points:
         raise UserError(f"--budget (sample.budget): {sc.budget} is out of range; allowed: >= "
                         f"sample.seed_points ({sc.seed_points}), the adaptive design's Sobol seed")

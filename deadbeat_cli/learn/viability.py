@@ -138,7 +138,7 @@ class MarginClassifier:
         X = np.asarray(X, dtype=float)
         failure = np.asarray(failure, dtype=np.int64)
         valid = failure == int(Failure.OK)
-        if valid.all() or not valid.any() or min(valid.sum(), (~valid).sum()) < 2:
+        if min(valid.sum(), (~valid).sum()) < 2:
             raise ValueError("the valid-region model needs at least 2 valid and 2 failed samples")
         Z = self.box.scale(X)
         self.gps_ = []
@@ -171,6 +171,22 @@ class MarginClassifier:
         if self.svm_ is not None:
             p *= self.svm_.probability(X)
         return p
+
+
+def margins_readable(cfg) -> bool:
+    """Whether the steps of ``cfg``'s samples have margins to read: the fast simulator records
+    them, and only without torque limits (it cannot saturate torques)."""
+    return cfg.simulation.simulator == "fast" and cfg.control.torque_limit is None
+
+
+def step_margins(cfg, X: np.ndarray) -> np.ndarray:
+    """The ``sim.fast.MARGINS`` (N, 4) of the sampled steps at ``X``: the compiled simulator is
+    deterministic, so simulating the rows again gives the margins of the steps that were taken (a
+    robot would log them with each step)."""
+    from ..sim.fast import CompiledPlant  # noqa: PLC0415 (the simulator is not needed otherwise)
+    from ..stages import build  # noqa: PLC0415 (stages imports this package)
+
+    return CompiledPlant.of(*build(cfg)).failure_margins(X)[1]
 
 
 def distilled_classifier(box: Box, X: np.ndarray, failure: np.ndarray, margins: np.ndarray,

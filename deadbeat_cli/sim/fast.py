@@ -123,7 +123,8 @@ _START = np.array([_GUARDS.index(PHASE_EVENTS["A"][n]) for n in START_GUARDS], d
 #: the failure margins of a step (``_O_MARGIN`` onwards; NaN where the step ended before): phase A's
 #: least vertical ground force (N), swing time minus the shortest allowed (s), the foot-strike's
 #: vertical impulse on the new stance foot (N s), phase B's least vertical ground force (N). A step
-#: fails by flight or a short swing exactly when one of them is <= 0 (``learn.viability``).
+#: fails by flight exactly when a force or the impulse is <= 0, by a short swing when the swing
+#: margin is < 0 (``learn.viability``).
 MARGINS = ("ground_force_a", "swing_time", "impact_impulse", "ground_force_b")
 N_OUT = 28 + len(MARGINS)
 #: an external push: horizontal impulse (N s, + forward) on the torso, at a height above the hip
