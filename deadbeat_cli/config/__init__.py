@@ -18,12 +18,13 @@ from typing import Any, Literal
 
 import yaml
 
-from .errors import ConfigError
+from ..errors import ConfigError
+from .urdf import model_from_urdf
 
 #: the largest mid-stance speed magnitude anywhere in a config (rad/s); the paper's box is 0.7-1.5
 MAX_SPEED = 5.0
 #: the paper's config, shipped inside the package (``configs/paper.yaml`` in a checkout links to it)
-PAPER_CONFIG = Path(__file__).resolve().parent / "configs" / "paper.yaml"
+PAPER_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
 
 
 def _num(default: float, *, gt: float | None = None, ge: float | None = None,
@@ -470,9 +471,7 @@ def _check_semantics(obj: Any, path: str) -> None:
 
 
 def _expand_urdf(model: dict[str, Any], base_dir: Path) -> dict[str, Any]:
-    """``model: {urdf: FILE[, g]}`` -> the link values read from the URDF (model/urdf.py)."""
-    from .model.urdf import model_from_urdf
-
+    """``model: {urdf: FILE[, g]}`` -> the link values read from the URDF (config/urdf.py)."""
     urdf = model["urdf"]
     if not isinstance(urdf, str) or not urdf.strip():
         raise ConfigError(f"model.urdf: expected a file path, got {urdf!r}")
