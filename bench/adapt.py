@@ -23,8 +23,9 @@ from controller import fitted_model
 from deadbeat_cli.config import load_config, replace
 from deadbeat_cli.robot import resolve
 from deadbeat_cli.robustness.walks import periodic_gait
+from deadbeat_cli.scenarios.controllers import make_controller
+from deadbeat_cli.sim.build import build, build_plant
 from deadbeat_cli.sim.fast import CompiledPlant
-from deadbeat_cli.stages import build, build_plant, make_controller
 
 
 def loop(controller, plant, start_speed: float, ref: float, steps: int) -> tuple[np.ndarray, np.ndarray]:

@@ -33,7 +33,9 @@ import numpy as np
 from common import RESULTS, ROOT, finish, now, print_table, start, update_results
 
 from deadbeat_cli.config import load_config, replace
-from deadbeat_cli.stages import build, fit_stage, load_model_for, make_controller
+from deadbeat_cli.scenarios.controllers import load_model_for, make_controller
+from deadbeat_cli.sim.build import build
+from deadbeat_cli.stages import fit_stage
 
 TARGET_RATIO = 10_000
 TARGET_MEDIAN_US = 50.0

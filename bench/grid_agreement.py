@@ -20,8 +20,8 @@ from joblib import Parallel, delayed
 
 from deadbeat_cli.config import Config, replace
 from deadbeat_cli.learn.designs import make_design
+from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.plant import make_plant
-from deadbeat_cli.stages import build
 
 
 def _reference_rows(cfg: Config, rows: np.ndarray) -> np.ndarray:

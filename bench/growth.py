@@ -43,7 +43,7 @@ from deadbeat_cli.config import load_config, replace
 from deadbeat_cli.learn.designs import make_design
 from deadbeat_cli.learn.sampling import sample_stage
 from deadbeat_cli.sim.batch import evaluate_points
-from deadbeat_cli.stages import build
+from deadbeat_cli.sim.build import build
 
 MAX_RATIO = 12.0
 CLI_TARGET_S = 3.0

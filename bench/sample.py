@@ -121,7 +121,7 @@ def main() -> None:
                           {"sample.design": "grid"}))
     if cfg.simulation.simulator == "fast":  # load the compiled kernels before timing
         from deadbeat_cli.sim.batch import evaluate_points
-        from deadbeat_cli.stages import build
+        from deadbeat_cli.sim.build import build
 
         bp, st = build(cfg)
         evaluate_points(bp, st, [[cfg.nominal.mid_stance_speed, cfg.nominal.foot_placement,

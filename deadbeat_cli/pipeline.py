@@ -19,7 +19,8 @@ import yaml
 from .config import Config, config_to_dict
 from .errors import NoFixedPointError, UserError
 from .io.atomic import write_text_atomic
-from .stages import SCENARIOS, file_sha256, fit_stage, gait_stage, scenario_stage
+from .stages import SCENARIOS, fit_stage, gait_stage, scenario_stage
+from .stages.common import file_sha256
 
 STATE_FILE = "run-state.json"
 

@@ -17,7 +17,7 @@ speeds). Then:
 - ``scenarios.reference_speed``: the nominal mid-stance speed; ``perturbation_speeds`` the paper's
   -0.9 and -1.3, scaled; ``tracking_amplitude`` the paper's 0.08 rad/s, scaled (7 % of the speed);
 - ``scenarios.stone_foot_placement``: chosen inside the fitted valid region by the scenario stage
-  (:func:`deadbeat_cli.stages.auto_stones`), since it needs the fit.
+  (:func:`deadbeat_cli.stages.scenario.auto_stones`), since it needs the fit.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import numpy as np
 
 from .config import AUTO, AUTO_FIELDS, Config, replace
 from .errors import ConfigError
+from .sim.build import build
 
 #: the paper's robot and numbers: the config's defaults (config.py keeps them in one place)
 PAPER = Config()
@@ -73,7 +74,6 @@ def _auto_gait(cfg: Config, speed: float, foot_placement: float | str) -> tuple[
     one step); failing that, the nearest with a periodic gait at all.
     """
     from .sim.batch import evaluate_points
-    from .stages import build
 
     bp, st = build(cfg)
     tried = AUTO_FOOT_PLACEMENTS if foot_placement == AUTO else (float(foot_placement),)

@@ -12,7 +12,7 @@ import json
 from deadbeat_cli.io.datasets import read_samples
 from deadbeat_cli.learn.fitting import fit_and_score
 from deadbeat_cli.learn.gp import Box
-from deadbeat_cli.stages import training_box
+from deadbeat_cli.stages.fit import training_box
 
 
 def main() -> None:

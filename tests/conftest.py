@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from deadbeat_cli.config import Config, load_config
-from deadbeat_cli.stages import build
+from deadbeat_cli.sim.build import build
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_YAML = ROOT / "configs" / "paper.yaml"

@@ -41,6 +41,7 @@ from ..io.datasets import write_samples
 from ..parallel import Runner, check_args, choose_mode, progress_bar
 from ..parallel import executor as parallel_executor
 from ..sim.batch import evaluate_points
+from ..sim.build import build
 from ..sim.step import FAILURE_NAMES
 from .designs import make_design, sample_box
 
@@ -53,8 +54,6 @@ Chunk = tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # i, next, f
 # ------------------------------------------------------------------------------ unit of work
 @functools.lru_cache(maxsize=4)
 def _built(cfg: Config) -> tuple[Any, Any]:
-    from ..stages import build
-
     return build(cfg)
 
 

@@ -21,6 +21,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
 from sklearn.svm import SVC
 
+from ..sim.build import build
 from ..sim.step import Failure
 from .gp import Box
 
@@ -184,7 +185,6 @@ def step_margins(cfg, X: np.ndarray) -> np.ndarray:
     deterministic, so simulating the rows again gives the margins of the steps that were taken (a
     robot would log them with each step)."""
     from ..sim.fast import CompiledPlant  # noqa: PLC0415 (the simulator is not needed otherwise)
-    from ..stages import build  # noqa: PLC0415 (stages imports this package)
 
     return CompiledPlant.of(*build(cfg)).failure_margins(X)[1]
 

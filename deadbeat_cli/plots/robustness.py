@@ -11,7 +11,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..config import Config  # noqa: E402
 from .gait import save_figure  # noqa: E402
 
 LABELS = {"push": "push on the torso (N s, std)", "sensor": "sensor noise on mid-stance speed (rad/s, std)",
@@ -67,17 +66,19 @@ def _basins(summary: dict[str, Any], path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def _errors(summary: dict[str, Any], results: dict[str, Any], cfg: Config, path: Path) -> Path:
+#: (controller, disturbance, magnitude index) -> that cell's walks result
+WalkResults = dict[tuple[str, str, int], dict[str, Any]]
+
+
+def _errors(summary: dict[str, Any], walks: WalkResults, path: Path) -> Path:
     """Histograms of the next-speed error of every step, per controller, at each disturbance's
     second magnitude (the first if only one)."""
-    from ..robustness.study import Task
-
     ds = list(summary["magnitudes"])
     fig, axes = plt.subplots(1, len(ds), figsize=(5 * len(ds), 4), squeeze=False)
     for ax, d in zip(axes[0], ds, strict=True):
         i = min(1, len(summary["magnitudes"][d]) - 1)
         for c in summary["controllers"]:
-            r = results[Task("walks", c, d, i).key]
+            r = walks[(c, d, i)]
             e = np.concatenate([np.asarray(w["errors"], dtype=float) for w in r["walks"]] + [np.zeros(0)])
             if e.size:
                 ax.hist(100 * e / abs(summary["reference_speed"]), bins=40, histtype="step", label=c)
@@ -87,7 +88,6 @@ def _errors(summary: dict[str, Any], results: dict[str, Any], cfg: Config, path:
     return save_figure(fig, path)
 
 
-def robustness_figures(summary: dict[str, Any], results: dict[str, Any], cfg: Config,
-                       folder: Path) -> list[str]:
+def robustness_figures(summary: dict[str, Any], walks: WalkResults, folder: Path) -> list[str]:
     return [str(_mfpt(summary, folder / "mfpt.png")), str(_basins(summary, folder / "basins.png")),
-            str(_errors(summary, results, cfg, folder / "errors.png"))]
+            str(_errors(summary, walks, folder / "errors.png"))]

@@ -5,7 +5,7 @@ Every controller is ``decide(measured speed, reference, fixed foot placement or 
 registry:
 
 - ``deadbeat``: the paper's one-step controller on the fitted map (eqs. 12-15), with the model
-  file's valid-region classifier (``stages.make_controller``);
+  file's valid-region classifier (``scenarios.controllers.make_controller``);
 - ``partial``: the same, asked each step for ``s* + k (s - s*)`` instead of ``s*``, k in (0, 1): a
   slower correction in the spirit of the discrete control Lyapunov function of Bhounsule et al.
   (ASME J. Mechanisms Robotics 2017), which found one-step deadbeat the fastest but the most
@@ -28,6 +28,7 @@ import numpy as np
 from ..config import Config, replace
 from ..control.deadbeat import ControlBounds, Decision
 from ..model.kinematics import Biped
+from ..scenarios.controllers import fit_controller, make_controller
 from ..scenarios.loop import Controller
 from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
@@ -87,7 +88,6 @@ def linearise(bp: Biped, st: StepSettings, speed: float, foot_placement: float, 
 
 
 def deadbeat(s: Setting) -> Controller:
-    from ..stages import make_controller
 
     return make_controller(s.model, replace(s.cfg, **{"controller.kind": "fit"}), s.classifier)
 
@@ -109,14 +109,12 @@ def partial(s: Setting) -> Controller:
 
 
 def exact(s: Setting) -> Controller:
-    from ..stages import make_controller
 
     return make_controller(s.model, replace(s.cfg, **{"controller.kind": "exact"}), None)
 
 
 def linear(s: Setting) -> Controller:
     n = s.cfg.nominal
-    from ..stages import fit_controller
 
     lin = linearise(s.bp, s.st, s.reference, n.foot_placement, n.push_off)
     return fit_controller(lin, s.cfg, s.bounds, None)

@@ -39,7 +39,9 @@ from ..io.atomic import write_text_atomic
 from ..io.jsonsafe import json_safe
 from ..io.tables import write_csv
 from ..parallel import check_args, choose_mode, executor, progress_bar
+from ..scenarios.controllers import load_model_for
 from ..scenarios.loop import CONTROLLER_STATUS
+from ..sim.build import build, build_plant
 from ..sim.fast import CompiledPlant
 from ..sim.step import FAILURE_NAMES
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
@@ -129,7 +131,6 @@ def estimated_seconds(cfg: Config, tasks: list[Task]) -> float:
 @functools.lru_cache(maxsize=2)
 def _setting(study: Study):
     from ..control.deadbeat import bounds_from_box
-    from ..stages import build, build_plant, load_model_for
     from .controllers import Setting
 
     model, payload = load_model_for(study.cfg, study.model_path)
@@ -316,7 +317,6 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
                      console: Console | None = None) -> dict[str, Any]:
     """Run (or finish) the study and write ``OUT/robustness/``: CSVs, figures, summary.json, report.md."""
     from ..robot import resolve
-    from ..stages import load_model_for
 
     check_args(jobs, backend, scheduler)
     cfg = resolve(cfg)
@@ -368,7 +368,8 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     if plots:
         from ..plots.robustness import robustness_figures
 
-        files += robustness_figures(summary, results, cfg, folder)
+        walks = {(t.controller, t.disturbance, t.index): results[t.key] for t in tasks if t.kind == "walks"}
+        files += robustness_figures(summary, walks, folder)
     from ..report import robustness_markdown, update_robustness_section
 
     text = robustness_markdown(summary)

@@ -24,6 +24,7 @@ from ..config import Config, RobustnessConfig
 from ..errors import NoFixedPointError
 from ..model.kinematics import Biped
 from ..scenarios.loop import Controller, closed_loop
+from ..sim.build import build
 from ..sim.fast import NO_PUSH, CompiledPlant, model_table
 from ..sim.gait import bracketed_root
 
@@ -182,7 +183,6 @@ def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     """The periodic gait at the nominal controls on the compiled map (eq. 16): (mid-stance speed,
     step time, step length, energy per step). The walks start there and aim at it, so ``nominal``
     walks from its fixed point."""
-    from ..stages import build
 
     bp, st = build(cfg)
     plant = CompiledPlant.of(bp, st, work=True)

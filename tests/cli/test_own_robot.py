@@ -39,8 +39,8 @@ def test_rabbit_from_its_urdf_with_every_robot_number_auto():
     assert r.sample.speed == pytest.approx((-1.5 * k, -0.7 * k))
     assert r.scenarios.tracking_amplitude / abs(r.nominal.mid_stance_speed) > 0.05
     # the auto push-off makes the auto speed periodic: one step from it returns to it
+    from deadbeat_cli.sim.build import build
     from deadbeat_cli.sim.fast import fast_step_from_speed
-    from deadbeat_cli.stages import build
 
     bp, st = build(r)
     nxt = fast_step_from_speed(bp, st, r.nominal.mid_stance_speed, r.nominal.foot_placement,

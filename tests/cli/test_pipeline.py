@@ -112,7 +112,7 @@ def test_run_without_a_gait_solves_for_the_push_off(paper_cfg, tmp_path, monkeyp
     from deadbeat_cli.config import replace
     from deadbeat_cli.learn import sampling
     from deadbeat_cli.robot import resolve
-    from deadbeat_cli.stages import _reference_speed
+    from deadbeat_cli.stages.scenario import _reference_speed
 
     cfg = resolve(replace(paper_cfg, **{"control.tracking": "computed-torque",
                                         "control.reference_start": "rest"}))

@@ -13,7 +13,8 @@ import pytest
 from deadbeat_cli.config import config_from_dict, load_config, replace
 from deadbeat_cli.learn.online import AdaptiveStepMap
 from deadbeat_cli.robot import resolve
-from deadbeat_cli.stages import build, build_plant, fit_controller, load_model_for
+from deadbeat_cli.scenarios.controllers import fit_controller, load_model_for
+from deadbeat_cli.sim.build import build, build_plant
 from tests.conftest import run_cli
 
 

@@ -234,7 +234,7 @@ def test_exact_controller_honours_the_one_sided_rule(rule, mode):
     nominal step alone slows the biped below it (predicted: too slow). Through make_controller."""
     from deadbeat_cli.config import Config, replace
     from deadbeat_cli.learn.gp import Box
-    from deadbeat_cli.stages import make_controller
+    from deadbeat_cli.scenarios.controllers import make_controller
 
     class BoxOnly:  # the exact controller takes only the box from the model
         box = Box(low=np.array([-1.5, 0.2, 0.0]), high=np.array([-0.7, 0.6, 1.0]))

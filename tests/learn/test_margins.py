@@ -15,9 +15,9 @@ from deadbeat_cli.learn.viability import (
     classifier_scores,
     distilled_classifier,
 )
+from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.fast import MARGINS, CompiledPlant
 from deadbeat_cli.sim.step import Failure
-from deadbeat_cli.stages import build
 
 BOX3 = sample_box(Config().sample)
 

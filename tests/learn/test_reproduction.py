@@ -13,8 +13,8 @@ from deadbeat_cli.config import Config
 from deadbeat_cli.learn.designs import grid_design, sample_box
 from deadbeat_cli.learn.fitting import fit_and_score
 from deadbeat_cli.learn.gp import Box
+from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.fast import evaluate_points_fast
-from deadbeat_cli.stages import build
 
 #: README "Fit" table: seed -> (affine within 10 %, affine within 20 %, GP within 2 %, GP RMSE rad/s)
 README_FIT = {0: (0.872, 0.962, 0.987, 0.00152), 1: (0.872, 0.936, 0.987, 0.00092),

@@ -19,7 +19,7 @@ from deadbeat_cli.errors import DataFileError, UserError
 from deadbeat_cli.io.datasets import SAMPLES_FORMAT, read_samples, write_samples
 from deadbeat_cli.learn.sampling import Checkpoint, checkpoint_path, fingerprint, sample_stage
 from deadbeat_cli.sim.batch import evaluate_points
-from deadbeat_cli.stages import build
+from deadbeat_cli.sim.build import build
 
 ROOT = Path(__file__).resolve().parents[2]
 FIELDS = ("inputs", "next_speed", "valid", "failure", "step_time", "step_length")

@@ -23,8 +23,8 @@ from deadbeat_cli.config import Config, config_from_dict, config_to_dict, replac
 from deadbeat_cli.control.deadbeat import bounds_from_box, decide
 from deadbeat_cli.errors import ConfigError
 from deadbeat_cli.sim.batch import evaluate_points
+from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.step import FAILURE_NAMES, mid_stance_state, simulate_step, step_from_speed
-from deadbeat_cli.stages import build
 from tests.conftest import run_cli
 
 NONFINITE = st.sampled_from([math.nan, math.inf, -math.inf, -math.nan])

@@ -10,7 +10,7 @@ import pytest
 from deadbeat_cli.control.deadbeat import Decision
 from deadbeat_cli.scenarios.loop import CONTROLLER_STATUS, closed_loop
 from deadbeat_cli.scenarios.runner import run_closed_loop
-from deadbeat_cli.stages import simulated_plant
+from deadbeat_cli.sim.build import simulated_plant
 
 
 def _decision(a: float, p: float) -> Decision:

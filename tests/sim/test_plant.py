@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from deadbeat_cli.config import Config, replace
+from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.plant import ReferencePlant, make_plant
 from deadbeat_cli.sim.step import StepSettings
-from deadbeat_cli.stages import build
 
 CFG = Config()
 CASES = {

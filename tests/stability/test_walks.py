@@ -22,8 +22,9 @@ from deadbeat_cli.robustness.markov import (
     mfpt_from,
     refine_chain,
 )
+from deadbeat_cli.scenarios.controllers import load_model_for
+from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.fast import NO_PUSH, CompiledPlant
-from deadbeat_cli.stages import build, load_model_for
 
 
 @pytest.fixture(scope="module")
