@@ -120,5 +120,5 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     outputs = [out / f"scenario-{n}" / "steps.csv" for n in SCENARIOS]
     run("scenarios", outputs, [out / "model.joblib", out / "gait.h5"], all_scenarios)
     summary["seconds"] = time.perf_counter() - t_all
-    summary["report"] = str(write_report(out, summary))
+    summary["report"] = str(write_report(out, summary, plots=plots))
     return summary

@@ -71,37 +71,48 @@ def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]
     return rows
 
 
-def write_report(out: str | Path, summary: dict[str, Any]) -> Path:
-    """Write ``OUT/report.md``."""
+def _section(title: str, body: list[str]) -> list[str]:
+    """A heading with what is under it, or nothing at all when nothing is."""
+    body = [b for b in body if b]
+    return ["", title, "", *body] if body else []
+
+
+def write_report(out: str | Path, summary: dict[str, Any], *, plots: bool = True) -> Path:
+    """Write ``OUT/report.md``. ``plots=False`` (``--no-plots``): no figures, said once."""
     out = Path(out)
+
     def took(v: dict[str, Any]) -> str:
         return "skipped, up to date" if v.get("skipped") else f"{v.get('stage_seconds', 0):.0f} s"
 
+    def img(name: str) -> str:
+        return _img(out, name) if plots else ""
+
     lines = ["# deadbeat: pipeline report", "",
              f"Total time {summary.get('seconds', 0):.0f} s. Stages: "
-             + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), "",
-             "## Reproduction" if summary.get("paper_robot", True) else
-             "## Results (another robot than the paper's: its numbers are beside the paper's robot's, "
-             "not a reproduction)", "",
-             "| quantity | paper | ours | difference |", "|---|---|---|---|"]
+             + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), ""]
+    if not plots:
+        lines += ["Plots were not drawn (`--no-plots`): this report holds the numbers only.", ""]
+    lines += ["## Reproduction" if summary.get("paper_robot", True) else
+              "## Results (another robot than the paper's: its numbers are beside the paper's robot's, "
+              "not a reproduction)", "",
+              "| quantity | paper | ours | difference |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in reproduction_rows(summary)]
     s = summary["stages"].get("sample", {})
-    if "failed_by_reason" in s:
-        lines += ["", "## Sampling", "", f"{s['valid']} valid of {s['n']}; failed by reason: "
-                  + ", ".join(f"{k} {v}" for k, v in s["failed_by_reason"].items() if v), ""]
+    sampled = ("" if "failed_by_reason" not in s else f"{s['valid']} valid of {s['n']}; failed by reason: "
+               + ", ".join(f"{k} {v}" for k, v in s["failed_by_reason"].items() if v) + "\n")
+    lines += _section("## Sampling", [sampled, img("samples-valid.png"), img("samples-next-speed.png")])
     g = summary["stages"].get("gait", {})
-    lines += ["", "## Gait", ""]
-    if g.get("peak_torque"):  # what the actuators must give over the gait's step
-        lines += ["Peak joint torques over the gait's step (N m): stance hip / swing hip / stance "
-                  "knee / swing knee " + " / ".join(f"{x:.1f}" for x in g["peak_torque"])
-                  + f"; the joints' net work {g['joint_work']:.2f} J per step.", ""]
-    lines += [_img(out, "gait-joints.png"), _img(out, "gait-strip.png"),
-              _img(out, "gait.gif"), "## Samples", "", _img(out, "samples-valid.png"),
-              _img(out, "samples-next-speed.png"), "## Fit", "", _img(out, "fit-parity.png"),
-              _img(out, "fit-residuals.png"), "## Scenarios", ""]
+    torques = ("" if not g.get("peak_torque") else  # what the actuators must give over the gait's step
+               "Peak joint torques over the gait's step (N m): stance hip / swing hip / stance "
+               "knee / swing knee " + " / ".join(f"{x:.1f}" for x in g["peak_torque"])
+               + f"; the joints' net work {g['joint_work']:.2f} J per step.\n")
+    lines += _section("## Gait", [torques, img("gait-joints.png"), img("gait-strip.png"), img("gait.gif")])
+    lines += _section("## Fit", [img("fit-parity.png"), img("fit-residuals.png")])
+    scenarios: list[str] = []
     for name in ("perturbation", "tracking", "stepping-stones"):
-        lines += [f"### {name}", "", _img(out, f"scenario-{name}/figure.png"),
-                  _img(out, f"scenario-{name}/walk.gif")]
+        scenarios += _section(f"### {name}", [img(f"scenario-{name}/figure.png"),
+                                              img(f"scenario-{name}/walk.gif")])
+    lines += _section("## Scenarios", scenarios)
     return write_text_atomic(out / "report.md", "\n".join(lines) + "\n" + robustness_section(out))
 
 
@@ -124,6 +135,7 @@ def robustness_section(out: Path) -> str:
              "errors, energy and basins: [robustness/report.md](robustness/report.md)).", "",
              "| disturbance | magnitude | " + " | ".join(ctrls) + " |", "|---|---|" + "---|" * len(ctrls)]
     lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
+    lines += robustness_footnotes(summary)
     return "\n".join(lines + ["", _img(Path(out), "robustness/mfpt.png")])
 
 
@@ -141,15 +153,38 @@ def _steps(x: float | None) -> str:
     return "inf" if x is None else f"{x:.0f}" if x >= 10 else f"{x:.1f}"
 
 
+#: marks a censored cell whose Markov-chain estimate is infinite (one footnote says what it means)
+NO_PATH_MARK = "†"
+
+
+def _no_path(row: dict[str, Any]) -> bool:
+    return row["falls"] == 0 and bool(row.get("markov")) and row.get("markov_mfpt") is None
+
+
 def _mfpt_cell(row: dict[str, Any]) -> str:
-    """'98 [57, 184]' (counted, 95 % interval), or '> 668 (Markov 2.1e4)' when no walk fell."""
+    """'98 [57, 184]' (counted, 95 % interval); when no walk fell '> 668', with the Markov-chain
+    estimate where it is finite ('> 668 (Markov 2.1e4)') or the footnote's mark where it is not."""
     lo, hi = row["ci95"]
     if row["falls"] == 0:
         m = row.get("markov_mfpt")
         markov = ("" if not row.get("markov") else f" (Markov {m:.3g})" if m is not None
-                  else " (Markov inf: no sampled path from the gait to a fall)")
+                  else f" {NO_PATH_MARK}")
         return f"> {_steps(lo)}{markov}"
     return f"{_steps(row['mean_steps_to_failure'])} [{_steps(lo)}, {_steps(hi)}]"
+
+
+def robustness_footnotes(summary: dict[str, Any]) -> list[str]:
+    """What the table's censored cells mean, said once under it (nothing if no cell is censored)."""
+    cells = [summary["controllers"][c][d][i] for c in summary["controllers"]
+             for d, mags in summary["magnitudes"].items() for i in range(len(mags))]
+    notes = []
+    if any(r["falls"] == 0 for r in cells):
+        notes.append("'> N': no walk fell; N is the lower end of the 95 % interval on the mean steps to "
+                     "failure from the steps walked.")
+    if any(_no_path(r) for r in cells):
+        notes.append(f"{NO_PATH_MARK} The Markov-chain estimate (Byl & Tedrake 2009) is infinite: no "
+                     "sampled path from the gait leads to a fall.")
+    return ["", *notes] if notes else []
 
 
 def robustness_rows(summary: dict[str, Any]) -> list[list[str]]:
@@ -162,8 +197,9 @@ def robustness_rows(summary: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
-def robustness_markdown(summary: dict[str, Any]) -> str:
-    """``robustness/report.md``: mean steps to failure per controller and disturbance, errors, basins."""
+def robustness_markdown(summary: dict[str, Any], *, plots: bool = True) -> str:
+    """``robustness/report.md``: mean steps to failure per controller and disturbance, errors, basins;
+    ``plots=False``: without the figures' links."""
     ctrls = list(summary["controllers"])
     head = "| disturbance | magnitude | " + " | ".join(ctrls) + " |"
     sep = "|---|---|" + "---|" * len(ctrls)
@@ -177,6 +213,7 @@ def robustness_markdown(summary: dict[str, Any]) -> str:
              f"Magnitudes: push {u['push']}; sensor {u['sensor']}; mismatch {u['mismatch']}.", "",
              "## Mean steps to failure", "", head, sep]
     lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
+    lines += robustness_footnotes(summary)
     def table(title: str, cell) -> None:
         lines.extend(["", title, "", head, sep])
         for d, mags in summary["magnitudes"].items():
@@ -204,5 +241,6 @@ def robustness_markdown(summary: dict[str, Any]) -> str:
             return "none" if pair[0] is None else f"[{pair[0]:.2f}, {pair[1]:.2f}]"
 
         lines.append(f"| {c} | {rng(b['one_step'])} | {rng(b['n_step'])} (N = {b['steps']}) |")
-    lines += [""] + [f"![{f}]({f})" for f in ("mfpt.png", "basins.png", "errors.png")]
+    if plots:
+        lines += [""] + [f"![{f}]({f})" for f in ("mfpt.png", "basins.png", "errors.png")]
     return "\n".join(lines) + "\n"

@@ -372,7 +372,7 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
         files += robustness_figures(summary, walks, folder)
     from ..report import robustness_markdown, update_robustness_section
 
-    text = robustness_markdown(summary)
+    text = robustness_markdown(summary, plots=plots)
     files.append(str(write_text_atomic(folder / "report.md", text)))
     summary["seconds"] = time.perf_counter() - t0
     summary["files"] = files + [str(folder / "summary.json")]

@@ -129,3 +129,29 @@ def test_run_without_a_gait_solves_for_the_push_off(paper_cfg, tmp_path, monkeyp
         assert f["metrics"].attrs["push_off"] == pytest.approx(0.142, abs=0.001)  # README
     assert _reference_speed(cfg, tmp_path / "gait.h5", explicit=True) == (cfg.nominal.mid_stance_speed,
                                                                          str(tmp_path / "gait.h5"))
+
+
+def _sections(text: str) -> dict[str, str]:
+    """Each markdown heading -> the text under it up to the next heading."""
+    out, title = {}, None
+    for line in text.splitlines():
+        if line.startswith("#"):
+            title = line
+            out[title] = ""
+        elif title is not None:
+            out[title] += line.strip()
+    return out
+
+
+def test_report_without_plots_has_no_empty_section(pipeline, tmp_path):
+    from deadbeat_cli.report import write_report
+
+    s, out = pipeline
+    with_plots = _sections((out / "report.md").read_text())
+    assert with_plots["## Fit"] and with_plots["### perturbation"]  # the figures are under them
+    text = write_report(tmp_path, s, plots=False).read_text()
+    sections = _sections(text)
+    assert [t for t, body in sections.items() if not body and not t.startswith("## Scenarios")] == [], text
+    assert text.count("Plots were not drawn") == 1 and "![" not in text
+    assert "## Fit" not in sections and "## Reproduction" in sections
+    assert "| mid-stance speed (rad/s) | -1.0928 |" in text
