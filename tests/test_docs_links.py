@@ -1,0 +1,71 @@
+"""The user's guide stays short and its links resolve.
+
+Every relative link in README.md and docs/**/*.md (markdown ``[text](target)`` and ``![alt](target)``)
+must name a file that exists, relative to the file that holds the link; ``http(s)://`` and
+``mailto:`` links and pure ``#anchor`` links are not checked, and a ``#fragment`` is stripped from a
+file link. Studies live in docs/, so README.md holds at most ``MAX_README_LINES`` lines.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MAX_README_LINES = 350
+
+#: ``[text](target)`` or ``![alt](target)``; the target ends at whitespace or ``)`` (an optional
+#: ``"title"`` after it is ignored)
+LINK = re.compile(r"!?\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
+FENCE = re.compile(r"^(```|~~~).*?^\1", re.S | re.M)
+EXTERNAL = ("http://", "https://", "mailto:")
+
+
+def markdown_files(root: Path) -> list[Path]:
+    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+
+
+def relative_links(text: str) -> list[str]:
+    """The file targets of a markdown text's relative links, fragments stripped (code blocks skipped)."""
+    targets = []
+    for match in LINK.finditer(FENCE.sub("", text)):
+        target = match.group(1)
+        if target.startswith(EXTERNAL) or target.startswith("#"):
+            continue
+        targets.append(target.split("#", 1)[0])
+    return targets
+
+
+def broken_links(root: Path) -> list[str]:
+    """``FILE: TARGET`` for every relative link below ``root``'s markdown whose target does not exist."""
+    broken = []
+    for path in markdown_files(root):
+        for target in relative_links(path.read_text(encoding="utf-8")):
+            if not (path.parent / target).exists():
+                broken.append(f"{path.relative_to(root)}: {target}")
+    return broken
+
+
+def test_every_relative_link_in_the_readme_and_docs_resolves():
+    assert (ROOT / "docs" / "index.md") in markdown_files(ROOT)
+    broken = broken_links(ROOT)
+    assert not broken, "broken relative links:\n  " + "\n  ".join(broken)
+
+
+def test_the_readme_is_at_most_350_lines():
+    n = len((ROOT / "README.md").read_text(encoding="utf-8").splitlines())
+    assert n <= MAX_README_LINES, f"README.md has {n} lines, at most {MAX_README_LINES} allowed"
+
+
+def test_the_link_checker_finds_a_broken_link(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "bench").mkdir()
+    (tmp_path / "bench" / "plot.png").write_bytes(b"")
+    (tmp_path / "README.md").write_text(
+        "See [the study](docs/study.md#table), [a missing page](docs/missing.md),\n"
+        "[the web](https://example.org/x.md), [mail](mailto:a@b.c), [here](#anchor).\n"
+        "```\n[inside a code block](docs/not-a-link.md)\n```\n")
+    (tmp_path / "docs" / "study.md").write_text(
+        "![plot](../bench/plot.png) ![gone](../bench/gone.png) [back](../README.md \"title\")\n")
+    assert relative_links((tmp_path / "README.md").read_text()) == ["docs/study.md", "docs/missing.md"]
+    assert broken_links(tmp_path) == ["README.md: docs/missing.md", "docs/study.md: ../bench/gone.png"]
