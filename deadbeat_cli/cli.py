@@ -400,6 +400,46 @@ def run(
     _run(body, as_json, table)
 
 
+# ---------------------------------------------------------------------------------------- config
+config_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None,
+                         help="The config tree: its JSON Schema, and a config file resolved.")
+app.add_typer(config_app, name="config")
+
+
+@config_app.command("schema")
+def config_schema_cmd() -> None:
+    """Print the JSON Schema (draft 2020-12) of a config file on stdout (types, ranges, enums,
+    descriptions): save it and put "# yaml-language-server: $schema=FILE" atop a config."""
+    from .config.schema import config_schema
+
+    sys.stdout.write(json.dumps(config_schema(), indent=2) + "\n")
+
+
+@config_app.command("show")
+def config_show(config: Path | None = ConfigOpt, as_json: bool = JsonOpt) -> None:
+    """Print the config as the stages see it (YAML on stdout), every auto field derived from the
+    robot; only the stepping stones stay auto (they need the fit)."""
+    from .config import AUTO, config_to_dict, config_to_yaml
+    from .robot import LATE_AUTO
+
+    resolved: list[Config] = []
+
+    def body() -> dict[str, Any]:
+        resolved.append(_load(config))
+        return config_to_dict(resolved[0])
+
+    def show(d: dict[str, Any]) -> None:
+        if not as_json:
+            sys.stdout.write(config_to_yaml(resolved[0]))
+        for dotted in LATE_AUTO:
+            section, name = dotted.split(".")
+            if d[section][name] == AUTO:
+                err.print(f"{dotted}: auto: chosen by the scenario stage inside the fitted valid "
+                          "region", soft_wrap=True)
+
+    _run(body, as_json, show)
+
+
 def main() -> None:
     """Console-script entry point."""
     app()

@@ -32,6 +32,16 @@ def _num(default: float, *, gt: float | None = None, ge: float | None = None,
     return field(default=default, metadata={"gt": gt, "ge": ge, "le": le, "lt": lt})
 
 
+def _box(default: tuple[float, ...], unit: str = "", **each: float) -> Any:
+    """A list field whose every value lies within ``each`` (gt/ge/lt/le), checked after the cross-field
+    checks (bounds ordered, ``auto`` filled in); ``unit`` ends the message."""
+    return field(default=default, metadata={"each": each, "unit": unit})
+
+
+#: the bounds of a mid-stance speed (rad/s): walking forward is th1dot < 0
+SPEED_BOUNDS = {"ge": -MAX_SPEED, "lt": 0}
+
+
 @dataclass(frozen=True)
 class Link:
     """One rigid link: mass (kg), COM offset from the proximal joint (m), inertia about COM, length."""
@@ -139,7 +149,7 @@ class SimulationConfig:
 class GaitConfig:
     """Fixed point search (eq. 16) and the Poincare Jacobian."""
 
-    speed_bracket: tuple[float, float] | Auto = (-1.5, -0.7)
+    speed_bracket: tuple[float, float] | Auto = _box((-1.5, -0.7), "rad/s", **SPEED_BOUNDS)
     push_off_bracket: tuple[float, float] = (0.0, 1.0)
     jacobian_step: float = _num(1e-5, gt=0, lt=0.1)
     xtol: float = _num(1e-12, gt=0, lt=1e-3)
@@ -151,10 +161,11 @@ class SampleConfig:
     """Sampling box and design of the step-to-step map (paper 4.2)."""
 
     design: Literal["grid", "random", "lhs", "sobol", "points", "adaptive"] = "grid"
-    speed: tuple[float, float] | Auto = (-1.5, -0.7)
-    foot_placement: tuple[float, float] = (0.2, 0.6)
-    push_off: tuple[float, float] = (0.0, 1.0)
-    grid_step: tuple[float, float, float] | Auto = (0.1, 0.05, 0.1)
+    speed: tuple[float, float] | Auto = _box((-1.5, -0.7), "rad/s (walking forward is th1dot < 0)",
+                                             **SPEED_BOUNDS)
+    foot_placement: tuple[float, float] = _box((0.2, 0.6), "rad", gt=0, lt=math.pi / 2)
+    push_off: tuple[float, float] = _box((0.0, 1.0), "(fractions of M sqrt(g L))", ge=0, le=10)
+    grid_step: tuple[float, float, float] | Auto = _box((0.1, 0.05, 0.1), gt=0)
     n: int = _num(1000, ge=1, le=10_000_000)
     seed: int = _num(0, ge=0, le=2**32 - 1)
     chunk_size: int = _num(32, ge=1, le=100_000)
@@ -212,7 +223,8 @@ class ScenarioConfig:
     """Closed-loop scenarios (paper 4.3-4.5)."""
 
     reference_speed: float | Auto = _num(-1.092, ge=-MAX_SPEED, lt=0)
-    perturbation_speeds: tuple[float, ...] | Auto = (-0.9, -1.3)
+    perturbation_speeds: tuple[float, ...] | Auto = _box((-0.9, -1.3), "rad/s (walking forward)",
+                                                         **SPEED_BOUNDS)
     perturbation_steps: int = _num(10, ge=1, le=10_000)
     tracking_steps: int = _num(25, ge=1, le=10_000)
     tracking_amplitude: float | Auto = _num(0.08, ge=0)
@@ -247,11 +259,11 @@ class RobustnessConfig:
     walks: int = _num(20, ge=1, le=100_000)
     max_steps: int = _num(100, ge=1, le=1_000_000)
     partial_gain: float = _num(0.5, gt=0, lt=1)
-    markov_speed: tuple[float, float] = (-2.4, -0.3)
+    markov_speed: tuple[float, float] = _box((-2.4, -0.3), "rad/s (walking forward)", **SPEED_BOUNDS)
     markov_bins: int = _num(84, ge=2, le=10_000)
     markov_samples: int = _num(6, ge=1, le=100_000)
     markov_budget: int = _num(1500, ge=0, le=10_000_000)
-    basin_speed: tuple[float, float] = (-2.5, -0.3)
+    basin_speed: tuple[float, float] = _box((-2.5, -0.3), "rad/s (walking forward)", **SPEED_BOUNDS)
     basin_points: int = _num(45, ge=2, le=100_000)
     basin_steps: int = _num(5, ge=1, le=1000)
     seed: int = _num(0, ge=0, le=2**32 - 1)
@@ -287,6 +299,13 @@ def _range_text(meta: dict[str, Any]) -> str:
     return " and ".join(parts)
 
 
+def _within(value: float, meta: dict[str, Any]) -> bool:
+    """``value`` satisfies the bounds gt/ge/lt/le of ``meta`` (those given)."""
+    return ((meta.get("gt") is None or value > meta["gt"]) and (meta.get("ge") is None or value >= meta["ge"])
+            and (meta.get("lt") is None or value < meta["lt"])
+            and (meta.get("le") is None or value <= meta["le"]))
+
+
 def _check_range(value: float, meta: dict[str, Any], path: str, kind: str) -> None:
     try:
         value = float(value)
@@ -294,12 +313,7 @@ def _check_range(value: float, meta: dict[str, Any], path: str, kind: str) -> No
         raise ConfigError(f"{path}: an integer of {len(str(abs(value)))} digits is out of range; "
                           f"allowed: a finite {kind}"
                           + (f" {_range_text(meta)}" if _range_text(meta) else "")) from None
-    ok = math.isfinite(value)
-    ok = ok and (meta.get("gt") is None or value > meta["gt"])
-    ok = ok and (meta.get("ge") is None or value >= meta["ge"])
-    ok = ok and (meta.get("lt") is None or value < meta["lt"])
-    ok = ok and (meta.get("le") is None or value <= meta["le"])
-    if not ok:
+    if not (math.isfinite(value) and _within(value, meta)):
         rng = _range_text(meta)
         raise ConfigError(f"{path}: {value!r} is out of range; allowed: a finite {kind}"
                           + (f" {rng}" if rng else ""))
@@ -409,6 +423,26 @@ def _ordered(pair: tuple[float, float], path: str) -> None:
         raise ConfigError(f"{path}: bounds must be ordered (low < high), got {list(pair)}")
 
 
+def _bound_text(each: dict[str, float], middle: str) -> str:
+    """``-5 <= low < high < 0`` from ``{"ge": -5, "lt": 0}`` and ``middle`` = ``low < high``."""
+
+    def num(x: float) -> str:
+        return "pi/2" if x == math.pi / 2 else f"{x:g}"
+
+    lower = [f"{num(each[k])} {sym}" for k, sym in (("gt", "<"), ("ge", "<=")) if each.get(k) is not None]
+    upper = [f"{sym} {num(each[k])}" for k, sym in (("lt", "<"), ("le", "<=")) if each.get(k) is not None]
+    return " ".join([*lower, middle, *upper])
+
+
+def _check_box(obj: Any, name: str, path: str) -> None:
+    """``obj.name`` (an ordered pair) lies within the ``each`` bounds of its field."""
+    pair = getattr(obj, name)
+    meta = {f.name: f for f in dataclasses.fields(obj)}[name].metadata
+    if not all(_within(v, meta["each"]) for v in pair):
+        raise ConfigError(f"{path}.{name}: allowed: {_bound_text(meta['each'], 'low < high')} "
+                          f"{meta['unit']}, got {list(pair)}")
+
+
 def _check_semantics(obj: Any, path: str) -> None:
     """Cross-field checks: COM within its link, ordered boxes, grid steps that divide ranges."""
     if isinstance(obj, Link):
@@ -420,20 +454,15 @@ def _check_semantics(obj: Any, path: str) -> None:
             return  # checked once robot.resolve has filled them in
         for name in ("speed", "foot_placement", "push_off"):
             _ordered(getattr(obj, name), f"{path}.{name}")
-        if obj.speed[1] >= 0 or obj.speed[0] < -MAX_SPEED:
-            raise ConfigError(f"{path}.speed: allowed: -{MAX_SPEED:g} <= low < high < 0 rad/s "
-                              f"(walking forward is th1dot < 0), got {list(obj.speed)}")
-        if obj.push_off[0] < 0 or obj.push_off[1] > 10:
-            raise ConfigError(f"{path}.push_off: allowed: 0 <= low < high <= 10 (fractions of "
-                              f"M sqrt(g L)), got {list(obj.push_off)}")
-        if obj.foot_placement[0] <= 0 or obj.foot_placement[1] >= math.pi / 2:
-            raise ConfigError(f"{path}.foot_placement: allowed: 0 < low < high < pi/2 rad, got "
-                              f"{list(obj.foot_placement)}")
+        for name in ("speed", "push_off", "foot_placement"):
+            _check_box(obj, name, path)
+        step_bounds = {f.name: f for f in dataclasses.fields(obj)}["grid_step"].metadata["each"]
         for i, name in enumerate(("speed", "foot_placement", "push_off")):
             lo, hi = getattr(obj, name)
             step = obj.grid_step[i]
-            if step <= 0:
-                raise ConfigError(f"{path}.grid_step[{i}]: {step!r} is out of range; allowed: > 0")
+            if not _within(step, step_bounds):
+                raise ConfigError(f"{path}.grid_step[{i}]: {step!r} is out of range; allowed: "
+                                  f"{_range_text(step_bounds)}")
             k = (hi - lo) / step
             if not math.isfinite(k) or k > 1e6:
                 raise ConfigError(f"{path}.grid_step[{i}]: {step:g} over [{lo:g}, {hi:g}] gives "
@@ -446,23 +475,19 @@ def _check_semantics(obj: Any, path: str) -> None:
         if obj.speed_bracket == AUTO:
             return
         _ordered(obj.speed_bracket, f"{path}.speed_bracket")
-        if obj.speed_bracket[1] >= 0 or obj.speed_bracket[0] < -MAX_SPEED:
-            raise ConfigError(f"{path}.speed_bracket: allowed: -{MAX_SPEED:g} <= low < high < 0 "
-                              f"rad/s, got {list(obj.speed_bracket)}")
+        _check_box(obj, "speed_bracket", path)
     elif isinstance(obj, ScenarioConfig):
         if obj.stone_foot_placement != AUTO:
             _ordered(obj.stone_foot_placement, f"{path}.stone_foot_placement")
+        meta = {f.name: f for f in dataclasses.fields(obj)}["perturbation_speeds"].metadata
         for i, s in enumerate(() if obj.perturbation_speeds == AUTO else obj.perturbation_speeds):
-            if not -MAX_SPEED <= s < 0:
+            if not _within(s, meta["each"]):
                 raise ConfigError(f"{path}.perturbation_speeds[{i}]: {s:g} is out of range; "
-                                  f"allowed: -{MAX_SPEED:g} <= speed < 0 rad/s (walking forward)")
+                                  f"allowed: {_bound_text(meta['each'], 'speed')} {meta['unit']}")
     elif isinstance(obj, RobustnessConfig):
         for name in ("markov_speed", "basin_speed"):
-            pair = getattr(obj, name)
-            _ordered(pair, f"{path}.{name}")
-            if pair[0] < -MAX_SPEED or pair[1] >= 0:
-                raise ConfigError(f"{path}.{name}: allowed: -{MAX_SPEED:g} <= low < high < 0 rad/s "
-                                  f"(walking forward), got {list(pair)}")
+            _ordered(getattr(obj, name), f"{path}.{name}")
+            _check_box(obj, name, path)
         if len(set(obj.controllers)) != len(obj.controllers):
             raise ConfigError(f"{path}.controllers: each controller at most once, got "
                               f"{list(obj.controllers)}")
