@@ -351,7 +351,7 @@ def robustness(
                                 scheduler=scheduler, force=force, plots=not no_plots, console=err)
 
     def table(s: dict[str, Any]) -> None:
-        from .report import robustness_rows
+        from .report import robustness_footnotes, robustness_rows
 
         ctrls = list(s["controllers"])
         t = Table(title=f"mean steps to failure [95 % interval], {s['walks']} walks of at most "
@@ -361,6 +361,8 @@ def robustness(
         for row in robustness_rows(s):
             t.add_row(*row)
         err.print(t)
+        for note in robustness_footnotes(s)[1:]:
+            err.print(note, markup=False)
         err.print(f"{s['tasks']} tasks ({s['resumed']} resumed), {s['backend']}, {s['seconds']:.0f} s; "
                   f"files in {s['folder']}")
 

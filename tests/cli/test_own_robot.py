@@ -95,7 +95,8 @@ def test_auto_push_off_without_a_gait_is_one_line():
 
 
 #: robots of bench/family.py's family (seed 0) that walk: the CI subset of the family benchmark
-FAMILY_SUBSET = (0, 1, 3)
+#: (robots 1 and 3, which took 110 s more, are measured by bench/family.py with the rest)
+FAMILY_SUBSET = (0,)
 
 
 @pytest.mark.slow
@@ -108,6 +109,9 @@ def test_family_robot_walks_every_scenario(tmp_path, index):
         assert not sc["failed"], (name, sc["failure"])
         assert sc["max_rel_error"] < 0.01, name
         assert sc["iteration_cap_steps"] == 0 and sc["mean_iterations"] < 10, name
+    report = (tmp_path / "report.md").read_text()  # a run without plots: no heading left empty
+    assert report.count("Plots were not drawn") == 1 and "![" not in report
+    assert "## Fit" not in report and "### perturbation" not in report
 
 
 def test_an_impossible_scenario_is_reported_and_the_run_completes(tmp_path, monkeypatch):
