@@ -418,16 +418,17 @@ def config_schema_cmd() -> None:
 
 
 @config_app.command("show")
-def config_show(config: Path | None = ConfigOpt, as_json: bool = JsonOpt) -> None:
+def config_show(config: Path | None = ConfigOpt, out: Path = OutOpt, as_json: bool = JsonOpt) -> None:
     """Print the config as the stages see it (YAML on stdout), every auto field derived from the
-    robot; only the stepping stones stay auto (they need the fit)."""
+    robot; the stepping stones' foot placements from the fit in --out (model.joblib), if there is one."""
     from .config import AUTO, config_to_dict, config_to_yaml
     from .robot import LATE_AUTO
+    from .stages.scenario import resolve_stones
 
     resolved: list[Config] = []
 
     def body() -> dict[str, Any]:
-        resolved.append(_load(config))
+        resolved.append(resolve_stones(_load(config), out))
         return config_to_dict(resolved[0])
 
     def show(d: dict[str, Any]) -> None:
@@ -436,8 +437,8 @@ def config_show(config: Path | None = ConfigOpt, as_json: bool = JsonOpt) -> Non
         for dotted in LATE_AUTO:
             section, name = dotted.split(".")
             if d[section][name] == AUTO:
-                err.print(f"{dotted}: auto: chosen by the scenario stage inside the fitted valid "
-                          "region", soft_wrap=True)
+                err.print(f"{dotted}: auto: chosen inside the fitted valid region; no fit of this "
+                          f"robot in {out} yet (deadbeat fit, then config show --out DIR)", soft_wrap=True)
 
     _run(body, as_json, show)
 

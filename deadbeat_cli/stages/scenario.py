@@ -10,8 +10,9 @@ from typing import Any
 
 import h5py
 import numpy as np
+import yaml
 
-from ..config import AUTO, Config
+from ..config import AUTO, Config, config_to_dict, replace
 from ..errors import DataFileError, UserError
 from ..io.tables import read_column_csv, write_csv
 from ..learn.gp import Box
@@ -84,6 +85,23 @@ def auto_stones(controller, ref: float, low: float, high: float, n: int = 41) ->
                         "scenarios.stone_foot_placement explicitly or sample a larger box")
     mid, half = 0.5 * (best[0] + best[1]), 0.5 * min(STONE_SPREAD[0], best[1] - best[0])
     return mid - half, mid + half
+
+
+def resolve_stones(cfg: Config, out: str | Path) -> Config:
+    """``cfg`` (resolved) with ``scenarios.stone_foot_placement: auto`` chosen as the stepping-stone
+    scenario would choose it from ``OUT/model.joblib`` and ``OUT/gait.h5`` (:func:`auto_stones`);
+    unchanged when it is not auto, or ``out`` holds no fit of this robot."""
+    cfg, out = resolve(cfg), Path(out)
+    if cfg.scenarios.stone_foot_placement != AUTO or not (out / "model.joblib").is_file():
+        return cfg
+    model, payload = load_model_for(cfg, out / "model.joblib")
+    fitted = yaml.safe_load(str(payload.get("config", ""))) or {}
+    if not isinstance(fitted, dict) or fitted.get("model") != config_to_dict(cfg)["model"]:
+        return cfg  # a fit of another robot says nothing about this one's valid region
+    ref, _ = _reference_speed(cfg, out / "gait.h5", explicit=False)
+    span = auto_stones(make_controller(model, cfg, payload.get("valid_classifier")), ref,
+                       model.box.low[1], model.box.high[1])
+    return replace(cfg, **{"scenarios.stone_foot_placement": [float(x) for x in span]})
 
 
 @dataclass(frozen=True, eq=False)

@@ -294,7 +294,7 @@ def test_show_json_is_the_same_config():
 def test_show_rabbit_derives_every_auto_field(tmp_path, validator):
     pytest.importorskip("pinocchio")
     assert _no_auto(config_to_dict(load_config(RABBIT_YAML)))  # the file leaves them auto
-    r = run_cli("config", "show", "--config", str(RABBIT_YAML), timeout=600)
+    r = run_cli("config", "show", "--config", str(RABBIT_YAML), "--out", str(tmp_path), timeout=600)
     assert r.returncode == 0, r.stderr
     data = yaml.safe_load(r.stdout)
     assert _valid(validator, data)

@@ -155,3 +155,18 @@ def test_report_without_plots_has_no_empty_section(pipeline, tmp_path):
     assert text.count("Plots were not drawn") == 1 and "![" not in text
     assert "## Fit" not in sections and "## Reproduction" in sections
     assert "| mid-stance speed (rad/s) | -1.0928 |" in text
+
+
+def test_config_show_chooses_the_stones_from_the_fit(pipeline, tmp_path):
+    """`config show --out DIR` resolves scenarios.stone_foot_placement: auto as the stepping-stone
+    scenario would, from DIR's fit; without a fit of this robot there it stays auto and says so."""
+    _, out = pipeline
+    cfg = tmp_path / "auto-stones.yaml"
+    cfg.write_text("scenarios: {stone_foot_placement: auto}\n")
+    r = run_cli("config", "show", "--json", "-c", str(cfg), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    lo, hi = json.loads(r.stdout)["scenarios"]["stone_foot_placement"]
+    assert 0.0 < lo < hi and hi - lo == pytest.approx(0.2)  # the paper's spread, inside the box
+    r = run_cli("config", "show", "--json", "-c", str(cfg), "--out", str(tmp_path))
+    assert r.returncode == 0 and json.loads(r.stdout)["scenarios"]["stone_foot_placement"] == "auto"
+    assert "no fit of this robot" in r.stderr
