@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DataFileError
-from ..sim.batch import INPUT_COLUMNS
+from ..sim.points import INPUT_COLUMNS
 from ..sim.step import FAILURE_NAMES
 from .atomic import atomic_path
 

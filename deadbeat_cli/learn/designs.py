@@ -18,7 +18,7 @@ import numpy as np
 
 from ..config import SampleConfig
 from ..errors import UserError
-from ..sim.batch import INPUT_COLUMNS
+from ..sim.points import INPUT_COLUMNS
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "points")
 

@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from ..model.kinematics import Biped
-from .batch import MapValues, check_inputs
+from .points import MapValues, check_inputs
 from .step import StepResult, StepSettings, mid_stance_state, simulate_step, step_from_speed
 
 

@@ -5,15 +5,15 @@ chain, its own coordinates ``r = T q``) and from pinocchio's algorithms, never f
 mass matrix, bias forces, Jacobians or COM tables:
 
 - stance-foot ground force ``P_C1`` (what the ``flight`` failure tests, ``sim.step._ground_force_y``
-  and the compiled ``sim.fast._events``): the foot is pinned, so with ``qdd = [0, 0, thdd]`` the
+  and the compiled ``sim.fast.events._events``): the foot is pinned, so with ``qdd = [0, 0, thdd]`` the
   generalized force inverse dynamics needs on the base (x, y) rows, ``rnea(r, rd, rdd)[:2]``, is the
   ground's force on the foot (the torques act on the relative joints only, so they do not enter the
   base rows); and, by the total linear momentum, ``P_C1 = m (a_com + g e_y)`` with ``a_com`` from
   ``pin.centerOfMass(model, data, r, rd, rdd)`` (kinematics only, no dynamics);
-- eq. 8 of the fast simulator: with ``th1dd`` from ``sim.fast._accel`` the torso row of the
+- eq. 8 of the fast simulator: with ``th1dd`` from ``sim.fast.dynamics._accel`` the torso row of the
   generalized force is zero (unactuated), and ``th1dd`` is the root of that row solved with
   pinocchio's ``crba`` and ``rnea``;
-- foot-strike (eq. 3, ``model.impact.foot_strike`` and ``sim.fast._foot_strike``): pinocchio's
+- foot-strike (eq. 3, ``model.impact.foot_strike`` and ``sim.fast.impact._foot_strike``): pinocchio's
   ``impulseDynamics`` (plastic, restitution 0) in two forms, with the swing-foot Jacobian as an
   explicit constraint matrix and with a ``RigidConstraintModel`` (3-D point contact on the swing
   calf; its z row is void in the plane, so a tiny proximal damping ``mu`` is needed: the result is
@@ -37,6 +37,9 @@ from deadbeat_cli.model.impact import foot_strike
 from deadbeat_cli.model.kinematics import Biped
 from deadbeat_cli.model.params import BipedParams
 from deadbeat_cli.sim import fast
+from deadbeat_cli.sim.fast.dynamics import _accel, _trig
+from deadbeat_cli.sim.fast.events import _EV_FORCE, _EV_HIP, _EV_MID, _EV_RATE, _EV_SWING, _events
+from deadbeat_cli.sim.fast.impact import _foot_strike
 from deadbeat_cli.sim.step import _ground_force_y
 
 pin = pytest.importorskip("pinocchio")
@@ -159,14 +162,14 @@ def test_fast_simulator_events_match_pinocchio(p: BipedParams) -> None:
     worst = {"force": 0.0, "swing": 0.0, "hip": 0.0}
     fys = []
     for th, thd, thdd in _stance_states(seed=12):
-        fast._trig(tab, th, thd, sa, ca, ad)
-        fast._events(tab, th, thd, thdd, sa, ca, ad, gv)
+        _trig(tab, th, thd, sa, ca, ad)
+        _events(tab, th, thd, thdd, sa, ca, ad, gv)
         f_rnea = ref.ground_force_rnea(th, thd, thdd)
         ref.placements(T @ np.concatenate([[0.0, 0.0], th]))
-        worst["force"] = max(worst["force"], abs(gv[fast._EV_FORCE] - f_rnea[1]))
-        worst["swing"] = max(worst["swing"], abs(gv[fast._EV_SWING] - ref.frame_xy(ref.swing_foot)[1]))
-        worst["hip"] = max(worst["hip"], abs(gv[fast._EV_HIP] - ref.joint_xy("hip")[1]))
-        assert gv[fast._EV_RATE] == thd[1] and gv[fast._EV_MID] == th[0] + th[1]
+        worst["force"] = max(worst["force"], abs(gv[_EV_FORCE] - f_rnea[1]))
+        worst["swing"] = max(worst["swing"], abs(gv[_EV_SWING] - ref.frame_xy(ref.swing_foot)[1]))
+        worst["hip"] = max(worst["hip"], abs(gv[_EV_HIP] - ref.joint_xy("hip")[1]))
+        assert gv[_EV_RATE] == thd[1] and gv[_EV_MID] == th[0] + th[1]
         fys.append(f_rnea[1])
     assert min(fys) < -50.0 and max(fys) > 500.0, fys
     assert max(worst.values()) < 1e-9, worst
@@ -174,7 +177,8 @@ def test_fast_simulator_events_match_pinocchio(p: BipedParams) -> None:
 
 @pytest.mark.parametrize("p", PARAMS, ids=IDS)
 def test_fast_simulator_eq8_zeroes_the_torso_row(p: BipedParams) -> None:
-    """``sim.fast._accel`` (eq. 8): the unactuated torso row of the pinocchio generalized force vanishes.
+    """``sim.fast.dynamics._accel`` (eq. 8): the unactuated torso row of the pinocchio generalized
+    force vanishes.
 
     Pinocchio's own root of that row: ``tau_0(th1dd) = tau_0(0) + M_q[th0, th1] th1dd = 0``.
     """
@@ -187,7 +191,7 @@ def test_fast_simulator_eq8_zeroes_the_torso_row(p: BipedParams) -> None:
     for th, thd, thdd in _stance_states(seed=13):
         q, qd = np.concatenate([[0.0, 0.0], th]), np.concatenate([[0.0, 0.0], thd])
         acc = thdd.copy()
-        th1dd = fast._accel(tab, th, thd, acc, sa, ca, ad)
+        th1dd = _accel(tab, th, thd, acc, sa, ca, ad)
         assert acc[1] == th1dd and np.array_equal(acc[[0, 2, 3, 4]], thdd[[0, 2, 3, 4]])
         tau = ref.inverse_dynamics_q(q, qd, np.concatenate([[0.0, 0.0], acc]))
         worst_row = max(worst_row, abs(tau[2]))
@@ -233,7 +237,7 @@ def _touchdown_states(ref: Pin, seed: int) -> list[tuple[np.ndarray, np.ndarray]
 @pytest.mark.parametrize("push_frac", [0.0, 0.18, 0.9])
 @pytest.mark.parametrize("p", PARAMS, ids=IDS)
 def test_foot_strike_matches_pinocchio_impulse_dynamics(p: BipedParams, push_frac: float) -> None:
-    """eq. 3 (``foot_strike`` and the compiled ``fast._foot_strike``) = ``pin.impulseDynamics``.
+    """eq. 3 (``foot_strike`` and the compiled ``sim.fast.impact._foot_strike``) = ``pin.impulseDynamics``.
 
     Post-impact rates (r mapped back to q), the ground impulse on the new stance foot C2, and the
     push-off vector, with push-off 0, the paper's nominal 0.18 and a large 0.9 (x M sqrt(g L)).
@@ -275,7 +279,7 @@ def test_foot_strike_matches_pinocchio_impulse_dynamics(p: BipedParams, push_fra
 
         imp = foot_strike(bp, th, thd, push)
         f_qd, f_i2, f_i1 = np.empty(7), np.empty(2), np.empty(2)
-        fast._foot_strike(tab, th, thd, push, f_qd, f_i2, f_i1)
+        _foot_strike(tab, th, thd, push, f_qd, f_i2, f_i1)
 
         worst["qd+"] = max(worst["qd+"], np.abs(imp.qd_plus - qd_plus).max())
         worst["I_C2"] = max(worst["I_C2"], np.abs(imp.contact_impulse - i_c2).max())

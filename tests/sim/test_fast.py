@@ -1,4 +1,4 @@
-"""The fast simulator (sim/fast.py) against the reference (sim/step.py, scipy DOP853 at 1e-10).
+"""The fast simulator (sim/fast/) against the reference (sim/step.py, scipy DOP853 at 1e-10).
 
 - every 4th point of the paper's 891-point grid (paper 4.2) under ideal tracking: identical failure
   codes, next mid-stance speed within 1e-7 rad/s (the whole grid, both trackings:
@@ -29,6 +29,10 @@ from deadbeat_cli.model.params import BipedParams
 from deadbeat_cli.sim import fast
 from deadbeat_cli.sim.batch import evaluate_points
 from deadbeat_cli.sim.fast import evaluate_points_fast, fast_step_from_speed
+from deadbeat_cli.sim.fast.dynamics import _accel, _full_dynamics, _trig
+from deadbeat_cli.sim.fast.events import _events
+from deadbeat_cli.sim.fast.impact import _foot_strike
+from deadbeat_cli.sim.fast.tracking import _damped
 from deadbeat_cli.sim.step import Failure, StepSettings, step_from_speed
 
 CFG = Config()
@@ -204,19 +208,19 @@ def test_torso_row_bias_and_ground_force_match_the_model(seed):
     tab = fast.model_table(BP)
     Mth, h, Mxy, hxy = stance_dynamics(BP, th, thd)
     got = thdd.copy()
-    th1dd = fast._accel(tab, th, thd, got, *_work())
+    th1dd = _accel(tab, th, thd, got, *_work())
     assert abs(th1dd - reduced_acceleration(Mth, h, thdd[CONTROLLED])) < 1e-12 * (1 + abs(th1dd))  # eq. 8
     sa, ca, ad = _work()
-    fast._trig(tab, th, thd, sa, ca, ad)
+    _trig(tab, th, thd, sa, ca, ad)
     gv = np.empty(5)
-    fast._events(tab, th, thd, got, sa, ca, ad, gv)
+    _events(tab, th, thd, got, sa, ca, ad, gv)
     assert abs(gv[0] - swing_foot_height(BP, th)) < 1e-14
     assert abs(gv[1] - thd[1]) == 0.0
     assert abs(gv[2] - point(BP, np.r_[0.0, 0.0, th], "hip")[1]) < 1e-14
     assert abs(gv[3] - (Mxy[1] @ got + hxy[1])) < 1e-10
     assert gv[4] == th[0] + th[1]
     M, Mx = np.empty((5, 5)), np.empty((2, 5))
-    fast._full_dynamics(tab, th, M, Mx)
+    _full_dynamics(tab, th, M, Mx)
     np.testing.assert_allclose(M, Mth, atol=1e-12)
     np.testing.assert_allclose(Mx, Mxy, atol=1e-12)
 
@@ -226,7 +230,7 @@ def test_foot_strike_kernel_matches_eq3(push):
     th = np.array([0.02, -0.36, 0.39, 0.01, -0.02])
     thd = np.array([0.1, -1.1, 0.4, -0.2, 0.3])
     qd, i2, i1 = np.empty(7), np.empty(2), np.empty(2)
-    fast._foot_strike(fast.model_table(BP), th, thd, push, qd, i2, i1)
+    _foot_strike(fast.model_table(BP), th, thd, push, qd, i2, i1)
     ref = foot_strike(BP, th, thd, push)
     np.testing.assert_allclose(qd, ref.qd_plus, atol=1e-12)
     np.testing.assert_allclose(i2, ref.contact_impulse, atol=1e-10)
@@ -240,7 +244,7 @@ def test_error_dynamics_closed_form(kp, kd):
     sol = solve_ivp(lambda t, y: [y[1], -kd * y[1] - kp * y[0]], (0, 1.0), [0.0, 1.0], method="DOP853",
                     rtol=1e-12, atol=1e-14, dense_output=True)
     for t in np.linspace(0.0, 1.0, 23):
-        e, ed, edd = fast._damped(t, sig, q)
+        e, ed, edd = _damped(t, sig, q)
         y = sol.sol(t)
         assert abs(e - y[0]) < 1e-11 and abs(ed - y[1]) < 1e-10
         assert abs(edd - (-kd * ed - kp * e)) < 1e-9

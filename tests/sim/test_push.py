@@ -1,4 +1,4 @@
-"""An external push on the torso (sim/fast.py ``_push``): under ideal tracking the impulse changes the
+"""An external push on the torso (sim/fast/pushes.py ``_push``): under ideal tracking the impulse changes the
 angular momentum about the stance foot by its moment; under computed torque it jumps every rate by
 M^-1 J^T P; zero changes nothing, a push at foot-strike is applied once."""
 
@@ -9,9 +9,10 @@ import pytest
 
 from deadbeat_cli.model.kinematics import ANGLE_MATRIX, BODY_ANGLE, segment_angles
 from deadbeat_cli.sim import fast
+from deadbeat_cli.sim.fast.tables import _O_PUSHED, _O_STEP_T, _O_SWING_T, _O_THD
 from deadbeat_cli.sim.step import mid_stance_state
 
-NEXT = fast._O_THD + 1
+NEXT = _O_THD + 1
 X = np.array([[-1.1, 0.375, 0.14], [-0.9, 0.35, 0.3], [-1.3, 0.4, 0.05]])
 
 
@@ -35,9 +36,9 @@ def test_zero_push_changes_nothing_bit_for_bit(biped) -> None:
     plain = fast.fast_step_rows(bp, st, X)
     for t in (0.0, 0.1, 0.3):
         pushed = fast.CompiledPlant.of(bp, st).rows(X, np.tile([0.0, 0.3, t], (len(X), 1)))
-        others = np.arange(fast.N_OUT) != fast._O_PUSHED
+        others = np.arange(fast.N_OUT) != _O_PUSHED
         np.testing.assert_array_equal(pushed[:, others], plain[:, others])
-        assert np.all(pushed[:, fast._O_PUSHED] == 0)
+        assert np.all(pushed[:, _O_PUSHED] == 0)
 
 
 @pytest.mark.parametrize("impulse, height", [(3.0, 0.3), (-4.0, 0.8), (2.0, 0.0)])
@@ -65,7 +66,7 @@ def test_push_at_foot_strike_is_applied_once_and_continuously(biped) -> None:
     step (about 1 % here), as the impulsive model says it should be."""
     bp, st = biped
     row = fast.fast_step_rows(bp, st, X[:1])[0]
-    ta = row[fast._O_SWING_T]
+    ta = row[_O_SWING_T]
     out = {}
     for dt in (-1e-7, 0.0, 1e-7):
         r = fast.CompiledPlant.of(bp, st).rows(X[:1], [[3.0, 0.3, ta + dt]])[0]
@@ -80,7 +81,7 @@ def test_push_at_foot_strike_is_applied_once_and_continuously(biped) -> None:
 def test_push_after_the_step_is_not_applied(biped) -> None:
     bp, st = biped
     row = fast.fast_step_rows(bp, st, X[:1])[0]
-    r = fast.CompiledPlant.of(bp, st).rows(X[:1], [[3.0, 0.3, row[fast._O_STEP_T] + 0.01]])[0]
+    r = fast.CompiledPlant.of(bp, st).rows(X[:1], [[3.0, 0.3, row[_O_STEP_T] + 0.01]])[0]
     assert r[-1] == 0  # the integration stopped at the push time's boundary, so equal to rounding
     np.testing.assert_allclose(r[:-1], row[:-1], rtol=1e-12, atol=1e-15)
 

@@ -1,4 +1,4 @@
-"""The compiled simulator's mechanical work (sim/fast.py ``_power`` and the impulses): the step's
+"""The compiled simulator's mechanical work (sim/fast/dynamics.py ``_power`` and the impulses): the step's
 energy balance closes, ``E(next mid-stance) - E(mid-stance) = W_joints + dKE(foot-strike)``, with
 the energies and the foot-strike computed by the Python model (model/dynamics, model/impact)."""
 
@@ -11,6 +11,7 @@ from deadbeat_cli.model.dynamics import mass_matrix, stance_dynamics
 from deadbeat_cli.model.impact import foot_strike
 from deadbeat_cli.model.kinematics import point_jacobian, segment_angles
 from deadbeat_cli.sim import fast
+from deadbeat_cli.sim.fast.tables import _O_FAIL, _O_PEAK, _O_POWORK, _O_PWORK, _O_TH, _O_THD, _O_WORK
 from deadbeat_cli.sim.step import mid_stance_state, simulate_step
 
 X = np.array([[-1.1148, 0.375, 0.18], [-0.9, 0.35, 0.3], [-1.3, 0.42, 0.05], [-1.0, 0.3, 0.0],
@@ -39,11 +40,11 @@ def test_energy_balance_of_a_step_closes(biped, tracking) -> None:
     bp, st = biped
     st = replace(st, tracking=tracking, simulator="reference")
     rows = fast.fast_step_rows(bp, st, X, work=True)
-    ok = rows[:, fast._O_FAIL] == 0
+    ok = rows[:, _O_FAIL] == 0
     assert ok.sum() >= 3  # (computed-torque: some of these starts fall)
     for (s, a, p), row in zip(X[ok], rows[ok], strict=True):
         th0, thd0 = mid_stance_state(st, s)
-        th1, thd1 = row[fast._O_TH:fast._O_TH + 5], row[fast._O_THD:fast._O_THD + 5]
+        th1, thd1 = row[_O_TH:_O_TH + 5], row[_O_THD:_O_THD + 5]
         # the foot-strike's kinetic energy jump, from the Python impact model
         ths, thds = _strike_state(bp, st, s, a, p)
         q = np.concatenate([[0.0, 0.0], ths])
@@ -52,20 +53,20 @@ def test_energy_balance_of_a_step_closes(biped, tracking) -> None:
         M7 = mass_matrix(bp, q)
         dKE = 0.5 * imp.qd_plus @ M7 @ imp.qd_plus - 0.5 * qd_minus @ M7 @ qd_minus
         balance = _energy(bp, th1, thd1) - _energy(bp, th0, thd0) - dKE
-        assert row[fast._O_WORK] == pytest.approx(balance, abs=2e-3 * row[fast._O_PWORK])
+        assert row[_O_WORK] == pytest.approx(balance, abs=2e-3 * row[_O_PWORK])
         # impulses do work I . (v- + v+) / 2: the push-off at C1 (at rest before) and the plastic
         # strike at C2 (at rest after) make up the jump
         v2_minus = point_jacobian(bp, q, "swing_foot") @ qd_minus
-        assert row[fast._O_POWORK] + 0.5 * imp.contact_impulse @ v2_minus == pytest.approx(dKE, abs=1e-6)
-        assert row[fast._O_POWORK] >= 0.0 and (p > 0) == (row[fast._O_POWORK] > 0)
-        assert row[fast._O_PWORK] >= max(row[fast._O_WORK], 0.0)
+        assert row[_O_POWORK] + 0.5 * imp.contact_impulse @ v2_minus == pytest.approx(dKE, abs=1e-6)
+        assert row[_O_POWORK] >= 0.0 and (p > 0) == (row[_O_POWORK] > 0)
+        assert row[_O_PWORK] >= max(row[_O_WORK], 0.0)
 
 
 def test_work_is_off_unless_asked_and_changes_nothing_else(biped) -> None:
     bp, st = biped
     plain = fast.fast_step_rows(bp, st, X)
     worked = fast.fast_step_rows(bp, st, X, work=True)
-    cols = [fast._O_WORK, fast._O_PWORK, *range(fast._O_PEAK, fast._O_PEAK + 4)]
+    cols = [_O_WORK, _O_PWORK, *range(_O_PEAK, _O_PEAK + 4)]
     assert np.all(np.isnan(plain[:, cols])) and np.all(np.isfinite(worked[:, cols]))
     keep = np.setdiff1d(np.arange(fast.N_OUT), cols)
     np.testing.assert_array_equal(plain[:, keep], worked[:, keep])

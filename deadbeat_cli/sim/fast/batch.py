@@ -1,0 +1,77 @@
+"""The compiled drivers: many steps in one call (from the 1-D map's section or from full states),
+and one step with its dense trajectory and joint torques.
+
+No Python runs per step inside a batch: all rows go through one compiled call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import _jit
+from .dynamics import _eval, _joint_torques
+from .step import _mid_stance, _step_core
+from .tables import _N_PH, N_OUT, NO_PUSH
+
+
+@_jit
+def _batch(tab, cfg, x, pushes):
+    """All rows of ``x`` (N, 3: speed, foot placement, push-off) in one compiled loop, with the push
+    of the same row of ``pushes`` (N, 3; or (0, 3): none); returns (N, N_OUT)."""
+    n = x.shape[0]
+    out = np.empty((n, N_OUT))
+    th = np.empty(5)
+    thd = np.empty(5)
+    rec = np.empty((2, 0, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.empty((2, _N_PH))
+    for i in range(n):
+        _mid_stance(cfg, x[i, 0], th, thd)
+        _step_core(tab, cfg, th, thd, x[i, 1], x[i, 2], pushes[i] if pushes.shape[0] > 0 else NO_PUSH,
+                   out[i], rec, nrec, phs)
+    return out
+
+
+@_jit
+def _batch_state(tab, cfg, states, controls, pushes):
+    """Like ``_batch`` from full mid-stance states ``states`` (N, 10: th, thd) with ``controls``
+    (N, 2: foot placement, push-off)."""
+    n = states.shape[0]
+    out = np.empty((n, N_OUT))
+    rec = np.empty((2, 0, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.empty((2, _N_PH))
+    for i in range(n):
+        _step_core(tab, cfg, states[i, :5].copy(), states[i, 5:].copy(), controls[i, 0],
+                   controls[i, 1], pushes[i] if pushes.shape[0] > 0 else NO_PUSH, out[i], rec,
+                   nrec, phs)
+    return out
+
+
+@_jit
+def _dense_step(tab, cfg, th, thd, alpha, push_frac, push, rows):
+    """One step from (th, thd) with dense samples: returns (out, traj (2, rows, 15), counts (2,)),
+    each sample (t, th 5, thd 5, tau 4) in its phase's own labelling and time."""
+    out = np.empty(N_OUT)
+    rec = np.empty((2, rows, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.full((2, _N_PH), np.nan)
+    _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs)
+    traj = np.full((2, rows, 15), np.nan)
+    q = np.zeros(5)
+    qd = np.zeros(5)
+    qdd = np.zeros(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    tau = np.empty(4)
+    for k in range(2):
+        for r in range(nrec[k]):
+            t = rec[k, r, 0]
+            _eval(tab, phs[k], t, rec[k, r, 1], rec[k, r, 2], q, qd, qdd, sa, ca, ad)
+            _joint_torques(tab, qdd, sa, ca, ad, tau)
+            traj[k, r, 0] = t
+            traj[k, r, 1:6] = q
+            traj[k, r, 6:11] = qd
+            traj[k, r, 11:15] = tau
+    return out, traj, nrec

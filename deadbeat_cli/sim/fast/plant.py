@@ -1,0 +1,247 @@
+"""The Python face of the compiled simulator: :class:`CompiledPlant` (the ``fast`` backend of
+``sim.plant``), :class:`PushedSteps`, and the functions of the 1-D map by it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...model.kinematics import Biped
+from ..points import MapValues, check_inputs
+from ..step import Failure, StepResult, StepSettings, Trajectory
+from .batch import _batch, _batch_state, _dense_step
+from .step import _mid_stance
+from .tables import (
+    _F_OK,
+    _O_B_T,
+    _O_FAIL,
+    _O_FAIL_T,
+    _O_IMP,
+    _O_LEN,
+    _O_MARGIN,
+    _O_PEAK,
+    _O_POWORK,
+    _O_PUSH,
+    _O_PUSHED,
+    _O_PWORK,
+    _O_STEP_T,
+    _O_SWING_T,
+    _O_TH,
+    _O_THD,
+    _O_WORK,
+    _S_DTC,
+    _S_TMAX,
+    MARGINS,
+    NO_PUSH,
+    model_table,
+    settings_vector,
+)
+
+
+def _check_finite(name: str, x: float) -> None:
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x!r}")
+
+
+def _result(row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult:
+    failure = Failure(int(row[_O_FAIL]))
+    ok = failure == Failure.OK
+    nan5 = np.full(5, np.nan)
+    return StepResult(
+        failure=failure,
+        th=row[_O_TH:_O_TH + 5].copy() if ok else nan5,
+        thd=row[_O_THD:_O_THD + 5].copy() if ok else nan5.copy(),
+        step_time=float(row[_O_STEP_T]), swing_time=float(row[_O_SWING_T]),
+        phase_b_time=float(row[_O_B_T]), step_length=float(row[_O_LEN]),
+        impact_impulse=row[_O_IMP:_O_IMP + 2].copy(), push_off_impulse=row[_O_PUSH:_O_PUSH + 2].copy(),
+        failure_time=float(row[_O_FAIL_T]), peak_torque=row[_O_PEAK:_O_PEAK + 4].copy(),
+        joint_work=float(row[_O_WORK]), positive_work=float(row[_O_PWORK]),
+        push_off_work=float(row[_O_POWORK]), trajectory=trajectory,
+    )
+
+
+def _trajectory(traj: np.ndarray, counts: np.ndarray, step_length: float,
+                samples_per_phase: int) -> Trajectory:
+    """The dense samples of :func:`_dense_step` as a ``Trajectory`` (about ``samples_per_phase``
+    evenly spread samples of each phase, its end included)."""
+    parts = []
+    t_off = 0.0
+    for k in range(2):
+        rows = traj[k, :int(counts[k])]
+        if len(rows) == 0:
+            continue
+        pick = np.unique(np.round(np.linspace(0, len(rows) - 1, min(samples_per_phase, len(rows))))
+                         .astype(int))
+        rows = rows[pick]
+        parts.append(dict(t=rows[:, 0] + t_off, th=rows[:, 1:6], thd=rows[:, 6:11],
+                          torque=rows[:, 11:15], phase=np.full(len(rows), k),
+                          stance_x=np.full(len(rows), 0.0 if k == 0 else step_length)))
+        t_off += rows[-1, 0]
+    return Trajectory(**{key: np.concatenate([p[key] for p in parts]) for key in parts[0]})
+
+
+#: ``pushes`` of the compiled batches meaning "no push in any row"
+_NO_PUSHES = np.empty((0, 3))
+
+
+def _rows(x: np.ndarray, width: int, name: str) -> np.ndarray:
+    a = np.ascontiguousarray(np.asarray(x, dtype=float)).reshape(-1, width)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
+                         push_off: float, **kw: float) -> StepResult:
+    """The 1-D step-to-step map (eq. 10) by the fast simulator; like ``sim.step.step_from_speed``.
+
+    ``push_off`` is the fraction of M sqrt(g L). No dense trajectory. ``kw`` go to
+    :func:`settings_vector` (``rtol``, ``atol``, ``hmax``, ``dt_check``, ``work``).
+    """
+    _check_finite("mid_stance_speed", speed)
+    _check_finite("foot_placement", foot_placement)
+    _check_finite("push_off", push_off)
+    x = np.array([[speed, foot_placement, push_off]], dtype=float)
+    return _result(_batch(model_table(bp), settings_vector(st, **kw), x, _NO_PUSHES)[0])
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledPlant:
+    """One biped (``model_table``) under one set of step settings (``settings_vector``), stepped by
+    the compiled kernels; a mismatched plant is another biped under the model's settings.
+
+    The compiled backend of the plant: :meth:`step` from a full mid-stance state is the
+    counterpart of :func:`deadbeat_cli.sim.step.simulate_step`, :meth:`evaluate` of
+    ``sim.batch.evaluate_points``.
+    """
+
+    table: np.ndarray
+    settings: np.ndarray
+
+    @classmethod
+    def of(cls, bp: Biped, st: StepSettings, **kw: float) -> CompiledPlant:
+        return cls(model_table(bp), settings_vector(st, **kw))
+
+    def _pushes(self, pushes: np.ndarray | None, n: int) -> np.ndarray:
+        if pushes is None:
+            return _NO_PUSHES
+        pu = _rows(pushes, 3, "pushes")
+        if len(pu) != n:
+            raise ValueError(f"pushes: {len(pu)} rows for {n} steps")
+        return pu
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The 1-D map's mid-stance state (``sim.step.mid_stance_state``)."""
+        th = np.empty(5)
+        thd = np.empty(5)
+        _mid_stance(self.settings, float(speed), th, thd)
+        return th, thd
+
+    def rows(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> np.ndarray:
+        """Raw (N, N_OUT) rows of one step per row of ``inputs`` (N, 3: mid-stance speed, foot
+        placement, push-off) from the 1-D map's mid-stance state, with the push of the same row of
+        ``pushes`` (N, 3: impulse N s, + forward; height above the hip m; time after mid-stance
+        s; None: no push). Under computed torque a push knocks the controlled joints off their
+        references (``_push``) and the next mid-stance state is off the 1-D map's section: see
+        :meth:`state_steps`."""
+        x = _rows(inputs, 3, "inputs")
+        return _batch(self.table, self.settings, x, self._pushes(pushes, len(x)))
+
+    def failure_margins(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's failure code and its :data:`MARGINS` (N, 4; NaN where the step ended first):
+        how far the step kept from a flight or a short swing, which a pass/fail outcome does not
+        say (``learn.viability.MarginClassifier``)."""
+        out = self.rows(inputs)
+        return out[:, _O_FAIL].astype(np.int64), out[:, _O_MARGIN:_O_MARGIN + len(MARGINS)].copy()
+
+    def steps(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> PushedSteps:
+        """:meth:`rows` as a ``PushedSteps``."""
+        return PushedSteps.of(self.rows(inputs, pushes))
+
+    def state_steps(self, states: np.ndarray, controls: np.ndarray,
+                    pushes: np.ndarray | None = None) -> PushedSteps:
+        """:meth:`state_rows` (full mid-stance states, N x 10) as a ``PushedSteps``."""
+        return PushedSteps.of(self.state_rows(states, controls, pushes))
+
+    def evaluate(self, inputs: np.ndarray) -> MapValues:
+        """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3), in one compiled call."""
+        r = self.steps(check_inputs(inputs))
+        return MapValues(next_speed=r.next_speed, failure=r.failure, step_time=r.step_time,
+                         step_length=r.step_length)
+
+    def state_rows(self, states: np.ndarray, controls: np.ndarray,
+                   pushes: np.ndarray | None = None) -> np.ndarray:
+        """Raw (N, N_OUT) rows of one step per row of ``states`` (N, 10: the mid-stance angles and
+        rates, any of them) with ``controls`` (N, 2: foot placement, push-off)."""
+        x = _rows(states, 10, "mid-stance states")
+        u = _rows(controls, 2, "controls")
+        if len(u) != len(x):
+            raise ValueError(f"controls: {len(u)} rows for {len(x)} states")
+        return _batch_state(self.table, self.settings, x, u, self._pushes(pushes, len(x)))
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, dense: bool = False,
+             samples_per_phase: int = 120) -> StepResult:
+        """One step (eq. 9) from the full mid-stance state (th, thd); like ``simulate_step``, with
+        the peak joint torques and (with ``work=True`` settings) the joints' work. ``dense`` adds
+        the trajectory, sampled on the event-check grid."""
+        th = np.asarray(th, dtype=float)
+        thd = np.asarray(thd, dtype=float)
+        for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
+            if v.shape != (5,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
+        _check_finite("foot_placement", foot_placement)
+        _check_finite("push_off", push_off)
+        pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
+        if not dense:
+            u = np.array([[foot_placement, push_off]])
+            return _result(_batch_state(self.table, self.settings, np.concatenate([th, thd])[None],
+                                        u, pu[None])[0])
+        cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64
+        out, traj, counts = _dense_step(self.table, self.settings, th.copy(), thd.copy(),
+                                        float(foot_placement), float(push_off), pu, cap)
+        tr = None
+        if out[_O_FAIL] == _F_OK:
+            tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)
+        return _result(out, tr)
+
+
+@dataclass(frozen=True)
+class PushedSteps:
+    """Outcome of :meth:`CompiledPlant.steps`: like ``MapValues`` plus whether each push landed
+    (a push timed after the step's end is not applied) and the step's mechanical work (J, NaN
+    where it failed): the four joint torques' net and positive work (continuous, plus the
+    impulsive reset of ideal tracking) and the push-off impulse's ``I_C1 . v_C1+ / 2``."""
+
+    next_speed: np.ndarray
+    failure: np.ndarray
+    step_time: np.ndarray
+    step_length: np.ndarray
+    pushed: np.ndarray
+    joint_work: np.ndarray
+    positive_work: np.ndarray
+    push_off_work: np.ndarray
+    next_state: np.ndarray  # (N, 10): the next mid-stance angles and rates (NaN where it failed)
+
+    @classmethod
+    def of(cls, out: np.ndarray) -> PushedSteps:
+        failure = out[:, _O_FAIL].astype(np.int64)
+        ok = (failure == 0)[:, None]
+        return cls(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan),
+                   failure=failure, step_time=out[:, _O_STEP_T].copy(),
+                   step_length=out[:, _O_LEN].copy(), pushed=out[:, _O_PUSHED] != 0.0,
+                   joint_work=out[:, _O_WORK].copy(), positive_work=out[:, _O_PWORK].copy(),
+                   push_off_work=out[:, _O_POWORK].copy(),
+                   next_state=np.where(ok, out[:, _O_TH:_O_THD + 5], np.nan))
+
+
+def evaluate_points_fast(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> MapValues:
+    """``sim.batch.evaluate_points`` by the fast simulator: one compiled call over all rows (N, 3)."""
+    return CompiledPlant.of(bp, st, **kw).evaluate(inputs)
+
+
+def fast_step_rows(bp: Biped, st: StepSettings, inputs: np.ndarray, **kw: float) -> np.ndarray:
+    """Raw (N, N_OUT) output rows of the compiled batch (for diagnostics and benchmarks)."""
+    return CompiledPlant.of(bp, st, **kw).rows(inputs)

@@ -1,0 +1,37 @@
+"""The points of the 1-D step-to-step map (eq. 10): the input rows and the values at them.
+
+Shared by every backend (``sim.plant``, ``sim.fast``) and by ``sim.batch``, which runs them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: columns of an input row
+INPUT_COLUMNS = ("mid_stance_speed", "foot_placement", "push_off")
+
+
+@dataclass(frozen=True)
+class MapValues:
+    """Outputs of the map for N input rows; NaN where the step failed (``failure != 0``)."""
+
+    next_speed: np.ndarray  # (N,) rad/s
+    failure: np.ndarray  # (N,) int codes of sim.step.Failure
+    step_time: np.ndarray  # (N,) s
+    step_length: np.ndarray  # (N,) m
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.failure == 0
+
+
+def check_inputs(inputs: np.ndarray) -> np.ndarray:
+    """``inputs`` as a finite (N, 3) float array of rows (mid-stance speed, foot placement, push-off)."""
+    x = np.atleast_2d(np.asarray(inputs, dtype=float))
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"inputs must have 3 columns {INPUT_COLUMNS}, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("inputs must be finite")
+    return np.ascontiguousarray(x)
