@@ -31,7 +31,7 @@ class MujocoSettings:
     stance foot slipping more than ``max_slip`` m is ``slip``, a stance foot more than ``lift_off``
     m above the floor is ``flight``. In the first ``impact_window`` s after the strike the trailing
     foot may still touch the floor and the new stance rate may still be rising (the impact through
-    the contact spreads over a few ms).
+    the contact spreads over a few ms). An external push is a force pulse of ``push_pulse`` s.
     """
 
     timestep: float = 0.00025
@@ -48,6 +48,7 @@ class MujocoSettings:
     lift_off: float = 0.001
     foot_radius: float = 0.002
     impact_window: float = 0.02
+    push_pulse: float = 0.001
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | Any) -> MujocoSettings:
@@ -121,6 +122,8 @@ class MujocoSettings:
             bad("lift_off", "must be in (0, 0.1] m")
         if not 0.0 < self.foot_radius <= 0.05:
             bad("foot_radius", "must be in (0, 0.05] m")
+        if not 0.0 < self.push_pulse <= 1.0:
+            bad("push_pulse", "must be in (0, 1] s")
         if not self.torque_off <= self.impact_window <= 0.5:
             bad("impact_window", f"must be in [torque_off = {self.torque_off:g}, 0.5] s")
         return self

@@ -1,0 +1,233 @@
+"""``MujocoPlant``: the ``Plant`` protocol (``sim.plant``) on MuJoCo, the third backend.
+
+MuJoCo is the plant, not a re-statement of ours: the stance contact, the foot impact and the
+push-off happen in MuJoCo's soft contacts and forces (no eq. 3), the controller is the one a robot
+would run (references and eqs. 6-7 on the controller's model at the measured state, zero-order hold
+at ``mujoco.control_rate``), and the failures are read from MuJoCo's state with the project's names
+(``sim.step.Failure``) plus ``slip``. The timestep loop is compiled (``loop``), the strike resolved
+inside its timestep. Only ``control.tracking: computed-torque`` makes sense here.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+import mujoco
+import numpy as np
+
+from ...model.kinematics import Biped
+from ..fast.tables import NO_PUSH, model_table
+from ..points import MapValues, check_inputs
+from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
+from .loop import (
+    _C_CS,
+    _C_DA,
+    _C_DB,
+    _C_DT,
+    _C_FSLIP,
+    _C_GRACE,
+    _C_ISCALE,
+    _C_KD,
+    _C_KP,
+    _C_LIFT,
+    _C_LIM,
+    _C_MATCH,
+    _C_MINSW,
+    _C_N,
+    _C_OFF,
+    _C_PULSE,
+    _C_PUSHT,
+    _C_SLIP,
+    _C_TA,
+    _C_TB,
+    _C_TMAX,
+    _C_ZSTAR,
+    _G_C0,
+    _G_C2,
+    _G_L1,
+    _G_L2,
+    _G_R,
+    _O_B_T,
+    _O_FAIL,
+    _O_FAIL_T,
+    _O_LEN,
+    _O_PEAK,
+    _O_POWORK,
+    _O_PUSH,
+    _O_PWORK,
+    _O_STEP_T,
+    _O_SWING_T,
+    _O_TH,
+    _O_THD,
+    _O_WORK,
+    N_OUT,
+    N_REC,
+    step_kernel,
+)
+from .mjcf import mjcf_from_biped
+from .settings import MujocoSettings
+
+#: the outcome codes, ``sim.step.Failure`` and ``slip`` (the stance foot slid more than
+#: ``mujoco.max_slip``); ``Failure`` itself once it has ``SLIP``
+if hasattr(Failure, "SLIP"):
+    StepFailure = Failure
+else:
+    StepFailure = IntEnum("StepFailure", [(f.name, int(f)) for f in Failure]
+                          + [("SLIP", max(int(f) for f in Failure) + 1)])
+    StepFailure.label = property(lambda self: self.name.lower())  # as Failure.label
+SLIP = StepFailure.SLIP
+#: how far below the floor the strike's shortened timestep puts the swing sphere (m), so that its
+#: contact is active from the strike's first timestep whatever the rounding
+STRIKE_DEPTH = 1e-9
+
+
+def _settings_vector(st: StepSettings, ms: MujocoSettings) -> np.ndarray:
+    if st.tracking != "computed-torque":
+        raise ValueError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
+                         "tracking cannot be reproduced with finite torques)")
+    v = np.zeros(_C_N)
+    v[_C_DT] = ms.timestep
+    v[_C_CS] = ms.control_steps
+    v[_C_KP], v[_C_KD], v[_C_LIM] = st.kp, st.kd, st.torque_limit
+    v[_C_TMAX], v[_C_MINSW] = st.max_phase_time, st.min_swing_time
+    v[_C_LIFT], v[_C_SLIP], v[_C_GRACE] = ms.lift_off, ms.max_slip, ms.impact_window
+    v[_C_OFF], v[_C_PULSE] = ms.torque_off_steps, ms.pulse_steps
+    v[_C_ZSTAR] = -STRIKE_DEPTH
+    v[_C_DA], v[_C_DB] = st.duration_a, st.duration_b
+    v[_C_MATCH] = 1.0 if st.matched else 0.0
+    v[_C_TA:_C_TA + 4] = st.target_a
+    v[_C_TB:_C_TB + 4] = st.target_b
+    v[_C_ISCALE] = st.impulse_scale
+    v[_C_PUSHT] = ms.push_pulse
+    v[_C_FSLIP] = int(SLIP)
+    return v
+
+
+class MujocoPlant:
+    """The biped ``biped`` in MuJoCo under the model's step settings ``settings`` (the controller's
+    gains, references, failure times and push-off scale) and the contact settings ``mujoco``; the
+    controller computes its torques on ``controller`` (default: ``biped``), the model it was given.
+
+    Not thread-safe (one MuJoCo data per plant); it pickles as its inputs, and rebuilds MuJoCo's
+    objects where it is unpickled (a worker process).
+    """
+
+    def __init__(self, biped: Biped, settings: StepSettings, mujoco_settings: MujocoSettings | None = None,
+                 *, controller: Biped | None = None) -> None:
+        self.biped = biped
+        self.settings = settings
+        self.mujoco = (mujoco_settings or MujocoSettings()).check()
+        self.controller = controller or biped
+        self._build()
+
+    def _build(self) -> None:
+        self.xml = mjcf_from_biped(self.biped, self.mujoco)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self._cfg = _settings_vector(self.settings, self.mujoco)
+        p = self.biped.params
+        self._geo = np.empty(5)
+        self._geo[[_G_L1, _G_L2, _G_C2, _G_R, _G_C0]] = [p.l1, p.l2, p.c2, self.mujoco.foot_radius, p.c0]
+        self._tab = model_table(self.controller)
+        cap = int(math.ceil(self.settings.max_phase_time / self.mujoco.timestep)) + 4
+        self._rec = np.zeros((2, cap, N_REC))
+        self._nrec = np.zeros(2, dtype=np.int64)
+        self._out = np.empty(N_OUT)
+
+    def __getstate__(self) -> dict:
+        return {"biped": self.biped, "settings": self.settings, "mujoco": self.mujoco,
+                "controller": self.controller}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._build()
+
+    def _run(self, th: np.ndarray, thd: np.ndarray, alpha: float, push_off: float,
+             push: np.ndarray) -> np.ndarray:
+        d = self.data
+        step_kernel(self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl,
+                    d.xfrc_applied, self._cfg, self._geo, self._tab, th, thd, float(alpha),
+                    float(push_off), push, self._out, self._rec, self._nrec)
+        return self._out.copy()
+
+    def _result(self, row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult:
+        failure = StepFailure(int(row[_O_FAIL]))
+        ok = failure == 0
+        nan5 = np.full(5, np.nan)
+        return StepResult(
+            failure=failure, th=row[_O_TH:_O_TH + 5].copy() if ok else nan5,
+            thd=row[_O_THD:_O_THD + 5].copy() if ok else nan5.copy(),
+            step_time=float(row[_O_STEP_T]), swing_time=float(row[_O_SWING_T]),
+            phase_b_time=float(row[_O_B_T]), step_length=float(row[_O_LEN]),
+            push_off_impulse=row[_O_PUSH:_O_PUSH + 2].copy(), failure_time=float(row[_O_FAIL_T]),
+            peak_torque=row[_O_PEAK:_O_PEAK + 4].copy(), joint_work=float(row[_O_WORK]),
+            positive_work=float(row[_O_PWORK]), push_off_work=float(row[_O_POWORK]),
+            trajectory=trajectory)
+
+    def _trajectory(self, samples_per_phase: int) -> Trajectory:
+        parts = []
+        for k in range(2):
+            rows = self._rec[k, :int(self._nrec[k])]
+            if len(rows) == 0:
+                continue
+            pick = np.unique(np.round(np.linspace(0, len(rows) - 1, min(samples_per_phase, len(rows))))
+                             .astype(int))
+            rows = rows[pick]
+            parts.append(dict(t=rows[:, 0], th=rows[:, 1:6], thd=rows[:, 6:11], torque=rows[:, 11:15],
+                              phase=np.full(len(rows), k), stance_x=rows[:, 15]))
+        return Trajectory(**{key: np.concatenate([p[key] for p in parts]) for key in parts[0]})
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, dense: bool = False,
+             samples_per_phase: int = 120) -> StepResult:
+        """One step (eq. 9) from the full mid-stance state ``(th, thd)`` (stance foot on the floor at
+        x = 0, rolling); ``push_off`` is the fraction of M sqrt(g L) of the model (``sim.step``),
+        ``push`` an external push (impulse N s forward, height above the hip m, time after
+        mid-stance s) as a ``mujoco.push_pulse`` force pulse on the torso. ``dense``: the
+        trajectory at every timestep, thinned to ``samples_per_phase`` per phase."""
+        th = np.ascontiguousarray(th, dtype=float)
+        thd = np.ascontiguousarray(thd, dtype=float)
+        for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
+            if v.shape != (5,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
+        for name, x in (("foot_placement", foot_placement), ("push_off", push_off)):
+            if not math.isfinite(x):
+                raise ValueError(f"{name} must be finite, got {x!r}")
+        pu = NO_PUSH if push is None else np.asarray(push, dtype=float).reshape(3)
+        if not np.all(np.isfinite(pu)):
+            raise ValueError("push must be 3 finite numbers")
+        row = self._run(th, thd, foot_placement, push_off, np.ascontiguousarray(pu))
+        tr = self._trajectory(samples_per_phase) if dense and row[_O_FAIL] == 0 else None
+        return self._result(row, tr)
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The 1-D map's mid-stance state (``sim.step.mid_stance_state``)."""
+        return mid_stance_state(self.settings, speed)
+
+    def rows(self, inputs: np.ndarray) -> np.ndarray:
+        """Raw output rows (N, ``loop.N_OUT``) of one step per (speed, foot placement, push-off) row."""
+        x = check_inputs(inputs)
+        out = np.empty((len(x), N_OUT))
+        for i, (s, a, p) in enumerate(x):
+            th, thd = self.mid_stance(s)
+            out[i] = self._run(th, thd, a, p, NO_PUSH)
+        return out
+
+    def evaluate(self, inputs: np.ndarray) -> MapValues:
+        """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3)."""
+        out = self.rows(inputs)
+        failure = out[:, _O_FAIL].astype(np.int64)
+        return MapValues(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan), failure=failure,
+                         step_time=out[:, _O_STEP_T].copy(), step_length=out[:, _O_LEN].copy())
+
+
+def mujoco_plant(bp: Biped, st: StepSettings, metrics: bool = False, *,
+                 mujoco_settings: MujocoSettings | None = None, controller: Biped | None = None
+                 ) -> MujocoPlant:
+    """The ``mujoco`` entry of ``sim.plant.BACKENDS`` (``metrics`` is always on: the loop tracks the
+    peak torques and the work anyway)."""
+    return MujocoPlant(bp, st, mujoco_settings, controller=controller)
+
+
+__all__ = ["MujocoPlant", "StepFailure", "SLIP", "mujoco_plant", "STRIKE_DEPTH"]
