@@ -2,7 +2,7 @@
 
 A walk is the closed loop of ``scenarios.loop``, ``x_{k+1} = P_plant(x_k, decide(s_k + noise_k),
 push_k)`` on the full mid-stance state ``x`` (eq. 9), each step simulated by the compiled plant
-(``sim/fast.py``) with the disturbance of that step; the controller sees the mid-stance speed
+(``sim/fast/``) with the disturbance of that step; the controller sees the mid-stance speed
 ``s = th1dot`` only. Under ideal tracking, and under matched computed torque without a push, ``x``
 stays on the 1-D map's section (eq. 10); a push under computed torque leaves tracking errors that
 the next step inherits.
