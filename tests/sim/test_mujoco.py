@@ -1,0 +1,138 @@
+"""The MuJoCo backend (sim/mujoco): the MJCF is the model, and the plant's steps behave like the
+compiled computed-torque plant's where they should and fail by MuJoCo's contact where they should."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from deadbeat_cli.config import Config, replace  # noqa: E402
+from deadbeat_cli.errors import ConfigError  # noqa: E402
+from deadbeat_cli.model.dynamics import bias_forces, mass_matrix  # noqa: E402
+from deadbeat_cli.model.kinematics import coeff_jacobian, coeff_jdot_qd, point  # noqa: E402
+from deadbeat_cli.sim.build import build  # noqa: E402
+from deadbeat_cli.sim.mujoco.mjcf import mjcf_from_biped  # noqa: E402
+from deadbeat_cli.sim.mujoco.plant import SLIP, MujocoPlant  # noqa: E402
+from deadbeat_cli.sim.mujoco.settings import MujocoSettings  # noqa: E402
+from deadbeat_cli.sim.plant import make_plant  # noqa: E402
+from deadbeat_cli.sim.step import Failure  # noqa: E402
+
+CFG = replace(Config(), **{"control.tracking": "computed-torque", "simulation.simulator": "fast"})
+GAIT = (-1.1148, 0.375, 0.18)
+#: qpos index of th0..th4 with leg 0 in stance (mjcf module docstring)
+TH_IN_QPOS = [2, 3, 5, 4, 6]
+
+
+@pytest.fixture(scope="module")
+def bp_st():
+    return build(CFG)
+
+
+@pytest.fixture(scope="module")
+def plant(bp_st):
+    return MujocoPlant(*bp_st)
+
+
+def test_mass_matrix_and_bias_forces_are_the_model(bp_st):
+    """MuJoCo's M (mj_fullM) and qfrc_bias, mapped from qpos = [hip x, hip z, th0, th1, th3, th2, th4]
+    to q = [foot x, foot y, th0..th4] (q_mj = phi(q): M = J^T M_mj J, h = J^T (M_mj Jdot qd + h_mj)),
+    equal eq. 1's floating-base dynamics."""
+    bp, _ = bp_st
+    m = mujoco.MjModel.from_xml_string(mjcf_from_biped(bp, MujocoSettings()))
+    d = mujoco.MjData(m)
+    hip = bp.point_coeffs["hip"]
+    rng = np.random.default_rng(1)
+    for _ in range(25):
+        q = rng.uniform(-1.2, 1.2, 7)
+        qd = rng.uniform(-3.0, 3.0, 7)
+        th, thd = q[2:], qd[2:]
+        Jh = coeff_jacobian(hip, th)[0]
+        d.qpos[:2] = point(bp, q, "hip")
+        d.qpos[TH_IN_QPOS] = th
+        d.qvel[:2] = qd[:2] + Jh @ thd
+        d.qvel[TH_IN_QPOS] = thd
+        mujoco.mj_forward(m, d)
+        M_mj = np.zeros((7, 7))
+        mujoco.mj_fullM(m, d, M_mj)
+        J = np.zeros((7, 7))
+        J[:2, :2] = np.eye(2)
+        J[:2, 2:] = Jh
+        J[TH_IN_QPOS, np.arange(2, 7)] = 1.0
+        jdot_qd = np.zeros(7)
+        jdot_qd[:2] = coeff_jdot_qd(hip, th, thd)[0]
+        np.testing.assert_allclose(J.T @ M_mj @ J, mass_matrix(bp, q), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(J.T @ (M_mj @ jdot_qd + d.qfrc_bias), bias_forces(bp, q, qd),
+                                   rtol=0, atol=1e-10)
+
+
+def test_gait_point_agrees_with_the_compiled_computed_torque_plant(bp_st, plant):
+    fast = make_plant(*bp_st)
+    ref = fast.step(*fast.mid_stance(GAIT[0]), *GAIT[1:])
+    got = plant.step(*plant.mid_stance(GAIT[0]), *GAIT[1:], dense=True)
+    assert got.ok and ref.ok
+    assert abs(got.next_speed / ref.next_speed - 1) < 0.005
+    assert abs(got.step_time - ref.step_time) < 0.005
+    assert abs(got.step_length - ref.step_length) < 0.002
+    assert abs(got.th[0] + got.th[1]) < 1e-12  # on the section
+    tr = got.trajectory
+    assert tr is not None and tr.t[-1] <= got.step_time and set(tr.phase) == {0, 1}
+
+
+def test_map_is_smooth_in_the_mid_stance_speed(plant):
+    """The strike is resolved inside its timestep: over 11 speeds that move the strike by tens of
+    timesteps the next speed has no sawtooth (the prototype's was 3e-3 rad/s peak to peak)."""
+    s = GAIT[0] + np.linspace(-0.05, 0.05, 11)
+    y = plant.evaluate(np.c_[s, np.full(11, GAIT[1]), np.full(11, GAIT[2])]).next_speed
+    assert np.all(np.isfinite(y))
+    residual = y - np.polyval(np.polyfit(s, y, 3), s)
+    assert np.ptp(residual) < 1e-5
+
+
+def test_push_off_pulse_longer_than_the_impact_gives_flight(bp_st):
+    pl = MujocoPlant(*bp_st, MujocoSettings(push_off_pulse=0.008))
+    r = pl.step(*pl.mid_stance(GAIT[0]), *GAIT[1:])
+    assert r.failure == Failure.FLIGHT
+    assert r.failure_time > r.swing_time
+
+
+def test_soft_contact_slips(bp_st):
+    """MuJoCo's default solref (0.02 s) lets the landing foot slide several mm."""
+    pl = MujocoPlant(*bp_st, MujocoSettings(solref=(0.02, 1.0), max_slip=0.003))
+    r = pl.step(*pl.mid_stance(GAIT[0]), *GAIT[1:])
+    assert r.failure == SLIP and r.status == "slip"
+
+
+def test_push_pulse_on_the_torso_changes_the_step(plant):
+    th, thd = plant.mid_stance(GAIT[0])
+    free = plant.step(th, thd, *GAIT[1:])
+    pushed = plant.step(th, thd, *GAIT[1:], push=np.array([-4.0, 0.5, 0.3]))
+    assert pushed.ok and pushed.next_speed > free.next_speed  # a backward push slows the step
+
+
+def test_plant_pickles_as_its_inputs(plant):
+    again = pickle.loads(pickle.dumps(plant))
+    th, thd = plant.mid_stance(GAIT[0])
+    assert again.step(th, thd, *GAIT[1:]).next_speed == plant.step(th, thd, *GAIT[1:]).next_speed
+
+
+@pytest.mark.parametrize(("kw", "field"), [
+    ({"solref": (0.0004, 1.0)}, "mujoco.solref"),
+    ({"push_off_pulse": 0.0011}, "mujoco.push_off_pulse"),
+    ({"solimp": (0.99, 0.95, 0.001, 0.5, 2.0)}, "mujoco.solimp"),
+    ({"control_rate": 3000.0}, "mujoco.control_rate"),
+    ({"cone": "round"}, "mujoco.cone"),
+])
+def test_unstable_or_unusable_settings_are_one_line_config_errors(kw, field):
+    with pytest.raises(ConfigError, match=field) as err:
+        MujocoSettings(**kw).check()
+    assert "\n" not in str(err.value)
+
+
+def test_ideal_tracking_is_refused():
+    bp, st = build(replace(Config(), **{"control.tracking": "ideal"}))
+    with pytest.raises(ValueError, match="computed-torque"):
+        MujocoPlant(bp, st)
