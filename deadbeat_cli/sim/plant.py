@@ -17,14 +17,16 @@ state (tests/sim/test_plant.py).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from ..errors import UserError
 from ..model.kinematics import Biped
 from .points import MapValues, check_inputs
+from .sections import SectionState
 from .step import StepResult, StepSettings, mid_stance_state, simulate_step, step_from_speed
 
 
@@ -33,7 +35,12 @@ class Plant(Protocol):
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
-             samples_per_phase: int = 120) -> StepResult: ...
+             samples_per_phase: int = 120, sections: Sequence[float] = (),
+             policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
+             min_remaining: float = 0.05) -> StepResult:
+        """One step; at each of ``sections`` (s after mid-stance) ``policy`` may re-plan the rest
+        of it (``sim.sections``)."""
+        ...
 
     def evaluate(self, inputs: np.ndarray) -> MapValues: ...
 
@@ -51,9 +58,13 @@ class ReferencePlant:
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
-             samples_per_phase: int = 120) -> StepResult:
+             samples_per_phase: int = 120, sections: Sequence[float] = (),
+             policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
+             min_remaining: float = 0.05) -> StepResult:
         if push is not None and np.any(np.asarray(push, dtype=float)[..., 0] != 0.0):
             raise ValueError("a push during the step needs simulation.simulator: fast")
+        if sections and policy is not None:
+            raise ValueError("decisions within the step (sections) need simulation.simulator: fast")
         return simulate_step(self.biped, self.settings, th, thd, foot_placement, push_off,
                              dense=dense, samples_per_phase=samples_per_phase)
 
@@ -74,32 +85,45 @@ class ReferencePlant:
         return out
 
 
-def _reference(bp: Biped, st: StepSettings, metrics: bool) -> Plant:
+def _reference(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plant:
     return ReferencePlant(bp, st)
 
 
-def _compiled(bp: Biped, st: StepSettings, metrics: bool) -> Plant:
+def _compiled(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plant:
     from .fast import CompiledPlant  # noqa: PLC0415 (numba is imported only when used)
 
     return CompiledPlant.of(bp, st, work=metrics)
 
 
-#: simulation.simulator -> backend(biped, settings, metrics)
-BACKENDS: dict[str, Callable[[Biped, StepSettings, bool], Plant]] = {
+def _mujoco(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plant:
+    """MuJoCo simulates ``bp``; its controller computes the torques on ``model`` (``sim.mujoco``)."""
+    try:
+        from .mujoco.plant import MujocoPlant  # noqa: PLC0415 (an optional extra)
+    except ImportError:
+        raise UserError("simulation.simulator: mujoco needs the mujoco extra: "
+                        "pip install -e '.[mujoco]'") from None
+    return MujocoPlant(bp, st, st.contact, controller=model)
+
+
+#: simulation.simulator -> backend(simulated biped, settings, metrics, the controller's model)
+BACKENDS: dict[str, Callable[[Biped, StepSettings, bool, Biped], Plant]] = {
     "reference": _reference,
     "fast": _compiled,
+    "mujoco": _mujoco,
 }
 
 
-def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False) -> Plant:
-    """The plant of ``st.simulator``. ``metrics``: the compiled backend also integrates each step's
-    joint work and peak torques (about 30 % more per step; the reference one always does)."""
+def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Biped | None = None) -> Plant:
+    """The plant of ``st.simulator`` simulating ``bp``. ``metrics``: the compiled backend also
+    integrates each step's joint work and peak torques (about 30 % more per step; the others always
+    do). ``model``: the robot the controller's computed torques assume (default ``bp``); the
+    reference and compiled backends track their references exactly (eq. 8) and need no model."""
     try:
         backend = BACKENDS[st.simulator]
     except KeyError:
         raise ValueError(f"simulation.simulator: {st.simulator!r} is not one of "
                          f"{', '.join(BACKENDS)}") from None
-    return backend(bp, st, metrics)
+    return backend(bp, st, metrics, bp if model is None else model)
 
 
 __all__ = ["Plant", "ReferencePlant", "BACKENDS", "make_plant"]

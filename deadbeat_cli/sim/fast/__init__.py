@@ -20,6 +20,8 @@ The modules, from the bottom up:
 - ``pushes``: an external push within a phase;
 - ``impact``: foot-strike (eq. 3);
 - ``step``: one step of the Poincare map (eq. 9), mid-stance to mid-stance;
+- ``sections``: decisions within the step: phase A stopped at sections and re-planned from there
+  (the paper's "multiple step-to-step maps along the trajectory");
 - ``batch``: many steps in one compiled call, and a step with its dense trajectory;
 - ``plant``: :class:`CompiledPlant`, :class:`PushedSteps` and the Python functions.
 

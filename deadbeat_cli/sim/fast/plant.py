@@ -4,17 +4,29 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...model.kinematics import Biped
 from ..points import MapValues, check_inputs
+from ..sections import SectionState
 from ..step import Failure, StepResult, StepSettings, Trajectory
 from .batch import _batch, _batch_state, _dense_step
+from .sections import (
+    N_SEC,
+    _batch_section_states,
+    _batch_sections,
+    _dense_plan_step,
+    _initial_vector,
+    _replan_at,
+    _section_state,
+)
 from .step import _mid_stance
 from .tables import (
     _F_OK,
+    _N_PH,
     _O_B_T,
     _O_FAIL,
     _O_FAIL_T,
@@ -181,12 +193,56 @@ class CompiledPlant:
             raise ValueError(f"controls: {len(u)} rows for {len(x)} states")
         return _batch_state(self.table, self.settings, x, u, self._pushes(pushes, len(x)))
 
+    def _plan(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float,
+              push: np.ndarray, sections: Sequence[float],
+              policy: Callable[[SectionState], tuple[float, float] | None],
+              min_remaining: float) -> tuple[np.ndarray, np.ndarray, int, float]:
+        """Phase A's plan history after the policy's decisions at ``sections`` (in time order; one
+        after the foot-strike, or not after the last switch, is skipped): (reference vectors,
+        switch times, count, final push-off)."""
+        times = sorted(float(t) for t in sections)
+        phh = np.empty((1 + len(times), _N_PH))
+        tsw = np.zeros(1 + len(times))
+        _initial_vector(self.settings, th, thd, float(foot_placement), phh[0])
+        m, a, p = 1, float(foot_placement), float(push_off)
+        sec = np.empty(N_SEC)
+        for k, t in enumerate(times):
+            if not t > tsw[m - 1]:
+                continue
+            _section_state(self.table, self.settings, th, thd, phh, tsw, m, t, push, sec)
+            if sec[N_SEC - 1] == 0.0:  # phase A ended first: so it did for every later section
+                break
+            new = policy(SectionState(k, t, sec[0:5].copy(), sec[5:10].copy(), a, p, m > 1,
+                                      th.copy(), thd.copy()))
+            if new is None:
+                continue
+            a_new, p_new = float(new[0]), float(new[1])
+            _check_finite("section foot_placement", a_new)
+            _check_finite("section push_off", p_new)
+            if a_new != a:
+                _replan_at(self.settings, sec, t, a_new, float(min_remaining), phh[m])
+                tsw[m] = t
+                m += 1
+                a = a_new
+            p = p_new
+        return phh, tsw, m, p
+
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
-             samples_per_phase: int = 120) -> StepResult:
+             samples_per_phase: int = 120, sections: Sequence[float] = (),
+             policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
+             min_remaining: float = 0.05) -> StepResult:
         """One step (eq. 9) from the full mid-stance state (th, thd); like ``simulate_step``, with
         the peak joint torques and (with ``work=True`` settings) the joints' work. ``dense`` adds
-        the trajectory, sampled on the event-check grid."""
+        the trajectory, sampled on the event-check grid.
+
+        ``sections`` (s after mid-stance) with a ``policy``: the integration stops at each section
+        of phase A, the policy sees its :class:`~deadbeat_cli.sim.sections.SectionState` and
+        returns a new (foot placement, push-off) or None; a new foot placement re-plans the rest of
+        phase A from the actual state (continuous in position, rate and acceleration; ending at
+        phase A's reference end, at least ``min_remaining`` s later), a new push-off acts at
+        foot-strike. While no section changes the plan the step is the one without sections, bit
+        for bit."""
         th = np.asarray(th, dtype=float)
         thd = np.asarray(thd, dtype=float)
         for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
@@ -195,6 +251,12 @@ class CompiledPlant:
         _check_finite("foot_placement", foot_placement)
         _check_finite("push_off", push_off)
         pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
+        if sections and policy is not None:
+            phh, tsw, m, p = self._plan(th, thd, foot_placement, push_off, pu, sections, policy,
+                                        min_remaining)
+            if m > 1:
+                return self._planned_step(th, thd, phh, tsw, m, p, pu, dense, samples_per_phase)
+            push_off = p  # only the push-off changed: phase A is the mid-stance plan's
         if not dense:
             u = np.array([[foot_placement, push_off]])
             return _result(_batch_state(self.table, self.settings, np.concatenate([th, thd])[None],
@@ -204,6 +266,37 @@ class CompiledPlant:
                                         float(foot_placement), float(push_off), pu, cap)
         tr = None
         if out[_O_FAIL] == _F_OK:
+            tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)
+        return _result(out, tr)
+
+
+    def section_states(self, inputs: np.ndarray, t_sec: float,
+                       pushes: np.ndarray | None = None) -> np.ndarray:
+        """The state at section time ``t_sec`` of one step per row of ``inputs`` (N, 2: mid-stance
+        speed, foot placement) from the 1-D map's mid-stance state, with the push of the same row:
+        (N, N_SEC: th 5, thd 5, thdd 5, 1.0 if reached before the foot-strike)."""
+        x = _rows(inputs, 2, "inputs")
+        return _batch_section_states(self.table, self.settings, x, self._pushes(pushes, len(x)),
+                                     float(t_sec))
+
+    def section_rows(self, inputs: np.ndarray, t_sec: float, pushes: np.ndarray | None = None,
+                     min_remaining: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+        """Steps re-planned at ``t_sec``, one per row of ``inputs`` (N, 4: mid-stance speed, the
+        mid-stance plan's foot placement, the section's foot placement and push-off), with the push
+        of the same row: (raw rows (N, N_OUT), section states (N, N_SEC)), in one compiled call."""
+        x = _rows(inputs, 4, "inputs")
+        return _batch_sections(self.table, self.settings, x, self._pushes(pushes, len(x)),
+                               float(t_sec), float(min_remaining))
+
+    def _planned_step(self, th: np.ndarray, thd: np.ndarray, phh: np.ndarray, tsw: np.ndarray,
+                      m: int, push_off: float, pu: np.ndarray, dense: bool,
+                      samples_per_phase: int) -> StepResult:
+        """A step whose phase A follows a plan history (:meth:`_plan`)."""
+        cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64 + 2 * m
+        out, traj, counts = _dense_plan_step(self.table, self.settings, th.copy(), thd.copy(), phh, tsw,
+                                             m, float(push_off), pu, cap if dense else 0)
+        tr = None
+        if dense and out[_O_FAIL] == _F_OK:
             tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)
         return _result(out, tr)
 

@@ -112,6 +112,22 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
                                       push[_X_TIME], work, rec[0], nrec[0:1], cfg[_S_IDEAL] != 0.0,
                                       fmin)
+    _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin)
+
+
+@_jit
+def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin):
+    """The step after phase A: its outcome (event ``ev`` at ``ta``, state ``y``, under the phase-A
+    reference ``ph`` in force then), foot-strike with push-off (eq. 3), the leg swap and phase B;
+    fills ``out`` as :func:`_step_core` describes."""
+    kp = cfg[_S_KP]
+    kd = cfg[_S_KD]
+    rtol = cfg[_S_RTOL]
+    atol = cfg[_S_ATOL]
+    hmax = cfg[_S_HMAX]
+    dtc = cfg[_S_DTC]
+    tmax = cfg[_S_TMAX]
+    y0 = np.empty(2)
     phs[0, :] = ph
     out[_O_MARGIN] = fmin[0]
     out[_O_PUSHED] = 1.0 if pushed else 0.0
@@ -185,6 +201,7 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     tgtb = np.empty(4)
     for k in range(4):
         tgtb[k] = cfg[_S_TB + k]
+    ph = np.empty(_N_PH)
     _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph, cfg[_S_MATCH] != 0.0)
     y0[0] = thb[1]
     y0[1] = thdb[1]

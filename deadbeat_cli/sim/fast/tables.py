@@ -37,7 +37,11 @@ _N_SET = 22
 #: computed torque, which the PD law then damps like e'(0)
 _P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV, _P_MATCH, _P_V1, _P_TP = (0, 4, 8, 9, 13, 14, 15,
                                                                            16, 17, 21)
-_N_PH = 22
+#: ... and a reference re-planned within the phase at a section (``_P_RP`` != 0): it starts at phase
+#: time ``_P_T0`` from the position ``_P_R0``, rate ``_P_V0`` and acceleration ``_P_A0`` (4) of th_c
+#: there and ends at ``_P_T`` (phase time) on ``_P_R1`` at rest
+_P_RP, _P_T0, _P_A0 = 22, 23, 24
+_N_PH = 28
 
 # ---- layout of one output row -------------------------------------------------------------------
 (_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,

@@ -1,0 +1,265 @@
+"""Decisions within the step: phase A stopped at sections and re-planned from there.
+
+The paper's once-per-step control "is oblivious of the timing of the disturbances"; it proposes
+"multiple step-to-step maps along the trajectory". A *section* is a phase time after mid-stance at
+which phase A's integration stops (as it stops for a push, ``pushes._phase_with_push``), a policy
+reads the state there and may replace the rest of phase A's reference (``tracking._replan_vector``:
+from the actual position, rate and acceleration of th_c to the new target at rest). Phase A is then
+a *plan history*: reference vectors ``phh[j]`` in force from phase time ``tsw[j]`` (``tsw[0] = 0``)
+to ``tsw[j + 1]``; the integration is restarted at each switch, and the push of the step is applied
+in the segment that holds its time (a push at a section's time comes just after the section).
+
+Kernels: :func:`_phase_a_plan` (phase A over a plan history, optionally stopped at ``t_stop``),
+:func:`_section_state` (the state at a section under a plan history), :func:`_step_plan` (a whole
+step under one), :func:`_dense_plan_step` (the same with dense samples), and the sampling drivers
+:func:`_batch_section_states` and :func:`_batch_sections` (no Python per row). Without a re-plan the
+plant does not come here: its outputs stay those of ``step._step_core`` bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import _jit
+from .dynamics import _eval, _joint_torques
+from .events import _ACTIVE_A, _EV_NONE
+from .phase import _run_phase
+from .pushes import _push
+from .step import _finish, _mid_stance
+from .tables import (
+    _N_PH,
+    _S_ATOL,
+    _S_DA,
+    _S_DTC,
+    _S_HMAX,
+    _S_IDEAL,
+    _S_KD,
+    _S_KP,
+    _S_MATCH,
+    _S_RTOL,
+    _S_TA,
+    _S_TMAX,
+    _S_WORK,
+    _X_IMP,
+    _X_TIME,
+    N_OUT,
+)
+from .tracking import _phase_vector, _replan_vector
+
+#: a section state (``_section_state``): th (5), thd (5), thdd (5), then 1.0 if the section was
+#: reached (0.0: phase A ended first)
+N_SEC = 16
+
+
+@_jit
+def _initial_vector(cfg, th, thd, alpha, ph):
+    """Phase A's reference from the mid-stance state to ``[torso, alpha, knees]`` (as ``_step_core``)."""
+    tgt = np.empty(4)
+    for k in range(4):
+        tgt[k] = cfg[_S_TA + k]
+    tgt[1] = alpha
+    _phase_vector(th, tgt, cfg[_S_DA], thd, cfg[_S_KP], cfg[_S_KD], ph, cfg[_S_MATCH] != 0.0)
+
+
+@_jit
+def _phase_a_plan(tab, cfg, phh, tsw, m, y0, t_stop, push, work, rec, nrec, fmin, y):
+    """Phase A under the plan history ``phh[:m]``, ``tsw[:m]``, to its first event, or stopped at
+    ``t_stop`` (>= 0). The push acts in the segment that holds its time (it writes its tracking
+    error into that segment's vector under computed torque). Returns (event, time, pushed, index of
+    the segment in force at the end); (``_EV_NONE``, ``t_stop``) when the stop was reached."""
+    rtol = cfg[_S_RTOL]
+    atol = cfg[_S_ATOL]
+    hmax = cfg[_S_HMAX]
+    dtc = cfg[_S_DTC]
+    tmax = cfg[_S_TMAX]
+    ideal = cfg[_S_IDEAL] != 0.0
+    t_push = push[_X_TIME]
+    has_push = push[_X_IMP] != 0.0 and t_push >= 0.0
+    pushed = False
+    yin = np.empty(2)
+    yin[0] = y0[0]
+    yin[1] = y0[1]
+    ev = _EV_NONE
+    t = 0.0
+    for j in range(m):
+        ph = phh[j]
+        t0 = tsw[j]
+        last = j + 1 == m
+        t_end = tsw[j + 1] if not last else (t_stop if t_stop >= 0.0 else tmax)
+        if t_stop >= 0.0 and t_end > t_stop:
+            t_end = t_stop
+        if has_push and not pushed and t0 <= t_push < t_end and t_push < tmax:
+            if t_push > t0:
+                ev, t = _run_phase(tab, ph, yin, _ACTIVE_A, t_push, rtol, atol, hmax, dtc, y, t0,
+                                   work, rec, nrec, fmin)
+                if ev != _EV_NONE or t < t_push:
+                    return ev, t, pushed, j
+            else:
+                y[0] = yin[0]
+                y[1] = yin[1]
+            _push(tab, ph, t_push, y, push[_X_IMP], push[1], ideal)
+            pushed = True
+            yin[0] = y[0]
+            yin[1] = y[1]
+            t0 = t_push
+        ev, t = _run_phase(tab, ph, yin, _ACTIVE_A, t_end, rtol, atol, hmax, dtc, y, t0, work, rec,
+                           nrec, fmin)
+        if ev != _EV_NONE or t < t_end or (last and t_stop < 0.0):
+            return ev, t, pushed, j
+        if t_stop >= 0.0 and t_end >= t_stop:
+            return _EV_NONE, t, pushed, j
+        yin[0] = y[0]
+        yin[1] = y[1]
+    return ev, t, pushed, m - 1
+
+
+@_jit
+def _section_state(tab, cfg, th, thd, phh, tsw, m, t_sec, push, sec):
+    """The state at phase time ``t_sec`` of the step from mid-stance (th, thd) under the plan history
+    (a copy: a push's error is written into the copy): ``sec`` (N_SEC,) as :data:`N_SEC`."""
+    ph2 = phh[:m].copy()
+    y0 = np.empty(2)
+    y0[0] = th[1]
+    y0[1] = thd[1]
+    y = np.empty(2)
+    work = np.zeros(0)
+    rec = np.empty((0, 3))
+    nrec = np.zeros(1, dtype=np.int64)
+    fmin = np.full(1, np.inf)
+    ev, t, pushed, j = _phase_a_plan(tab, cfg, ph2, tsw, m, y0, t_sec, push, work, rec, nrec, fmin, y)
+    for i in range(N_SEC):
+        sec[i] = np.nan
+    sec[N_SEC - 1] = 0.0
+    if ev != _EV_NONE or t < t_sec:
+        return
+    q = np.zeros(5)
+    qd = np.zeros(5)
+    qdd = np.zeros(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _eval(tab, ph2[j], t_sec, y[0], y[1], q, qd, qdd, sa, ca, ad)
+    for i in range(5):
+        sec[i] = q[i]
+        sec[5 + i] = qd[i]
+        sec[10 + i] = qdd[i]
+    sec[N_SEC - 1] = 1.0
+
+
+@_jit
+def _replan_at(cfg, sec, t_sec, alpha, min_remaining, ph):
+    """The re-planned reference at a section (state ``sec``) to ``[torso, alpha, knees]``, ending at
+    phase A's reference end or ``min_remaining`` after the section, whichever is later."""
+    tgt = np.empty(4)
+    for k in range(4):
+        tgt[k] = cfg[_S_TA + k]
+    tgt[1] = alpha
+    duration = max(cfg[_S_DA] - t_sec, min_remaining)
+    _replan_vector(t_sec, sec[0:5], sec[5:10], sec[10:15], tgt, duration, cfg[_S_KP], cfg[_S_KD], ph)
+
+
+@_jit
+def _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs):
+    """One step (eq. 9) from (th, thd) whose phase A follows the plan history ``phh[:m]``, ``tsw``
+    (written back: a push's error under computed torque); fills ``out`` like ``_step_core``."""
+    for i in range(N_OUT):
+        out[i] = np.nan
+    y0 = np.empty(2)
+    y0[0] = th[1]
+    y0[1] = thd[1]
+    y = np.empty(2)
+    work = np.zeros(6 if cfg[_S_WORK] != 0.0 else 0)
+    fmin = np.full(1, np.inf)
+    ev, ta, pushed, j = _phase_a_plan(tab, cfg, phh, tsw, m, y0, -1.0, push, work, rec[0], nrec[0:1],
+                                      fmin, y)
+    _finish(tab, cfg, phh[j], ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin)
+    return j
+
+
+@_jit
+def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, rows):
+    """:func:`_step_plan` with dense samples, as ``batch._dense_step``: each phase-A sample is
+    reconstructed with the reference in force at its time."""
+    out = np.empty(N_OUT)
+    rec = np.empty((2, rows, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.full((2, _N_PH), np.nan)
+    jend = _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs)
+    traj = np.full((2, rows, 15), np.nan)
+    q = np.zeros(5)
+    qd = np.zeros(5)
+    qdd = np.zeros(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    tau = np.empty(4)
+    for k in range(2):
+        j = 0
+        for r in range(nrec[k]):
+            t = rec[k, r, 0]
+            if k == 0:
+                while j < jend and tsw[j + 1] <= t:
+                    j += 1
+                ph = phh[j]
+            else:
+                ph = phs[1]
+            _eval(tab, ph, t, rec[k, r, 1], rec[k, r, 2], q, qd, qdd, sa, ca, ad)
+            _joint_torques(tab, qdd, sa, ca, ad, tau)
+            traj[k, r, 0] = t
+            traj[k, r, 1:6] = q
+            traj[k, r, 6:11] = qd
+            traj[k, r, 11:15] = tau
+    return out, traj, nrec
+
+
+@_jit
+def _batch_section_states(tab, cfg, x, pushes, t_sec):
+    """The section state at phase time ``t_sec`` for each row of ``x`` (N, 2: mid-stance speed, foot
+    placement) from the 1-D map's mid-stance state, with the push of the same row (N, 3; (0, 3):
+    none): (N, N_SEC)."""
+    n = x.shape[0]
+    sec = np.empty((n, N_SEC))
+    th = np.empty(5)
+    thd = np.empty(5)
+    phh = np.empty((1, _N_PH))
+    tsw = np.zeros(1)
+    none = np.zeros(3)
+    for i in range(n):
+        _mid_stance(cfg, x[i, 0], th, thd)
+        _initial_vector(cfg, th, thd, x[i, 1], phh[0])
+        _section_state(tab, cfg, th, thd, phh, tsw, 1, t_sec, pushes[i] if pushes.shape[0] > 0 else none,
+                       sec[i])
+    return sec
+
+
+@_jit
+def _batch_sections(tab, cfg, x, pushes, t_sec, min_remaining):
+    """Steps re-planned at phase time ``t_sec``: each row of ``x`` (N, 4: mid-stance speed, the
+    mid-stance plan's foot placement, the section's new foot placement and push-off) from the 1-D
+    map's mid-stance state with the push of the same row (N, 3). Returns (out (N, N_OUT), section
+    state (N, N_SEC)); a row whose phase A ends before the section has the state's flag 0 and the
+    outcome of the step under the mid-stance plan with the new push-off."""
+    n = x.shape[0]
+    out = np.empty((n, N_OUT))
+    sec = np.empty((n, N_SEC))
+    th = np.empty(5)
+    thd = np.empty(5)
+    phh = np.empty((2, _N_PH))
+    tsw = np.zeros(2)
+    rec = np.empty((2, 0, 3))
+    nrec = np.zeros(2, dtype=np.int64)
+    phs = np.empty((2, _N_PH))
+    none = np.zeros(3)
+    for i in range(n):
+        pu = pushes[i] if pushes.shape[0] > 0 else none
+        _mid_stance(cfg, x[i, 0], th, thd)
+        _initial_vector(cfg, th, thd, x[i, 1], phh[0])
+        _section_state(tab, cfg, th, thd, phh, tsw, 1, t_sec, pu, sec[i])
+        m = 1
+        if sec[i, N_SEC - 1] != 0.0:
+            _replan_at(cfg, sec[i], t_sec, x[i, 2], min_remaining, phh[1])
+            tsw[1] = t_sec
+            m = 2
+        _initial_vector(cfg, th, thd, x[i, 1], phh[0])  # a push's error written into it: afresh
+        _step_plan(tab, cfg, th, thd, phh, tsw, m, x[i, 3], pu, out[i], rec, nrec, phs)
+    return out, sec
