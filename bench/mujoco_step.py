@@ -19,10 +19,9 @@ import time
 import numpy as np
 from common import finish, print_table, start, update_results
 
-from deadbeat_cli.config import Config, replace
+from deadbeat_cli.config import Config, MujocoConfig, replace
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.mujoco.plant import MujocoPlant
-from deadbeat_cli.sim.mujoco.settings import MujocoSettings
 from deadbeat_cli.sim.plant import make_plant
 
 GAIT = (-1.1148, 0.375, 0.18)
@@ -57,7 +56,7 @@ def main() -> None:
     box = np.c_[rng.uniform(-1.5, -0.7, args.n), rng.uniform(0.2, 0.6, args.n), rng.uniform(0, 1, args.n)]
     sets = {"gait point": np.array([GAIT]), "box": box}
     t0 = time.perf_counter()
-    mj = MujocoPlant(bp, st, MujocoSettings())
+    mj = MujocoPlant(bp, st, MujocoConfig())
     mj.step(*mj.mid_stance(GAIT[0]), *GAIT[1:])
     first = time.perf_counter() - t0
     fast = make_plant(bp, st, metrics=True)

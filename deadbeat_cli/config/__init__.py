@@ -136,13 +136,105 @@ class NominalConfig:
 class SimulationConfig:
     """Integrator and failure-detection settings for one step (paper 2.3, 4.2)."""
 
-    simulator: Literal["reference", "fast"] = "fast"
+    #: reference (scipy, the ground truth) | fast (compiled, default) | mujoco (MuJoCo's contacts; needs
+    #: control.tracking: computed-torque and the mujoco extra)
+    simulator: Literal["reference", "fast", "mujoco"] = "fast"
     method: Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"] = "DOP853"
     rtol: float = _num(1e-10, gt=0, lt=1e-2)
     atol: float = _num(1e-10, gt=0, lt=1e-2)
     max_step: float = _num(0.002, gt=0, le=0.003)  # a 6 ms swing-foot dip needs >= 2 samples
     max_phase_time: float = _num(2.0, gt=0, le=60)
     min_swing_time: float = _num(0.2, ge=0, le=5)
+
+
+#: the relative tolerance within which a duration counts as a whole number of MuJoCo timesteps
+_WHOLE = 1e-9
+
+
+def whole_steps(duration: float, dt: float) -> float:
+    """``duration / dt`` when it is a whole number (within :data:`_WHOLE`), else NaN."""
+    n = duration / dt
+    return float(round(n)) if abs(n - round(n)) <= _WHOLE * max(1.0, n) else math.nan
+
+
+@dataclass(frozen=True)
+class MujocoConfig:
+    """MuJoCo's contact model and clocks (``simulation.simulator: mujoco``; SI units), with the
+    defaults measured for the paper's robot (docs/mujoco.md).
+
+    ``solref = (time constant, damping ratio)`` and ``solimp = (dmin, dmax, width, midpoint, power)``
+    are MuJoCo's soft-constraint parameters, the same on the feet and the floor.
+    """
+
+    timestep: float = _num(0.00025, ge=1e-6, le=0.002)
+    #: contact stiffness (time constant s, damping ratio): 0.002 s critically damped is near-rigid and
+    #: plastic; MuJoCo's 0.02 lets the stance foot slip 15 mm, 0.001 makes the new stance foot bounce
+    solref: tuple[float, float] = (0.002, 1.0)
+    #: impedance (dmin, dmax, width, midpoint, power): dmin 0.95 makes the stance contact chatter
+    solimp: tuple[float, float, float, float, float] = (0.5, 0.95, 0.001, 0.5, 2.0)
+    friction: float = _num(2.0, gt=0, le=100)
+    cone: Literal["elliptic", "pyramidal"] = "elliptic"
+    iterations: int = _num(100, ge=1, le=10_000)
+    tolerance: float = _num(1e-12, gt=0, le=1e-3)
+    #: the controller's rate (Hz; zero-order hold between updates), a whole divisor of 1 / timestep
+    control_rate: float = _num(4000.0, gt=0)
+    #: the push-off as a force pulse of this length (s) from the strike: 5 ms outlasts the impact
+    push_off_pulse: float = _num(0.001, gt=0, le=0.1)
+    #: zero joint torques for this long after the strike (s), while the impact runs through the contact
+    torque_off: float = _num(0.003, ge=0, le=0.1)
+    #: the stance foot sliding more than this (m) is ``slip``
+    max_slip: float = _num(0.005, gt=0, le=1)
+    #: the stance foot more than this above the floor (m) is ``flight`` (a geometric lift-off)
+    lift_off: float = _num(0.001, gt=0, le=0.1)
+    foot_radius: float = _num(0.002, gt=0, le=0.05)
+    #: after the strike the trailing foot may still touch the floor for this long (s)
+    impact_window: float = _num(0.02, ge=0, le=0.5)
+    #: an external push (the robustness study) as a force pulse of this length (s)
+    push_pulse: float = _num(0.001, gt=0, le=1)
+
+    def check(self, path: str = "mujoco") -> MujocoConfig:
+        """The settings MuJoCo cannot simulate stably, or this plant cannot honour: one line naming
+        ``mujoco.<field>`` and what is allowed; returns ``self``."""
+        dt = self.timestep
+
+        def bad(name: str, why: str) -> None:
+            value = getattr(self, name)
+            shown = list(value) if isinstance(value, tuple) else value
+            raise ConfigError(f"{path}.{name}: {shown}; allowed: {why}")
+
+        tau, zeta = self.solref
+        if not (math.isfinite(tau) and tau >= 2.0 * dt):
+            bad("solref", f"a time constant of at least two timesteps (>= {2 * dt:g} s; a stiffer "
+                "contact is unstable)")
+        if not 0.1 <= zeta <= 10.0:
+            bad("solref", "a damping ratio in [0.1, 10] (1: critically damped)")
+        dmin, dmax, width, mid, power = self.solimp
+        if not 0.0 < dmin <= dmax < 1.0:
+            bad("solimp", "0 < dmin <= dmax < 1")
+        if not (width > 0.0 and 0.0 < mid < 1.0 and power >= 1.0):
+            bad("solimp", "width > 0, midpoint in (0, 1) and power >= 1")
+        if not whole_steps(1.0 / self.control_rate, dt) >= 1:
+            bad("control_rate", f"a whole divisor of the timestep rate {1 / dt:g} Hz")
+        if not whole_steps(self.push_off_pulse, dt) >= 1:
+            bad("push_off_pulse", f"a positive whole number of timesteps ({dt:g} s)")
+        if not math.isfinite(whole_steps(self.torque_off, dt)):
+            bad("torque_off", f"zero or a whole number of timesteps ({dt:g} s)")
+        if self.impact_window < self.torque_off:
+            bad("impact_window", f">= torque_off ({self.torque_off:g} s)")
+        return self
+
+    @property
+    def control_steps(self) -> int:
+        """Timesteps per control period."""
+        return int(whole_steps(1.0 / self.control_rate, self.timestep))
+
+    @property
+    def pulse_steps(self) -> int:
+        return int(whole_steps(self.push_off_pulse, self.timestep))
+
+    @property
+    def torque_off_steps(self) -> int:
+        return int(whole_steps(self.torque_off, self.timestep))
 
 
 @dataclass(frozen=True)
@@ -286,6 +378,7 @@ class Config:
     controller: ControllerConfig = ControllerConfig()
     scenarios: ScenarioConfig = ScenarioConfig()
     robustness: RobustnessConfig = RobustnessConfig()
+    mujoco: MujocoConfig = MujocoConfig()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -491,8 +584,8 @@ def _check_semantics(obj: Any, path: str) -> None:
         if len(set(obj.controllers)) != len(obj.controllers):
             raise ConfigError(f"{path}.controllers: each controller at most once, got "
                               f"{list(obj.controllers)}")
-    elif isinstance(obj, SimulationConfig):
-        pass
+    elif isinstance(obj, MujocoConfig):
+        obj.check(path)
 
 
 def _expand_urdf(model: dict[str, Any], base_dir: Path) -> dict[str, Any]:
@@ -541,9 +634,12 @@ def _check_combinations(cfg: Config) -> Config:
         if cfg.control.tracking != "computed-torque":
             raise ConfigError("control.torque_limit: needs control.tracking: computed-torque (ideal "
                               "tracking resets the joints by impulsive torques, which no limit bounds)")
-        if cfg.simulation.simulator != "reference":
+        if cfg.simulation.simulator == "fast":
             raise ConfigError("control.torque_limit: the fast simulator does not saturate torques; "
-                              "set simulation.simulator: reference")
+                              "set simulation.simulator: reference (or mujoco)")
+    if cfg.simulation.simulator == "mujoco" and cfg.control.tracking != "computed-torque":
+        raise ConfigError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
+                          "tracking cannot be reproduced with finite torques)")
     return cfg
 
 

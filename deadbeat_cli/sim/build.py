@@ -27,8 +27,10 @@ def build_plant(cfg: Config) -> Biped:
 
 def simulated_plant(cfg: Config, *, metrics: bool = True) -> Plant:
     """The plant that closed loops walk: :func:`build_plant`'s robot under the model's step settings,
-    on ``simulation.simulator``'s backend (with each step's peak torques and work)."""
-    return make_plant(build_plant(cfg), StepSettings.from_config(cfg), metrics=metrics)
+    on ``simulation.simulator``'s backend (with each step's peak torques and work); a backend that
+    computes torques (MuJoCo) computes them on the model."""
+    model = Biped.from_params(BipedParams.from_config(cfg.model))
+    return make_plant(build_plant(cfg), StepSettings.from_config(cfg), metrics=metrics, model=model)
 
 
 __all__ = ["build", "build_plant", "simulated_plant"]

@@ -25,7 +25,7 @@ from typing import Literal
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..config import Config
+from ..config import Config, MujocoConfig
 from ..control.computed_torque import (
     CONTROLLED,
     closed_loop_acceleration,
@@ -50,6 +50,8 @@ class Failure(IntEnum):
     HIP_BELOW_GROUND = 4
     FLIGHT = 5
     TIMEOUT = 6
+    #: the stance foot slid more than ``mujoco.max_slip`` (the MuJoCo plant; rigid contacts cannot)
+    SLIP = 7
 
     @property
     def label(self) -> str:
@@ -98,6 +100,8 @@ class StepSettings:
     min_swing_time: float
     impulse_scale: float
     simulator: str = "reference"
+    #: the ``mujoco:`` section (MuJoCo's contact model and clocks), read by that backend only
+    contact: MujocoConfig = MujocoConfig()
     matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
     torque_limit: float = math.inf  # control.torque_limit (N m); the computed torques saturate
 
@@ -114,6 +118,7 @@ class StepSettings:
             impulse_scale=p.impulse_scale, simulator=s.simulator,
             matched=cfg.control.reference_start == "matched",
             torque_limit=math.inf if cfg.control.torque_limit is None else cfg.control.torque_limit,
+            contact=cfg.mujoco,
         )
 
 

@@ -10,14 +10,13 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from deadbeat_cli.config import Config, replace  # noqa: E402
+from deadbeat_cli.config import Config, MujocoConfig, config_from_dict, replace  # noqa: E402
 from deadbeat_cli.errors import ConfigError  # noqa: E402
 from deadbeat_cli.model.dynamics import bias_forces, mass_matrix  # noqa: E402
 from deadbeat_cli.model.kinematics import coeff_jacobian, coeff_jdot_qd, point  # noqa: E402
 from deadbeat_cli.sim.build import build  # noqa: E402
 from deadbeat_cli.sim.mujoco.mjcf import mjcf_from_biped  # noqa: E402
-from deadbeat_cli.sim.mujoco.plant import SLIP, MujocoPlant  # noqa: E402
-from deadbeat_cli.sim.mujoco.settings import MujocoSettings  # noqa: E402
+from deadbeat_cli.sim.mujoco.plant import MujocoPlant  # noqa: E402
 from deadbeat_cli.sim.plant import make_plant  # noqa: E402
 from deadbeat_cli.sim.step import Failure  # noqa: E402
 
@@ -42,7 +41,7 @@ def test_mass_matrix_and_bias_forces_are_the_model(bp_st):
     to q = [foot x, foot y, th0..th4] (q_mj = phi(q): M = J^T M_mj J, h = J^T (M_mj Jdot qd + h_mj)),
     equal eq. 1's floating-base dynamics."""
     bp, _ = bp_st
-    m = mujoco.MjModel.from_xml_string(mjcf_from_biped(bp, MujocoSettings()))
+    m = mujoco.MjModel.from_xml_string(mjcf_from_biped(bp, MujocoConfig()))
     d = mujoco.MjData(m)
     hip = bp.point_coeffs["hip"]
     rng = np.random.default_rng(1)
@@ -93,7 +92,7 @@ def test_map_is_smooth_in_the_mid_stance_speed(plant):
 
 
 def test_push_off_pulse_longer_than_the_impact_gives_flight(bp_st):
-    pl = MujocoPlant(*bp_st, MujocoSettings(push_off_pulse=0.008))
+    pl = MujocoPlant(*bp_st, MujocoConfig(push_off_pulse=0.008))
     r = pl.step(*pl.mid_stance(GAIT[0]), *GAIT[1:])
     assert r.failure == Failure.FLIGHT
     assert r.failure_time > r.swing_time
@@ -101,9 +100,9 @@ def test_push_off_pulse_longer_than_the_impact_gives_flight(bp_st):
 
 def test_soft_contact_slips(bp_st):
     """MuJoCo's default solref (0.02 s) lets the landing foot slide several mm."""
-    pl = MujocoPlant(*bp_st, MujocoSettings(solref=(0.02, 1.0), max_slip=0.003))
+    pl = MujocoPlant(*bp_st, MujocoConfig(solref=(0.02, 1.0), max_slip=0.003))
     r = pl.step(*pl.mid_stance(GAIT[0]), *GAIT[1:])
-    assert r.failure == SLIP and r.status == "slip"
+    assert r.failure == Failure.SLIP and r.status == "slip"
 
 
 def test_push_pulse_on_the_torso_changes_the_step(plant):
@@ -127,9 +126,10 @@ def test_plant_pickles_as_its_inputs(plant):
     ({"cone": "round"}, "mujoco.cone"),
 ])
 def test_unstable_or_unusable_settings_are_one_line_config_errors(kw, field):
+    section = {k: list(v) if isinstance(v, tuple) else v for k, v in kw.items()}
     with pytest.raises(ConfigError, match=field) as err:
-        MujocoSettings(**kw).check()
-    assert "\n" not in str(err.value)
+        config_from_dict({"mujoco": section})
+    assert "\n" not in str(err.value) and "allowed" in str(err.value)
 
 
 def test_ideal_tracking_is_refused():

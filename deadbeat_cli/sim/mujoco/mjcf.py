@@ -17,8 +17,8 @@ forward and z up, as ``model.kinematics`` measures it):
 
 from __future__ import annotations
 
+from ...config import MujocoConfig
 from ...model.kinematics import Biped
-from .settings import MujocoSettings
 
 #: MuJoCo body ids of the layout above (world is 0)
 BODY_TORSO, BODY_CALF = 1, (3, 5)
@@ -35,7 +35,7 @@ def _inertial(mass: float, z: float, J: float) -> str:
     return f'<inertial pos="0 0 {_n(z)}" mass="{_n(mass)}" diaginertia="{j} {j} {j}"/>'
 
 
-def mjcf_from_biped(biped: Biped, settings: MujocoSettings, *, name: str = "biped") -> str:
+def mjcf_from_biped(biped: Biped, settings: MujocoConfig, *, name: str = "biped") -> str:
     """MJCF text of ``biped`` under ``settings`` (contact, timestep, solver), checked first."""
     s = settings.check()
     p = biped.params

@@ -11,11 +11,11 @@ inside its timestep. Only ``control.tracking: computed-torque`` makes sense here
 from __future__ import annotations
 
 import math
-from enum import IntEnum
 
 import mujoco
 import numpy as np
 
+from ...config import MujocoConfig
 from ...model.kinematics import Biped
 from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs
@@ -66,23 +66,13 @@ from .loop import (
     step_kernel,
 )
 from .mjcf import mjcf_from_biped
-from .settings import MujocoSettings
 
-#: the outcome codes, ``sim.step.Failure`` and ``slip`` (the stance foot slid more than
-#: ``mujoco.max_slip``); ``Failure`` itself once it has ``SLIP``
-if hasattr(Failure, "SLIP"):
-    StepFailure = Failure
-else:
-    StepFailure = IntEnum("StepFailure", [(f.name, int(f)) for f in Failure]
-                          + [("SLIP", max(int(f) for f in Failure) + 1)])
-    StepFailure.label = property(lambda self: self.name.lower())  # as Failure.label
-SLIP = StepFailure.SLIP
 #: how far below the floor the strike's shortened timestep puts the swing sphere (m), so that its
 #: contact is active from the strike's first timestep whatever the rounding
 STRIKE_DEPTH = 1e-9
 
 
-def _settings_vector(st: StepSettings, ms: MujocoSettings) -> np.ndarray:
+def _settings_vector(st: StepSettings, ms: MujocoConfig) -> np.ndarray:
     if st.tracking != "computed-torque":
         raise ValueError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
                          "tracking cannot be reproduced with finite torques)")
@@ -100,7 +90,7 @@ def _settings_vector(st: StepSettings, ms: MujocoSettings) -> np.ndarray:
     v[_C_TB:_C_TB + 4] = st.target_b
     v[_C_ISCALE] = st.impulse_scale
     v[_C_PUSHT] = ms.push_pulse
-    v[_C_FSLIP] = int(SLIP)
+    v[_C_FSLIP] = int(Failure.SLIP)
     return v
 
 
@@ -113,11 +103,11 @@ class MujocoPlant:
     objects where it is unpickled (a worker process).
     """
 
-    def __init__(self, biped: Biped, settings: StepSettings, mujoco_settings: MujocoSettings | None = None,
+    def __init__(self, biped: Biped, settings: StepSettings, mujoco_settings: MujocoConfig | None = None,
                  *, controller: Biped | None = None) -> None:
         self.biped = biped
         self.settings = settings
-        self.mujoco = (mujoco_settings or MujocoSettings()).check()
+        self.mujoco = (mujoco_settings or settings.contact).check()
         self.controller = controller or biped
         self._build()
 
@@ -152,7 +142,7 @@ class MujocoPlant:
         return self._out.copy()
 
     def _result(self, row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult:
-        failure = StepFailure(int(row[_O_FAIL]))
+        failure = Failure(int(row[_O_FAIL]))
         ok = failure == 0
         nan5 = np.full(5, np.nan)
         return StepResult(
@@ -223,11 +213,11 @@ class MujocoPlant:
 
 
 def mujoco_plant(bp: Biped, st: StepSettings, metrics: bool = False, *,
-                 mujoco_settings: MujocoSettings | None = None, controller: Biped | None = None
+                 mujoco_settings: MujocoConfig | None = None, controller: Biped | None = None
                  ) -> MujocoPlant:
     """The ``mujoco`` entry of ``sim.plant.BACKENDS`` (``metrics`` is always on: the loop tracks the
     peak torques and the work anyway)."""
     return MujocoPlant(bp, st, mujoco_settings, controller=controller)
 
 
-__all__ = ["MujocoPlant", "StepFailure", "SLIP", "mujoco_plant", "STRIKE_DEPTH"]
+__all__ = ["MujocoPlant", "mujoco_plant", "STRIKE_DEPTH"]
