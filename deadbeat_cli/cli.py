@@ -402,6 +402,65 @@ def run(
     _run(body, as_json, table)
 
 
+# ---------------------------------------------------------------------------------------- design
+@app.command()
+def design(
+    config: Path | None = ConfigOpt,
+    out: Path = OutOpt,
+    as_json: bool = JsonOpt,
+    budget_torque: float = typer.Option(None, "--budget-torque", show_default="1.2x the config's own "
+                                        "gait's peak (933 for the paper's)",
+                                        help="Largest peak joint torque of the gait (N m, > 0)."),
+    speed: float = typer.Option(None, "--speed", show_default="the config's periodic gait speed",
+                                help="Mid-stance speed (rad/s, < 0) the push-off is solved for."),
+    points: int = typer.Option(256, "--points", help="Sobol points of the coarse search (>= 1)."),
+    refine: int = typer.Option(3, "--refine", help="Nelder-Mead refinements from the best points (>= 0)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the scrambled Sobol design."),
+) -> None:
+    """A swing reference (control.phase_a, phase_b) searched for the largest margins to the failure
+    edges at a gait speed within a torque budget; writes design.yaml (control: and nominal.push_off)
+    and design.json."""
+    from .stages.design import design_stage
+
+    def body() -> dict[str, Any]:
+        if speed is not None and not (math.isfinite(speed) and -MAX_SPEED <= speed < 0):
+            raise UserError(f"--speed: {speed!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s "
+                            "(walking forward is th1dot < 0)")
+        if budget_torque is not None and not (math.isfinite(budget_torque) and budget_torque > 0):
+            raise UserError(f"--budget-torque: {budget_torque!r} is out of range; allowed: > 0 N m")
+        if points < 1:
+            raise UserError(f"--points: {points} is out of range; allowed: an integer >= 1")
+        if refine < 0:
+            raise UserError(f"--refine: {refine} is out of range; allowed: an integer >= 0")
+        _check_out(out)
+        return design_stage(_load(config), out, speed=speed, budget=budget_torque, points=points,
+                            refine=refine, seed=seed, progress=lambda m: err.log(m))
+
+    def table(s: dict[str, Any]) -> None:
+        t = Table(title=f"swing references at {s['speed']:.5g} rad/s within {s['budget_torque']:g} N m: "
+                        f"{s['evaluations']} evaluated ({s['feasible']} feasible), {s['seconds']:.0f} s")
+        cols = ("", "score", "fast edge", "push +/-", "clear.", "torque", "m/s", "push-off", "basin")
+        for col in cols:
+            t.add_column(col, justify="right")
+        rows = [("ref", s["reference"])] + [(f"#{i + 1}", c) for i, c in enumerate(s["best"])]
+        for name, c in rows:
+            basin = c["basin"]
+            t.add_row(name, f"{c['score']:.2f}", f"{c['fast_edge']:.3f}",
+                      f"{c['push_forward']:.0f}/{c['push_backward']:.0f}", f"{1e3 * c['clearance']:.1f}",
+                      f"{c['max_torque']:.0f}", f"{c['walking_speed']:.3f}", f"{c['push_off']:.3f}",
+                      "-" if basin is None else f"{basin[1] - basin[0]:.2f}")
+        err.print(t)
+        chosen = ", ".join(f"{k} {v:.4g}" for k, v in s["chosen"]["params"].items())
+        err.print("ref: the config's own reference; fast edge: rad/s from the gait to the first failing "
+                  "faster start; push +/-: the smallest failing push (N s, forward/backward) over the "
+                  "step; clear.: swing-foot clearance (mm); torque: the gait's peak (N m); basin: "
+                  "the one-step basin's width on the map (rad/s)", soft_wrap=True)
+        err.print(f"chosen (#1): {chosen}", soft_wrap=True)
+        err.print(f"files: {', '.join(s['files'])}")
+
+    _run(body, as_json, table)
+
+
 # ---------------------------------------------------------------------------------------- config
 config_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None,
                          help="The config tree: its JSON Schema, and a config file resolved.")

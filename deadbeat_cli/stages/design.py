@@ -1,0 +1,101 @@
+"""``deadbeat design``: a swing reference searched for the largest failure margins at a gait speed
+and within a torque budget (``learn.design``); writes ``design.yaml`` and ``design.json``."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..config import Config, config_to_dict
+from ..errors import UserError
+from ..io.atomic import atomic_path
+from ..io.jsonsafe import json_safe
+from ..learn.design import (
+    NORMALISERS,
+    Candidate,
+    evaluate_candidate,
+    margins,
+    reference_params,
+    search,
+    with_params,
+)
+from ..robot import resolve
+from ..sim.build import build
+from ..sim.gait import periodic_speed
+from .common import Progress, quiet
+
+#: the default torque budget: this multiple of the config's own reference's peak joint torque at the
+#: speed, in whole N m rounded down (the paper's 778 N m gives 933)
+BUDGET_FACTOR = 1.2
+#: a design walks (step length / step time) at least this fraction of the config's own reference's
+#: speed at the same mid-stance speed: robustness is not bought by walking slower
+WALKING_SPEED_FACTOR = 0.99
+
+
+def default_speed(cfg: Config) -> float:
+    """The config's periodic gait speed at its nominal controls (the paper's: -1.1148 rad/s)."""
+    bp, st = build(cfg)
+    return periodic_speed(bp, st, cfg.nominal.foot_placement, cfg.nominal.push_off,
+                          tuple(cfg.gait.speed_bracket), cfg.gait.xtol)
+
+
+def _row(c: Candidate) -> dict[str, Any]:
+    d = c.summary()
+    d["margins"] = margins(c) if c.feasible else None
+    return d
+
+
+def design_yaml(cfg: Config, best: Candidate, speed: float, budget: float) -> str:
+    """The chosen ``control:`` section and its solved ``nominal.push_off``, as a partial config."""
+    chosen = with_params(cfg, best.params)
+    head = (f"# deadbeat design: the swing reference with the largest failure margins at mid-stance speed "
+            f"{speed:.6g} rad/s\n# within a peak joint torque of {budget:g} N m (score {best.score:.4g}); "
+            "merge into your config (the rest as it was)\n")
+    body = {"control": config_to_dict(chosen)["control"], "nominal": {"push_off": round(best.push_off, 8)}}
+    return head + yaml.safe_dump(body, sort_keys=False)
+
+
+def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
+                 budget: float | None = None, points: int = 256, refine: int = 3, iterations: int = 60,
+                 keep: int = 5, seed: int = 0, progress: Progress = quiet) -> dict[str, Any]:
+    """``deadbeat design``: search (``learn.design.search``), write OUT/design.yaml and design.json."""
+    cfg = resolve(cfg)
+    out = Path(out)
+    if speed is None:
+        speed = default_speed(cfg)
+    ref = evaluate_candidate(cfg, reference_params(cfg), speed=speed, budget=math.inf)
+    if not math.isfinite(ref.max_torque):
+        raise UserError(f"--speed: the config's own reference has no periodic gait at {speed:g} rad/s "
+                        "(no push-off in gait.push_off_bracket makes it periodic); allowed: a speed "
+                        "it walks at")
+    if budget is None:
+        budget = float(math.floor(BUDGET_FACTOR * ref.max_torque))
+    slowest = WALKING_SPEED_FACTOR * ref.walking_speed
+    progress(f"design: speed {speed:.6g} rad/s, torque budget {budget:g} N m, walking at least "
+             f"{slowest:.4g} m/s, {points} Sobol points")
+    res = search(cfg, speed=speed, budget=budget, min_walking_speed=slowest, sobol=points, refine=refine,
+                 iterations=iterations, keep=keep, seed=seed, progress=progress)
+    if not res.best:
+        raise UserError(f"design: no candidate of {res.evaluations} walks at {speed:g} rad/s within "
+                        f"{budget:g} N m; allowed: a larger --budget-torque or another --speed")
+    files = []
+    with atomic_path(out / "design.yaml") as tmp:
+        tmp.write_text(design_yaml(cfg, res.best[0], speed, budget))
+    files.append(str(out / "design.yaml"))
+    summary = {
+        "speed": speed, "budget_torque": budget, "min_walking_speed": slowest,
+        "evaluations": res.evaluations, "seconds": res.seconds,
+        "feasible": sum(c.feasible for c in res.history),
+        "objective": "smooth smallest normalised margin, -log sum exp(-m)", "normalisers": NORMALISERS,
+        "chosen": _row(res.best[0]), "reference": _row(res.reference), "best": [_row(c) for c in res.best],
+    }
+    record = {**summary, "candidates": [{k: v for k, v in _row(c).items() if k != "push_profile"}
+                                        for c in res.history]}
+    with atomic_path(out / "design.json") as tmp:
+        tmp.write_text(json.dumps(json_safe(record)) + "\n")
+    files.append(str(out / "design.json"))
+    return {**summary, "files": files}
