@@ -1,0 +1,77 @@
+"""The swing-reference design (learn/design.py, ``deadbeat design``) and configs/robust.yaml."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from deadbeat_cli.config import load_config, replace
+from deadbeat_cli.learn.design import push_edges, reference_params, search, speed_edge
+from deadbeat_cli.robot import resolve
+from deadbeat_cli.sim.build import build
+from deadbeat_cli.sim.gait import find_gait
+from deadbeat_cli.sim.plant import make_plant
+from deadbeat_cli.sim.step import FAILURE_NAMES
+from tests.conftest import ROOT, run_cli
+
+#: the paper's gait speed on this model (docs/gait.md) and the issue's torque budget (1.2 x 778 N m)
+SPEED, BUDGET = -1.11479, 933.0
+
+
+def test_search_returns_a_candidate_within_budget_at_speed(paper_cfg):
+    res = search(resolve(paper_cfg), speed=SPEED, budget=BUDGET, sobol=2, refine=1, iterations=4, keep=1)
+    best = res.best[0]
+    assert best.feasible and best.score >= res.reference.score
+    assert best.max_torque <= BUDGET
+    assert abs(best.mid_stance_speed - SPEED) <= 0.01 * abs(SPEED)
+    assert best.basin is not None and best.basin[0] <= SPEED <= best.basin[1]
+    # the paper's reference: 0.106 rad/s from its swing-too-short edge (docs/robustness.md: 0.108 at
+    # the nominal push-off), 1.5 mm of clearance (model notes: 1.6)
+    ref = res.reference
+    assert ref.fast_edge == pytest.approx(0.107, abs=0.003) and ref.fast_edge_failure == "swing_too_short"
+    assert ref.clearance == pytest.approx(1.6e-3, abs=0.2e-3)
+    assert ref.params == reference_params(paper_cfg)
+
+
+def test_edges_agree_with_direct_bracketing_on_the_simulator(paper_cfg):
+    cfg = resolve(paper_cfg)
+    bp, st = build(cfg)
+    plant = make_plant(bp, st)
+    p = cfg.nominal.push_off
+    edge, code = speed_edge(plant, SPEED, 0.375, p, -1)
+    # the reference simulator (scipy), not the compiled one the edge was found on
+    ref = make_plant(*build(replace(cfg, **{"simulation.simulator": "reference"})))
+    v = ref.evaluate(np.array([[edge + 1e-3, 0.375, p], [edge - 1e-3, 0.375, p]]))
+    assert v.failure[0] == 0 and FAILURE_NAMES[int(v.failure[1])] == FAILURE_NAMES[code] == "swing_too_short"
+    # the push edge: just under it the pushed step walks, just over it fails
+    th, thd = plant.mid_stance(SPEED)
+    g = plant.step(th, thd, 0.375, p)
+    assert g.ok
+    pe = push_edges(plant, np.concatenate([th, thd]), 0.375, p, g.step_time, times=8)
+    size, t, code = pe["forward"]
+    for f, fails in ((0.97, False), (1.03, True)):
+        r = plant.step(th, thd, 0.375, p, push=np.array([[f * size, 0.5, t]]))
+        assert (not r.ok) == fails
+    assert FAILURE_NAMES[code] == "swing_too_short"
+
+
+@pytest.mark.parametrize("flags, says", [
+    (["--speed", "0.5"], "--speed"),
+    (["--budget-torque", "0"], "--budget-torque"),
+    (["--points", "0"], "--points"),
+])
+def test_bad_flags_one_line_exit_2(tmp_path, flags, says):
+    r = run_cli("design", *flags, "--out", str(tmp_path), timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and says in r.stderr
+
+
+def test_robust_yaml_walks_the_papers_speed_within_the_budget():
+    cfg = resolve(load_config(ROOT / "configs" / "robust.yaml"))
+    packaged = load_config(ROOT / "deadbeat_cli" / "configs" / "robust.yaml")
+    assert packaged == load_config(ROOT / "configs" / "robust.yaml")
+    bp, st = build(cfg)
+    g = find_gait(bp, st, cfg.nominal.foot_placement, cfg.nominal.push_off,
+                  speed_bracket=cfg.gait.speed_bracket)
+    assert abs(g.mid_stance_speed - SPEED) <= 0.01 * abs(SPEED)
+    assert np.nanmax(g.step.peak_torque) <= BUDGET
