@@ -308,6 +308,18 @@ class ControllerConfig:
     #: margins on the valid-region classifier's P(valid), strictest first: the answer must pass the
     #: first; looser ones only where the target is out of reach inside it ([0]: classifier off)
     valid_probability: tuple[float, ...] = field(default=(0.9, 0.5), metadata={"ge": 0, "lt": 1})
+    #: decide on a Kalman estimate of the mid-stance speed (control/filter.py): the map's prediction
+    #: from the previous step fused with the measurement of std ``sensor_noise`` (rad/s); the
+    #: prediction's variance is the GP's plus ``process_noise``^2 (rad/s) plus the propagated one's
+    filter: Literal["none", "kalman"] = "none"
+    sensor_noise: float = _num(0.1, ge=0, le=5)
+    process_noise: float = _num(0.1, ge=0, le=5)
+    #: which member of the 1-D family of controls that reach the target: one-sided (eqs. 12-13) or
+    #: the one with the largest failure margins (control/maxmargin.py; needs the fit's margin model)
+    choose: Literal["one-sided", "max-margin"] = "one-sided"
+    #: where one step cannot reach the reference, aim this step at an intermediate speed from which
+    #: the next step can (control/twostep.py)
+    two_step: bool = False
 
 
 @dataclass(frozen=True)
@@ -341,7 +353,8 @@ class RobustnessConfig:
     with pushes of ``mismatch_push`` N s so that a walk can fall.
     """
 
-    controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal"], ...] = \
+    #: the default leaves out ``robust`` (issue 22), which is asked for by name
+    controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal", "robust"], ...] = \
         CONTROLLER_NAMES
     push: tuple[float, ...] = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})
     push_height: float = _num(0.5, ge=0, le=10)
@@ -351,6 +364,11 @@ class RobustnessConfig:
     walks: int = _num(20, ge=1, le=100_000)
     max_steps: int = _num(100, ge=1, le=1_000_000)
     partial_gain: float = _num(0.5, gt=0, lt=1)
+    #: the ``robust`` controller: deadbeat with these parts (each switchable; the filter's noises
+    #: are controller.sensor_noise and controller.process_noise)
+    robust_filter: Literal["none", "kalman"] = "kalman"
+    robust_choose: Literal["one-sided", "max-margin"] = "max-margin"
+    robust_two_step: bool = True
     markov_speed: tuple[float, float] = _box((-2.4, -0.3), "rad/s (walking forward)", **SPEED_BOUNDS)
     markov_bins: int = _num(84, ge=2, le=10_000)
     markov_samples: int = _num(6, ge=1, le=100_000)

@@ -73,6 +73,8 @@ class Decision:
     fell_back: bool = False  # the refinement did not contract and a bracketed root finder took over
     viable: bool = True  # False: no searched control passed any margin of controller.valid_probability
     valid_probability: float = math.nan  # the classifier's P(valid) at the chosen controls
+    estimated_speed: float = math.nan  # controller.filter: the fused speed decided on (control/filter.py)
+    intermediate_target: float = math.nan  # controller.two_step: this step's target r1 (control/twostep.py)
 
 
 def _finite(name: str, x: float) -> float:

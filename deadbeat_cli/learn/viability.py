@@ -15,7 +15,10 @@ The controller searches only controls whose probability of a valid step is at le
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.spatial.distance import cdist
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
@@ -205,3 +208,91 @@ def distilled_classifier(box: Box, X: np.ndarray, failure: np.ndarray, margins: 
     labels = np.concatenate([np.asarray(failure) == int(Failure.OK),
                              teacher.probability(extra) >= 0.5])
     return ValidRegionClassifier(box, seed=seed).fit(np.vstack([X, extra]), labels)
+
+
+#: rows each margin's GP is fitted on (a seeded subset where more reached it): the fit's cost and
+#: the decision's (measured on the paper's grid, 668 training steps: 4 GPs on all rows fit in 69 s,
+#: on 200 in 7 s; their scores on 2,000 random steps correlate 0.9999 with the all-row model's)
+MARGIN_FIT_ROWS = 200
+
+
+class MarginModel:
+    """The step's failure margins (``sim.fast.MARGINS``) as smooth functions of (s, a, p), read by
+    ``controller.choose: max-margin`` (``control/maxmargin.py``) to rank controls that reach the
+    same target.
+
+    One GP per margin (Matern 5/2, per-input length scales of at least ``gp.MIN_LENGTH_SCALE`` in
+    the unit box, so a grid design cannot make it interpolate along its grid lines only), fitted on
+    the rows that reached that margin (at most :data:`MARGIN_FIT_ROWS`). ``score`` is the smallest
+    normalised margin, ``min_m mu_m(x) / scale_m`` with ``scale_m`` the margin's standard deviation
+    over its rows: the step's distance to its nearest failure edge (flight, a short swing) in units
+    of how much that margin varies over the box. Only GP means enter, in plain numpy (a decision
+    scores its whole family in one pass); :class:`MarginClassifier`'s prod Phi(mu / sigma) needs
+    the predictive standard deviations, about 40 ms for 21 rows.
+    """
+
+    def __init__(self, box: Box, seed: int = 0, fit_rows: int = MARGIN_FIT_ROWS):
+        self.box = box
+        self.seed = seed
+        self.fit_rows = fit_rows
+
+    def fit(self, X: np.ndarray, margins: np.ndarray) -> MarginModel:
+        import warnings
+
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+        from .gp import MIN_LENGTH_SCALE
+
+        Z = self.box.scale(np.asarray(X, dtype=float))
+        margins = np.asarray(margins, dtype=float)
+        rng = np.random.default_rng(self.seed)
+        self.names_: list[int] = []
+        self.terms_: list[tuple[np.ndarray, np.ndarray, float, float, float]] = []
+        self.alpha_: list[np.ndarray] = []
+        self.scale_: list[float] = []
+        for m in range(margins.shape[1]):
+            seen = np.flatnonzero(np.isfinite(margins[:, m]))
+            if len(seen) < 3 or np.ptp(margins[seen, m]) == 0:
+                continue
+            sub = seen if len(seen) <= self.fit_rows else np.sort(rng.choice(seen, self.fit_rows,
+                                                                             replace=False))
+            kernel = (ConstantKernel(1.0) * Matern([0.3] * Z.shape[1], (MIN_LENGTH_SCALE, 100.0), nu=2.5)
+                      + WhiteKernel(1e-4, (1e-8, 1e-1)))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gp = GaussianProcessRegressor(kernel, normalize_y=True, random_state=self.seed)
+                gp.fit(Z[sub], margins[sub, m])
+            k = gp.kernel_.k1
+            ls = np.asarray(k.k2.length_scale, dtype=float) * np.ones(Z.shape[1])
+            self.names_.append(m)
+            self.terms_.append((np.ascontiguousarray(gp.X_train_ / ls), ls, float(k.k1.constant_value),
+                                float(np.ravel(gp._y_train_mean)[0]), float(np.ravel(gp._y_train_std)[0])))
+            self.alpha_.append(np.ravel(gp.alpha_).copy())
+            self.scale_.append(float(np.std(margins[seen, m])))
+        if not self.terms_:
+            raise ValueError("the margin model needs at least 3 steps with each margin read")
+        return self
+
+    def means(self, X: np.ndarray) -> np.ndarray:
+        """The GP mean of each fitted margin at each row of X: (N, margins), the simulator's units."""
+        Z = self.box.scale(np.asarray(X, dtype=float))
+        out = np.empty((len(Z), len(self.terms_)))
+        for j, ((Xs, ls, const, y_mean, y_std), alpha) in enumerate(zip(self.terms_, self.alpha_,
+                                                                           strict=True)):
+            r = cdist(Z / ls, Xs)
+            r *= math.sqrt(5.0)
+            k = np.exp(-r)
+            k *= 1.0 + r + r * r / 3.0
+            out[:, j] = (y_std * const) * (k @ alpha) + y_mean
+        return out
+
+    def score(self, X: np.ndarray) -> np.ndarray:
+        """The smallest normalised margin at each row of X (> 0: every margin on its safe side)."""
+        return np.min(self.means(X) / np.asarray(self.scale_), axis=1)
+
+
+def fit_margin_model(box: Box, X: np.ndarray, margins: np.ndarray, seed: int = 0) -> MarginModel:
+    """A :class:`MarginModel` of the steps at ``X`` with their ``step_margins``."""
+    return MarginModel(box, seed=seed).fit(X, margins)

@@ -13,7 +13,11 @@ registry:
 - ``exact``: root finding on the model's simulator (``scenarios/exact.py``), no fit;
 - ``linear``: deadbeat on the map linearised at the periodic gait (:class:`LinearStepMap`), what a
   user without the GP would do with the Poincare Jacobian and two control derivatives;
-- ``nominal``: open loop, the nominal controls every step.
+- ``nominal``: open loop, the nominal controls every step;
+- ``robust`` (issue 22): ``deadbeat`` deciding on a Kalman-filtered speed, choosing the safest of
+  the controls that reach the target and planning two steps where one cannot reach it, each part
+  switched by ``robustness.robust_filter``, ``robust_choose`` and ``robust_two_step``
+  (``scenarios.controllers.make_controller``).
 """
 
 from __future__ import annotations
@@ -133,7 +137,26 @@ def nominal(s: Setting) -> Controller:
     return controller
 
 
+def robust_config(cfg: Config) -> Config:
+    """The config ``robust`` decides with: the fit, and the parts ``robustness.robust_*`` switch on."""
+    rc = cfg.robustness
+    return replace(cfg, **{"controller.kind": "fit", "controller.filter": rc.robust_filter,
+                           "controller.choose": rc.robust_choose, "controller.two_step": rc.robust_two_step})
+
+
+def robust(s: Setting) -> Controller:
+    return make_controller(s.model, robust_config(s.cfg), s.classifier)
+
+
+def carries_state(name: str, cfg: Config) -> bool:
+    """Whether the controller ``name`` remembers earlier steps (it learns, or filters the speed): its
+    walk is then no Markov chain on the speed, and every walk needs a fresh one."""
+    c = robust_config(cfg).controller if name == "robust" else cfg.controller
+    return name not in ("nominal", "linear") and (c.adapt or c.filter == "kalman")
+
+
 #: name -> factory; the order is the tables' and plots' order
 CONTROLLERS: dict[str, Callable[[Setting], Controller]] = {
     "deadbeat": deadbeat, "partial": partial, "exact": exact, "linear": linear, "nominal": nominal,
+    "robust": robust,
 }

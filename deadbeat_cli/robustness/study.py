@@ -44,6 +44,7 @@ from ..scenarios.loop import CONTROLLER_STATUS
 from ..sim.build import build, build_plant
 from ..sim.fast import CompiledPlant
 from ..sim.step import FAILURE_NAMES
+from .controllers import carries_state
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
 from .walks import (
     CONTROLLER_FAILED,
@@ -112,9 +113,10 @@ def plan(cfg: Config) -> list[Task]:
             for i in range(len(magnitudes(cfg, d))):
                 tasks.append(Task("walks", c, d, i))
                 # a chain on the speed needs the speed to be the state: not for an adapting
-                # controller (it carries what it learnt), nor under computed torque (a push leaves
-                # tracking errors that the next step inherits)
-                if d in MARKOV and not cfg.controller.adapt and cfg.control.tracking == "ideal":
+                # controller (it carries what it learnt) or a filtering one (its belief), nor under
+                # computed torque (a push leaves tracking errors that the next step inherits)
+                if (d in MARKOV and not cfg.controller.adapt and not carries_state(c, cfg)
+                        and cfg.control.tracking == "ideal"):
                     tasks.append(Task("markov", c, d, i))
     return tasks
 

@@ -112,7 +112,10 @@ class Walk:
 def walk(plant: CompiledPlant, controller: Controller, start: float, reference: float,
          draws: Draws) -> Walk:
     """Walk from mid-stance speed ``start`` toward ``reference`` until a fall or ``len(draws.noise)``
-    steps (``scenarios.loop``); the controller sees the speed plus that step's sensor noise."""
+    steps (``scenarios.loop``); the controller sees the speed plus that step's sensor noise. A
+    controller with a belief about the speed (``reset``: a filtering one) starts the walk afresh."""
+    if hasattr(controller, "reset"):
+        controller.reset()
     errors, rows, times, lengths, energy = [], [], [], [], []
     steps, failure = 0, 0
     for st in closed_loop(plant, controller, start, [reference] * len(draws.noise),

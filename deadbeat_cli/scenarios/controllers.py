@@ -3,18 +3,32 @@
 Every controller is ``decide(measured speed, reference, fixed foot placement or None) -> Decision``
 (``scenarios.loop.Controller``): eqs. 12-15 on the fitted map (:func:`fit_controller`), on an
 online-corrected map (:class:`AdaptiveController`, ``controller.adapt``), or root finding on the
-simulator (``controller.kind: exact``, ``scenarios/exact.py``).
+simulator (``controller.kind: exact``, ``scenarios/exact.py``). On top of any of them (issue 22):
+``controller.choose: max-margin`` picks the safest member of the family that reaches the target
+(``control/maxmargin.py``, the model file's margin model), ``controller.two_step`` splits an
+unreachable target over two steps (:class:`TwoStepController`, ``control/twostep.py``) and
+``controller.filter: kalman`` decides on a filtered speed (:class:`FilteredController`,
+``control/filter.py``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from scipy.linalg import solve_triangular
+from scipy.spatial.distance import cdist
 
 from ..config import Config
-from ..control.deadbeat import bounds_from_box, decide
-from ..errors import DataFileError
+from ..control import filter as kalman
+from ..control.deadbeat import Decision, bounds_from_box, decide
+from ..control.maxmargin import decide_max_margin
+from ..control.twostep import two_step
+from ..errors import ConfigError, DataFileError
 from ..io.modelfile import load_step_map
 from ..learn.online import AdaptiveStepMap
 from ..sim.build import build
@@ -22,21 +36,45 @@ from .exact import exact_decide, sim_map
 
 
 def load_model_for(cfg: Config, model_path: str | Path):
-    """Load a fitted map and check it was fitted under the config's tracking model."""
+    """Load a fitted map and check it was fitted under the config's tracking model.
+
+    The model file's margin model (``learn.viability.MarginModel``, None in files fitted without
+    readable margins or before it existed) rides on the map as ``model.margin_model``, so every
+    stage that builds a controller from a model file can choose by margins."""
     model, payload = load_step_map(model_path)
     tracking = payload.get("tracking", cfg.control.tracking)
     if tracking != cfg.control.tracking:
         raise DataFileError(f"{model_path}: fitted under tracking: {tracking}, but the config says "
                             f"tracking: {cfg.control.tracking}; refit or change control.tracking")
+    model.margin_model = payload.get("margin_model")
     return model, payload
 
 
-def make_controller(model, cfg: Config, viability=None):
+def make_controller(model, cfg: Config, viability=None, margins=None):
     """The config's deadbeat controller over a fitted map: (s, ref, fixed alpha) -> Decision.
 
-    ``viability`` is the model file's valid-region classifier (None: search the whole box).
-    ``controller.kind: exact`` root-finds on the simulator instead (the fit then only gives bounds).
+    ``viability`` is the model file's valid-region classifier (None: search the whole box);
+    ``margins`` its margin model (default: the one :func:`load_model_for` put on the map), needed
+    by ``controller.choose: max-margin``. ``controller.kind: exact`` root-finds on the simulator
+    instead (the fit then only gives bounds; ``choose`` does not apply). ``controller.two_step``
+    and ``controller.filter`` wrap whichever decides.
     """
+    c = cfg.controller
+    if margins is None:
+        margins = getattr(model, "margin_model", None)
+    if c.choose == "max-margin" and c.kind == "fit" and margins is None:
+        raise ConfigError("controller.choose: max-margin needs a margin model in the model file; refit "
+                          "with deadbeat fit (it fits one when the margins are readable: "
+                          "simulation.simulator: fast, no control.torque_limit) or use one-sided")
+    inner = _base_controller(model, cfg, viability, margins)
+    if c.two_step:
+        inner = TwoStepController(inner)
+    if c.filter == "kalman":
+        inner = FilteredController(inner, model, c.sensor_noise, c.process_noise)
+    return inner
+
+
+def _base_controller(model, cfg: Config, viability, margins):
     bounds = bounds_from_box(model.box.low, model.box.high)
     c = cfg.controller
     if c.kind == "exact":
@@ -52,8 +90,8 @@ def make_controller(model, cfg: Config, viability=None):
 
     if c.adapt:
         return AdaptiveController(AdaptiveStepMap(model, window=c.adapt_window, sigma=c.adapt_sigma,
-                                                  noise=c.adapt_noise), cfg, bounds, viability)
-    return fit_controller(model, cfg, bounds, viability)
+                                                  noise=c.adapt_noise), cfg, bounds, viability, margins)
+    return fit_controller(model, cfg, bounds, viability, margins)
 
 
 class AdaptiveController:
@@ -61,9 +99,9 @@ class AdaptiveController:
     decides like :func:`fit_controller`; :meth:`observe` learns from the step the plant took and
     returns the map's error at it before and after the update (rad/s)."""
 
-    def __init__(self, adaptive, cfg: Config, bounds, viability=None):
+    def __init__(self, adaptive, cfg: Config, bounds, viability=None, margins=None):
         self.map = adaptive
-        self._decide = fit_controller(adaptive, cfg, bounds, viability)
+        self._decide = fit_controller(adaptive, cfg, bounds, viability, margins)
 
     def __call__(self, speed: float, ref: float, fixed: float | None = None):
         return self._decide(speed, ref, fixed)
@@ -74,16 +112,142 @@ class AdaptiveController:
         return before, self.map.mean(*x) - next_speed
 
 
-def fit_controller(model, cfg: Config, bounds, viability=None):
+def fit_controller(model, cfg: Config, bounds, viability=None, margins=None):
     """Eqs. 12-15 on any map with the ``control.deadbeat.StepMap`` interface, with the config's
-    refinement, side rule and valid-probability margins: (s, ref, fixed alpha) -> Decision."""
+    refinement, side rule and valid-probability margins: (s, ref, fixed alpha) -> Decision.
+    With ``margins`` (a margin model) and ``controller.choose: max-margin``, the safest member of
+    the family that reaches the target (``control/maxmargin.py``); without, the one-sided rule."""
     c = cfg.controller
+    kw = dict(nominal_foot_placement=cfg.nominal.foot_placement, nominal_push_off=cfg.nominal.push_off,
+              bounds=bounds, refinement=c.refinement, gain=c.gain, tolerance=c.tolerance,
+              max_iterations=c.max_iterations, rule=c.one_sided_rule, viability=viability,
+              valid_probability=c.valid_probability)
+    if c.choose == "max-margin" and margins is not None:
+        means = map_means(model)
+
+        def safest(speed: float, ref: float, fixed: float | None = None):
+            return decide_max_margin(model, means, margins, speed, ref, fixed_foot_placement=fixed, **kw)
+
+        return safest
 
     def controller(speed: float, ref: float, fixed: float | None = None):
-        return decide(model, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
-                      nominal_push_off=cfg.nominal.push_off, bounds=bounds, refinement=c.refinement,
-                      gain=c.gain, tolerance=c.tolerance, max_iterations=c.max_iterations,
-                      fixed_foot_placement=fixed, rule=c.one_sided_rule, viability=viability,
-                      valid_probability=c.valid_probability)
+        return decide(model, speed, ref, fixed_foot_placement=fixed, **kw)
 
     return controller
+
+
+def _fast_gp(model):
+    """The fitted map's precomputed GP (``learn.gp.FastGP``), or None (no GP, or another map)."""
+    return getattr(model, "_fast", None) if hasattr(model, "gp") and hasattr(model, "target") else None
+
+
+def _kernel_rows(fast, X: np.ndarray) -> np.ndarray:
+    """The fitted GP's test-train covariances ``C k(x, X_train)`` at the rows of X (N, n)."""
+    z = (np.atleast_2d(X) - fast.box.low) / (fast.box.high - fast.box.low) / fast.ls
+    r = cdist(z, fast.X)
+    if fast.rbf:
+        return fast.const * np.exp(-0.5 * r * r)
+    r *= math.sqrt(5.0)
+    return fast.const * (1.0 + r + r * r / 3.0) * np.exp(-r)
+
+
+def map_means(model) -> Callable[[np.ndarray], np.ndarray]:
+    """``F_bar`` at N rows at once, for max-margin's family: the fitted map's GP in one vectorised
+    pass (the same formula as ``learn.gp.FastGP``, to rounding), or ``model.mean`` row by row."""
+    fast = _fast_gp(model)
+    if fast is None:
+        return lambda X: np.array([model.mean(*x) for x in np.atleast_2d(X)])
+    c = np.asarray(model.affine.coef_, dtype=float)
+
+    def means(X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(X)
+        s = X[:, 0]
+        aff = (c[0] + c[1] * s + c[2] * s * s + (c[3] + c[4] * s + c[5] * s * s) * X[:, 1]
+               + (c[6] + c[7] * s + c[8] * s * s) * X[:, 2])
+        g = fast.y_std * (_kernel_rows(fast, X) @ fast.alpha) + fast.y_mean
+        if model.target == "speed":
+            return aff + g
+        return -np.sqrt(np.maximum(aff * aff + g, 0.0))
+
+    return means
+
+
+def map_variance(model) -> Callable[[float, float, float, float], float]:
+    """``var(s, a, p, mean)``: the fitted GP's predictive variance of the next speed (rad/s)^2 at one
+    point (as ``StepMapModel.predict``'s std, white noise included, first-order in the speed for the
+    ``energy`` target); 0 for a map without a GP. An adaptive map's is its fitted map's."""
+    base = getattr(model, "model", model)
+    fast = _fast_gp(base)
+    if fast is None:
+        return lambda s, a, p, mean: 0.0
+    gpr = base.gp.gpr_
+    white = float(gpr.kernel_.k2.noise_level) if hasattr(gpr.kernel_.k2, "noise_level") else 0.0
+    L = gpr.L_
+
+    def var(s: float, a: float, p: float, mean: float) -> float:
+        k = _kernel_rows(fast, np.array([[s, a, p]]))[0]
+        v = solve_triangular(L, k, lower=True, check_finite=False)
+        g_var = max(fast.const + white - float(v @ v), 0.0) * fast.y_std ** 2
+        per = 1.0 if base.target == "speed" else max(2.0 * abs(mean), 1e-12)
+        return g_var / (per * per)
+
+    return var
+
+
+class TwoStepController:
+    """``controller.two_step``: the inner controller's decision where it reaches the reference,
+    else the first leg of a two-step plan (``control/twostep.py``); a fixed foot placement
+    (stepping stones) leaves no second leg to plan, so it decides in one step."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        if hasattr(inner, "observe"):
+            self.observe = inner.observe
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
+        if fixed is not None:
+            return self.inner(speed, ref, fixed)
+        return two_step(lambda s, r: self.inner(s, r, None), speed, ref)
+
+
+class FilteredController:
+    """``controller.filter: kalman``: decides on the Kalman estimate of the mid-stance speed
+    (``control/filter.py``, Kalman 1960) instead of the measurement. After each decision it
+    predicts the next mid-stance speed on the map at (estimate, decided controls), with variance
+    ``(dF/ds)^2 P + var_GP + process_noise^2``; the next call fuses that prediction with the
+    measurement (variance ``sensor_noise^2``). :meth:`reset` forgets the belief (a new walk);
+    ``Decision.estimated_speed`` is the speed decided on, ``microseconds`` includes the filter."""
+
+    #: the step in speed of the central difference dF/ds (rad/s)
+    SLOPE_STEP = 1e-4
+
+    def __init__(self, inner, model, sensor_noise: float, process_noise: float):
+        self.inner = inner
+        self.map = getattr(inner, "map", model)  # an adaptive controller's corrected map
+        self.sensor_noise, self.process_noise = float(sensor_noise), float(process_noise)
+        self._variance = map_variance(model)
+        self.prior: kalman.Estimate | None = None
+        if hasattr(inner, "observe"):
+            self.observe = inner.observe
+
+    def reset(self) -> None:
+        self.prior = None
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
+        t0 = time.perf_counter()
+        est = kalman.update(self.prior, speed, self.sensor_noise)
+        d = self.inner(est.mean, ref, fixed)
+        self.prior = self._predict(est, d)
+        return dataclasses.replace(d, estimated_speed=est.mean,
+                                   microseconds=(time.perf_counter() - t0) * 1e6)
+
+    def _predict(self, est: kalman.Estimate, d: Decision) -> kalman.Estimate | None:
+        a, p = d.foot_placement, d.push_off
+        if not (math.isfinite(a) and math.isfinite(p)):
+            return None
+        m, h = self.map.mean, self.SLOPE_STEP
+        mean = m(est.mean, a, p)
+        slope = (m(est.mean + h, a, p) - m(est.mean - h, a, p)) / (2 * h)
+        if not (math.isfinite(mean) and math.isfinite(slope)):
+            return None
+        return kalman.predict(est, mean, slope, self._variance(est.mean, a, p, mean), self.process_noise)

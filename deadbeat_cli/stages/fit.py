@@ -18,9 +18,11 @@ from ..io.modelfile import write_model_file
 from ..learn.fitting import accuracy, fit_and_score, split_indices
 from ..learn.gp import Box
 from ..learn.viability import (
+    MARGIN_FAILURES,
     ValidRegionClassifier,
     classifier_scores,
     distilled_classifier,
+    fit_margin_model,
     margins_readable,
     step_margins,
 )
@@ -75,6 +77,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
                         kernel=cfg.fit.kernel, restarts=cfg.fit.restarts, target=cfg.fit.gp_target)
     seconds = time.perf_counter() - t0
     classifier, classifier_summary = _fit_valid_classifier(cfg, samples, box, progress)
+    margin_model, margin_summary = _fit_margin_model(cfg, samples, box, progress)
     test_summary = None
     if held_out is not None:
         test_summary = _score_on(res.model, classifier, held_out, cfg)
@@ -91,6 +94,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
         "n_train": int(len(res.train)), "n_test": int(len(res.test)),
         "valid_classifier": classifier, "valid_classifier_scores": classifier_summary,
         "test_data_scores": test_summary,
+        "margin_model": margin_model, "margin_model_scores": margin_summary,
     }
     files = [str(write_model_file(out / "model.joblib", payload))]
     if plots and len(res.test):
@@ -105,7 +109,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     return {"n_train": int(len(res.train)), "n_test": int(len(res.test)),
             "affine": res.affine_scores, "affine_gp": res.affine_gp_scores,
             "kernel": str(gpr.kernel_), "gp_target": res.model.target, "seconds": seconds,
-            "valid_classifier": classifier_summary,
+            "valid_classifier": classifier_summary, "margin_model": margin_summary,
             **({"test_data": test_summary} if test_summary is not None else {}),
             "data": str(data),
             "file": files[0], "files": files}
@@ -181,3 +185,31 @@ def _fit_valid_classifier(cfg: Config, samples, box, progress: Progress):
     summary = {**by_margin[0], "n_train": int(len(tr)), "cv_accuracy": clf.cv_accuracy_,
                "by_margin": by_margin}
     return clf, summary
+
+
+def _fit_margin_model(cfg: Config, samples, box, progress: Progress):
+    """The failure margins' model that ``controller.choose: max-margin`` ranks controls by
+    (``learn.viability.MarginModel``), on the classifier's training split; scored on the held-out
+    split by whether its smallest margin's sign says which steps fail by flight or a short swing.
+
+    Returns (model or None, summary for ``fit --json``); skipped, with the reason, where the
+    samples' margins cannot be read (``margins_readable``) or too few steps read them.
+    """
+    if not margins_readable(cfg):
+        return None, {"skipped": "margins are read by the compiled simulator without torque limits "
+                                 "(simulation.simulator: fast, no control.torque_limit)"}
+    tr, te = split_indices(len(samples.valid), cfg.fit.test_fraction, cfg.fit.seed)
+    progress(f"fitting the failure margins' model on {len(tr)} samples")
+    t0 = time.perf_counter()
+    try:
+        mm = fit_margin_model(box, samples.inputs[tr], step_margins(cfg, samples.inputs[tr]),
+                              seed=cfg.fit.seed)
+    except ValueError as e:
+        return None, {"skipped": str(e)}
+    summary: dict[str, Any] = {"n_train": int(len(tr)), "margins": len(mm.names_),
+                               "seconds": time.perf_counter() - t0}
+    if len(te):
+        fails = np.isin(np.asarray(samples.failure)[te], MARGIN_FAILURES)
+        summary["edge_accuracy"] = float(np.mean((mm.score(samples.inputs[te]) < 0) == fails))
+        summary["n_test"] = int(len(te))
+    return mm, summary
