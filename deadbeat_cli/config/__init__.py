@@ -308,6 +308,14 @@ class ControllerConfig:
     #: margins on the valid-region classifier's P(valid), strictest first: the answer must pass the
     #: first; looser ones only where the target is out of reach inside it ([0]: classifier off)
     valid_probability: tuple[float, ...] = field(default=(0.9, 0.5), metadata={"ge": 0, "lt": 1})
+    #: decisions within the step: times after mid-stance (s) at which the controller reads the state
+    #: and may re-plan the swing and the push-off on that section's own map (control/sections.py);
+    #: none: once per step (the paper's)
+    sections: tuple[float, ...] | None = field(default=None, metadata={"gt": 0, "le": 1})
+    #: keep the plan while th1dot at a section is within this of its undisturbed value (rad/s)
+    section_tolerance: float = _num(0.01, gt=0)
+    #: the shortest re-planned swing reference (s)
+    section_min_remaining: float = _num(0.05, gt=0, le=1)
     #: decide on a Kalman estimate of the mid-stance speed (control/filter.py): the map's prediction
     #: from the previous step fused with the measurement of std ``sensor_noise`` (rad/s); the
     #: prediction's variance is the GP's plus ``process_noise``^2 (rad/s) plus the propagated one's

@@ -86,6 +86,9 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   adapt_window: 30          #   over the last N steps (bounded memory and time per update),
   adapt_sigma: 0.05         #   prior std of the correction (rad/s)
   adapt_noise: 1.0e-4       #   and its observation noise (rad/s)
+  # sections: [0.025, 0.05, 0.075, 0.1]  # decisions within the step (not in the paper): times
+                            #   after mid-stance (s) at which the swing may be re-planned on that
+                            #   section's own map; absent (the default): once per step
 
 # plant:                    # the simulated robot, when it differs from model: (not in the paper);
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:

@@ -62,9 +62,13 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     push-off); ``noise`` adds to each measured speed; ``pushes`` (steps, 3) is each step's torso push
     (impulse, height, time; ``sim.fast.NO_PUSH`` for none). ``dense`` records each step's trajectory.
     An adaptive controller (one with ``observe(inputs, next_speed)``) learns every step that succeeds.
+    A controller with a ``section_policy`` (``control.sections``: ``policy(state, reference)``, its
+    ``sections`` and ``min_remaining``) decides again within each step: the plant calls it at its
+    sections (the paper's "multiple step-to-step maps along the trajectory").
     """
     th, thd = plant.mid_stance(float(start_speed))
     observe = getattr(controller, "observe", None)
+    sp = getattr(controller, "section_policy", None)
     for i, ref in enumerate(references):
         s = float(thd[1])
         seen = s if noise is None else s + float(noise[i])
@@ -73,9 +77,13 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
         if not (math.isfinite(d.foot_placement) and math.isfinite(d.push_off)):
             yield LoopStep(i, s, seen, float(ref), d, None)
             return
+        within = {}
+        if sp is not None and sp.sections:
+            within = dict(sections=sp.sections, min_remaining=sp.min_remaining,
+                          policy=lambda state, ref=float(ref): sp(state, ref))
         r = plant.step(th, thd, d.foot_placement, d.push_off,
                        push=None if pushes is None else pushes[i], dense=dense,
-                       samples_per_phase=samples_per_phase)
+                       samples_per_phase=samples_per_phase, **within)
         step = LoopStep(i, s, seen, float(ref), d, r)
         if observe is not None and r.ok:
             before, after = observe(step.inputs, r.next_speed)

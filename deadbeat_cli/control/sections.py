@@ -1,0 +1,154 @@
+"""The section policy: the deadbeat decision (eqs. 12-15) taken again within the step, on the
+section's own map (``learn.sections``), when a disturbance has moved the state off the plan.
+
+The paper's once-per-step control "is oblivious of the timing of the disturbances"; at each section
+(``controller.sections``) this policy reads the state and
+
+- keeps the plan (returns None) when ``th1dot`` is within ``controller.section_tolerance`` of its
+  undisturbed value for this step's mid-stance speed and plan (so an undisturbed walk is exactly the
+  once-per-step one), or when the section's map says the plan is valid and still reaches the
+  reference within ``controller.tolerance``;
+- otherwise re-plans: over a grid of foot placements it solves the affine part for the push-off
+  that reaches the reference, corrects it by one Newton step on the full map, and among the
+  candidates whose valid-region probability passes the first margin of
+  ``controller.valid_probability`` that can (the next where none can) picks the one that reaches the
+  reference, closest to the plan's foot placement; none valid: keep the plan.
+
+One re-plan per step: the section maps are sampled from the mid-stance plan's reference.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..learn.sections import SectionMap, UndisturbedSection
+from ..sim.sections import SectionState
+
+
+@dataclass
+class SectionDecision:
+    """A record of one decision: section time, whether it re-planned, the chosen controls, the
+    predicted next speed and the time it took (us)."""
+
+    time: float
+    replanned: bool
+    foot_placement: float
+    push_off: float
+    predicted: float
+    microseconds: float
+
+
+@dataclass
+class SectionPolicy:
+    """``policy(state, reference) -> (foot placement, push-off) | None`` (module docstring)."""
+
+    maps: dict[float, SectionMap]
+    undisturbed: dict[float, UndisturbedSection]
+    foot_placement_range: tuple[float, float]
+    push_off_range: tuple[float, float]
+    tolerance: float = 0.02  # rad/s on th1dot: keep the plan within it
+    speed_tolerance: float = 0.001
+    valid_probability: Sequence[float] = (0.9, 0.5)
+    candidates: int = 25
+    min_remaining: float = 0.05
+    log: list[SectionDecision] = field(default_factory=list)
+    keep_log: bool = False
+
+    def __post_init__(self) -> None:
+        self.sections = tuple(sorted(self.maps))
+        self._grid = np.linspace(*self.foot_placement_range, self.candidates)
+
+    def __call__(self, s: SectionState, reference: float) -> tuple[float, float] | None:
+        t0 = time.perf_counter()
+        out = self._decide(s, reference)
+        if self.keep_log:
+            self.log.append(SectionDecision(s.time, out is not None, *(out or (s.foot_placement, s.push_off)),
+                                            self._last, (time.perf_counter() - t0) * 1e6))
+        return out
+
+    def _decide(self, s: SectionState, ref: float) -> tuple[float, float] | None:
+        self._last = float("nan")
+        m = self.maps.get(s.time)
+        if m is None or s.replanned:
+            return None
+        _, rate0 = self.undisturbed[s.time](float(s.start_thd[1]), s.foot_placement)
+        if abs(float(s.thd[1]) - rate0) <= self.tolerance:
+            return None
+        z = np.array([s.foot_placement, s.th[1], s.thd[1]])
+        a = self._grid
+        n = len(a)
+        X = np.empty((n + 1, 5))
+        X[:, 0:3] = z
+        X[:n, 3] = a
+        X[n, 3] = s.foot_placement
+        X[n, 4] = s.push_off
+        f, g1, g2, caa, cap = m.gains(z)
+        lo, hi = self.push_off_range
+        r2 = ref * ref
+        slope = g2 + cap * a  # d(energy)/dp on the affine part
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = (r2 - f - g1 * a - caa * a * a) / slope
+        X[:n, 4] = np.clip(np.where(np.isfinite(p), p, s.push_off), lo, hi)
+        F = m.predict(X)
+        # one Newton step on the full map (its push-off slope taken from the affine part)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dp = (r2 - F[:n] ** 2) / slope
+        X[:n, 4] = np.clip(X[:n, 4] + np.where(np.isfinite(dp), dp, 0.0), lo, hi)
+        F[:n] = m.predict(X[:n])
+        P = m.classifier.probability(X)
+        err = np.abs(F - ref)
+        if P[n] >= self.valid_probability[0] and err[n] <= self.speed_tolerance:
+            self._last = float(F[n])
+            return None
+        for margin in self.valid_probability:
+            ok = P[:n] >= margin
+            if not ok.any():
+                continue
+            reach = ok & (err[:n] <= self.speed_tolerance)
+            if reach.any():
+                i = int(np.flatnonzero(reach)[np.argmin(np.abs(a[reach] - s.foot_placement))])
+            else:
+                i = int(np.flatnonzero(ok)[np.argmin(err[:n][ok])])
+            self._last = float(F[i])
+            return float(X[i, 3]), float(X[i, 4])
+        return None
+
+
+class WithSections:
+    """A once-per-step controller plus a :class:`SectionPolicy`: the closed loop
+    (``scenarios.loop``) passes ``section_policy`` to the plant's step."""
+
+    def __init__(self, inner, policy: SectionPolicy):
+        self.inner = inner
+        self.section_policy = policy
+        if hasattr(inner, "observe"):
+            self.observe = inner.observe
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None):
+        return self.inner(speed, ref, fixed)
+
+
+def fit_section_policy(plant, sections: Sequence[float], box_low: np.ndarray, box_high: np.ndarray, *,
+                       samples: int = 2000, tolerance: float = 0.02, speed_tolerance: float = 0.001,
+                       valid_probability: Sequence[float] = (0.9, 0.5), min_remaining: float = 0.05,
+                       seed: int = 0) -> SectionPolicy:
+    """Sample and fit each section's map (``learn.sections``) on the compiled ``plant`` over the
+    1-D map's box (``box_low``, ``box_high``: speed, foot placement, push-off)."""
+    from ..learn.sections import fit_section_map, fit_undisturbed, sample_section
+
+    maps, und = {}, {}
+    lo, hi = np.asarray(box_low, float), np.asarray(box_high, float)
+    for k, t in enumerate(sections):
+        X, fail, nxt = sample_section(plant, t, samples, lo, hi, min_remaining=min_remaining, seed=seed + k)
+        maps[float(t)] = fit_section_map(t, X, fail, nxt, seed=seed)
+        und[float(t)] = fit_undisturbed(plant, t, (lo[0], hi[0]), (lo[1], hi[1]), seed=seed)
+    return SectionPolicy(maps, und, (float(lo[1]), float(hi[1])), (float(lo[2]), float(hi[2])),
+                         tolerance=tolerance, speed_tolerance=speed_tolerance,
+                         valid_probability=tuple(valid_probability), min_remaining=min_remaining)
+
+
+__all__ = ["SectionPolicy", "SectionDecision", "WithSections", "fit_section_policy"]

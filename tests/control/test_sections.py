@@ -1,0 +1,99 @@
+"""The section policy (control/sections.py) on a section map fitted from a small sample
+(learn/sections.py): undisturbed it keeps the plan; after an early forward push that makes the
+mid-stance plan's swing too short it re-plans a larger foot placement that lands the step, near the
+reference speed."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from deadbeat_cli.control.sections import WithSections, fit_section_policy
+from deadbeat_cli.scenarios.loop import closed_loop
+from deadbeat_cli.sim.build import build
+from deadbeat_cli.sim.fast import CompiledPlant
+from deadbeat_cli.sim.step import Failure
+
+GAIT = -1.1148
+LOW, HIGH = np.array([-1.5, 0.2, 0.0]), np.array([-0.7, 0.6, 1.0])
+
+
+@pytest.fixture(scope="module")
+def setup(paper_cfg):
+    plant = CompiledPlant.of(*build(paper_cfg))
+    policy = fit_section_policy(plant, (0.075,), LOW, HIGH, samples=1500, seed=2)
+    return plant, policy
+
+
+def test_section_map_fits_its_held_out_steps(setup) -> None:
+    _, policy = setup
+    sc = policy.maps[0.075].scores
+    assert sc["within_2pct"] >= 0.95, sc
+
+
+def test_undisturbed_step_keeps_the_plan(setup) -> None:
+    plant, policy = setup
+    th, thd = plant.mid_stance(GAIT)
+    asked = []
+
+    def pol(s):
+        out = policy(s, GAIT)
+        asked.append(out)
+        return out
+
+    plain = plant.step(th, thd, 0.375, 0.18)
+    r = plant.step(th, thd, 0.375, 0.18, sections=policy.sections, policy=pol)
+    assert asked == [None] and r.next_speed == plain.next_speed
+
+
+def test_early_forward_push_saved_by_a_re_planned_foot_placement(setup) -> None:
+    plant, policy = setup
+    th, thd = plant.mid_stance(GAIT)
+    push = np.array([16.0, 0.5, 0.05])
+    assert plant.step(th, thd, 0.375, 0.18, push=push).failure == Failure.SWING_TOO_SHORT
+    chosen = []
+
+    def pol(s):
+        out = policy(s, GAIT)
+        chosen.append(out)
+        return out
+
+    r = plant.step(th, thd, 0.375, 0.18, push=push, sections=policy.sections, policy=pol)
+    assert chosen[0] is not None and chosen[0][0] > 0.375
+    assert r.ok and abs(r.next_speed - GAIT) < 0.02 * abs(GAIT)
+
+
+def test_closed_loop_passes_the_section_policy(setup) -> None:
+    """A controller with a section policy walks through a push that fells the same controller
+    without it (the loop hands the policy to the plant's step)."""
+    plant, policy = setup
+
+    def nominal(speed, ref, fixed=None):
+        from types import SimpleNamespace
+        return SimpleNamespace(foot_placement=0.375, push_off=0.18)
+
+    pushes = np.array([[16.0, 0.5, 0.05], [0.0, 0.5, 0.0]])
+    plain = list(closed_loop(plant, nominal, GAIT, [GAIT, GAIT], pushes=pushes))
+    with_sec = list(closed_loop(plant, WithSections(nominal, policy), GAIT, [GAIT, GAIT], pushes=pushes))
+    assert not plain[-1].ok and len(plain) == 1
+    assert len(with_sec) == 2 and all(s.ok for s in with_sec)
+
+
+def test_decision_time(setup) -> None:
+    """A re-planning decision takes well under a millisecond (target: 100 us median, measured in
+    the bench on an idle core; here a loose bound for a shared machine)."""
+    plant, policy = setup
+    from deadbeat_cli.sim.sections import SectionState
+
+    th, thd = plant.mid_stance(GAIT)
+    sec = plant.section_states(np.array([[GAIT, 0.375]]), 0.075, np.array([[16.0, 0.5, 0.05]]))[0]
+    s = SectionState(0, 0.075, sec[:5], sec[5:10], 0.375, 0.18, False, th, thd)
+    policy(s, GAIT)
+    ts = []
+    for _ in range(200):
+        t0 = time.perf_counter()
+        policy(s, GAIT)
+        ts.append(time.perf_counter() - t0)
+    assert np.median(ts) < 1e-3
