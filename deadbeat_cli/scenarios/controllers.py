@@ -194,15 +194,25 @@ def map_variance(model) -> Callable[[float, float, float, float], float]:
     return var
 
 
-class TwoStepController:
+class _Wrapper:
+    """A controller around another: what it does not define (``observe``, ``section_policy``,
+    ``map``...) is the inner controller's, so the closed loop sees the inner one's abilities."""
+
+    inner: object
+
+    def __getattr__(self, name: str):
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+class TwoStepController(_Wrapper):
     """``controller.two_step``: the inner controller's decision where it reaches the reference,
     else the first leg of a two-step plan (``control/twostep.py``); a fixed foot placement
     (stepping stones) leaves no second leg to plan, so it decides in one step."""
 
     def __init__(self, inner):
         self.inner = inner
-        if hasattr(inner, "observe"):
-            self.observe = inner.observe
 
     def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
         if fixed is not None:
@@ -210,7 +220,7 @@ class TwoStepController:
         return two_step(lambda s, r: self.inner(s, r, None), speed, ref)
 
 
-class FilteredController:
+class FilteredController(_Wrapper):
     """``controller.filter: kalman``: decides on the Kalman estimate of the mid-stance speed
     (``control/filter.py``, Kalman 1960) instead of the measurement. After each decision it
     predicts the next mid-stance speed on the map at (estimate, decided controls), with variance
@@ -227,8 +237,6 @@ class FilteredController:
         self.sensor_noise, self.process_noise = float(sensor_noise), float(process_noise)
         self._variance = map_variance(model)
         self.prior: kalman.Estimate | None = None
-        if hasattr(inner, "observe"):
-            self.observe = inner.observe
 
     def reset(self) -> None:
         self.prior = None

@@ -123,7 +123,8 @@ def test_max_margin_picks_a_safer_member_that_still_reaches_the_target(speed):
 def test_family_solves_the_push_off_at_each_foot_placement():
     m = AffineMap()
     a = np.linspace(0.2, 0.6, 9)
-    p, y, ok = solve_family(batch(m), -1.2, -1.09, a, (0.0, 1.0), m.f(-1.2), m.g1(-1.2), m.g2(-1.2), 1e-9)
+    p, y, ok, _ = solve_family(batch(m), -1.2, -1.09, a, (0.0, 1.0), m.f(-1.2), m.g1(-1.2), m.g2(-1.2),
+                               1e-9)
     assert np.allclose(y[ok], -1.09) and ok.sum() >= 5
     assert np.all((p[ok] >= 0) & (p[ok] <= 1))
 
