@@ -86,6 +86,12 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   adapt_window: 30          #   over the last N steps (bounded memory and time per update),
   adapt_sigma: 0.05         #   prior std of the correction (rad/s)
   adapt_noise: 1.0e-4       #   and its observation noise (rad/s)
+  filter: none              # none | kalman: decide on a Kalman estimate of the speed (not in the paper)
+  sensor_noise: 0.1         #   the measurement's std (rad/s)
+  process_noise: 0.1        #   the model's std beyond the GP's own variance (rad/s)
+  choose: one-sided         # one-sided (eqs. 12-13) | max-margin: of the controls that reach the
+                            #   target, those with the largest failure margins (not in the paper)
+  two_step: false           # where one step cannot reach the reference, two (not in the paper)
   # sections: [0.025, 0.05, 0.075, 0.1]  # decisions within the step (not in the paper): times
                             #   after mid-stance (s) at which the swing may be re-planned on that
                             #   section's own map; absent (the default): once per step
@@ -114,6 +120,9 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   walks: 20                         # per controller, disturbance and magnitude
   max_steps: 100                    # a walk that lasts this long is censored
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)
+  robust_filter: kalman             # robust (asked for by name in controllers): deadbeat with
+  robust_choose: max-margin         #   these parts switched on; its filter's noises are
+  robust_two_step: true             #   controller.sensor_noise and process_noise
   markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
   markov_bins: 84
   markov_samples: 6                 # per bin, then markov_budget more where the walker lives
