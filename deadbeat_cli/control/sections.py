@@ -42,6 +42,53 @@ class SectionDecision:
     microseconds: float
 
 
+class _Candidates:
+    """A section map evaluated at one state ``z`` over many (a, p): the map's affine part, GP mean
+    and classifier with the state's share of every distance computed once per decision."""
+
+    def __init__(self, m: SectionMap):
+        self.coef = m.coef
+        g = m.gp
+        self.g_low, self.g_scale, self.g_X = g.low, g.scale, g.X
+        self.g_alpha, self.g_std, self.g_mean = g.alpha, g.y_std, g.y_mean
+        c = m.classifier
+        self.c_low, self.c_span = c.box.low, c.box.high - c.box.low
+        self.c_sv, self.c_dual, self.c_b, self.c_gamma = c.sv_, c.dual_, c.b_, c.gamma_
+        self.platt = c.platt_
+
+    def at(self, z: np.ndarray) -> None:
+        z0, z1, z2 = float(z[0]), float(z[1]), float(z[2])
+        q = np.array([1.0, z0, z1, z2, z0 * z0, z0 * z1, z0 * z2, z1 * z1, z1 * z2, z2 * z2])
+        c = self.coef
+        self.f, self.g1, self.g2, self.caa, self.cap = q @ c[0:10], q @ c[10:20], q @ c[20:30], c[30], c[31]
+        u = (z - self.g_low[:3]) * self.g_scale[:3]
+        self._gz = ((self.g_X[:, :3] - u) ** 2).sum(1)
+        v = (z - self.c_low[:3]) / self.c_span[:3]
+        self._cz = ((self.c_sv[:, :3] - v) ** 2).sum(1)
+
+    def energy(self, a: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Affine part (squared next speed)."""
+        return self.f + self.g1 * a + self.g2 * p + self.caa * a * a + self.cap * a * p
+
+    def speed(self, a: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The full map (affine part plus the GP, ``learn.sections.SectionMap.predict``)."""
+        ua = (a - self.g_low[3]) * self.g_scale[3]
+        up = (p - self.g_low[4]) * self.g_scale[4]
+        d2 = self._gz + (self.g_X[:, 3] - ua[:, None]) ** 2 + (self.g_X[:, 4] - up[:, None]) ** 2
+        r = np.sqrt(5.0 * d2)
+        k = (1.0 + r + r * r / 3.0) * np.exp(-r)
+        e = self.energy(a, p) + self.g_std * (k @ self.g_alpha) + self.g_mean
+        return -np.sqrt(np.maximum(e, 0.0))
+
+    def probability(self, a: np.ndarray, p: np.ndarray) -> np.ndarray:
+        va = (a - self.c_low[3]) / self.c_span[3]
+        vp = (p - self.c_low[4]) / self.c_span[4]
+        d2 = self._cz + (self.c_sv[:, 3] - va[:, None]) ** 2 + (self.c_sv[:, 4] - vp[:, None]) ** 2
+        dec = np.exp(-self.c_gamma * d2) @ self.c_dual + self.c_b
+        sa, sb = self.platt
+        return 1.0 / (1.0 + np.exp(-(sa * dec + sb)))
+
+
 @dataclass
 class SectionPolicy:
     """``policy(state, reference) -> (foot placement, push-off) | None`` (module docstring)."""
@@ -53,7 +100,7 @@ class SectionPolicy:
     tolerance: float = 0.02  # rad/s on th1dot: keep the plan within it
     speed_tolerance: float = 0.001
     valid_probability: Sequence[float] = (0.9, 0.5)
-    candidates: int = 25
+    candidates: int = 17
     min_remaining: float = 0.05
     log: list[SectionDecision] = field(default_factory=list)
     keep_log: bool = False
@@ -61,6 +108,7 @@ class SectionPolicy:
     def __post_init__(self) -> None:
         self.sections = tuple(sorted(self.maps))
         self._grid = np.linspace(*self.foot_placement_range, self.candidates)
+        self._fast = {t: _Candidates(m) for t, m in self.maps.items()}
 
     def __call__(self, s: SectionState, reference: float) -> tuple[float, float] | None:
         t0 = time.perf_counter()
@@ -79,42 +127,44 @@ class SectionPolicy:
         if abs(float(s.thd[1]) - rate0) <= self.tolerance:
             return None
         z = np.array([s.foot_placement, s.th[1], s.thd[1]])
-        a = self._grid
-        n = len(a)
-        X = np.empty((n + 1, 5))
-        X[:, 0:3] = z
-        X[:n, 3] = a
-        X[n, 3] = s.foot_placement
-        X[n, 4] = s.push_off
-        f, g1, g2, caa, cap = m.gains(z)
+        c = self._fast[s.time]
+        c.at(z)
+        a = np.append(self._grid, s.foot_placement)  # the candidates, and the plan last
+        n = len(a) - 1
         lo, hi = self.push_off_range
         r2 = ref * ref
-        slope = g2 + cap * a  # d(energy)/dp on the affine part
+        slope = c.g2 + c.cap * a  # d(energy)/dp on the affine part
         with np.errstate(divide="ignore", invalid="ignore"):
-            p = (r2 - f - g1 * a - caa * a * a) / slope
-        X[:n, 4] = np.clip(np.where(np.isfinite(p), p, s.push_off), lo, hi)
-        F = m.predict(X)
-        # one Newton step on the full map (its push-off slope taken from the affine part)
+            p = (r2 - c.energy(a, 0.0)) / slope
+        p = np.clip(np.where(np.isfinite(p), p, s.push_off), lo, hi)
+        p[n] = s.push_off
+        F = c.speed(a, p)
+        # one Newton step on the full map, its push-off slope taken from the affine part (the GP's
+        # dependence on p is second order over one step), and the energy linearised there
+        e0 = F * F
         with np.errstate(divide="ignore", invalid="ignore"):
-            dp = (r2 - F[:n] ** 2) / slope
-        X[:n, 4] = np.clip(X[:n, 4] + np.where(np.isfinite(dp), dp, 0.0), lo, hi)
-        F[:n] = m.predict(X[:n])
-        P = m.classifier.probability(X)
+            dp = (r2 - e0) / slope
+        dp[n] = 0.0
+        p1 = np.clip(p + np.where(np.isfinite(dp), dp, 0.0), lo, hi)
+        F = -np.sqrt(np.maximum(e0 + slope * (p1 - p), 0.0))
+        p = p1
+        P = c.probability(a, p)
         err = np.abs(F - ref)
         if P[n] >= self.valid_probability[0] and err[n] <= self.speed_tolerance:
             self._last = float(F[n])
             return None
+        a, F, P, err, pp = a[:n], F[:n], P[:n], err[:n], p[:n]
         for margin in self.valid_probability:
-            ok = P[:n] >= margin
+            ok = P >= margin
             if not ok.any():
                 continue
-            reach = ok & (err[:n] <= self.speed_tolerance)
+            reach = ok & (err <= self.speed_tolerance)
             if reach.any():
                 i = int(np.flatnonzero(reach)[np.argmin(np.abs(a[reach] - s.foot_placement))])
             else:
-                i = int(np.flatnonzero(ok)[np.argmin(err[:n][ok])])
+                i = int(np.flatnonzero(ok)[np.argmin(err[ok])])
             self._last = float(F[i])
-            return float(X[i, 3]), float(X[i, 4])
+            return float(a[i]), float(pp[i])
         return None
 
 

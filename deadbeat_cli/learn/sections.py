@@ -114,7 +114,8 @@ class UndisturbedSection:
                                 a**3])
 
     def __call__(self, s: float, a: float) -> tuple[float, float]:
-        v = self.features(np.array([s]), np.array([a]))[0] @ self.coef
+        f = np.array([1.0, s, a, s * s, s * a, a * a, s**3, s * s * a, s * a * a, a**3])
+        v = f @ self.coef
         return float(v[0]), float(v[1])
 
 
