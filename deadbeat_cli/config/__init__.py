@@ -309,7 +309,7 @@ class ControllerConfig:
     #: first; looser ones only where the target is out of reach inside it ([0]: classifier off)
     valid_probability: tuple[float, ...] = field(default=(0.9, 0.5), metadata={"ge": 0, "lt": 1})
     #: decisions within the step: times after mid-stance (s) at which the controller reads the state
-    #: and may re-plan the swing and the push-off on that section's own map (control/sections.py);
+    #: and may re-plan the swing and the push-off on that section's own map (scenarios/sections.py);
     #: none: once per step (the paper's)
     sections: tuple[float, ...] | None = field(default=None, metadata={"gt": 0, "le": 1})
     #: keep the plan while th1dot at a section is within this of its undisturbed value (rad/s)

@@ -62,7 +62,7 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     push-off); ``noise`` adds to each measured speed; ``pushes`` (steps, 3) is each step's torso push
     (impulse, height, time; ``sim.fast.NO_PUSH`` for none). ``dense`` records each step's trajectory.
     An adaptive controller (one with ``observe(inputs, next_speed)``) learns every step that succeeds.
-    A controller with a ``section_policy`` (``control.sections``: ``policy(state, reference)``, its
+    A controller with a ``section_policy`` (``scenarios.sections``: ``policy(state, reference)``, its
     ``sections`` and ``min_remaining``) decides again within each step: the plant calls it at its
     sections (the paper's "multiple step-to-step maps along the trajectory").
     """

@@ -1,4 +1,4 @@
-"""The section policy (control/sections.py) on a section map fitted from a small sample
+"""The section policy (scenarios/sections.py) on a section map fitted from a small sample
 (learn/sections.py): undisturbed it keeps the plan; after an early forward push that makes the
 mid-stance plan's swing too short it re-plans a larger foot placement that lands the step, near the
 reference speed."""
@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from deadbeat_cli.control.sections import WithSections, fit_section_policy
 from deadbeat_cli.scenarios.loop import closed_loop
+from deadbeat_cli.scenarios.sections import WithSections, fit_section_policy
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.fast import CompiledPlant
 from deadbeat_cli.sim.step import Failure
