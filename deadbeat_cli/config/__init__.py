@@ -172,7 +172,10 @@ class MujocoConfig:
     solref: tuple[float, float] = (0.002, 1.0)
     #: impedance (dmin, dmax, width, midpoint, power): dmin 0.95 makes the stance contact chatter
     solimp: tuple[float, float, float, float, float] = (0.5, 0.95, 0.001, 0.5, 2.0)
-    friction: float = _num(2.0, gt=0, le=100)
+    #: Coulomb friction of foot and floor: 10 makes the cone wide enough that a stance foot slides
+    #: only where its load nearly vanishes (the rigid plants pin it; at 2, 50 of their valid grid steps
+    #: slide more than max_slip)
+    friction: float = _num(10.0, gt=0, le=100)
     cone: Literal["elliptic", "pyramidal"] = "elliptic"
     iterations: int = _num(100, ge=1, le=10_000)
     tolerance: float = _num(1e-12, gt=0, le=1e-3)
@@ -182,7 +185,8 @@ class MujocoConfig:
     push_off_pulse: float = _num(0.001, gt=0, le=0.1)
     #: zero joint torques for this long after the strike (s), while the impact runs through the contact
     torque_off: float = _num(0.003, ge=0, le=0.1)
-    #: the stance foot sliding more than this (m) is ``slip``
+    #: the stance foot sliding more than this (m) over a phase is ``slip`` (judged at the phase's end,
+    #: so a foot that lifts off while sliding is ``flight``); a foot sliding away unloaded is ``flight``
     max_slip: float = _num(0.005, gt=0, le=1)
     #: the stance foot more than this above the floor (m) is ``flight`` (a geometric lift-off)
     lift_off: float = _num(0.001, gt=0, le=0.1)

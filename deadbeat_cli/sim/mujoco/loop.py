@@ -42,6 +42,12 @@ _G_L1, _G_L2, _G_C2, _G_R, _G_C0 = range(5)
 N_OUT = 30
 #: columns of a recorded row: step time, th (5), thd (5), torques on th1..th4 (4), stance foot x
 N_REC = 16
+#: a stance foot that slid more than ``mujoco.max_slip`` fails the step as ``slip`` at the phase's
+#: end (so a foot that lifts off while sliding is ``flight``), or at once past this many times it
+SLIDE_AWAY = 10.0
+#: a stance foot pressed less than this into the floor (m) carries no weight: sliding away on it is
+#: ``flight`` (a loaded foot sinks 0.1-0.7 mm into the soft contact)
+UNLOADED = 1e-5
 #: the failure codes (``sim.step.Failure``); slip's comes in the settings vector
 _F_OK, _F_STUB, _F_SHORT, _F_FELL, _F_HIP, _F_FLIGHT, _F_TIMEOUT = 0, 1, 2, 3, 4, 5, 6
 #: MuJoCo body ids (``mjcf``): torso, calves of legs 0 and 1
@@ -59,7 +65,7 @@ def _foot(qpos, leg, geo):
     sb, cb = math.sin(b), math.cos(b)
     kx = qpos[0] + geo[_G_L1] * sa
     kz = qpos[1] - geo[_G_L1] * ca
-    rr = geo[_G_L2] - geo[_G_R]
+    rr = geo[_G_L2]  # the sphere is centred on the calf end
     cz = kz - rr * cb
     return (kx + geo[_G_L2] * sb, kz - geo[_G_L2] * cb, cz - geo[_G_R], kx + rr * sb + geo[_G_R] * b, b,
             kx + geo[_G_C2] * sb, kz - geo[_G_C2] * cb)
@@ -70,7 +76,7 @@ def _bottom(qpos, leg, geo):
     """Height of leg ``leg``'s sphere bottom above the floor (m)."""
     a = qpos[2] + qpos[3 + 2 * leg]
     b = a + qpos[4 + 2 * leg]
-    return qpos[1] - geo[_G_L1] * math.cos(a) - (geo[_G_L2] - geo[_G_R]) * math.cos(b) - geo[_G_R]
+    return qpos[1] - geo[_G_L1] * math.cos(a) - geo[_G_L2] * math.cos(b) - geo[_G_R]
 
 
 @_jit
@@ -91,7 +97,7 @@ def place(qpos, qvel, geo, th, thd, depth):
     b = a + th[3]
     ad = thd[0] + thd[1]
     bd = ad + thd[3]
-    rr = geo[_G_L2] - geo[_G_R]
+    rr = geo[_G_L2]  # the sphere is centred on the calf end
     l1 = geo[_G_L1]
     r = geo[_G_R]
     qpos[0] = -rr * math.sin(b) - l1 * math.sin(a)
@@ -273,8 +279,8 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             fail = _F_HIP
         elif st[2] > lift:
             fail = _F_FLIGHT
-        elif slip_a > max_slip:
-            fail = f_slip
+        elif slip_a > SLIDE_AWAY * max_slip:  # sliding away; a smaller slip is judged at the strike
+            fail = _F_FLIGHT if -st[2] < UNLOADED else f_slip
         elif t1 >= tmax:
             fail = _F_TIMEOUT
         if fail >= 0:
@@ -284,9 +290,13 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             return
         k += 1
     out[_O_SLIP_A] = slip_a
+    out[_O_SWING_T] = ts
+    if slip_a > max_slip:  # the phase ended on a foot that slid: slip (a lift-off first is flight)
+        out[_O_FAIL] = f_slip
+        out[_O_FAIL_T] = ts
+        return
     fa = _foot(qpos, s, geo)
     fb = _foot(qpos, o, geo)
-    out[_O_SWING_T] = ts
     if fb[0] <= fa[0]:
         out[_O_FAIL] = _F_STUB
         out[_O_FAIL_T] = ts
@@ -374,7 +384,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                 out[_O_TH + i] = thp[i] + f * (th[i] - thp[i])
                 out[_O_THD + i] = thdp[i] + f * (thd[i] - thdp[i])
             tb = tau_b + f * dt
-            out[_O_FAIL] = _F_OK
+            out[_O_FAIL] = _F_OK if slip_b <= max_slip else f_slip
             out[_O_STEP_T] = ts + tb
             out[_O_B_T] = tb
             break
@@ -387,8 +397,8 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             fail = _F_HIP
         elif st[2] > lift:
             fail = _F_FLIGHT
-        elif slip_b > max_slip:
-            fail = f_slip
+        elif slip_b > SLIDE_AWAY * max_slip:
+            fail = _F_FLIGHT if -st[2] < UNLOADED else f_slip
         elif tau_b1 >= tmax:
             fail = _F_TIMEOUT
         if fail >= 0:

@@ -7,8 +7,10 @@ forward and z up, as ``model.kinematics`` measures it):
   (``th0``); COM ``c0`` up the torso;
 - per leg ``k`` (0, 1): ``thigh{k}`` on hinge ``hip{k}`` at the hip, ``calf{k}`` on hinge
   ``knee{k}`` at ``l1`` down the thigh; COMs ``c1``, ``c2`` down their segments;
-- a sphere ``foot{k}`` of radius ``foot_radius`` whose bottom is the calf's end (its centre
-  ``l2 - r`` down the calf), the only geoms that collide, and only with the floor plane;
+- a sphere ``foot{k}`` of radius ``foot_radius`` centred on the calf's end, the only geoms that
+  collide, and only with the floor plane: both feet stand ``r`` high, so the swing foot meets the
+  floor where a point foot would (a sphere whose bottom is the calf's end strikes about 0.6 ms early
+  on a tilted calf, +0.28 % in next speed at the gait point);
 - four ``motor`` actuators ``hip0, knee0, hip1, knee1``, gear 1, unlimited; no damping or armature.
 
 ``qpos = [x_hip, z_hip, th0, hip0, knee0, hip1, knee1]``: with leg 0 in stance the project's
@@ -57,9 +59,9 @@ def mjcf_from_biped(biped: Biped, settings: MujocoConfig, *, name: str = "biped"
         <body name="calf{k}" pos="0 0 {_n(-p.l1)}">
           <joint name="knee{k}" type="hinge" axis="0 -1 0" pos="0 0 0"/>
           {_inertial(p.m2, -p.c2, p.J2)}
-          <geom name="calf{k}_vis" type="capsule" fromto="0 0 0 0 0 {_n(-(p.l2 - r))}" size="0.015"
+          <geom name="calf{k}_vis" type="capsule" fromto="0 0 0 0 0 {_n(-p.l2)}" size="0.015"
                 contype="0" conaffinity="0" group="1"/>
-          <geom name="foot{k}" type="sphere" pos="0 0 {_n(-(p.l2 - r))}" size="{_n(r)}"
+          <geom name="foot{k}" type="sphere" pos="0 0 {_n(-p.l2)}" size="{_n(r)}"
                 contype="1" conaffinity="0" {contact}/>
         </body>
       </body>""")
