@@ -92,8 +92,7 @@ def linearise(bp: Biped, st: StepSettings, speed: float, foot_placement: float, 
 
 
 def deadbeat(s: Setting) -> Controller:
-
-    return make_controller(s.model, replace(s.cfg, **{"controller.kind": "fit"}), s.classifier)
+    return make_controller(s.model, once_per_step(s.cfg, "fit"), s.classifier)
 
 
 class _Partial:
@@ -113,8 +112,7 @@ def partial(s: Setting) -> Controller:
 
 
 def exact(s: Setting) -> Controller:
-
-    return make_controller(s.model, replace(s.cfg, **{"controller.kind": "exact"}), None)
+    return make_controller(s.model, once_per_step(s.cfg, "exact"), None)
 
 
 def linear(s: Setting) -> Controller:
@@ -137,6 +135,11 @@ def nominal(s: Setting) -> Controller:
     return controller
 
 
+def once_per_step(cfg: Config, kind: str) -> Config:
+    """The paper's controllers decide once per step: no sections, whatever ``controller.sections``."""
+    return replace(cfg, **{"controller.kind": kind, "controller.sections": None})
+
+
 def robust_config(cfg: Config) -> Config:
     """The config ``robust`` decides with: the fit, and the parts ``robustness.robust_*`` switch on."""
     rc = cfg.robustness
@@ -149,9 +152,13 @@ def robust(s: Setting) -> Controller:
 
 
 def carries_state(name: str, cfg: Config) -> bool:
-    """Whether the controller ``name`` remembers earlier steps (it learns, or filters the speed): its
-    walk is then no Markov chain on the speed, and every walk needs a fresh one."""
-    c = robust_config(cfg).controller if name == "robust" else cfg.controller
+    """Whether the controller ``name`` remembers earlier steps (it learns, or filters the speed) or
+    acts within the step (the chain steps the plant without sections): its walk is then no Markov
+    chain on the speed, and every walk needs a fresh one."""
+    if name == "robust":
+        c = robust_config(cfg).controller
+        return c.adapt or c.filter == "kalman" or bool(c.sections)
+    c = cfg.controller
     return name not in ("nominal", "linear") and (c.adapt or c.filter == "kalman")
 
 

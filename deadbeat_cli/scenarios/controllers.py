@@ -33,6 +33,7 @@ from ..io.modelfile import load_step_map
 from ..learn.online import AdaptiveStepMap
 from ..sim.build import build
 from .exact import exact_decide, sim_map
+from .sections import WithSections
 
 
 def load_model_for(cfg: Config, model_path: str | Path):
@@ -47,6 +48,7 @@ def load_model_for(cfg: Config, model_path: str | Path):
         raise DataFileError(f"{model_path}: fitted under tracking: {tracking}, but the config says "
                             f"tracking: {cfg.control.tracking}; refit or change control.tracking")
     model.margin_model = payload.get("margin_model")
+    model.section_policy = payload.get("section_policy")
     return model, payload
 
 
@@ -71,6 +73,13 @@ def make_controller(model, cfg: Config, viability=None, margins=None):
         inner = TwoStepController(inner)
     if c.filter == "kalman":
         inner = FilteredController(inner, model, c.sensor_noise, c.process_noise)
+    if c.sections:
+        policy = getattr(model, "section_policy", None)
+        if policy is None or sorted(policy.maps) != sorted(float(t) for t in c.sections):
+            raise ConfigError(f"controller.sections: {list(c.sections)}: the model file has no section "
+                              "maps at these times; refit with deadbeat fit (it fits them when "
+                              "controller.sections is set)")
+        inner = WithSections(inner, policy)
     return inner
 
 

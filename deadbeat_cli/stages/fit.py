@@ -26,6 +26,9 @@ from ..learn.viability import (
     margins_readable,
     step_margins,
 )
+from ..scenarios.sections import fit_section_policy
+from ..sim.build import build
+from ..sim.fast import CompiledPlant
 from .common import Progress, file_sha256, quiet
 
 
@@ -78,6 +81,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     seconds = time.perf_counter() - t0
     classifier, classifier_summary = _fit_valid_classifier(cfg, samples, box, progress)
     margin_model, margin_summary = _fit_margin_model(cfg, samples, box, progress)
+    section_policy = _fit_section_policy(cfg, box, progress)
     test_summary = None
     if held_out is not None:
         test_summary = _score_on(res.model, classifier, held_out, cfg)
@@ -95,6 +99,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
         "valid_classifier": classifier, "valid_classifier_scores": classifier_summary,
         "test_data_scores": test_summary,
         "margin_model": margin_model, "margin_model_scores": margin_summary,
+        "section_policy": section_policy,
     }
     files = [str(write_model_file(out / "model.joblib", payload))]
     if plots and len(res.test):
@@ -213,3 +218,19 @@ def _fit_margin_model(cfg: Config, samples, box, progress: Progress):
         summary["edge_accuracy"] = float(np.mean((mm.score(samples.inputs[te]) < 0) == fails))
         summary["n_test"] = int(len(te))
     return mm, summary
+
+
+def _fit_section_policy(cfg: Config, box, progress: Progress):
+    """The section maps of ``controller.sections`` (``scenarios.sections``), sampled on the compiled
+    plant over the fitted box; None when the config has no sections."""
+    sections = cfg.controller.sections
+    if not sections:
+        return None
+    if cfg.simulation.simulator != "fast" or cfg.control.tracking != "ideal":
+        raise ConfigError("controller.sections: the section maps are sampled on simulation.simulator: "
+                          "fast under control.tracking: ideal; set both, or drop controller.sections")
+    progress(f"sampling and fitting the section maps at {', '.join(f'{t:g}' for t in sections)} s")
+    c = cfg.controller
+    return fit_section_policy(CompiledPlant.of(*build(cfg)), sections, box.low, box.high,
+                              tolerance=c.section_tolerance, valid_probability=c.valid_probability,
+                              min_remaining=c.section_min_remaining, seed=cfg.fit.seed)
