@@ -87,6 +87,16 @@ def auto_stones(controller, ref: float, low: float, high: float, n: int = 41) ->
     return mid - half, mid + half
 
 
+def _simulator_of(payload: dict) -> str | None:
+    """The simulator a model file's map was fitted on (from its config), None if unreadable."""
+    try:
+        fitted = yaml.safe_load(str(payload.get("config", ""))) or {}
+    except yaml.YAMLError:
+        return None
+    sim = fitted.get("simulation", {}) if isinstance(fitted, dict) else {}
+    return sim.get("simulator") if isinstance(sim, dict) else None
+
+
 def resolve_stones(cfg: Config, out: str | Path) -> Config:
     """``cfg`` (resolved) with ``scenarios.stone_foot_placement: auto`` chosen as the stepping-stone
     scenario would choose it from ``OUT/model.joblib`` and ``OUT/gait.h5`` (:func:`auto_stones`);
@@ -193,6 +203,10 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     out = Path(out)
     folder = out / f"scenario-{name}"
     model, payload = load_model_for(cfg, model_path or out / "model.joblib")
+    fitted_on = _simulator_of(payload)
+    if fitted_on not in (None, cfg.simulation.simulator):
+        progress(f"note: the map was fitted on the {fitted_on} simulator and walks the "
+                 f"{cfg.simulation.simulator} plant (a controller carried over)")
     ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
     bp = build_plant(cfg)
