@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config, config_to_yaml
+from ..io.atomic import write_text_atomic
 from ..io.gaitfile import write_gait
 from ..model.kinematics import Biped
 from ..robot import resolve
@@ -57,6 +58,9 @@ def gait_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                   speed_bracket=cfg.gait.speed_bracket, push_off_bracket=cfg.gait.push_off_bracket,
                   jacobian_step=cfg.gait.jacobian_step, xtol=cfg.gait.xtol)
     files = [str(write_gait(out / "gait.h5", g, config_to_yaml(cfg), cfg.control.tracking))]
+    robot_file = getattr(make_plant(bp, st), "xml", None)  # a plant with a model file (MuJoCo's MJCF)
+    if robot_file:
+        files.append(str(write_text_atomic(out / "robot.xml", robot_file)))
     if plots:
         progress("plotting")
         files += gait_plots(bp, st, g, out, cfg.gait.animation_steps)

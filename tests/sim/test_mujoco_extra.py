@@ -1,0 +1,34 @@
+"""Without the mujoco extra, simulation.simulator: mujoco is one line naming the extra (exit 2)."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from deadbeat_cli.config import Config, replace
+from deadbeat_cli.errors import ConfigError, UserError
+from deadbeat_cli.sim.build import build
+from deadbeat_cli.sim.plant import make_plant
+from tests.conftest import run_cli
+
+MJ = {"control.tracking": "computed-torque", "simulation.simulator": "mujoco"}
+
+
+def test_missing_extra_is_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    for name in [m for m in sys.modules if m.startswith("deadbeat_cli.sim.mujoco")]:
+        monkeypatch.delitem(sys.modules, name)
+    with pytest.raises(UserError, match=r"^simulation\.simulator: mujoco needs the mujoco extra: "
+                                        r"pip install -e '\.\[mujoco\]'$"):
+        make_plant(*build(replace(Config(), **MJ)))
+
+
+def test_ideal_tracking_on_mujoco_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match="needs control.tracking: computed-torque"):
+        replace(Config(), **{"simulation.simulator": "mujoco"})
+    bad = tmp_path / "mj.yaml"
+    bad.write_text("simulation: {simulator: mujoco}\n")
+    r = run_cli("gait", "--config", str(bad), "--no-plots", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and r.stderr.startswith("error: simulation.simulator: mujoco needs")
+    assert "Traceback" not in r.stderr
