@@ -339,6 +339,11 @@ def robustness(
                                   "(with --backend dask; default: a local cluster of --jobs workers)."),
     force: bool = typer.Option(False, "--force", help="Discard the finished tasks of an interrupted "
                                "run instead of continuing it."),
+    walks: int = typer.Option(None, "--walks", show_default="robustness.walks (20)",
+                              help="Walks per controller, disturbance and magnitude (>= 1)."),
+    max_steps: int = typer.Option(None, "--max-steps", show_default="robustness.max_steps (100)",
+                                  help="Steps after which a walk is censored (>= 1); a long study "
+                                  "counts MFPTs in the thousands with e.g. --walks 20 --max-steps 500."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figures."),
 ) -> None:
     """Walks under pushes, sensor noise and model error for each controller, side by side:
@@ -346,8 +351,14 @@ def robustness(
     from .robustness.study import robustness_stage
 
     def body() -> dict[str, Any]:
+        if walks is not None and not 1 <= walks <= 100_000:
+            raise UserError(f"--walks: {walks} is out of range; allowed: an integer, 1 <= walks <= 100000")
+        if max_steps is not None and not 1 <= max_steps <= 1_000_000:
+            raise UserError(f"--max-steps: {max_steps} is out of range; allowed: an integer, "
+                            "1 <= max-steps <= 1000000")
         _check_out(out)
-        return robustness_stage(_load(config), out, model_path=model, jobs=jobs, backend=backend,
+        cfg = _load(config, {"robustness.walks": walks, "robustness.max_steps": max_steps})
+        return robustness_stage(cfg, out, model_path=model, jobs=jobs, backend=backend,
                                 scheduler=scheduler, force=force, plots=not no_plots, console=err)
 
     def table(s: dict[str, Any]) -> None:
