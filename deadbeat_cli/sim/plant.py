@@ -3,10 +3,11 @@
 Every user of the physics (closed loops, gait search, sampling, the exact controller) takes a
 :class:`Plant` instead of calling a simulator function:
 
-- ``step(th, thd, foot_placement, push_off, *, push=None, dense=False) -> StepResult``: one step of
-  the Poincare map (eq. 9) from a full mid-stance state;
+- ``step(th, thd, foot_placement, push_off, *, push=None, dense=False, dh=0.0) -> StepResult``: one
+  step of the Poincare map (eq. 9) from a full mid-stance state, onto a foothold ``dh`` (m) above
+  the stance foot;
 - ``evaluate(inputs) -> MapValues``: the 1-D map (eq. 10) at many (speed, foot placement,
-  push-off) rows.
+  push-off[, foothold height]) rows.
 
 Backends (``simulation.simulator``), a registry: ``reference`` (``sim.step``, scipy's ``solve_ivp``
 on eq. 2 or eq. 8, dense trajectories from its interpolant) and ``fast`` (``sim.fast``, compiled).
@@ -25,7 +26,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..model.kinematics import Biped
-from .points import MapValues, check_inputs
+from .points import MapValues, check_inputs, heights
 from .sections import SectionState
 from .step import StepResult, StepSettings, mid_stance_state, simulate_step, step_from_speed
 
@@ -37,9 +38,9 @@ class Plant(Protocol):
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, sections: Sequence[float] = (),
              policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
-             min_remaining: float = 0.05) -> StepResult:
-        """One step; at each of ``sections`` (s after mid-stance) ``policy`` may re-plan the rest
-        of it (``sim.sections``)."""
+             min_remaining: float = 0.05, dh: float = 0.0) -> StepResult:
+        """One step onto a foothold ``dh`` above the stance foot; at each of ``sections`` (s after
+        mid-stance) ``policy`` may re-plan the rest of it (``sim.sections``)."""
         ...
 
     def evaluate(self, inputs: np.ndarray) -> MapValues: ...
@@ -60,13 +61,13 @@ class ReferencePlant:
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, sections: Sequence[float] = (),
              policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
-             min_remaining: float = 0.05) -> StepResult:
+             min_remaining: float = 0.05, dh: float = 0.0) -> StepResult:
         if push is not None and np.any(np.asarray(push, dtype=float)[..., 0] != 0.0):
             raise ValueError("a push during the step needs simulation.simulator: fast")
         if sections and policy is not None:
             raise ValueError("decisions within the step (sections) need simulation.simulator: fast")
         return simulate_step(self.biped, self.settings, th, thd, foot_placement, push_off,
-                             dense=dense, samples_per_phase=samples_per_phase)
+                             dense=dense, samples_per_phase=samples_per_phase, dh=dh)
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         return mid_stance_state(self.settings, speed)
@@ -76,8 +77,8 @@ class ReferencePlant:
         n = len(x)
         out = MapValues(np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.full(n, np.nan),
                         np.full(n, np.nan))
-        for i, (s, a, p) in enumerate(x):
-            r = step_from_speed(self.biped, self.settings, s, a, p)
+        for i, ((s, a, p), h) in enumerate(zip(x[:, :3], heights(x), strict=True)):
+            r = step_from_speed(self.biped, self.settings, s, a, p, dh=float(h))
             out.failure[i] = int(r.failure)
             out.next_speed[i] = r.next_speed
             out.step_time[i] = r.step_time

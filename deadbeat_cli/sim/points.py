@@ -11,6 +11,8 @@ import numpy as np
 
 #: columns of an input row
 INPUT_COLUMNS = ("mid_stance_speed", "foot_placement", "push_off")
+#: the optional fourth column: the next foothold's height over the stance foot (m; 0 if absent)
+HEIGHT_COLUMN = "foothold_height"
 
 
 @dataclass(frozen=True)
@@ -28,10 +30,17 @@ class MapValues:
 
 
 def check_inputs(inputs: np.ndarray) -> np.ndarray:
-    """``inputs`` as a finite (N, 3) float array of rows (mid-stance speed, foot placement, push-off)."""
+    """``inputs`` as a finite (N, 3) or (N, 4) float array of rows (mid-stance speed, foot placement,
+    push-off[, foothold height])."""
     x = np.atleast_2d(np.asarray(inputs, dtype=float))
-    if x.ndim != 2 or x.shape[1] != 3:
-        raise ValueError(f"inputs must have 3 columns {INPUT_COLUMNS}, got shape {x.shape}")
+    if x.ndim != 2 or x.shape[1] not in (3, 4):
+        raise ValueError(f"inputs must have 3 columns {INPUT_COLUMNS} or a fourth, {HEIGHT_COLUMN}, "
+                         f"got shape {x.shape}")
     if not np.all(np.isfinite(x)):
         raise ValueError("inputs must be finite")
     return np.ascontiguousarray(x)
+
+
+def heights(x: np.ndarray) -> np.ndarray:
+    """The foothold heights of checked input rows (N,): the fourth column, or zeros."""
+    return x[:, 3] if x.shape[1] == 4 else np.zeros(len(x))

@@ -9,6 +9,12 @@ of eq. 7) and ``reduced`` (eq. 8 alone: ``th1`` and its rate, the controlled coo
 their references). The reduced one is exact when the controlled coordinates start on their
 references, which ``tracking: ideal`` guarantees after each foot-strike.
 
+Footholds with heights (``dh``, the next foothold's height over the stance foot): the ground under the
+swing foot is two treads, the stance foot's (level 0) up to a riser ``StepSettings.riser`` ahead of the
+stance foot and the next foothold's (level ``dh``) beyond it (``TERRAIN_EVENTS``). The dynamics do not
+depend on the ground; only the strike and the stubbing guards do. ``dh = 0`` keeps the flat-ground
+guards of ``PHASE_EVENTS`` exactly.
+
 Events are located by ``solve_ivp``'s sign-change detection, which only sees a sign change at the
 integrator's step boundaries; ``simulation.max_step`` caps the step (2 ms by default) so that the
 few-millisecond swing-foot dips near the edge of the valid region are not stepped over.
@@ -79,6 +85,21 @@ PHASE_EVENTS = {
     "B": {"mid_stance": "stance_thigh_angle", "stubbing": "swing_foot_height",
           "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force"},
 }
+#: the two treads' guards at a foothold height ``dh != 0``: the swing foot entering the solid under
+#: the tread behind the riser, ``max(y_C2 - level_behind, x_C2 - riser)``, or ahead of it,
+#: ``max(y_C2 - level_ahead, riser - x_C2)``, falls through 0 (either guard is continuous; its kink
+#: is the riser's edge). Phase A: treads at 0 and ``dh``, riser at ``StepSettings.riser``; phase B
+#: (after the swap, the new stance foot at the origin): treads at ``-dh`` and 0, riser at ``riser -
+#: step length``. Entering the tread ahead in phase A from above is the foot-strike, through the
+#: riser's face a stub; any other entry is a stub.
+TERRAIN_GUARDS = ("tread_behind", "tread_ahead")
+GUARD_DIRECTIONS.update({g: -1 for g in TERRAIN_GUARDS})
+TERRAIN_EVENTS = {
+    "A": {"touchdown": "tread_ahead", "stubbing": "tread_behind", "fell_backward": "stance_rate",
+          "hip_below_ground": "hip_height", "flight": "ground_force"},
+    "B": {"mid_stance": "stance_thigh_angle", "stubbing": "tread_behind", "stubbing_ahead": "tread_ahead",
+          "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force"},
+}
 
 
 @dataclass(frozen=True)
@@ -104,6 +125,10 @@ class StepSettings:
     contact: MujocoConfig = MujocoConfig()
     matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
     torque_limit: float = math.inf  # control.torque_limit (N m); the computed torques saturate
+    #: the riser between the stance foot's tread and the next foothold's, m ahead of the stance
+    #: foot (only a step with ``dh != 0`` sees it); from a config, half the flat-ground step length
+    #: ``L sin(alpha)`` of the nominal foot placement (the middle of the sampled box if ``auto``)
+    riser: float = 0.5 * 2.0 * math.sin(0.375)
 
     @classmethod
     def from_config(cls, cfg: Config) -> StepSettings:
@@ -118,8 +143,16 @@ class StepSettings:
             impulse_scale=p.impulse_scale, simulator=s.simulator,
             matched=cfg.control.reference_start == "matched",
             torque_limit=math.inf if cfg.control.torque_limit is None else cfg.control.torque_limit,
-            contact=cfg.mujoco,
+            contact=cfg.mujoco, riser=_riser(cfg, p),
         )
+
+
+def _riser(cfg: Config, p: BipedParams) -> float:
+    """Half the flat-ground step length ``2 L sin(alpha)`` at the nominal foot placement (m)."""
+    alpha = cfg.nominal.foot_placement
+    if not isinstance(alpha, (int, float)):
+        alpha = 0.5 * sum(cfg.sample.foot_placement)
+    return p.leg_length * math.sin(float(alpha))
 
 
 @dataclass(frozen=True)
@@ -312,6 +345,14 @@ def _swing_height(bp: Biped) -> Callable:
     return g
 
 
+def _tread(bp: Biped, level: float, riser: float, ahead: bool) -> Callable:
+    """The guard of the solid under one tread (``TERRAIN_EVENTS``): <= 0 inside."""
+    def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+        x, y = point(bp, np.concatenate([[0.0, 0.0], th]), "swing_foot")
+        return float(max(y - level, riser - x) if ahead else max(y - level, x - riser))
+    return g
+
+
 def _stance_rate(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
     return float(thd[1])
 
@@ -347,6 +388,7 @@ EVENT_FAILURE = {
     "hip_below_ground": Failure.HIP_BELOW_GROUND,
     "flight": Failure.FLIGHT,
     "stubbing": Failure.STUBBING,
+    "stubbing_ahead": Failure.STUBBING,
     "timeout": Failure.TIMEOUT,
 }
 
@@ -354,10 +396,11 @@ EVENT_FAILURE = {
 def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
                   foot_placement: float, push_off: float, *,
                   integration: Literal["auto", "full", "reduced"] = "auto",
-                  dense: bool = False, samples_per_phase: int = 120) -> StepResult:
+                  dense: bool = False, samples_per_phase: int = 120, dh: float = 0.0) -> StepResult:
     """One step of the Poincare map (eq. 9) from the mid-stance state (th, thd).
 
-    ``foot_placement`` is alpha (rad), ``push_off`` the fraction of M sqrt(g L). ``integration``
+    ``foot_placement`` is alpha (rad), ``push_off`` the fraction of M sqrt(g L), ``dh`` the next
+    foothold's height over the stance foot (m; the treads of ``TERRAIN_EVENTS``). ``integration``
     ``auto`` picks ``reduced`` under ideal tracking when the actuated rates start on their
     references (zero), else ``full``.
     """
@@ -367,6 +410,8 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     _check_finite("mid-stance rates", thd)
     _check_finite("foot_placement", foot_placement)
     _check_finite("push_off", push_off)
+    _check_finite("dh", dh)
+    dh = float(dh)
 
     def on_reference(rates: np.ndarray) -> bool:
         """Eq. 8 alone is exact: ideal tracking, unlimited torques, actuated rates at zero."""
@@ -387,15 +432,20 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
               "stance_thigh_angle": _stance_thigh_angle}
 
     def events(phase: str) -> dict[str, tuple[Callable, int]]:
-        return {name: (guards[g], GUARD_DIRECTIONS[g]) for name, g in PHASE_EVENTS[phase].items()}
+        table = PHASE_EVENTS if dh == 0.0 else TERRAIN_EVENTS
+        return {name: (guards[g], GUARD_DIRECTIONS[g]) for name, g in table[phase].items()}
 
     # ---- phase A: mid-stance -> foot-strike
     tgt_a = st.target_a.copy()
     tgt_a[1] = foot_placement
+    guards["tread_behind"] = _tread(bp, 0.0, st.riser, False)
+    guards["tread_ahead"] = _tread(bp, dh, st.riser, True)
     a = _run_phase(bp, st, th, thd, tgt_a, st.duration_a, pick(thd), events("A"), dense)
     if a.event != "touchdown":
         return _fail(EVENT_FAILURE[a.event], a.t)
     foot = point(bp, np.concatenate([[0.0, 0.0], a.th]), "swing_foot")
+    if dh != 0.0 and foot[1] - dh < st.riser - foot[0]:  # into the riser's face, not onto the tread
+        return _fail(Failure.STUBBING, a.t)
     if foot[0] <= 0.0:
         return _fail(Failure.STUBBING, a.t)
     if a.t < st.min_swing_time:
@@ -411,6 +461,8 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
         thd_b = ideal_tracking_reset(bp, th_b, thd_b, np.zeros(4))
         reset_work = impulsive_work(stance_dynamics(bp, th_b, thd_b)[0], before, thd_b)
     # ---- phase B: foot-strike -> next mid-stance
+    guards["tread_behind"] = _tread(bp, -dh, st.riser - float(foot[0]), False)
+    guards["tread_ahead"] = _tread(bp, 0.0, st.riser - float(foot[0]), True)
     b = _run_phase(bp, st, th_b, thd_b, st.target_b, st.duration_b, pick(thd_b), events("B"), dense)
     common = dict(swing_time=a.t, step_length=float(foot[0]), impact_impulse=imp.contact_impulse,
                   push_off_impulse=imp.push_off_impulse)
@@ -429,12 +481,14 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
 
 def step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
                     push_off: float, **kw: object) -> StepResult:
-    """The 1-D step-to-step map (eq. 10) from mid-stance speed ``speed`` (rad/s)."""
+    """The 1-D step-to-step map (eq. 10) from mid-stance speed ``speed`` (rad/s); ``kw`` as
+    :func:`simulate_step` (``dh``: the next foothold's height)."""
     _check_finite("mid_stance_speed", speed)
     th, thd = mid_stance_state(st, speed)
     return simulate_step(bp, st, th, thd, foot_placement, push_off, **kw)
 
 
 __all__ = ["Failure", "FAILURE_NAMES", "EVENT_FAILURE", "START_GUARDS", "GUARD_DIRECTIONS", "PHASE_EVENTS",
+           "TERRAIN_GUARDS", "TERRAIN_EVENTS",
            "StepSettings", "StepResult", "Trajectory",
            "simulate_step", "step_from_speed", "mid_stance_state"]

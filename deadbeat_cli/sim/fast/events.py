@@ -1,6 +1,9 @@
 """Events (paper 2.3, 4.2): the guards of ``sim.step`` as compiled event functions, the rule that
 fires them, and the root of a fired one.
 
+At a foothold height ``dh != 0`` the swing-foot height guard gives way to the two treads' guards
+(``sim.step.TERRAIN_EVENTS``; their levels and riser are in the phase vector).
+
 Events are checked by sign change, with scipy's direction rule, at the integrator's step ends *and*
 at interior points no more than ``dt_check`` apart, evaluated on the quintic Hermite interpolant of
 ``(th1, th1d, th1dd)``; a root is bracketed on the interpolant (Illinois) and then polished by
@@ -15,23 +18,26 @@ import math
 
 import numpy as np
 
-from ..step import EVENT_FAILURE, GUARD_DIRECTIONS, PHASE_EVENTS, START_GUARDS, Failure
+from ..step import EVENT_FAILURE, GUARD_DIRECTIONS, PHASE_EVENTS, START_GUARDS, TERRAIN_EVENTS, Failure
 from ._jit import _jit, _jit_inline
 from .dynamics import _eval
 from .integrator import _hermite, _rk_step
-from .tables import _F_TIMEOUT, _R_HIP, _R_MC, _R_SCAL, _R_SW
+from .tables import _F_TIMEOUT, _P_HIGH, _P_LOW, _P_RISER, _R_HIP, _R_MC, _R_SCAL, _R_SW
 
 # ---- events: the guards of sim.step, in the order _events fills them -------------------------
-_GUARDS = ("swing_foot_height", "stance_rate", "hip_height", "ground_force", "stance_thigh_angle")
-_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID = range(5)
+_GUARDS = ("swing_foot_height", "stance_rate", "hip_height", "ground_force", "stance_thigh_angle",
+           "tread_behind", "tread_ahead")
+_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID, _EV_BEHIND, _EV_AHEAD = range(7)
+_N_EV = len(_GUARDS)
 _EV_DIR = np.array([GUARD_DIRECTIONS[g] for g in _GUARDS], dtype=float)
 _EV_NONE = -1  # time-out (or the integrator gave up)
 _EV_STOP = -2  # step size underflow
 
 
-def _phase_tables(phase: str) -> tuple[np.ndarray, np.ndarray, int]:
-    """sim.step.PHASE_EVENTS[phase] as (active guards, failure code per guard, goal guard)."""
-    events = PHASE_EVENTS[phase]
+def _phase_tables(phase: str, table: dict = PHASE_EVENTS) -> tuple[np.ndarray, np.ndarray, int]:
+    """sim.step.PHASE_EVENTS[phase] (or ``TERRAIN_EVENTS``) as (active guards, failure code per
+    guard, goal guard)."""
+    events = table[phase]
     active = np.array([int(g in events.values()) for g in _GUARDS], dtype=np.int64)
     codes = np.full(len(_GUARDS), int(Failure.TIMEOUT), dtype=np.int64)
     for name, g in events.items():
@@ -41,6 +47,8 @@ def _phase_tables(phase: str) -> tuple[np.ndarray, np.ndarray, int]:
 
 _ACTIVE_A, _FAIL_A, _GOAL_A = _phase_tables("A")
 _ACTIVE_B, _FAIL_B, _GOAL_B = _phase_tables("B")
+_ACTIVE_AT, _FAIL_AT, _GOAL_AT = _phase_tables("A", TERRAIN_EVENTS)
+_ACTIVE_BT, _FAIL_BT, _GOAL_BT = _phase_tables("B", TERRAIN_EVENTS)
 #: the failure conditions checked at each phase start, in sim.step.START_GUARDS' order
 _START = np.array([_GUARDS.index(PHASE_EVENTS["A"][n]) for n in START_GUARDS], dtype=np.int64)
 
@@ -75,11 +83,25 @@ def _events(tab, th, thd, thdd, sa, ca, ad, gv):
     gv[_EV_MID] = th[0] + th[1]
 
 
+@_jit_inline
+def _treads(tab, ph, sa, ca, gv):
+    """The treads' event functions (``sim.step.TERRAIN_EVENTS``) from the phase vector's ground:
+    ``max(y_C2 - low, x_C2 - riser)`` behind the riser, ``max(y_C2 - high, riser - x_C2)`` ahead."""
+    ysw = 0.0
+    xsw = 0.0
+    for k in range(5):
+        ysw -= tab[_R_SW, k] * ca[k]
+        xsw += tab[_R_SW, k] * sa[k]
+    gv[_EV_BEHIND] = max(ysw - ph[_P_LOW], xsw - ph[_P_RISER])
+    gv[_EV_AHEAD] = max(ysw - ph[_P_HIGH], ph[_P_RISER] - xsw)
+
+
 @_jit
 def _g_interp(tab, ph, t0, h, y0, f0, y1, f1, t, e, th, thd, thdd, sa, ca, ad, gv):
     p, v = _hermite(t0, h, y0, f0, y1, f1, t)
     _eval(tab, ph, t, p, v, th, thd, thdd, sa, ca, ad)
     _events(tab, th, thd, thdd, sa, ca, ad, gv)
+    _treads(tab, ph, sa, ca, gv)
     return gv[e]
 
 
@@ -137,6 +159,7 @@ def _polish(tab, ph, t0, h, y0, f0, y1, f1, tr, e, K, ys, th, thd, thdd, sa, ca,
             break
         _eval(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad)
         _events(tab, th, thd, thdd, sa, ca, ad, gv)
+        _treads(tab, ph, sa, ca, gv)
         step = gv[e] / slope
         if abs(step) > 0.01 * h:  # grazing root: keep the interpolant's
             break

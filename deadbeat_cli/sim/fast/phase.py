@@ -16,10 +16,12 @@ from .events import (
     _EV_FORCE,
     _EV_NONE,
     _EV_STOP,
+    _N_EV,
     _START,
     _events,
     _polish,
     _root_interp,
+    _treads,
     _triggered,
 )
 from .integrator import _ERR_EXP, _MAX_FACTOR, _MIN_FACTOR, _NS, _SAFETY, _err_norm, _hermite, _rk_step
@@ -60,9 +62,9 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
     sa = np.empty(5)
     ca = np.empty(5)
     ad = np.empty(5)
-    gold = np.empty(5)
-    gnew = np.empty(5)
-    gv = np.empty(5)
+    gold = np.empty(_N_EV)
+    gnew = np.empty(_N_EV)
+    gv = np.empty(_N_EV)
     K = np.empty((_NS + 1, 2))
     y = np.empty(2)
     f = np.empty(2)
@@ -80,6 +82,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
         p_net, p_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
     _record(rec, nrec, t, y[0], y[1])
     _events(tab, th, thd, thdd, sa, ca, ad, gold)
+    _treads(tab, ph, sa, ca, gold)
     fmin[0] = min(fmin[0], gold[_EV_FORCE])
     for e in _START:  # a failure condition that already holds at the phase start is a failure
         if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
@@ -142,9 +145,10 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
             if dowork:
                 q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
             _events(tab, th, thd, thdd, sa, ca, ad, gnew)
+            _treads(tab, ph, sa, ca, gnew)
             best = -1
             tbest = 0.0
-            for e in range(5):
+            for e in range(_N_EV):
                 if active[e] != 0 and _triggered(gold[e], gnew[e], _EV_DIR[e]):
                     ga = gold[e]
                     gb = gnew[e]
@@ -174,7 +178,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                 p_pos = q_pos
             _record(rec, nrec, tb, p, v)
             fmin[0] = min(fmin[0], gnew[_EV_FORCE])
-            for e in range(5):
+            for e in range(_N_EV):
                 gold[e] = gnew[e]
             ta = tb
         t = t_new

@@ -106,16 +106,18 @@ def _rows(x: np.ndarray, width: int, name: str) -> np.ndarray:
 
 
 def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placement: float,
-                         push_off: float, **kw: float) -> StepResult:
+                         push_off: float, *, dh: float = 0.0, **kw: float) -> StepResult:
     """The 1-D step-to-step map (eq. 10) by the fast simulator; like ``sim.step.step_from_speed``.
 
-    ``push_off`` is the fraction of M sqrt(g L). No dense trajectory. ``kw`` go to
-    :func:`settings_vector` (``rtol``, ``atol``, ``hmax``, ``dt_check``, ``work``).
+    ``push_off`` is the fraction of M sqrt(g L), ``dh`` the next foothold's height (m). No dense
+    trajectory. ``kw`` go to :func:`settings_vector` (``rtol``, ``atol``, ``hmax``, ``dt_check``,
+    ``work``).
     """
     _check_finite("mid_stance_speed", speed)
     _check_finite("foot_placement", foot_placement)
     _check_finite("push_off", push_off)
-    x = np.array([[speed, foot_placement, push_off]], dtype=float)
+    _check_finite("dh", dh)
+    x = np.array([[speed, foot_placement, push_off, dh]], dtype=float)
     return _result(_batch(model_table(bp), settings_vector(st, **kw), x, _NO_PUSHES)[0])
 
 
@@ -153,12 +155,13 @@ class CompiledPlant:
 
     def rows(self, inputs: np.ndarray, pushes: np.ndarray | None = None) -> np.ndarray:
         """Raw (N, N_OUT) rows of one step per row of ``inputs`` (N, 3: mid-stance speed, foot
-        placement, push-off) from the 1-D map's mid-stance state, with the push of the same row of
-        ``pushes`` (N, 3: impulse N s, + forward; height above the hip m; time after mid-stance
-        s; None: no push). Under computed torque a push knocks the controlled joints off their
-        references (``_push``) and the next mid-stance state is off the 1-D map's section: see
-        :meth:`state_steps`."""
-        x = _rows(inputs, 3, "inputs")
+        placement, push-off; N, 4: and the foothold height) from the 1-D map's mid-stance state,
+        with the push of the same row of ``pushes`` (N, 3: impulse N s, + forward; height above
+        the hip m; time after mid-stance s; None: no push). Under computed torque a push knocks the
+        controlled joints off their references (``_push``) and the next mid-stance state is off
+        the 1-D map's section: see :meth:`state_steps`."""
+        a = np.asarray(inputs)
+        x = _rows(inputs, 4 if a.ndim == 2 and a.shape[1] == 4 else 3, "inputs")
         return _batch(self.table, self.settings, x, self._pushes(pushes, len(x)))
 
     def failure_margins(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,7 +181,8 @@ class CompiledPlant:
         return PushedSteps.of(self.state_rows(states, controls, pushes))
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
-        """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3), in one compiled call."""
+        """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3 or 4 with the foothold
+        height), in one compiled call."""
         r = self.steps(check_inputs(inputs))
         return MapValues(next_speed=r.next_speed, failure=r.failure, step_time=r.step_time,
                          step_length=r.step_length)
@@ -231,10 +235,10 @@ class CompiledPlant:
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, sections: Sequence[float] = (),
              policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
-             min_remaining: float = 0.05) -> StepResult:
-        """One step (eq. 9) from the full mid-stance state (th, thd); like ``simulate_step``, with
-        the peak joint torques and (with ``work=True`` settings) the joints' work. ``dense`` adds
-        the trajectory, sampled on the event-check grid.
+             min_remaining: float = 0.05, dh: float = 0.0) -> StepResult:
+        """One step (eq. 9) from the full mid-stance state (th, thd) onto a foothold ``dh`` (m) above
+        the stance foot; like ``simulate_step``, with the peak joint torques and (with ``work=True``
+        settings) the joints' work. ``dense`` adds the trajectory, sampled on the event-check grid.
 
         ``sections`` (s after mid-stance) with a ``policy``: the integration stops at each section
         of phase A, the policy sees its :class:`~deadbeat_cli.sim.sections.SectionState` and
@@ -250,7 +254,10 @@ class CompiledPlant:
                 raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
         _check_finite("foot_placement", foot_placement)
         _check_finite("push_off", push_off)
+        _check_finite("dh", dh)
         pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
+        if sections and policy is not None and dh != 0.0:
+            raise ValueError("decisions within the step (sections) are on flat ground only (dh = 0)")
         if sections and policy is not None:
             phh, tsw, m, p = self._plan(th, thd, foot_placement, push_off, pu, sections, policy,
                                         min_remaining)
@@ -258,12 +265,12 @@ class CompiledPlant:
                 return self._planned_step(th, thd, phh, tsw, m, p, pu, dense, samples_per_phase)
             push_off = p  # only the push-off changed: phase A is the mid-stance plan's
         if not dense:
-            u = np.array([[foot_placement, push_off]])
+            u = np.array([[foot_placement, push_off, dh]])
             return _result(_batch_state(self.table, self.settings, np.concatenate([th, thd])[None],
                                         u, pu[None])[0])
         cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64
         out, traj, counts = _dense_step(self.table, self.settings, th.copy(), thd.copy(),
-                                        float(foot_placement), float(push_off), pu, cap)
+                                        float(foot_placement), float(push_off), pu, cap, float(dh))
         tr = None
         if out[_O_FAIL] == _F_OK:
             tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)

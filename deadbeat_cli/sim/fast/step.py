@@ -1,5 +1,8 @@
 """One step of the Poincare map (eq. 9), compiled: phase A, foot-strike, phase B.
 
+A foothold height ``dh != 0`` puts the two treads of ``sim.step.TERRAIN_EVENTS`` under the swing foot
+(the phase vectors' ``_P_RISER``, ``_P_LOW``, ``_P_HIGH``; phase A's carries ``dh`` to :func:`_finish`).
+
 The 1-D map's mid-stance state, then each check in the order of
 :func:`deadbeat_cli.sim.step.simulate_step`, filling one output row (``tables``) with the next
 state, the times, the impulses, the work and the failure margins (:data:`tables.MARGINS`).
@@ -11,7 +14,21 @@ import numpy as np
 
 from ._jit import _jit
 from .dynamics import _full_dynamics, _trig
-from .events import _ACTIVE_A, _ACTIVE_B, _FAIL_A, _FAIL_B, _GOAL_A, _GOAL_B, _event_failure
+from .events import (
+    _ACTIVE_A,
+    _ACTIVE_AT,
+    _ACTIVE_B,
+    _ACTIVE_BT,
+    _FAIL_A,
+    _FAIL_AT,
+    _FAIL_B,
+    _FAIL_BT,
+    _GOAL_A,
+    _GOAL_AT,
+    _GOAL_B,
+    _GOAL_BT,
+    _event_failure,
+)
 from .impact import _foot_strike
 from .pushes import _phase_with_push
 from .tables import (
@@ -36,6 +53,9 @@ from .tables import (
     _O_TH,
     _O_THD,
     _O_WORK,
+    _P_HIGH,
+    _P_LOW,
+    _P_RISER,
     _R_SW,
     _S_ATOL,
     _S_DA,
@@ -48,6 +68,7 @@ from .tables import (
     _S_KP,
     _S_MATCH,
     _S_MINSW,
+    _S_RISER,
     _S_RTOL,
     _S_TA,
     _S_TB,
@@ -75,9 +96,9 @@ def _mid_stance(cfg, speed, th, thd):
 
 
 @_jit
-def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
-    """One step of the Poincare map (eq. 9) from the mid-stance state (th, thd) (5 + 5); fills
-    ``out`` (N_OUT,).
+def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs, dh):
+    """One step of the Poincare map (eq. 9) from the mid-stance state (th, thd) (5 + 5) onto a
+    foothold ``dh`` (m) above the stance foot; fills ``out`` (N_OUT,).
 
     The order of the checks is that of ``sim.step.simulate_step``. ``push`` (3,): an external
     impulse at a time after mid-stance (``_push``; in phase B if the foot-strike comes first, at
@@ -101,6 +122,9 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     tgt[1] = alpha
     ph = np.empty(_N_PH)
     _phase_vector(th, tgt, cfg[_S_DA], thd, kp, kd, ph, cfg[_S_MATCH] != 0.0)
+    if dh != 0.0:  # the stance foot's tread up to the riser, the foothold's beyond
+        ph[_P_RISER] = cfg[_S_RISER]
+        ph[_P_HIGH] = dh
     y = np.empty(2)
     y0 = np.empty(2)
     y0[0] = th[1]
@@ -109,7 +133,8 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs):
     # and the peak |torque| of each joint (N m)
     work = np.zeros(6 if cfg[_S_WORK] != 0.0 else 0)
     fmin = np.full(1, np.inf)
-    ev, ta, pushed = _phase_with_push(tab, ph, y0, _ACTIVE_A, tmax, rtol, atol, hmax, dtc, y, push,
+    active = _ACTIVE_AT if dh != 0.0 else _ACTIVE_A
+    ev, ta, pushed = _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push,
                                       push[_X_TIME], work, rec[0], nrec[0:1], cfg[_S_IDEAL] != 0.0,
                                       fmin)
     _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin)
@@ -131,8 +156,11 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     phs[0, :] = ph
     out[_O_MARGIN] = fmin[0]
     out[_O_PUSHED] = 1.0 if pushed else 0.0
-    if ev != _GOAL_A:
-        out[_O_FAIL] = _event_failure(ev, _FAIL_A)
+    dh = ph[_P_HIGH] - ph[_P_LOW]
+    riser = ph[_P_RISER]
+    terrain = dh != 0.0
+    if ev != (_GOAL_AT if terrain else _GOAL_A):
+        out[_O_FAIL] = _event_failure(ev, _FAIL_AT if terrain else _FAIL_A)
         out[_O_FAIL_T] = ta
         return
     tha = np.zeros(5)
@@ -146,9 +174,15 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     ad = np.empty(5)
     _trig(tab, tha, thda, sa, ca, ad)
     foot_x = 0.0
+    foot_y = 0.0
     for k in range(5):
         foot_x += tab[_R_SW, k] * sa[k]
+        foot_y -= tab[_R_SW, k] * ca[k]
     out[_O_MARGIN + 1] = ta - cfg[_S_MINSW]
+    if terrain and foot_y - dh < riser - foot_x:  # into the riser's face, not onto the tread
+        out[_O_FAIL] = _F_STUB
+        out[_O_FAIL_T] = ta
+        return
     if foot_x <= 0.0:
         out[_O_FAIL] = _F_STUB
         out[_O_FAIL_T] = ta
@@ -203,11 +237,15 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
         tgtb[k] = cfg[_S_TB + k]
     ph = np.empty(_N_PH)
     _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph, cfg[_S_MATCH] != 0.0)
+    if terrain:  # the tread left behind (-dh) up to the riser, the new stance foot's (0) beyond
+        ph[_P_RISER] = riser - foot_x
+        ph[_P_LOW] = -dh
     y0[0] = thb[1]
     y0[1] = thdb[1]
     t_push_b = -1.0 if pushed else push[_X_TIME] - ta
     fmin[0] = np.inf
-    ev, tb, pushed_b = _phase_with_push(tab, ph, y0, _ACTIVE_B, tmax, rtol, atol, hmax, dtc, y, push,
+    active = _ACTIVE_BT if terrain else _ACTIVE_B
+    ev, tb, pushed_b = _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push,
                                         t_push_b, work, rec[1], nrec[1:2], cfg[_S_IDEAL] != 0.0,
                                         fmin)
     phs[1, :] = ph
@@ -220,8 +258,8 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     out[_O_IMP + 1] = imp2[1]
     out[_O_PUSH] = imp1[0]
     out[_O_PUSH + 1] = imp1[1]
-    if ev != _GOAL_B:
-        out[_O_FAIL] = _event_failure(ev, _FAIL_B)
+    if ev != (_GOAL_BT if terrain else _GOAL_B):
+        out[_O_FAIL] = _event_failure(ev, _FAIL_BT if terrain else _FAIL_B)
         out[_O_FAIL_T] = ta + tb
         return
     thm = np.zeros(5)

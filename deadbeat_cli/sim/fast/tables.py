@@ -4,7 +4,8 @@
   (every COM is ``sum_k c_bk u(a_k)``): the angle matrix ``A``, ``W = C^T diag(m) C``,
   ``R^T diag(J) R``, ``mc = C^T m``, the swing-foot and hip coefficients, total mass and ``g``;
 - the settings vector (:func:`settings_vector`): ``StepSettings`` as floats;
-- the phase vector: one phase's references and tracking error (``tracking``);
+- the phase vector: one phase's references and tracking error (``tracking``) and the ground under
+  the swing foot (two treads and the riser between, ``sim.step.TERRAIN_EVENTS``);
 - one output row (``N_OUT`` floats) of a step, its failure margins (:data:`MARGINS`) included;
 - the 5-link chain the kernels write out (absolute angles, controlled set, leg swap) and the
   failure codes decided outside the guards.
@@ -28,9 +29,9 @@ _R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
 
 # ---- layout of the settings vector ------------------------------------------------------------
 (_S_KP, _S_KD, _S_IDEAL, _S_TA, _S_TB, _S_DA, _S_DB, _S_TMAX, _S_MINSW, _S_ISCALE, _S_RTOL,
- _S_ATOL, _S_HMAX, _S_DTC, _S_WORK, _S_MATCH) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-                                                 20, 21)
-_N_SET = 22
+ _S_ATOL, _S_HMAX, _S_DTC, _S_WORK, _S_MATCH, _S_RISER) = (0, 1, 2, 3, 7, 11, 12, 13, 14, 15, 16, 17,
+                                                           18, 19, 20, 21, 22)
+_N_SET = 23
 
 # ---- layout of the phase vector: reference start (4), end (4), duration, e'(0) (4), s, q, flag -
 #: ... and a push's jump of the controlled rates (4) at phase time tp (< 0: no push) under
@@ -41,7 +42,10 @@ _P_R0, _P_R1, _P_T, _P_V0, _P_SIG, _P_Q, _P_HASV, _P_MATCH, _P_V1, _P_TP = (0, 4
 #: time ``_P_T0`` from the position ``_P_R0``, rate ``_P_V0`` and acceleration ``_P_A0`` (4) of th_c
 #: there and ends at ``_P_T`` (phase time) on ``_P_R1`` at rest
 _P_RP, _P_T0, _P_A0 = 22, 23, 24
-_N_PH = 28
+#: ... and the ground under the swing foot: the riser's x (m, from the stance foot), the levels of
+#: the treads behind and ahead of it (m; ``_P_HIGH - _P_LOW`` = 0: flat, the terrain guards off)
+_P_RISER, _P_LOW, _P_HIGH = 28, 29, 30
+_N_PH = 31
 
 # ---- layout of one output row -------------------------------------------------------------------
 (_O_FAIL, _O_TH, _O_THD, _O_STEP_T, _O_SWING_T, _O_B_T, _O_LEN, _O_IMP, _O_PUSH, _O_FAIL_T,
@@ -117,6 +121,7 @@ def settings_vector(st: StepSettings, *, rtol: float | None = None, atol: float 
     v[_S_DTC] = 0.5 * st.max_step if dt_check is None else dt_check
     v[_S_WORK] = 1.0 if work else 0.0
     v[_S_MATCH] = 1.0 if st.matched else 0.0
+    v[_S_RISER] = st.riser
     if not np.all(np.isfinite(v)) or min(rtol, atol, hmax, v[_S_DTC]) <= 0:
         raise ValueError("fast simulator settings must be finite and positive")
     return v

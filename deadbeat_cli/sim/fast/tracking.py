@@ -26,10 +26,13 @@ from .tables import (
     _CTRL,
     _P_A0,
     _P_HASV,
+    _P_HIGH,
+    _P_LOW,
     _P_MATCH,
     _P_Q,
     _P_R0,
     _P_R1,
+    _P_RISER,
     _P_RP,
     _P_SIG,
     _P_T,
@@ -177,6 +180,15 @@ def _replan_vector(t, th, thd, thdd, target, duration, kp, kd, ph):
     ph[_P_MATCH] = 0.0
     ph[_P_TP] = -1.0
     ph[_P_RP] = 1.0
+    _flat(ph)
+
+
+@_jit_inline
+def _flat(ph):
+    """Flat ground under the swing foot (the terrain guards off)."""
+    ph[_P_RISER] = 0.0
+    ph[_P_LOW] = 0.0
+    ph[_P_HIGH] = 0.0
 
 
 @_jit
@@ -201,3 +213,4 @@ def _phase_vector(start, target, duration, rates, kp, kd, ph, matched):
     ph[_P_TP] = -1.0
     ph[_P_RP] = 0.0
     ph[_P_T0] = 0.0
+    _flat(ph)

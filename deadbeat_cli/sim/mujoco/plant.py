@@ -18,7 +18,7 @@ import numpy as np
 from ...config import MujocoConfig
 from ...model.kinematics import Biped
 from ..fast.tables import NO_PUSH, model_table
-from ..points import MapValues, check_inputs
+from ..points import MapValues, check_inputs, heights
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
 from .loop import (
     _C_CS,
@@ -170,7 +170,7 @@ class MujocoPlant:
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
-             samples_per_phase: int = 120) -> StepResult:
+             samples_per_phase: int = 120, dh: float = 0.0) -> StepResult:
         """One step (eq. 9) from the full mid-stance state ``(th, thd)`` (stance foot on the floor at
         x = 0, rolling); ``push_off`` is the fraction of M sqrt(g L) of the model (``sim.step``),
         ``push`` an external push (impulse N s forward, height above the hip m, time after
@@ -184,6 +184,7 @@ class MujocoPlant:
         for name, x in (("foot_placement", foot_placement), ("push_off", push_off)):
             if not math.isfinite(x):
                 raise ValueError(f"{name} must be finite, got {x!r}")
+        _flat_only(np.array([dh], dtype=float))
         pu = NO_PUSH if push is None else np.asarray(push, dtype=float).reshape(3)
         if not np.all(np.isfinite(pu)):
             raise ValueError("push must be 3 finite numbers")
@@ -198,8 +199,9 @@ class MujocoPlant:
     def rows(self, inputs: np.ndarray) -> np.ndarray:
         """Raw output rows (N, ``loop.N_OUT``) of one step per (speed, foot placement, push-off) row."""
         x = check_inputs(inputs)
+        _flat_only(heights(x))
         out = np.empty((len(x), N_OUT))
-        for i, (s, a, p) in enumerate(x):
+        for i, (s, a, p) in enumerate(x[:, :3]):
             th, thd = self.mid_stance(s)
             out[i] = self._run(th, thd, a, p, NO_PUSH)
         return out
@@ -210,6 +212,12 @@ class MujocoPlant:
         failure = out[:, _O_FAIL].astype(np.int64)
         return MapValues(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan), failure=failure,
                          step_time=out[:, _O_STEP_T].copy(), step_length=out[:, _O_LEN].copy())
+
+
+def _flat_only(dh: np.ndarray) -> None:
+    """The MuJoCo scene is a flat floor: a foothold height other than 0 is refused."""
+    if np.any(dh != 0.0):
+        raise ValueError("a foothold height (dh != 0) needs simulation.simulator: fast or reference")
 
 
 def mujoco_plant(bp: Biped, st: StepSettings, metrics: bool = False, *,
