@@ -1,8 +1,10 @@
 # deadbeat: the paper's robot with a swing reference designed for robustness (issue 22): the
 # control.phase_a / phase_b targets and durations chosen by `deadbeat design` (the largest margins to
 # the failure edges at the paper's gait speed, -1.1148 rad/s mid-stance, within 933 N m = 1.2x the
-# paper's gait peak joint torque) and the push-off solved for that speed. Everything else is
-# configs/paper.yaml's. Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s.
+# paper's gait peak joint torque) and the push-off solved for that speed; controller.sections (maps
+# within the step, fitted by deadbeat fit) and the study's robust controller beside the five
+# (docs/robust-walking.md). Everything else is configs/paper.yaml's. Angles in rad, rates in rad/s,
+# lengths in m, masses in kg, times in s.
 
 model:                      # section 2, Figure 1b
   g: 9.81
@@ -87,6 +89,15 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   adapt_window: 30          #   over the last N steps (bounded memory and time per update),
   adapt_sigma: 0.05         #   prior std of the correction (rad/s)
   adapt_noise: 1.0e-4       #   and its observation noise (rad/s)
+  filter: none              # none | kalman: decide on a Kalman estimate of the speed (not in the paper)
+  sensor_noise: 0.1         #   the measurement's std (rad/s)
+  process_noise: 0.1        #   the model's std beyond the GP's own variance (rad/s)
+  choose: one-sided         # one-sided (eqs. 12-13) | max-margin: of the controls that reach the
+                            #   target, those with the largest failure margins (not in the paper)
+  two_step: false           # where one step cannot reach the reference, two (not in the paper)
+  sections: [0.025, 0.05, 0.075, 0.1]  # decisions within the step (not in the paper): times after
+                            #   mid-stance (s) at which the swing may be re-planned on that section's
+                            #   own map (deadbeat fit fits them); the study's five stay once per step
 
 # plant:                    # the simulated robot, when it differs from model: (not in the paper);
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:
@@ -103,7 +114,7 @@ scenarios:                  # sections 4.3-4.5
   seed: 0
 
 robustness:                 # deadbeat robustness (not in the paper): walks under disturbances
-  controllers: [deadbeat, partial, exact, linear, nominal]
+  controllers: [deadbeat, partial, exact, linear, nominal, robust]
   push: [4.0, 8.0, 12.0, 16.0]      # N s, std of a horizontal impulse on the torso, once per step
   push_height: 0.5                  # m above the hip (the torso's COM)
   sensor: [0.05, 0.1, 0.2, 0.3]     # rad/s, std of the noise on the measured mid-stance speed
@@ -112,6 +123,9 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   walks: 20                         # per controller, disturbance and magnitude
   max_steps: 100                    # a walk that lasts this long is censored
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)
+  robust_filter: kalman             # robust: deadbeat with controller.sections and these parts
+  robust_choose: max-margin         #   switched on; its filter's noises are
+  robust_two_step: true             #   controller.sensor_noise and process_noise
   markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
   markov_bins: 84
   markov_samples: 6                 # per bin, then markov_budget more where the walker lives
