@@ -124,7 +124,7 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   max_steps: 100                    # a walk that lasts this long is censored
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)
   robust_filter: kalman             # robust: deadbeat with controller.sections and these parts
-  robust_choose: max-margin         #   switched on; its filter's noises are
+  robust_choose: one-sided          #   switched on (max-margin measured worse here: docs/robust-walking.md); its filter's noises are
   robust_two_step: true             #   controller.sensor_noise and process_noise
   markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
   markov_bins: 84

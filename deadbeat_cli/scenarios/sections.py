@@ -175,8 +175,9 @@ class WithSections:
     def __init__(self, inner, policy: SectionPolicy):
         self.inner = inner
         self.section_policy = policy
-        if hasattr(inner, "observe"):
-            self.observe = inner.observe
+        for name in ("observe", "reset"):  # learning and filtering pass through
+            if hasattr(inner, name):
+                setattr(self, name, getattr(inner, name))
 
     def __call__(self, speed: float, ref: float, fixed: float | None = None):
         return self.inner(speed, ref, fixed)
