@@ -1,0 +1,100 @@
+"""Time the decisions of one step of the ``robust`` controller: mid-stance plus the sections.
+
+    python bench/robust_decisions.py --model OUT/model.joblib          # a fit of configs/robust.yaml
+    python bench/robust_decisions.py --model OUT/model.joblib --pushes 8 --steps 300
+
+Walks ``--steps`` steps of configs/robust.yaml's plant from its gait under torso pushes of std
+``--pushes`` N s (like the robustness study's draw: a push at a uniform time in each step, at
+``robustness.push_height``), with ``robust``'s controller (``robustness.controllers.robust_config``)
+and its section policy. Times every mid-stance decision and every section decision (perf_counter
+around each call) and sums them per step: median and p90 per step, of each kind alone, and how many
+sections re-planned. Writes the key "robust_decisions" of bench/results.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+from common import RESULTS, ROOT, finish, print_table, start, update_results
+
+from deadbeat_cli.config import load_config
+from deadbeat_cli.robustness.controllers import robust_config
+from deadbeat_cli.scenarios.controllers import load_model_for, make_controller
+from deadbeat_cli.sim.build import simulated_plant
+
+
+class _Timed:
+    """A section policy that records how long each of its calls took."""
+
+    def __init__(self, policy):
+        self.policy, self.calls = policy, []
+
+    def __call__(self, state, reference):
+        t0 = time.perf_counter()
+        plan = self.policy(state, reference)
+        self.calls.append((time.perf_counter() - t0, plan is not None))
+        return plan
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "robust.yaml")
+    ap.add_argument("--model", type=Path, required=True)
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--pushes", type=float, default=8.0, help="push std (N s)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--results", default=str(RESULTS))
+    args = ap.parse_args()
+    machine = start("robust_decisions.py")
+    cfg = robust_config(load_config(args.config))
+    model, payload = load_model_for(cfg, args.model)
+    controller = make_controller(model, cfg, payload.get("valid_classifier"))
+    timed = _Timed(controller.section_policy)
+    plant = simulated_plant(cfg, metrics=False)
+    rng = np.random.default_rng(args.seed)
+    ref = -1.1148  # configs/robust.yaml's gait (the paper's speed)
+    th, thd = plant.mid_stance(ref)
+    mid, per_step, falls = [], [], 0
+    controller(ref, ref)  # warm-up
+    for _ in range(args.steps):
+        n0 = len(timed.calls)
+        t0 = time.perf_counter()
+        d = controller(float(thd[1]), ref)
+        mid.append(time.perf_counter() - t0)
+        push = np.array([rng.normal(0.0, args.pushes), cfg.robustness.push_height, rng.uniform(0.0, 0.65)])
+        r = plant.step(th, thd, d.foot_placement, d.push_off, push=push, sections=cfg.controller.sections,
+                       policy=lambda s, _ref=ref: timed(s, _ref))
+        per_step.append(mid[-1] + sum(t for t, _ in timed.calls[n0:]))
+        if not r.ok:
+            falls += 1
+            th, thd = plant.mid_stance(ref)
+            if hasattr(controller, "reset"):
+                controller.reset()
+        else:
+            th, thd = r.th, r.thd
+    sec = np.array([t for t, _ in timed.calls])
+    replanned = np.array([p for _, p in timed.calls], dtype=bool)
+    us = 1e6
+    res = {"steps": args.steps, "falls": falls, "push_std": args.pushes,
+           "per_step_median_us": float(np.median(per_step) * us),
+           "per_step_p90_us": float(np.percentile(per_step, 90) * us),
+           "mid_stance_median_us": float(np.median(mid) * us),
+           "section_median_us": float(np.median(sec) * us) if sec.size else None,
+           "section_replan_median_us": float(np.median(sec[replanned]) * us) if replanned.any() else None,
+           "sections": int(sec.size), "replanned": int(replanned.sum())}
+    print_table(["decisions of one step", "median us", "p90 us"],
+                [["mid-stance + sections", f"{res['per_step_median_us']:.0f}",
+                  f"{res['per_step_p90_us']:.0f}"],
+                 ["mid-stance alone", f"{res['mid_stance_median_us']:.0f}", ""],
+                 ["one section (keeps the plan or re-plans)", f"{res['section_median_us'] or 0:.0f}", ""],
+                 ["one re-planning section", f"{res['section_replan_median_us'] or 0:.0f}", ""]])
+    print(f"{res['sections']} section calls, {res['replanned']} re-planned; "
+          f"{falls} falls in {args.steps} steps")
+    update_results(args.results, "robust_decisions", {**res, "machine": finish(machine)})
+
+
+if __name__ == "__main__":
+    main()
