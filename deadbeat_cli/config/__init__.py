@@ -278,6 +278,9 @@ class SampleConfig:
     # failure margins (the compiled simulator's ground forces, swing time, impact impulse) or its
     # pass/fail outcome alone
     valid_region: Literal["margins", "svm"] = "margins"
+    # the next foothold's height over the stance foot (m), the map's fourth input (sim.step's
+    # treads); none: flat ground only, the 3-D box
+    height_range: tuple[float, float] | None = _box(None, "m", ge=-0.25, le=0.25)
 
 
 @dataclass(frozen=True)
@@ -579,6 +582,9 @@ def _check_semantics(obj: Any, path: str) -> None:
             _ordered(getattr(obj, name), f"{path}.{name}")
         for name in ("speed", "push_off", "foot_placement"):
             _check_box(obj, name, path)
+        if obj.height_range is not None:
+            _ordered(obj.height_range, f"{path}.height_range")
+            _check_box(obj, "height_range", path)
         step_bounds = {f.name: f for f in dataclasses.fields(obj)}["grid_step"].metadata["each"]
         for i, name in enumerate(("speed", "foot_placement", "push_off")):
             lo, hi = getattr(obj, name)

@@ -1,7 +1,8 @@
 """``samples.h5``: Monte Carlo samples of the step-to-step map (paper 4.2), failed points included.
 
 Datasets (N rows): ``inputs`` (N, 3: mid-stance speed rad/s, foot placement rad, push-off fraction
-of M sqrt(g L)), ``next_speed`` (NaN where failed), ``valid``, ``failure`` (codes of
+of M sqrt(g L); N, 4 with a fourth column, the next foothold's height m, from
+``sample.height_range``), ``next_speed`` (NaN where failed), ``valid``, ``failure`` (codes of
 ``sim.step.Failure``; attr ``failure_names``), ``step_time`` (s), ``step_length`` (m); an adaptive
 design adds ``batch`` (0: the space-filling seed), ``criterion`` (the value that chose the row; NaN
 for the seed) and ``chosen_by`` (code; attr ``names``). File attrs carry
@@ -23,7 +24,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DataFileError
-from ..sim.points import INPUT_COLUMNS
+from ..sim.points import HEIGHT_COLUMN, INPUT_COLUMNS
 from ..sim.step import FAILURE_NAMES
 from .atomic import atomic_path
 
@@ -41,7 +42,7 @@ _UNITS = {"inputs": "rad/s, rad, fraction of M sqrt(g L)", "next_speed": "rad/s"
 class SampleSet:
     """The contents of a samples file."""
 
-    inputs: np.ndarray  # (N, 3)
+    inputs: np.ndarray  # (N, 3), or (N, 4) with the foothold height
     next_speed: np.ndarray  # (N,) NaN where failed
     valid: np.ndarray  # (N,) bool
     failure: np.ndarray  # (N,) int
@@ -68,7 +69,8 @@ def write_samples(path: str | Path, inputs: np.ndarray, next_speed: np.ndarray, 
                   extra_attrs: dict[str, dict[str, str]] | None = None) -> Path:
     """Write a samples file atomically; ``attrs`` adds to format/version/created; ``extra`` holds
     optional per-row columns named in EXTRA (``extra_attrs``: attributes of those datasets)."""
-    inputs = np.asarray(inputs, dtype=float).reshape(-1, 3)
+    inputs = np.asarray(inputs, dtype=float)
+    inputs = inputs.reshape(-1, 4 if inputs.ndim == 2 and inputs.shape[1] == 4 else 3)
     failure = np.asarray(failure, dtype=np.int64)
     data = {"inputs": inputs, "next_speed": np.asarray(next_speed, dtype=float),
             "valid": failure == 0, "failure": failure,
@@ -88,10 +90,10 @@ def write_samples(path: str | Path, inputs: np.ndarray, next_speed: np.ndarray, 
             for name, arr in data.items():
                 d = f.create_dataset(name, data=arr, chunks=True, compression="gzip",
                                      compression_opts=4, shuffle=True, fletcher32=True)
-                d.attrs["units"] = _UNITS[name]
+                d.attrs["units"] = _UNITS[name] + (", m" if name == "inputs" and arr.shape[1] == 4 else "")
                 for k, v in (extra_attrs or {}).get(name, {}).items():
                     d.attrs[k] = v
-            f["inputs"].attrs["columns"] = ",".join(INPUT_COLUMNS)
+            f["inputs"].attrs["columns"] = ",".join(INPUT_COLUMNS + (HEIGHT_COLUMN,) * (inputs.shape[1] == 4))
             f["failure"].attrs["failure_names"] = json.dumps({str(k): v for k, v in FAILURE_NAMES.items()})
     return Path(path)
 
@@ -128,8 +130,8 @@ def read_samples(path: str | Path) -> SampleSet:
                             f"({exc.__class__.__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
                             ) from None
     x = arrays["inputs"]
-    if x.ndim != 2 or x.shape[1] != 3 or not np.issubdtype(x.dtype, np.floating):
-        raise DataFileError(f"{p}: dataset inputs has shape {x.shape}; expected (N, 3) floats")
+    if x.ndim != 2 or x.shape[1] not in (3, 4) or not np.issubdtype(x.dtype, np.floating):
+        raise DataFileError(f"{p}: dataset inputs has shape {x.shape}; expected (N, 3) or (N, 4) floats")
     n = x.shape[0]
     for k in _VECTORS:
         if arrays[k].shape != (n,):

@@ -1,8 +1,8 @@
 """Gaussian-process error model and the combined map ``F_bar = F_affine + F_error`` (eq. 11).
 
-The GP models the residual of the affine fit over (s, a, p) scaled to the training box, with an
-anisotropic RBF or Matern 5/2 kernel, a constant mean (scikit-learn's ``normalize_y``: the paper's
-"constant basis") and a white-noise term.
+The GP models the residual of the affine fit over (s, a, p), or (s, a, p, h) with the foothold
+height, scaled to the training box, with an anisotropic RBF or Matern 5/2 kernel, a constant mean
+(scikit-learn's ``normalize_y``: the paper's "constant basis") and a white-noise term.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
 
-from .affine import ControlAffineModel
+from .affine import ControlAffineModel, with_height
 
 #: length scales (in the unit box) below this are not allowed: on gridded data (the paper's grid
 #: has 9 foot placements, spacing 0.125) a length scale of 0.002 fits every training row and
@@ -26,9 +26,9 @@ from .affine import ControlAffineModel
 MIN_LENGTH_SCALE = 0.05
 
 
-def make_kernel(kind: str) -> object:
-    """``C * k(l_s, l_a, l_p) + White``, k RBF or Matern 5/2 over the unit box."""
-    ls = np.ones(3)
+def make_kernel(kind: str, dim: int = 3) -> object:
+    """``C * k(l_s, l_a, l_p[, l_h]) + White``, k RBF or Matern 5/2 over the unit box."""
+    ls = np.ones(dim)
     bounds = (MIN_LENGTH_SCALE, 1e3)
     base = RBF(ls, bounds) if kind == "rbf" else Matern(ls, bounds, nu=2.5)
     return ConstantKernel(1.0, (1e-4, 1e6)) * base + WhiteKernel(1e-6, (1e-10, 1e-1))
@@ -36,7 +36,7 @@ def make_kernel(kind: str) -> object:
 
 @dataclass(frozen=True)
 class Box:
-    """The training box: lower and upper bounds of (speed, foot placement, push-off)."""
+    """The training box: lower and upper bounds of (speed, foot placement, push-off[, height])."""
 
     low: np.ndarray
     high: np.ndarray
@@ -62,7 +62,7 @@ class GPErrorModel:
         self.theta = theta  # fixed log-hyperparameters (no optimisation), e.g. from an earlier fit
 
     def fit(self, X: np.ndarray, residual: np.ndarray) -> GPErrorModel:
-        kernel = make_kernel(self.kernel)
+        kernel = make_kernel(self.kernel, np.shape(X)[1])
         if self.theta is not None:
             kernel = kernel.clone_with_theta(np.asarray(self.theta, dtype=float))
         self.gpr_ = GaussianProcessRegressor(
@@ -74,7 +74,8 @@ class GPErrorModel:
         return self
 
     def predict(self, X: np.ndarray, return_std: bool = False):
-        return self.gpr_.predict(self.box.scale(X), return_std=return_std)
+        return self.gpr_.predict(self.box.scale(with_height(X, len(self.box.low))),
+                                 return_std=return_std)
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,8 @@ class FastGP:
             raise ValueError(f"FastGP supports Matern nu=2.5 only, got nu={base.nu}")
         self.const = float(k.k1.k1.constant_value)
         self.rbf = isinstance(base, RBF) and not isinstance(base, Matern)
-        self.ls = np.asarray(base.length_scale, dtype=float) * np.ones(3)
+        self.dim = len(box.low)
+        self.ls = np.asarray(base.length_scale, dtype=float) * np.ones(self.dim)
         self.X = gpr.X_train_ / self.ls  # as scikit-learn scales them
         self.alpha = np.ravel(gpr.alpha_)
         self.y_std = float(np.ravel(gpr._y_train_std)[0])
@@ -115,7 +117,7 @@ class FastGP:
         self._sqrt5 = math.sqrt(5.0)
 
     def __call__(self, x: np.ndarray) -> float:
-        """GP mean at one point ``x = (s, a, p)``.
+        """GP mean at one point ``x = (s, a, p)`` (or ``(s, a, p, h)`` for a fit with heights).
 
         Bit for bit the arithmetic of scikit-learn's ``predict`` on one row (the same elementwise
         operations in the same order, the same BLAS call for the final product), but with
@@ -125,7 +127,7 @@ class FastGP:
         z = (np.asarray(x, dtype=float) - self.box.low) / self._span / self.ls
         d, r, k = self._d, self._r, self._k
         Xt = self._Xt
-        for j in range(3):  # ((d0 + d1) + d2): the summation order of scipy's cdist
+        for j in range(self.dim):  # ((d0 + d1) + d2): the summation order of scipy's cdist
             np.subtract(Xt[j], z[j], out=d)
             np.multiply(d, d, out=d)
             if j == 0:
@@ -190,10 +192,11 @@ class StepMapModel:
         self.target = target
         self._fast = FastGP(gp.gpr_, box) if gp is not None else None
         self._coef = [float(c) for c in affine.coef_]  # plain floats: the controller's hot path
+        self.heights = len(box.low) == 4  # a fit with the foothold height (learn/affine)
 
     def predict(self, X: np.ndarray, warn: bool = True) -> Prediction:
         """Vectorised prediction; rows outside the training box are flagged (and warned about)."""
-        X = np.atleast_2d(np.asarray(X, dtype=float))
+        X = with_height(X, len(self.box.low))
         inside = self.box.contains(X)
         aff = self.affine.predict(X)
         if self.gp is None:
@@ -223,12 +226,19 @@ class StepMapModel:
         c = self._coef
         return c[6] + c[7] * s + c[8] * s * s
 
-    def mean(self, s: float, a: float, p: float) -> float:
-        """Fast scalar ``F_bar`` (no box check): the controller's inner loop, in plain floats."""
+    def mean(self, s: float, a: float, p: float, h: float = 0.0) -> float:
+        """Fast scalar ``F_bar`` (no box check): the controller's inner loop, in plain floats; ``h``
+        the next foothold's height (a fit with heights only)."""
         v = self.f(s) + self.g1(s) * a + self.g2(s) * p
+        if self.heights:
+            c = self._coef
+            v += h * (c[9] + c[10] * s)
+        elif h != 0.0:
+            raise ValueError("this map was fitted on flat ground: a foothold height other than 0 "
+                             "needs a fit with sample.height_range")
         if self._fast is None:
             return v
-        g = self._fast(np.array([s, a, p]))
+        g = self._fast(np.array([s, a, p, h]) if self.heights else np.array([s, a, p]))
         if self.target == "speed":
             return v + g
         return -math.sqrt(max(v * v + g, 0.0))

@@ -186,7 +186,7 @@ class Checkpoint:
                     ok = int(z["index"]) == i and str(z["fingerprint"]) == self.manifest["fingerprint"]
                     arrs = {k: z[k] for k in z.files}
                 k = len(arrs["inputs"])
-                ok = ok and arrs["inputs"].shape == (k, 3) and all(
+                ok = ok and arrs["inputs"].ndim == 2 and arrs["inputs"].shape[1] in (3, 4) and all(
                     arrs[c].shape == (k,) for c in ("criterion", "chosen_by", "next_speed", "failure",
                                                     "step_time", "step_length"))
             except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
@@ -373,7 +373,7 @@ def sample_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None
                         f"sample.seed_points ({sc.seed_points}), the adaptive design's Sobol seed")
     out = Path(out)
     data = Path(data) if data is not None else out / "samples.h5"
-    inputs = np.zeros((0, 3)) if adaptive else make_design(sc, points_file)
+    inputs = np.zeros((0, len(sample_box(sc)))) if adaptive else make_design(sc, points_file)
     n = sc.budget if adaptive else len(inputs)
     config_yaml = config_to_yaml(cfg)
     fp = fingerprint(config_yaml, inputs)
