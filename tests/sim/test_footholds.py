@@ -151,3 +151,22 @@ def test_sections_and_mujoco_stay_on_flat_ground():
         mj.step(th, thd, 0.375, 0.18, dh=0.01)
     with pytest.raises(ValueError, match="needs simulation.simulator: fast or reference"):
         mj.evaluate(np.array([[-1.1148, 0.375, 0.18, 0.01]]))
+
+
+def test_a_trailing_foot_that_scuffs_the_upper_treads_edge_stubs():
+    """Stepping down, the trailing foot swings through over the tread it leaves (``-dh`` above the
+    new stance foot) until the riser: from (-1.0, 0.45, 0.25) it passes the riser 3 mm above the
+    upper tread at dh = -3.5 cm and dips into it at -4 cm, in phase B, on both backends."""
+    ref, comp = _plants()
+    th, thd = ref.mid_stance(-1.0)
+    for plant in (ref, comp):
+        assert plant.step(th, thd, 0.45, 0.25, dh=-0.035).ok
+        r = plant.step(th, thd, 0.45, 0.25, dh=-0.04)
+        assert r.failure == Failure.STUBBING and r.failure_time > r.swing_time > 0.2
+
+
+def test_the_riser_is_half_the_nominal_flat_step():
+    bp, st = build(Config())
+    assert st.riser == pytest.approx(1.0 * np.sin(0.375))
+    _, st_auto = build(replace(Config(), **{"nominal.foot_placement": "auto"}))
+    assert st_auto.riser == pytest.approx(np.sin(0.4))  # the middle of sample.foot_placement
