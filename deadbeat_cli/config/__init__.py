@@ -689,8 +689,8 @@ def _plant_over_model(model: Any, plant: Any) -> dict[str, Any]:
     for key, value in plant.items():
         if key not in base:
             name = key if isinstance(key, str) and key.isidentifier() else repr(key)
-            raise ConfigError(f"plant.{name}: not a key of model:; a plant takes the keys of model: "
-                              f"({', '.join(base)}; a URDF is not read here)")
+            raise ConfigError(f"plant.{name}: not a key of model:; allowed keys here: {', '.join(base)} "
+                              "(the keys of model:; a URDF is not read here)")
         if isinstance(base[key], dict):
             if not isinstance(value, dict):
                 raise ConfigError(f"plant.{key}: expected a mapping, got {value!r}")
