@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import _jit
-from .dynamics import _eval, _joint_torques
+from .dynamics import _dense_row
 from .step import _mid_stance, _step_core
 from .tables import _N_PH, N_OUT, NO_PUSH
 
@@ -70,10 +70,5 @@ def _dense_step(tab, cfg, th, thd, alpha, push_frac, push, rows, dh):
     for k in range(2):
         for r in range(nrec[k]):
             t = rec[k, r, 0]
-            _eval(tab, phs[k], t, rec[k, r, 1], rec[k, r, 2], q, qd, qdd, sa, ca, ad)
-            _joint_torques(tab, qdd, sa, ca, ad, tau)
-            traj[k, r, 0] = t
-            traj[k, r, 1:6] = q
-            traj[k, r, 6:11] = qd
-            traj[k, r, 11:15] = tau
+            _dense_row(tab, phs[k], t, rec[k, r, 1], rec[k, r, 2], traj[k, r], q, qd, qdd, sa, ca, ad, tau)
     return out, traj, nrec

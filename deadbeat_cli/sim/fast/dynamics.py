@@ -173,3 +173,15 @@ def _eval(tab, ph, t, th1, th1d, th, thd, thdd, sa, ca, ad):
     th[1] = th1
     thd[1] = th1d
     return _accel(tab, th, thd, thdd, sa, ca, ad)
+
+
+@_jit_inline
+def _dense_row(tab, ph, t, th1, th1d, row, q, qd, qdd, sa, ca, ad, tau):
+    """One dense trajectory sample at phase time t under reference ``ph``: ``row`` (15,) =
+    (t, th 5, thd 5, tau 4); ``q`` ... ``tau`` are scratch."""
+    _eval(tab, ph, t, th1, th1d, q, qd, qdd, sa, ca, ad)
+    _joint_torques(tab, qdd, sa, ca, ad, tau)
+    row[0] = t
+    row[1:6] = q
+    row[6:11] = qd
+    row[11:15] = tau

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import _jit
-from .dynamics import _eval, _joint_torques
+from .dynamics import _dense_row, _eval
 from .events import _ACTIVE_A, _EV_NONE
 from .phase import _run_phase
 from .pushes import _push
@@ -203,12 +203,7 @@ def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, rows):
                 ph = phh[j]
             else:
                 ph = phs[1]
-            _eval(tab, ph, t, rec[k, r, 1], rec[k, r, 2], q, qd, qdd, sa, ca, ad)
-            _joint_torques(tab, qdd, sa, ca, ad, tau)
-            traj[k, r, 0] = t
-            traj[k, r, 1:6] = q
-            traj[k, r, 6:11] = qd
-            traj[k, r, 11:15] = tau
+            _dense_row(tab, ph, t, rec[k, r, 1], rec[k, r, 2], traj[k, r], q, qd, qdd, sa, ca, ad, tau)
     return out, traj, nrec
 
 
