@@ -87,13 +87,18 @@ def auto_stones(controller, ref: float, low: float, high: float, n: int = 41) ->
     return mid - half, mid + half
 
 
-def _simulator_of(payload: dict) -> str | None:
-    """The simulator a model file's map was fitted on (from its config), None if unreadable."""
+def _fitted_config(payload: dict) -> dict:
+    """The config a model file's map was fitted under, as a mapping ({} if unreadable)."""
     try:
         fitted = yaml.safe_load(str(payload.get("config", ""))) or {}
     except yaml.YAMLError:
-        return None
-    sim = fitted.get("simulation", {}) if isinstance(fitted, dict) else {}
+        return {}
+    return fitted if isinstance(fitted, dict) else {}
+
+
+def _simulator_of(payload: dict) -> str | None:
+    """The simulator a model file's map was fitted on, None if its config does not say."""
+    sim = _fitted_config(payload).get("simulation", {})
     return sim.get("simulator") if isinstance(sim, dict) else None
 
 
@@ -105,8 +110,7 @@ def resolve_stones(cfg: Config, out: str | Path) -> Config:
     if cfg.scenarios.stone_foot_placement != AUTO or not (out / "model.joblib").is_file():
         return cfg
     model, payload = load_model_for(cfg, out / "model.joblib")
-    fitted = yaml.safe_load(str(payload.get("config", ""))) or {}
-    if not isinstance(fitted, dict) or fitted.get("model") != config_to_dict(cfg)["model"]:
+    if _fitted_config(payload).get("model") != config_to_dict(cfg)["model"]:
         return cfg  # a fit of another robot says nothing about this one's valid region
     ref, _ = _reference_speed(cfg, out / "gait.h5", explicit=False)
     span = auto_stones(make_controller(model, cfg, payload.get("valid_classifier")), ref,
