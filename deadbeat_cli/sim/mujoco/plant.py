@@ -107,7 +107,7 @@ class MujocoPlant:
                  *, controller: Biped | None = None) -> None:
         self.biped = biped
         self.settings = settings
-        self.mujoco = (mujoco_settings or settings.contact).check()
+        self.mujoco = mujoco_settings or settings.contact  # checked by mjcf_from_biped
         self.controller = controller or biped
         self._build()
 
