@@ -145,6 +145,10 @@ class SimulationConfig:
     max_step: float = _num(0.002, gt=0, le=0.003)  # a 6 ms swing-foot dip needs >= 2 samples
     max_phase_time: float = _num(2.0, gt=0, le=60)
     min_swing_time: float = _num(0.2, ge=0, le=5)
+    #: uneven ground (a step onto a foothold of height dh != 0): the riser between the stance foot's
+    #: tread and the next foothold's, m ahead of the stance foot; auto: half the flat-ground step
+    #: 2 L sin(alpha) at the nominal foot placement (docs/footholds.md)
+    riser: float | Auto = _num(AUTO, gt=0, le=5)
 
 
 #: the relative tolerance within which a duration counts as a whole number of MuJoCo timesteps

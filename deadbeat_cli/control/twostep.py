@@ -29,10 +29,13 @@ def reaches(d: Decision) -> bool:
 
 
 def two_step(decide: Callable[[float, float], Decision], speed: float, ref: float,
-             candidates: int = TWO_STEP_CANDIDATES) -> Decision:
+             candidates: int = TWO_STEP_CANDIDATES,
+             second_leg: Callable[[float, float], Decision] | None = None) -> Decision:
     """The one-step decision where it reaches ``ref``; else the first leg of a two-step plan
     (``Decision.intermediate_target`` = its target ``r1``), or the one-step decision where no
-    intermediate target lets both legs reach theirs."""
+    intermediate target lets both legs reach theirs. ``second_leg`` decides the second step (default
+    ``decide``; another where the next step's ground differs, e.g. a foothold not yet seen)."""
+    second = decide if second_leg is None else second_leg
     t0 = time.perf_counter()
     d = decide(speed, ref)
     if reaches(d):
@@ -40,7 +43,7 @@ def two_step(decide: Callable[[float, float], Decision], speed: float, ref: floa
     for k in range(1, candidates + 1):
         r1 = ref + (speed - ref) * k / (candidates + 1)
         first = decide(speed, r1)
-        if reaches(first) and reaches(decide(r1, ref)):
+        if reaches(first) and reaches(second(r1, ref)):
             return dataclasses.replace(first, intermediate_target=r1,
                                        microseconds=(time.perf_counter() - t0) * 1e6)
     return dataclasses.replace(d, microseconds=(time.perf_counter() - t0) * 1e6)

@@ -226,13 +226,20 @@ class StepMapModel:
         c = self._coef
         return c[6] + c[7] * s + c[8] * s * s
 
+    def height_drift(self, s: float) -> float:
+        """``b0 + b1 s``: the affine part's change of the next speed per metre of foothold height
+        (learn/affine; 0 for a fit on flat ground)."""
+        if not self.heights:
+            return 0.0
+        c = self._coef
+        return c[9] + c[10] * s
+
     def mean(self, s: float, a: float, p: float, h: float = 0.0) -> float:
         """Fast scalar ``F_bar`` (no box check): the controller's inner loop, in plain floats; ``h``
         the next foothold's height (a fit with heights only)."""
         v = self.f(s) + self.g1(s) * a + self.g2(s) * p
         if self.heights:
-            c = self._coef
-            v += h * (c[9] + c[10] * s)
+            v += h * self.height_drift(s)
         elif h != 0.0:
             raise ValueError("this map was fitted on flat ground: a foothold height other than 0 "
                              "needs a fit with sample.height_range")

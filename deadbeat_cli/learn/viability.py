@@ -26,6 +26,7 @@ from sklearn.svm import SVC
 
 from ..sim.build import build
 from ..sim.step import Failure
+from .affine import with_height
 from .gp import Box
 
 
@@ -42,7 +43,7 @@ class ValidRegionClassifier(ClassifierMixin, BaseEstimator):
         self.gamma_grid = gamma_grid
 
     def _z(self, X: np.ndarray) -> np.ndarray:
-        return self.box.scale(np.asarray(X, dtype=float))
+        return self.box.scale(with_height(np.asarray(X, dtype=float), len(self.box.low)))
 
     def fit(self, X: np.ndarray, valid: np.ndarray) -> ValidRegionClassifier:
         y = np.asarray(valid, dtype=bool).astype(int)
@@ -167,7 +168,8 @@ class MarginClassifier:
         """P(valid) at each row of X (N, 3)."""
         from scipy.stats import norm
 
-        Z = self.box.scale(np.asarray(X, dtype=float))
+        X = with_height(np.asarray(X, dtype=float), len(self.box.low))
+        Z = self.box.scale(X)
         p = np.ones(len(Z))
         for gp in self.gps_:
             mu, sd = gp.predict(Z, return_std=True)

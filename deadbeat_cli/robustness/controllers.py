@@ -31,6 +31,7 @@ import numpy as np
 
 from ..config import Config, replace
 from ..control.deadbeat import ControlBounds, Decision
+from ..control.footholds import ask
 from ..model.kinematics import Biped
 from ..scenarios.controllers import fit_controller, make_controller
 from ..scenarios.loop import Controller
@@ -103,8 +104,9 @@ class _Partial:
         if hasattr(inner, "observe"):
             self.observe = inner.observe
 
-    def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
-        return self.inner(speed, ref + self.k * (speed - ref), fixed)
+    def __call__(self, speed: float, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
+        return ask(self.inner, speed, ref + self.k * (speed - ref), fixed, height)
 
 
 def partial(s: Setting) -> Controller:
@@ -125,8 +127,8 @@ def linear(s: Setting) -> Controller:
 def nominal(s: Setting) -> Controller:
     a, p = s.cfg.nominal.foot_placement, s.cfg.nominal.push_off
 
-    def controller(speed: float, ref: float, fixed: float | None = None) -> Decision:
-        t0 = time.perf_counter()
+    def controller(speed: float, ref: float, fixed: float | None = None, height: float = 0.0) -> Decision:
+        t0 = time.perf_counter()  # the gait's controls whatever the ground: blind by construction
         return Decision(foot_placement=a if fixed is None else fixed, push_off=p, mode="nominal",
                         iterations=0, predicted_next_speed=float("nan"), analytic_foot_placement=a,
                         analytic_push_off=p, converged=True, saturated=False, hit_iteration_cap=False,

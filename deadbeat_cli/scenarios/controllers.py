@@ -1,9 +1,11 @@
 """The closed loops' controllers, built from a config and a fitted model file.
 
-Every controller is ``decide(measured speed, reference, fixed foot placement or None) -> Decision``
-(``scenarios.loop.Controller``): eqs. 12-15 on the fitted map (:func:`fit_controller`), on an
-online-corrected map (:class:`AdaptiveController`, ``controller.adapt``), or root finding on the
-simulator (``controller.kind: exact``, ``scenarios/exact.py``). On top of any of them (issue 22):
+Every controller is ``decide(measured speed, reference, fixed foot placement or None, next
+foothold's height) -> Decision`` (``scenarios.loop.Controller``; the height is 0 on flat ground and
+needs a fit with ``sample.height_range``, ``control/footholds.py``): eqs. 12-15 on the fitted map
+(:func:`fit_controller`), on an online-corrected map (:class:`AdaptiveController`,
+``controller.adapt``), or root finding on the simulator (``controller.kind: exact``,
+``scenarios/exact.py``). On top of any of them (issue 22):
 ``controller.choose: max-margin`` picks the safest member of the family that reaches the target
 (``control/maxmargin.py``, the model file's margin model), ``controller.two_step`` splits an
 unreachable target over two steps (:class:`TwoStepController`, ``control/twostep.py``) and
@@ -26,6 +28,7 @@ from scipy.spatial.distance import cdist
 from ..config import Config
 from ..control import filter as kalman
 from ..control.deadbeat import Decision, bounds_from_box, decide
+from ..control.footholds import ask, at_height
 from ..control.maxmargin import decide_max_margin
 from ..control.twostep import two_step
 from ..errors import ConfigError, DataFileError
@@ -90,10 +93,11 @@ def _base_controller(model, cfg: Config, viability, margins):
         bp, st = build(cfg)
         F = sim_map(bp, st)
 
-        def exact(speed: float, ref: float, fixed: float | None = None):
+        def exact(speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
             return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                                 nominal_push_off=cfg.nominal.push_off, bounds=bounds,
-                                fixed_foot_placement=fixed, rule=c.one_sided_rule, step_map=F)
+                                fixed_foot_placement=fixed, rule=c.one_sided_rule,
+                                step_map=F if height == 0.0 else sim_map(bp, st, height))
 
         return exact
 
@@ -112,8 +116,8 @@ class AdaptiveController:
         self.map = adaptive
         self._decide = fit_controller(adaptive, cfg, bounds, viability, margins)
 
-    def __call__(self, speed: float, ref: float, fixed: float | None = None):
-        return self._decide(speed, ref, fixed)
+    def __call__(self, speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
+        return self._decide(speed, ref, fixed, height)
 
     def observe(self, x: np.ndarray, next_speed: float) -> tuple[float, float]:
         before = self.map.mean(*x) - next_speed
@@ -134,13 +138,17 @@ def fit_controller(model, cfg: Config, bounds, viability=None, margins=None):
     if c.choose == "max-margin" and margins is not None:
         means = map_means(model)
 
-        def safest(speed: float, ref: float, fixed: float | None = None):
+        def safest(speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
+            if height != 0.0:
+                raise ValueError("controller.choose: max-margin decides on flat ground only; "
+                                 "use one-sided for footholds with heights")
             return decide_max_margin(model, means, margins, speed, ref, fixed_foot_placement=fixed, **kw)
 
         return safest
 
-    def controller(speed: float, ref: float, fixed: float | None = None):
-        return decide(model, speed, ref, fixed_foot_placement=fixed, **kw)
+    def controller(speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
+        m, v = at_height(model, viability, height)
+        return decide(m, speed, ref, fixed_foot_placement=fixed, **{**kw, "viability": v})
 
     return controller
 
@@ -223,10 +231,13 @@ class TwoStepController(_Wrapper):
     def __init__(self, inner):
         self.inner = inner
 
-    def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
+    def __call__(self, speed: float, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
         if fixed is not None:
-            return self.inner(speed, ref, fixed)
-        return two_step(lambda s, r: self.inner(s, r, None), speed, ref)
+            return ask(self.inner, speed, ref, fixed, height)
+        # the second leg's foothold is not known yet: it is planned on flat ground
+        return two_step(lambda s, r: ask(self.inner, s, r, None, height), speed, ref,
+                        second_leg=lambda s, r: self.inner(s, r, None))
 
 
 class FilteredController(_Wrapper):
@@ -250,19 +261,20 @@ class FilteredController(_Wrapper):
     def reset(self) -> None:
         self.prior = None
 
-    def __call__(self, speed: float, ref: float, fixed: float | None = None) -> Decision:
+    def __call__(self, speed: float, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
         t0 = time.perf_counter()
         est = kalman.update(self.prior, speed, self.sensor_noise)
-        d = self.inner(est.mean, ref, fixed)
-        self.prior = self._predict(est, d)
+        d = ask(self.inner, est.mean, ref, fixed, height)
+        self.prior = self._predict(est, d, height)
         return dataclasses.replace(d, estimated_speed=est.mean,
                                    microseconds=(time.perf_counter() - t0) * 1e6)
 
-    def _predict(self, est: kalman.Estimate, d: Decision) -> kalman.Estimate | None:
+    def _predict(self, est: kalman.Estimate, d: Decision, height: float = 0.0) -> kalman.Estimate | None:
         a, p = d.foot_placement, d.push_off
         if not (math.isfinite(a) and math.isfinite(p)):
             return None
-        m, h = self.map.mean, self.SLOPE_STEP
+        m, h = at_height(self.map, None, height)[0].mean, self.SLOPE_STEP
         mean = m(est.mean, a, p)
         slope = (m(est.mean + h, a, p) - m(est.mean - h, a, p)) / (2 * h)
         if not (math.isfinite(mean) and math.isfinite(slope)):

@@ -20,19 +20,21 @@ from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
 
 
-def sim_map(bp: Biped, st: StepSettings) -> Callable[[float, float, float], float]:
-    """The simulated 1-D map (eq. 10) ``F(s, a, p)``, NaN where the step fails."""
+def sim_map(bp: Biped, st: StepSettings, height: float = 0.0) -> Callable[[float, float, float], float]:
+    """The simulated 1-D map (eq. 10) ``F(s, a, p)`` onto a foothold ``height`` m above the stance
+    foot, NaN where the step fails."""
+    tail = [] if height == 0.0 else [height]
     if st.simulator == "fast":  # the compiled tables once, not at every evaluation
         from ..sim.fast import CompiledPlant
 
         plant = CompiledPlant.of(bp, st)
 
         def F_fast(s: float, a: float, p: float) -> float:
-            return float(plant.steps(np.array([s, a, p])).next_speed[0])
+            return float(plant.steps(np.array([[s, a, p, *tail]])).next_speed[0])
         return F_fast
 
     def F(s: float, a: float, p: float) -> float:
-        return float(evaluate_points(bp, st, np.array([[s, a, p]])).next_speed[0])
+        return float(evaluate_points(bp, st, np.array([[s, a, p, *tail]])).next_speed[0])
     return F
 
 

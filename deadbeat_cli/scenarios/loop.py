@@ -1,7 +1,8 @@
 """The closed loop, once: measure the mid-stance speed -> decide the controls -> the plant steps.
 
 ``x_{k+1} = P(x_k, decide(s_k + noise_k, r_k), push_k)`` on the full mid-stance state ``x`` (eq. 9):
-the controller sees the speed ``s = th1dot`` only (plus that step's sensor noise), and every step is
+the controller sees the speed ``s = th1dot`` only (plus that step's sensor noise, and on uneven
+ground the next foothold's height when it looks ahead), and every step is
 taken by the plant (``sim.plant``, either backend) from the state the previous one left, with that
 step's push. The scenarios (``scenarios.runner``) and the robustness walks (``robustness.walks``)
 are both this loop; they differ only in what they record of it.
@@ -17,11 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.deadbeat import Decision
+from ..control.footholds import ask
 from ..sim.plant import Plant
 from ..sim.step import StepResult
 
-#: decide(measured speed, reference, fixed foot placement or None) -> Decision
-Controller = Callable[[float, float, "float | None"], Decision]
+#: decide(measured speed, reference, fixed foot placement or None[, next foothold's height]) -> Decision
+Controller = Callable[..., Decision]
 #: status (failure name) of a step whose controller returned controls that are not finite numbers
 CONTROLLER_STATUS = "controller"
 
@@ -40,6 +42,7 @@ class LoopStep:
     result: StepResult | None
     model_error_before: float = math.nan
     model_error_after: float = math.nan
+    height: float = 0.0  # the next foothold's height over the stance foot (m)
 
     @property
     def ok(self) -> bool:
@@ -54,17 +57,21 @@ class LoopStep:
 def closed_loop(plant: Plant, controller: Controller, start_speed: float,
                 references: Sequence[float], *, foot_placements: Sequence[float] | None = None,
                 noise: Sequence[float] | None = None, pushes: np.ndarray | None = None,
+                heights: Sequence[float] | None = None, lookahead: bool = True,
                 dense: bool = False, samples_per_phase: int = 60) -> Iterator[LoopStep]:
     """Walk from the mid-stance state of speed ``start_speed``, one step per entry of ``references``
     (the target of the mid-stance after that step); stop after the first step that fails.
 
     ``foot_placements`` fixes each step's foot placement (stepping stones: the controller solves for
     push-off); ``noise`` adds to each measured speed; ``pushes`` (steps, 3) is each step's torso push
-    (impulse, height, time; ``sim.fast.NO_PUSH`` for none). ``dense`` records each step's trajectory.
-    An adaptive controller (one with ``observe(inputs, next_speed)``) learns every step that succeeds.
+    (impulse, height, time; ``sim.fast.NO_PUSH`` for none). ``heights`` is each step's next
+    foothold height over the stance foot (m, uneven ground); the controller is told it
+    (``lookahead``, as a camera would) or decides as if the ground were flat (blind). ``dense``
+    records each step's trajectory. An adaptive controller (one with ``observe(inputs,
+    next_speed)``) learns every flat-ground step that succeeds.
     A controller with a ``section_policy`` (``scenarios.sections``: ``policy(state, reference)``, its
     ``sections`` and ``min_remaining``) decides again within each step: the plant calls it at its
-    sections (the paper's "multiple step-to-step maps along the trajectory").
+    sections (the paper's "multiple step-to-step maps along the trajectory"), on flat ground.
     """
     th, thd = plant.mid_stance(float(start_speed))
     observe = getattr(controller, "observe", None)
@@ -73,19 +80,20 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
         s = float(thd[1])
         seen = s if noise is None else s + float(noise[i])
         fixed = None if foot_placements is None else float(foot_placements[i])
-        d = controller(seen, float(ref), fixed)
+        dh = 0.0 if heights is None else float(heights[i])
+        d = ask(controller, seen, float(ref), fixed, dh if lookahead else 0.0)
         if not (math.isfinite(d.foot_placement) and math.isfinite(d.push_off)):
-            yield LoopStep(i, s, seen, float(ref), d, None)
+            yield LoopStep(i, s, seen, float(ref), d, None, height=dh)
             return
         within = {}
-        if sp is not None and sp.sections:
+        if sp is not None and sp.sections and dh == 0.0:
             within = dict(sections=sp.sections, min_remaining=sp.min_remaining,
                           policy=lambda state, ref=float(ref): sp(state, ref))
         r = plant.step(th, thd, d.foot_placement, d.push_off,
                        push=None if pushes is None else pushes[i], dense=dense,
-                       samples_per_phase=samples_per_phase, **within)
-        step = LoopStep(i, s, seen, float(ref), d, r)
-        if observe is not None and r.ok:
+                       samples_per_phase=samples_per_phase, dh=dh, **within)
+        step = LoopStep(i, s, seen, float(ref), d, r, height=dh)
+        if observe is not None and r.ok and dh == 0.0:
             before, after = observe(step.inputs, r.next_speed)
             step = dataclasses.replace(step, model_error_before=before, model_error_after=after)
         yield step

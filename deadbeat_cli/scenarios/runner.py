@@ -44,6 +44,8 @@ class StepRecord:
     model_error_after: float = math.nan
     peak_torque: float = math.nan  # max |torque| over the four joints and the step (N m)
     joint_work: float = math.nan  # the joints' net work over the step (J)
+    foothold_height: float = 0.0  # the next foothold's height over the stance foot (m)
+    step_length: float = math.nan  # the simulated step (m, stance foot to the new stance foot)
 
 
 @dataclass(frozen=True)
@@ -72,17 +74,18 @@ class ScenarioResult:
 def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
                     references: Sequence[float], *, name: str = "scenario",
                     foot_placements: Sequence[float] | None = None,
-                    dense: bool = True) -> ScenarioResult:
+                    heights: Sequence[float] | None = None, dense: bool = True) -> ScenarioResult:
     """Walk ``len(references)`` steps from mid-stance speed ``start_speed``.
 
     ``references[i]`` is the target for the mid-stance after step ``i``; ``foot_placements``, when
-    given, fixes each step's foot placement (stepping stones) and the controller solves for push-off.
+    given, fixes each step's foot placement (stepping stones) and the controller solves for push-off;
+    ``heights`` (m) are the footholds' heights over each step's stance foot, which the controller sees.
     The loop stops cleanly at the first failed step and records why.
     """
     records: list[StepRecord] = []
     trajs: list[Trajectory] = []
     for st in closed_loop(plant, controller, start_speed, references,
-                          foot_placements=foot_placements, dense=dense):
+                          foot_placements=foot_placements, heights=heights, dense=dense):
         d, r = st.decision, st.result
         nxt = r.next_speed if r is not None else math.nan
         records.append(StepRecord(
@@ -95,7 +98,8 @@ def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
             hit_iteration_cap=d.hit_iteration_cap, valid_probability=d.valid_probability,
             model_error_before=st.model_error_before, model_error_after=st.model_error_after,
             peak_torque=float(np.max(r.peak_torque)) if r is not None else math.nan,
-            joint_work=r.joint_work if r is not None else math.nan))
+            joint_work=r.joint_work if r is not None else math.nan, foothold_height=st.height,
+            step_length=r.step_length if r is not None else math.nan))
         if not st.ok:
             return ScenarioResult(name, records, trajs, True, records[-1].status)
         if r.trajectory is not None:

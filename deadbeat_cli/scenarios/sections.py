@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.footholds import ask
 from ..learn.sections import SectionMap, UndisturbedSection
 from ..sim.sections import SectionState
 
@@ -179,8 +180,8 @@ class WithSections:
             if hasattr(inner, name):
                 setattr(self, name, getattr(inner, name))
 
-    def __call__(self, speed: float, ref: float, fixed: float | None = None):
-        return self.inner(speed, ref, fixed)
+    def __call__(self, speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
+        return ask(self.inner, speed, ref, fixed, height)
 
 
 def fit_section_policy(plant, sections: Sequence[float], box_low: np.ndarray, box_high: np.ndarray, *,

@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..config import Config, MujocoConfig
+from ..config import AUTO, Config, MujocoConfig
 from ..control.computed_torque import (
     CONTROLLED,
     closed_loop_acceleration,
@@ -148,7 +148,10 @@ class StepSettings:
 
 
 def _riser(cfg: Config, p: BipedParams) -> float:
-    """Half the flat-ground step length ``2 L sin(alpha)`` at the nominal foot placement (m)."""
+    """``simulation.riser``, or (auto) half the flat-ground step length ``2 L sin(alpha)`` at the
+    nominal foot placement (m)."""
+    if cfg.simulation.riser != AUTO:
+        return float(cfg.simulation.riser)
     alpha = cfg.nominal.foot_placement
     if not isinstance(alpha, (int, float)):
         alpha = 0.5 * sum(cfg.sample.foot_placement)
