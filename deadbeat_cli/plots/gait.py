@@ -54,8 +54,10 @@ def plot_joints(traj: Trajectory, path: str | Path, title: str = "") -> Path:
     return save_figure(fig, path)
 
 
-def _segments(bp: Biped, stance_x: float, th: np.ndarray) -> dict[str, np.ndarray]:
-    pts = points(bp, np.concatenate([[stance_x, 0.0], th]))
+def _segments(bp: Biped, stance_x: float, th: np.ndarray,
+              stance_y: float = 0.0) -> dict[str, np.ndarray]:
+    """The stick figure's segments with the stance foot at (``stance_x``, ``stance_y``)."""
+    pts = points(bp, np.concatenate([[stance_x, stance_y], th]))
     return {
         "stance": np.array([pts["stance_foot"], pts["stance_knee"], pts["hip"]]),
         "torso": np.array([pts["hip"], pts["torso_top"]]),
@@ -93,35 +95,68 @@ def plot_strip(bp: Biped, traj: Trajectory, path: str | Path, frames: int = 9,
     return save_figure(fig, path)
 
 
+def ground_profile(footholds: np.ndarray, riser: float, before: float = 1.0,
+                   after: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The staircase under a walk on ``footholds`` ((n+1, 2) world (x, h)): tread h_i from the
+    riser behind foothold i to ``riser`` m ahead of it, then vertical to h_{i+1}; level h_0 from
+    ``before`` m behind the first foothold, level h_n to ``after`` m past the last."""
+    f = np.asarray(footholds, dtype=float).reshape(-1, 2)
+    if len(f) == 0:
+        raise ValueError("ground_profile: need at least one foothold")
+    edges = f[:-1, 0] + riser  # the riser ahead of each foothold but the last
+    xs = np.concatenate([[f[0, 0] - before], np.repeat(edges, 2), [f[-1, 0] + after]])
+    ys = np.repeat(f[:, 1], 2)
+    return xs, ys
+
+
 def animate_steps(bp: Biped, trajs: Sequence[Trajectory], path: str | Path, fps: int = 25,
-                  title: str = "") -> list[Path]:
+                  title: str = "", footholds: np.ndarray | None = None,
+                  riser: float | None = None) -> list[Path]:
     """Animated GIF (and MP4 where ffmpeg exists) of consecutive steps in the world frame.
 
     Each trajectory's stance-foot position is offset by the distance covered by the steps before.
+    ``footholds`` ((len(trajs)+1, 2) world (x, h)) draws uneven ground: step i's stance foot
+    stands at h_i in phase A and h_{i+1} in phase B, on :func:`ground_profile` with ``riser``
+    (default half the mean step). Without it the ground is flat at 0.
     """
+    if footholds is not None:
+        footholds = np.asarray(footholds, dtype=float).reshape(-1, 2)
+        if len(footholds) < len(trajs) + 1:
+            raise ValueError(f"animate_steps: {len(footholds)} footholds for {len(trajs)} steps, "
+                             f"need {len(trajs) + 1}")
+        if riser is None:
+            riser = 0.5 * float(np.mean(np.diff(footholds[:, 0]))) if len(footholds) > 1 else 0.5
     frames = []
     x0 = 0.0
-    for tr in trajs:
+    for k, tr in enumerate(trajs):
+        h = (0.0, 0.0) if footholds is None else (footholds[k, 1], footholds[k + 1, 1])
         t_grid = np.arange(tr.t[0], tr.t[-1], 1.0 / fps)
         for t in t_grid:
             i = min(int(np.searchsorted(tr.t, t)), len(tr.t) - 1)
-            frames.append((x0 + tr.stance_x[i], tr.th[i]))
+            frames.append((x0 + tr.stance_x[i], float(h[int(tr.phase[i] != 0)]), tr.th[i]))
         x0 += tr.stance_x[-1]
     xmax = x0 + 1.0
     fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.axhline(0, color="k", lw=1)
+    if footholds is None:
+        ax.axhline(0, color="k", lw=1)
+        ax.set_ylim(-0.1, 2.1)
+    else:
+        xs, ys = ground_profile(footholds, riser)
+        lo = float(footholds[:, 1].min()) - 0.1
+        ax.fill_between(xs, ys, lo, color="0.85", lw=0)
+        ax.plot(xs, ys, color="k", lw=1)
+        ax.set_ylim(lo, float(footholds[:, 1].max()) + 2.1)
     ax.set_xlim(-0.8, xmax)
-    ax.set_ylim(-0.1, 2.1)
     ax.set_aspect("equal")
     ax.set_title(title or "deadbeat: periodic gait")
     # the figure is drawn once; each frame restores that background and draws only the biped
-    artists = _draw(ax, _segments(bp, frames[0][0], frames[0][1]))
+    artists = _draw(ax, _segments(bp, frames[0][0], frames[0][2], frames[0][1]))
     for a in artists:
         a.set_animated(True)
 
     def update(k: int) -> list:
-        sx, th = frames[k]
-        segs = _segments(bp, sx, th)
+        sx, sy, th = frames[k]
+        segs = _segments(bp, sx, th, sy)
         for a, name in zip(artists, _STYLES, strict=True):
             a.set_data(*segs[name].T)
         return artists

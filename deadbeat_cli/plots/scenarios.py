@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..scenarios.runner import ScenarioResult  # noqa: E402
-from .gait import save_figure  # noqa: E402
+from .gait import ground_profile, save_figure  # noqa: E402
 
 
 def _speeds(res: ScenarioResult) -> tuple[np.ndarray, np.ndarray]:
@@ -118,4 +118,58 @@ def plot_stepping_stones(res: ScenarioResult, reference: float, path: str | Path
     _effort(ax3, [res], torque_limit)
     for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+def plot_terrain(res: ScenarioResult, reference: float, footholds: np.ndarray, riser: float,
+                 path: str | Path, torque_limit: float | None = None, title: str = "") -> Path:
+    """Uneven ground: (a) the terrain profile and footholds (world x, exaggerated heights; a red x
+    on the foothold a failed step aimed for), (b) speed error, push-off and foot placement, (c)
+    peak joint torque per step. Step k (1-based record k-1) starts on ``footholds[k-1]``."""
+    f = np.asarray(footholds, dtype=float).reshape(-1, 2)
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 9.5),
+                                        gridspec_kw={"height_ratios": [3, 3, 2]})
+    ax3.sharex(ax2)  # (b) and (c) are per step; (a) is in metres
+    # heights in cm unless the course spans a metre or more
+    scale, unit = (100.0, "cm") if np.ptp(f[:, 1]) < 1.0 else (1.0, "m")
+    xs, ys = ground_profile(f, riser)
+    # the ground filled a little below the lowest tread (a fraction of the span, heights exaggerated)
+    lo = (float(f[:, 1].min()) - max(0.25 * float(np.ptp(f[:, 1])), 0.01)) * scale
+    ax1.fill_between(xs, ys * scale, lo, color="0.85", lw=0)
+    ax1.plot(xs, ys * scale, color="k", lw=1)
+    ax1.plot(f[:, 0], f[:, 1] * scale, "o", color="tab:green", ms=4,
+             label="terrain: footholds (x, h)")
+    for k, r in enumerate(res.records):
+        if k < len(f) and (r.step == 1 or r.step % 5 == 0):
+            ax1.annotate(str(r.step), (f[k, 0], f[k, 1] * scale), textcoords="offset points",
+                         xytext=(0, 6), ha="center", fontsize=7)
+    bad = [(k, r) for k, r in enumerate(res.records) if r.status != "ok" and k + 1 < len(f)]
+    for j, (k, r) in enumerate(bad):
+        ax1.plot(f[k + 1, 0], f[k + 1, 1] * scale, "x", color="tab:red", ms=10, mew=2,
+                 label=None if j else f"failed: step {r.step} ({r.status})")
+    ax1.set_ylim(lo, None)
+    ax1.set_xlabel("x (m)")
+    ax1.set_ylabel(f"height ({unit})")
+    ax1.set_title(f"(a) terrain, riser {riser:.2f} m ahead of each foothold (heights exaggerated)")
+    if title:
+        fig.suptitle(title)
+    ax1.legend(fontsize=8)
+    steps = np.array([r.step for r in res.records])
+    ax2.plot(steps, [r.simulated_next_speed - reference for r in res.records], "r-", marker="o",
+             ms=4, label="next mid-stance speed - reference (rad/s)")
+    ax2.plot(steps, [r.push_off for r in res.records], "k--", marker="^", ms=4,
+             label="push-off (fraction of M sqrt(gL))")
+    ax2.axhline(0.0, color="k", lw=0.6)
+    ax2.set_title("(b) speed regulation, push-off and foot placement")
+    tw = ax2.twinx()
+    tw.plot(steps, [r.foot_placement for r in res.records], "b:", marker="s", ms=4,
+            label="foot placement (rad)")
+    tw.set_ylabel("foot placement (rad)", color="tab:blue")
+    h1, l1 = ax2.get_legend_handles_labels()
+    h2, l2 = tw.get_legend_handles_labels()
+    tw.legend(h1 + h2, l1 + l2, fontsize=7, loc="best")  # the twin is drawn over ax2
+    _effort(ax3, [res], torque_limit)
+    for ax in (ax1, ax2, ax3):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
     return save_figure(fig, path)
