@@ -283,7 +283,8 @@ def control(
 # -------------------------------------------------------------------------------------- scenario
 @app.command()
 def scenario(
-    name: str = typer.Argument(..., help="perturbation | tracking | stepping-stones"),
+    name: str = typer.Argument(..., help="perturbation | tracking | stepping-stones | stairs | "
+                               "rough (the last two need a fit with sample.height_range)"),
     config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
@@ -291,7 +292,8 @@ def scenario(
     gait_file: Path = typer.Option(None, "--gait", help="Gait file for the reference speed "
                                    "(default: OUT/gait.h5; the config's speed if absent)."),
     stones: Path = typer.Option(None, "--stones", help="CSV with a column x: foothold positions "
-                                "(m), the first being the current stance foot."),
+                                "(m), the first being the current stance foot; and optionally h: "
+                                "their heights (m, needs a fit with sample.height_range)."),
     refinement: str = typer.Option(None, "--refinement", help="Override controller.refinement: "
                                    "fixed-gain | secant | none."),
     controller_kind: str = typer.Option(None, "--controller", help="Override controller.kind: fit "

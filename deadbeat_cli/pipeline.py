@@ -19,7 +19,7 @@ import yaml
 from .config import Config, config_to_dict
 from .errors import NoFixedPointError, UserError
 from .io.atomic import write_text_atomic
-from .stages import SCENARIOS, fit_stage, gait_stage, scenario_stage
+from .stages import fit_stage, gait_stage, pipeline_scenarios, scenario_stage
 from .stages.common import file_sha256
 
 STATE_FILE = "run-state.json"
@@ -108,7 +108,7 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     scen: dict[str, Any] = {}
 
     def all_scenarios() -> dict:
-        for name in SCENARIOS:
+        for name in pipeline_scenarios(cfg):
             log(f"scenario {name}")
             try:
                 scen[name] = scenario_stage(cfg, out, name, progress=log, plots=plots)
@@ -117,7 +117,7 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
                 scen[name] = {"scenario": name, "error": str(exc)}
         return {"scenarios": scen}
 
-    outputs = [out / f"scenario-{n}" / "steps.csv" for n in SCENARIOS]
+    outputs = [out / f"scenario-{n}" / "steps.csv" for n in pipeline_scenarios(cfg)]
     run("scenarios", outputs, [out / "model.joblib", out / "gait.h5"], all_scenarios)
     summary["seconds"] = time.perf_counter() - t_all
     summary["report"] = str(write_report(out, summary, plots=plots))

@@ -210,7 +210,9 @@ def robustness_markdown(summary: dict[str, Any], *, plots: bool = True) -> str:
              "disturbance sequence for every controller. Mean steps to failure (counted: steps walked "
              "/ falls, exact Poisson 95 % interval); '> N' when no walk fell, with the Markov-chain "
              "estimate (Byl & Tedrake 2009) where the disturbance allows one.", "",
-             f"Magnitudes: push {u['push']}; sensor {u['sensor']}; mismatch {u['mismatch']}.", "",
+             "Magnitudes: " + "; ".join(f"{d} {u[d]}" for d in u
+                                        if any(k.startswith(d) for k in summary["magnitudes"])) + ".",
+             "",
              "## Mean steps to failure", "", head, sep]
     lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
     lines += robustness_footnotes(summary)

@@ -29,6 +29,7 @@ import numpy as np
 from .config import AUTO, AUTO_FIELDS, Config, replace
 from .errors import ConfigError
 from .sim.build import build
+from .sim.step import StepSettings
 
 #: the paper's robot and numbers: the config's defaults (config.py keeps them in one place)
 PAPER = Config()
@@ -139,6 +140,8 @@ def resolve(cfg: Config) -> Config:
         partial = replace(partial, **{"nominal.push_off": push, "nominal.foot_placement": alpha})
     elif n.foot_placement == AUTO:
         partial = replace(partial, **{"nominal.foot_placement": PAPER.nominal.foot_placement})
+    if partial.simulation.riser == AUTO:  # half the flat step at the nominal foot placement
+        partial = replace(partial, **{"simulation.riser": StepSettings.from_config(partial).riser})
     return partial
 
 

@@ -120,7 +120,7 @@ Auto = Literal["auto"]
 AUTO_FIELDS = ("nominal.foot_placement", "nominal.push_off", "nominal.mid_stance_speed",
                "gait.speed_bracket", "sample.speed", "sample.grid_step", "scenarios.reference_speed",
                "scenarios.perturbation_speeds", "scenarios.tracking_amplitude",
-               "scenarios.stone_foot_placement")
+               "scenarios.stone_foot_placement", "simulation.riser")
 
 
 @dataclass(frozen=True)
@@ -355,10 +355,17 @@ class ScenarioConfig:
     stones: int = _num(25, ge=1, le=10_000)
     stone_foot_placement: tuple[float, float] | Auto = (0.375, 0.575)
     seed: int = _num(0, ge=0, le=2**32 - 1)
+    #: stairs (uneven ground, needs a fit with sample.height_range): ``stair_count`` steps up by
+    #: ``stair_rise`` m, then as many down, treads at the gait's step length
+    stair_rise: float = _num(0.05, ge=0, le=0.25)
+    stair_count: int = _num(10, ge=1, le=1000)
+    #: rough: ``stones`` footholds at the gait's step length, each ``N(0, roughness)`` m above the
+    #: last (seeded by ``seed``)
+    roughness: float = _num(0.02, ge=0, le=0.25)
 
 
 CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
-DISTURBANCE_NAMES = ("push", "sensor", "mismatch")
+DISTURBANCE_NAMES = ("push", "sensor", "mismatch", "terrain", "terrain_blind")
 
 
 @dataclass(frozen=True)
@@ -369,7 +376,10 @@ class RobustnessConfig:
     torso (N s) at ``push_height`` above the hip, once per step at a uniform time in the nominal
     step; ``sensor`` that of Gaussian noise on the measured mid-stance speed (rad/s); ``mismatch``
     the half-width of uniform scale factors 1 +- m on the plant's segment masses and COM offsets,
-    with pushes of ``mismatch_push`` N s so that a walk can fall.
+    with pushes of ``mismatch_push`` N s so that a walk can fall; ``terrain`` (uneven ground, needs
+    a fit with ``sample.height_range``) that of each foothold's height over the last (m), walked by
+    controllers told the next foothold (``terrain``) and by the same controllers assuming flat
+    ground (``terrain_blind``).
     """
 
     #: the default leaves out ``robust`` (issue 22), which is asked for by name
@@ -380,6 +390,8 @@ class RobustnessConfig:
     sensor: tuple[float, ...] = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "le": 5})
     mismatch: tuple[float, ...] = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "lt": 1})
     mismatch_push: float = _num(4.0, ge=0, le=1000)
+    #: m, std of each foothold's height over the last (none: flat ground only)
+    terrain: tuple[float, ...] | None = field(default=None, metadata={"ge": 0, "le": 0.25})
     walks: int = _num(20, ge=1, le=100_000)
     max_steps: int = _num(100, ge=1, le=1_000_000)
     partial_gain: float = _num(0.5, gt=0, lt=1)

@@ -124,3 +124,21 @@ def ask(controller: Any, speed: float, ref: float, fixed: float | None = None, h
     if height == 0.0:
         return controller(speed, ref, fixed)
     return controller(speed, ref, fixed, height)
+
+
+def step_length_for(bp: Biped, ctrl: ControlConfig, foot_placement: float, dh: float = 0.0,
+                    max_iter: int = 50) -> float:
+    """How far ahead (m) the swing foot lands at foot placement ``foot_placement`` on a foothold
+    ``dh`` m up: the inverse of :func:`foot_placement_for` (the landing with the actuated joints
+    at phase A's target; the stance thigh solved so that the swing foot is at height ``dh``)."""
+    tc = phase_a_target(ctrl, foot_placement)
+    u = -(tc[1] + 2 * tc[0])  # the flat, straight-legged mirror image: a1 = -a2
+    for _ in range(max_iter):
+        foot = landing_point(bp, ctrl, u, foot_placement)
+        err = foot[1] - dh
+        if abs(err) < LANDING_TOL:
+            return float(foot[0])
+        th = np.array([tc[0], u, tc[1], tc[2], tc[3]])
+        u -= err / point_jacobian(bp, np.r_[0.0, 0.0, th], "swing_foot")[1, 3]
+    raise ValueError(f"the swing foot at foot placement {foot_placement:g} rad never reaches the "
+                     f"foothold height {dh:g} m")

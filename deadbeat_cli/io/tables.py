@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -20,17 +21,32 @@ def write_csv(path: str | Path, columns: Sequence[str], rows: Iterable[Sequence[
     return Path(path)
 
 
-def read_column_csv(path: str | Path, column: str) -> list[float]:
-    """One numeric column of a CSV file; ValueError names the row on a bad value."""
+def read_columns_csv(path: str | Path, columns: Sequence[str],
+                     optional: Sequence[str] = ()) -> dict[str, list[float]]:
+    """Numeric columns of a CSV file: every one of ``columns`` (ValueError if absent) and those of
+    ``optional`` that are present; ValueError names the line and column of a value that is not a
+    finite number."""
     p = Path(path)
     with open(p, newline="") as f:
         reader = csv.DictReader(f)
-        if reader.fieldnames is None or column not in reader.fieldnames:
-            raise ValueError(f"{p}: needs a column named {column!r}")
-        out = []
+        names = reader.fieldnames or []
+        for c in columns:
+            if c not in names:
+                raise ValueError(f"{p}: needs a column named {c!r}")
+        wanted = [*columns, *(c for c in optional if c in names)]
+        out: dict[str, list[float]] = {c: [] for c in wanted}
         for i, row in enumerate(reader, start=2):
-            try:
-                out.append(float(row[column]))
-            except (TypeError, ValueError):
-                raise ValueError(f"{p}, line {i}: {column}={row[column]!r} is not a number") from None
+            for c in wanted:
+                try:
+                    v = float(row[c])
+                except (TypeError, ValueError):
+                    v = math.nan
+                if not math.isfinite(v):
+                    raise ValueError(f"{p}, line {i}: {c}={row[c]!r} is not a number") from None
+                out[c].append(v)
     return out
+
+
+def read_column_csv(path: str | Path, column: str) -> list[float]:
+    """One numeric column of a CSV file; ValueError names the row on a bad value."""
+    return read_columns_csv(path, [column])[column]

@@ -14,7 +14,9 @@ import numpy as np  # noqa: E402
 from .gait import save_figure  # noqa: E402
 
 LABELS = {"push": "push on the torso (N s, std)", "sensor": "sensor noise on mid-stance speed (rad/s, std)",
-          "mismatch": "model error: mass and COM scale spread"}
+          "mismatch": "model error: mass and COM scale spread",
+          "terrain": "foothold height over the last (m, std), seen one step ahead",
+          "terrain_blind": "foothold height over the last (m, std), blind"}
 
 
 def _mfpt(summary: dict[str, Any], path: Path) -> Path:

@@ -50,7 +50,10 @@ from .walks import (
     CONTROLLER_FAILED,
     DISTURBANCES,
     MARKOV,
+    active_disturbances,
     basin,
+    disturbance_code,
+    magnitudes,
     markov_step,
     periodic_gait,
     plant_for,
@@ -99,17 +102,13 @@ class Task:
         return "-".join(str(x) for x in (self.kind, self.controller, self.disturbance, self.index) if x != "")
 
 
-def magnitudes(cfg: Config, disturbance: str) -> tuple[float, ...]:
-    return getattr(cfg.robustness, disturbance)
-
-
 def plan(cfg: Config) -> list[Task]:
     """Every task of the study, the slow controller's first (so workers finish together)."""
     rc = cfg.robustness
     tasks = []
     for c in sorted(rc.controllers, key=lambda c: c != "exact"):
         tasks.append(Task("basin", c))
-        for d in DISTURBANCES:
+        for d in active_disturbances(cfg):
             for i in range(len(magnitudes(cfg, d))):
                 tasks.append(Task("walks", c, d, i))
                 # a chain on the speed needs the speed to be the state: not for an adapting
@@ -176,7 +175,7 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                                      "distance": float(r.step_length.sum())})
         else:
             step = markov_step(plant, ctrl, ref, rc, task.disturbance, m, study.step_time)
-            rng = np.random.default_rng([rc.seed, 1000 + list(DISTURBANCES).index(task.disturbance),
+            rng = np.random.default_rng([rc.seed, 1000 + disturbance_code(task.disturbance),
                                          task.index])
             edges = np.linspace(*rc.markov_speed, rc.markov_bins + 1)
             chain = estimate_chain(step, edges, rc.markov_samples, rng)
@@ -276,7 +275,7 @@ def _summarise(study: Study, results: dict[str, dict[str, Any]]) -> dict[str, An
     for c in rc.controllers:
         b = _basin(study, results[Task("basin", c).key])
         entry: dict[str, Any] = {"basin": b}
-        for d in DISTURBANCES:
+        for d in active_disturbances(study.cfg):
             rows = []
             for i, m in enumerate(magnitudes(study.cfg, d)):
                 mk = results.get(Task("markov", c, d, i).key)
@@ -289,7 +288,7 @@ def _summarise(study: Study, results: dict[str, dict[str, Any]]) -> dict[str, An
 def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]) -> list[str]:
     rc = study.cfg.robustness
     files = []
-    for d in DISTURBANCES:
+    for d in active_disturbances(study.cfg):
         rows = []
         for c in rc.controllers:
             for i, m in enumerate(magnitudes(study.cfg, d)):
@@ -356,9 +355,13 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
         "gait": {"mid_stance_speed": ref, "step_time": step_time, "step_length": step_length,
                  "energy_per_step": energy,
                  "cost_of_transport": energy / (study.total_mass * cfg.model.g * step_length)},
-        "controllers": summary_rows, "magnitudes": {d: list(magnitudes(cfg, d)) for d in DISTURBANCES},
+        "controllers": summary_rows,
+        "magnitudes": {d: list(magnitudes(cfg, d)) for d in active_disturbances(cfg)},
         "units": {"push": "N s (standard deviation)", "sensor": "rad/s (standard deviation)",
-                  "mismatch": "relative half-width of the scale factors"},
+                  "mismatch": "relative half-width of the scale factors",
+                  "terrain": "m (standard deviation of each foothold's height over the last; "
+                             "terrain: the controller sees the next foothold, terrain_blind: it "
+                             "assumes flat ground)"},
         "walks": cfg.robustness.walks, "max_steps": cfg.robustness.max_steps,
         "tasks": len(tasks), "resumed": len(tasks) - len(todo), "backend": mode, "jobs": jobs,
         "task_seconds": float(sum(r.get("seconds", 0.0) for r in results.values())),

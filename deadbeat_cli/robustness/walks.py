@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config, RobustnessConfig
+from ..control.footholds import ask
 from ..errors import NoFixedPointError
 from ..model.kinematics import Biped
 from ..scenarios.loop import Controller, closed_loop
@@ -36,11 +37,14 @@ CONTROLLER_FAILED = 100
 class Draws:
     """One walk's disturbance: per-step sensor noise (rad/s) and pushes (impulse N s, height above the
     hip m, time after mid-stance s), and the plant's scale factors on (torso, thigh, calf) masses
-    and COM offsets (ones: the model itself)."""
+    and COM offsets (ones: the model itself); on uneven ground each step's next foothold height
+    over the stance foot (m) and whether the controller is told it (``lookahead``) or walks blind."""
 
     noise: np.ndarray  # (steps,)
     pushes: np.ndarray  # (steps, 3)
     scales: np.ndarray  # (6,): m0, m1, m2, c0, c1, c2
+    heights: np.ndarray | None = None  # (steps,)
+    lookahead: bool = True
 
 
 def _pushes(rng: np.random.Generator, std: float, height: float, step_time: float, n: int) -> np.ndarray:
@@ -62,16 +66,48 @@ def mismatch(rc: RobustnessConfig, m: float, rng: np.random.Generator, n: int, s
     return Draws(np.zeros(n), _pushes(rng, rc.mismatch_push, rc.push_height, step_time, n), scales)
 
 
+def terrain(rc: RobustnessConfig, m: float, rng: np.random.Generator, n: int, step_time: float) -> Draws:
+    """Rough ground: each foothold ``N(0, m)`` m above the last (the map's input ``dh``; Byl and
+    Tedrake, IJRR 2009, draw their rough terrain per step), the controller told the next one (one
+    step of look-ahead, as a camera gives)."""
+    return Draws(np.zeros(n), np.tile(NO_PUSH, (n, 1)), np.ones(6), heights=rng.normal(0.0, m, n))
+
+
+def terrain_blind(rc: RobustnessConfig, m: float, rng: np.random.Generator, n: int,
+                  step_time: float) -> Draws:
+    """The same ground as :func:`terrain` (the same draws), the controller deciding as if it were flat."""
+    return dataclasses.replace(terrain(rc, m, rng, n, step_time), lookahead=False)
+
+
 DisturbanceFn = Callable[[RobustnessConfig, float, np.random.Generator, int, float], Draws]
 #: name -> per-walk draws; the code (index) enters the walks' seeds
-DISTURBANCES: dict[str, DisturbanceFn] = {"push": push, "sensor": sensor, "mismatch": mismatch}
+DISTURBANCES: dict[str, DisturbanceFn] = {"push": push, "sensor": sensor, "mismatch": mismatch,
+                                          "terrain": terrain, "terrain_blind": terrain_blind}
 #: disturbances whose walk is a Markov chain on the mid-stance speed (fresh draws every step); a
 #: mismatched plant is a hidden parameter fixed for the whole walk, so it is not
-MARKOV = ("push", "sensor")
+MARKOV = ("push", "sensor", "terrain", "terrain_blind")
+#: disturbances that draw another's sequence (blind walks meet the look-ahead walks' ground)
+SAME_DRAWS = {"terrain_blind": "terrain"}
+
+
+def magnitudes(cfg: Config, disturbance: str) -> tuple[float, ...]:
+    """The disturbance's magnitudes in the config (none for terrain on flat ground)."""
+    rc = cfg.robustness
+    return tuple(getattr(rc, SAME_DRAWS.get(disturbance, disturbance)) or ())
+
+
+def active_disturbances(cfg: Config) -> list[str]:
+    """The disturbances the study walks: those with magnitudes."""
+    return [d for d in DISTURBANCES if magnitudes(cfg, d)]
+
+
+def disturbance_code(disturbance: str) -> int:
+    """The code that enters the seeds: blind walks share the look-ahead walks'."""
+    return list(DISTURBANCES).index(SAME_DRAWS.get(disturbance, disturbance))
 
 
 def walk_rng(seed: int, disturbance: str, magnitude_index: int, walk: int) -> np.random.Generator:
-    return np.random.default_rng([seed, list(DISTURBANCES).index(disturbance), magnitude_index, walk])
+    return np.random.default_rng([seed, disturbance_code(disturbance), magnitude_index, walk])
 
 
 def mismatched(bp: Biped, scales: np.ndarray) -> Biped:
@@ -119,7 +155,8 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
     errors, rows, times, lengths, energy = [], [], [], [], []
     steps, failure = 0, 0
     for st in closed_loop(plant, controller, start, [reference] * len(draws.noise),
-                          noise=draws.noise, pushes=draws.pushes):
+                          noise=draws.noise, pushes=draws.pushes, heights=draws.heights,
+                          lookahead=draws.lookahead):
         steps = st.index + 1
         r = st.result
         if r is None or not r.ok:
@@ -143,12 +180,15 @@ def markov_step(plant: CompiledPlant, controller: Controller, reference: float, 
 
     def step(speeds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         d = fn(rc, magnitude, rng, len(speeds), step_time)
-        x = np.empty((len(speeds), 3))
+        h = np.zeros(len(speeds)) if d.heights is None else d.heights
+        x = np.empty((len(speeds), 3 if d.heights is None else 4))
         for i, s in enumerate(speeds):
-            dec = controller(float(s + d.noise[i]), reference, None)
-            x[i] = (s, dec.foot_placement, dec.push_off)
+            dec = ask(controller, float(s + d.noise[i]), reference, None, float(h[i]) if d.lookahead else 0.0)
+            x[i, :3] = (s, dec.foot_placement, dec.push_off)
+        if d.heights is not None:
+            x[:, 3] = h
         bad = ~np.all(np.isfinite(x), axis=1)
-        x[bad] = (-1.0, 0.3, 0.0)  # a placeholder step whose outcome is discarded
+        x[bad, :3] = (-1.0, 0.3, 0.0)  # a placeholder step whose outcome is discarded
         nxt = plant.steps(x, d.pushes).next_speed
         nxt[bad] = math.nan
         return nxt

@@ -55,6 +55,8 @@ class ScenarioResult:
     trajectories: list[Trajectory] = field(repr=False)
     failed: bool
     failure: str  # "" or the failure reason of the step that failed
+    #: uneven ground: (steps + 1, 2) world (x, h) of each step's stance foot and the last landing
+    footholds: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def max_rel_error(self) -> float:
@@ -74,7 +76,8 @@ class ScenarioResult:
 def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
                     references: Sequence[float], *, name: str = "scenario",
                     foot_placements: Sequence[float] | None = None,
-                    heights: Sequence[float] | None = None, dense: bool = True) -> ScenarioResult:
+                    heights: Sequence[float] | None = None, footholds: np.ndarray | None = None,
+                    dense: bool = True) -> ScenarioResult:
     """Walk ``len(references)`` steps from mid-stance speed ``start_speed``.
 
     ``references[i]`` is the target for the mid-stance after step ``i``; ``foot_placements``, when
@@ -101,10 +104,10 @@ def run_closed_loop(plant: Plant, controller: Controller, start_speed: float,
             joint_work=r.joint_work if r is not None else math.nan, foothold_height=st.height,
             step_length=r.step_length if r is not None else math.nan))
         if not st.ok:
-            return ScenarioResult(name, records, trajs, True, records[-1].status)
+            return ScenarioResult(name, records, trajs, True, records[-1].status, footholds)
         if r.trajectory is not None:
             trajs.append(r.trajectory)
-    return ScenarioResult(name, records, trajs, False, "")
+    return ScenarioResult(name, records, trajs, False, "", footholds)
 
 
 def sinusoid_references(nominal: float, amplitude: float, period: float, steps: int) -> list[float]:
@@ -116,20 +119,3 @@ def random_stones(low: float, high: float, n: int, seed: int) -> list[float]:
     """Figure 6's foot placements: uniform in [low, high] (rad), seeded."""
     rng = np.random.default_rng(seed)
     return [float(x) for x in rng.uniform(low, high, n)]
-
-
-def stones_to_foot_placements(x: Sequence[float], leg_length: float) -> list[float]:
-    """Foothold positions (m, the first is the current stance foot) to foot placements.
-
-    At foot-strike both legs are straight (knees on target 0) and symmetric about the hip, so the
-    step length is ``2 L sin(alpha)``: ``alpha = asin(dx / 2L)``.
-    """
-    dx = np.diff(np.asarray(x, dtype=float))
-    if len(dx) == 0:
-        raise ValueError("stones: need at least two foothold positions")
-    bad = np.flatnonzero(~((dx > 0) & (dx < 2 * leg_length)))
-    if len(bad):
-        i = int(bad[0])
-        raise ValueError(f"stones: step {i + 1} is {dx[i]:g} m; allowed: 0 < step < 2 L = "
-                         f"{2 * leg_length:g} m")
-    return [float(a) for a in np.arcsin(dx / (2 * leg_length))]

@@ -13,6 +13,7 @@ live beside their domains (``learn.sampling.sample_stage``, ``robustness.study.r
 from .control import control_stage
 from .fit import fit_stage
 from .gait import gait_stage
-from .scenario import SCENARIOS, scenario_stage
+from .scenario import SCENARIOS, pipeline_scenarios, scenario_stage
 
-__all__ = ["SCENARIOS", "control_stage", "fit_stage", "gait_stage", "scenario_stage"]
+__all__ = ["SCENARIOS", "control_stage", "fit_stage", "gait_stage", "pipeline_scenarios",
+           "scenario_stage"]

@@ -13,9 +13,11 @@ import numpy as np
 import yaml
 
 from ..config import AUTO, Config, config_to_dict, replace
+from ..control.footholds import step_length_for
 from ..errors import DataFileError, UserError
-from ..io.tables import read_column_csv, write_csv
+from ..io.tables import read_columns_csv, write_csv
 from ..learn.gp import Box
+from ..model.kinematics import Biped
 from ..robot import resolve
 from ..scenarios.controllers import load_model_for, make_controller
 from ..scenarios.loop import Controller
@@ -25,9 +27,9 @@ from ..scenarios.runner import (
     random_stones,
     run_closed_loop,
     sinusoid_references,
-    stones_to_foot_placements,
 )
-from ..sim.build import build_plant, simulated_plant
+from ..scenarios.terrain import Course, foot_placements, rough, stairs
+from ..sim.build import build, build_plant, simulated_plant
 from ..sim.plant import Plant
 from .common import Progress, quiet
 
@@ -122,17 +124,23 @@ def resolve_stones(cfg: Config, out: str | Path) -> Config:
 class ScenarioSetup:
     """What a scenario's closed loops start from: the resolved config, the plant, the fitted map's
     controller factory (an adaptive controller starts each run from the fit alone), the reference
-    speed, the training box and the plant's leg length (for stones given as positions)."""
+    speed, the training box and the controller's model of the robot (the landing geometry of
+    footholds given as positions)."""
 
     cfg: Config
     plant: Plant
     new_controller: Callable[[], Controller]
     reference: float
     box: Box
-    leg_length: float
+    model_biped: Biped
     stones_file: str | Path | None
     plots: bool
     progress: Progress
+
+    @property
+    def step_length(self) -> float:
+        """The flat-ground step (m) at the nominal foot placement: the courses' tread spacing."""
+        return step_length_for(self.model_biped, self.cfg.control, float(self.cfg.nominal.foot_placement))
 
 
 def _perturbation(s: ScenarioSetup) -> list[ScenarioResult]:
@@ -161,7 +169,12 @@ def _stepping_stones(s: ScenarioSetup) -> list[ScenarioResult]:
     lo, hi = s.box.low[1], s.box.high[1]
     if s.stones_file is not None:
         try:
-            alphas = stones_to_foot_placements(read_column_csv(s.stones_file, "x"), s.leg_length)
+            cols = read_columns_csv(s.stones_file, ["x"], optional=["h"])
+            x = cols["x"]
+            course = Course(np.array(x), np.array(cols.get("h", [0.0] * len(x))))
+            if np.any(course.dh != 0.0):
+                return [_walk_course(s, course, "stepping-stones", "--stones")]
+            alphas = foot_placements(s.model_biped, s.cfg.control, course)
         except (OSError, ValueError) as exc:
             raise UserError(f"--stones: {exc}") from None
     else:
@@ -179,6 +192,48 @@ def _stepping_stones(s: ScenarioSetup) -> list[ScenarioResult]:
                             name="stepping-stones", foot_placements=alphas, dense=s.plots)]
 
 
+def _walk_course(s: ScenarioSetup, course: Course, name: str, source: str) -> ScenarioResult:
+    """Walk a course of footholds with heights: each step's foot placement lands on the next
+    foothold (geometry), the push-off holds the reference on the map at that height."""
+    box = s.box
+    if len(box.low) < 4:
+        raise UserError(f"{source}: footholds with heights need a fit with sample.height_range "
+                        "(this model file was fitted on flat ground)")
+    hlo, hhi = float(box.low[3]), float(box.high[3])
+    for i, dh in enumerate(course.dh):
+        if not hlo - 1e-12 <= dh <= hhi + 1e-12:
+            raise UserError(f"{source}: step {i + 1} is {dh * 100:+.3g} cm up; allowed: "
+                            f"{hlo * 100:+.3g}..{hhi * 100:+.3g} cm (sample.height_range of the fit)")
+    try:
+        alphas = foot_placements(s.model_biped, s.cfg.control, course)
+    except ValueError as exc:
+        raise UserError(f"{source}: {exc}") from None
+    for i, a in enumerate(alphas):
+        if not box.low[1] <= a <= box.high[1]:
+            raise UserError(f"{source}: step {i + 1} asks for foot placement {a:.4f} rad; allowed: "
+                            f"{box.low[1]:g}..{box.high[1]:g} rad (the training box)")
+    if s.cfg.controller.adapt or s.cfg.controller.choose == "max-margin":
+        raise UserError(f"{source}: footholds with heights need controller.adapt: false and "
+                        "controller.choose: one-sided (both learn or choose on flat ground only)")
+    return run_closed_loop(s.plant, s.new_controller(), s.reference, [s.reference] * len(alphas),
+                           name=name, foot_placements=alphas, heights=list(course.dh),
+                           footholds=course.footholds, dense=s.plots)
+
+
+def _stairs(s: ScenarioSetup) -> list[ScenarioResult]:
+    """``scenarios.stair_count`` steps up by ``stair_rise``, then as many down (issue 24)."""
+    sc = s.cfg.scenarios
+    course = stairs(s.step_length, sc.stair_rise, sc.stair_count)
+    return [_walk_course(s, course, "stairs", "scenarios.stair_rise")]
+
+
+def _rough(s: ScenarioSetup) -> list[ScenarioResult]:
+    """A seeded rough course: ``scenarios.stones`` footholds, each ``N(0, roughness)`` above the last."""
+    sc = s.cfg.scenarios
+    course = rough(s.step_length, sc.roughness, sc.stones, sc.seed)
+    return [_walk_course(s, course, "rough", "scenarios.roughness")]
+
+
 def _figure(name: str, runs: list[ScenarioResult], s: ScenarioSetup, path: Path) -> Path:
     """The scenario's figure in the style of the paper's Figures 4-6."""
     from ..plots.scenarios import plot_perturbation, plot_stepping_stones, plot_tracking
@@ -188,13 +243,27 @@ def _figure(name: str, runs: list[ScenarioResult], s: ScenarioSetup, path: Path)
         return plot_perturbation([r for r in runs if r.records], s.reference, a0, p0, path, lim)
     if name == "tracking":
         return plot_tracking(runs[0], a0, p0, path, lim)
+    if runs[0].footholds is not None:
+        from ..plots.scenarios import plot_terrain
+
+        return plot_terrain(runs[0], s.reference, runs[0].footholds, s.plant.settings.riser, path, lim,
+                            title=f"deadbeat scenario: {name}")
     return plot_stepping_stones(runs[0], s.reference, path, lim)
 
 
 #: scenario name -> its closed loops
 SCENARIOS: dict[str, Callable[[ScenarioSetup], list[ScenarioResult]]] = {
     "perturbation": _perturbation, "tracking": _tracking, "stepping-stones": _stepping_stones,
+    "stairs": _stairs, "rough": _rough,
 }
+#: the scenarios on uneven ground: they need a fit with ``sample.height_range``
+TERRAIN_SCENARIOS = ("stairs", "rough")
+
+
+def pipeline_scenarios(cfg: Config) -> list[str]:
+    """The scenarios ``deadbeat run`` walks: the paper's three, and on a fit with foothold heights
+    (``sample.height_range``) the uneven-ground ones."""
+    return [n for n in SCENARIOS if n not in TERRAIN_SCENARIOS or cfg.sample.height_range is not None]
 
 
 def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str | Path | None = None,
@@ -217,7 +286,7 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     setup = ScenarioSetup(
         cfg=cfg, plant=simulated_plant(cfg),  # what is simulated; the controller knows only the fit
         new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier")),
-        reference=ref, box=model.box, leg_length=bp.params.leg_length, stones_file=stones_file,
+        reference=ref, box=model.box, model_biped=build(cfg)[0], stones_file=stones_file,
         plots=plots, progress=progress)
     runs = SCENARIOS[name](setup)
     records = [r for run in runs for r in run.records]
@@ -231,8 +300,10 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         trajs = [t for run in runs[:1] for t in run.trajectories]
         if trajs:
             progress("animating")
+            terrain = {} if runs[0].footholds is None else dict(
+                footholds=runs[0].footholds[:len(trajs) + 1], riser=setup.plant.settings.riser)
             files += [str(p) for p in animate_steps(bp, trajs, folder / "walk.gif", fps=20,
-                                                    title=f"deadbeat scenario: {name}")]
+                                                    title=f"deadbeat scenario: {name}", **terrain)]
     # max relative error from the first controlled step on (each record's simulated result)
     errs = [abs(r.error) / abs(r.reference) for r in records if np.isfinite(r.error)]
     failed = [run for run in runs if run.failed]

@@ -1,0 +1,1 @@
+../deadbeat_cli/configs/terrain.yaml
