@@ -133,6 +133,7 @@ class ScenarioSetup:
     reference: float
     box: Box
     model_biped: Biped
+    riser: float  # simulation.riser (m ahead of each stance foot)
     stones_file: str | Path | None
     plots: bool
     progress: Progress
@@ -246,7 +247,7 @@ def _figure(name: str, runs: list[ScenarioResult], s: ScenarioSetup, path: Path)
     if runs[0].footholds is not None:
         from ..plots.scenarios import plot_terrain
 
-        return plot_terrain(runs[0], s.reference, runs[0].footholds, s.plant.settings.riser, path, lim,
+        return plot_terrain(runs[0], s.reference, runs[0].footholds, s.riser, path, lim,
                             title=f"deadbeat scenario: {name}")
     return plot_stepping_stones(runs[0], s.reference, path, lim)
 
@@ -286,7 +287,8 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     setup = ScenarioSetup(
         cfg=cfg, plant=simulated_plant(cfg),  # what is simulated; the controller knows only the fit
         new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier")),
-        reference=ref, box=model.box, model_biped=build(cfg)[0], stones_file=stones_file,
+        reference=ref, box=model.box, model_biped=build(cfg)[0], riser=build(cfg)[1].riser,
+        stones_file=stones_file,
         plots=plots, progress=progress)
     runs = SCENARIOS[name](setup)
     records = [r for run in runs for r in run.records]
@@ -301,7 +303,7 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         if trajs:
             progress("animating")
             terrain = {} if runs[0].footholds is None else dict(
-                footholds=runs[0].footholds[:len(trajs) + 1], riser=setup.plant.settings.riser)
+                footholds=runs[0].footholds[:len(trajs) + 1], riser=setup.riser)
             files += [str(p) for p in animate_steps(bp, trajs, folder / "walk.gif", fps=20,
                                                     title=f"deadbeat scenario: {name}", **terrain)]
     # max relative error from the first controlled step on (each record's simulated result)

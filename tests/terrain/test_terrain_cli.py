@@ -1,0 +1,78 @@
+"""Bad terrain input is one line and exit code 2 (issue 24): a height that is not a number, a height
+outside the fit's sampled box, footholds with heights for a map fitted on flat ground; and the
+uneven-ground scenarios walk a small 4-D fit end to end."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import pytest
+
+from deadbeat_cli.config import load_config, replace
+from deadbeat_cli.errors import UserError
+from deadbeat_cli.learn.sampling import sample_stage
+from deadbeat_cli.stages import fit_stage, scenario_stage
+from tests.conftest import ROOT, run_cli
+
+TERRAIN = ROOT / "configs" / "terrain.yaml"
+SMALL = {"sample.n": 512, "fit.restarts": 0, "fit.classifier": "none", "scenarios.stones": 4,
+         "scenarios.stair_count": 2, "scenarios.stair_rise": 0.02, "scenarios.roughness": 0.01}
+
+
+@pytest.fixture(scope="module")
+def small_4d(tmp_path_factory):
+    """A 512-point Sobol sample of configs/terrain.yaml's 4-D box and its fit (no restarts)."""
+    out = tmp_path_factory.mktemp("terrain")
+    cfg = replace(load_config(TERRAIN), **SMALL)
+    sample_stage(cfg, out, plots=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit_stage(cfg, out, plots=False)
+    return cfg, out
+
+
+def _stones(tmp_path, text):
+    p = tmp_path / "stones.csv"
+    p.write_text(text)
+    return p
+
+
+def test_a_height_that_is_not_a_number_is_one_line_exit_2(small_model, fit_yaml, tmp_path):
+    p = _stones(tmp_path, "x,h\n0,0\n0.73,up\n1.46,0\n")
+    r = run_cli("scenario", "stepping-stones", "--config", str(fit_yaml), "--out", str(tmp_path),
+                "--model", str(small_model / "model.joblib"), "--stones", str(p), "--no-plots")
+    assert r.returncode == 2, r.stderr
+    assert "line 3: h='up' is not a number" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_heights_on_a_flat_fit_are_refused(small_model, fit_yaml, tmp_path):
+    p = _stones(tmp_path, "x,h\n0,0\n0.73,0.02\n1.46,0\n")
+    with pytest.raises(UserError, match="need a fit with sample.height_range"):
+        scenario_stage(load_config(fit_yaml), tmp_path, "stepping-stones",
+                       model_path=small_model / "model.joblib", stones_file=p, plots=False)
+    with pytest.raises(UserError, match="need a fit with sample.height_range"):
+        scenario_stage(load_config(fit_yaml), tmp_path, "stairs",
+                       model_path=small_model / "model.joblib", plots=False)
+
+
+def test_a_height_outside_the_box_is_refused(small_4d, tmp_path):
+    cfg, out = small_4d
+    p = _stones(tmp_path, "x,h\n0,0\n0.95,0.09\n1.9,0.0\n")
+    with pytest.raises(UserError, match=r"step 1 is \+9 cm up; allowed: -8\.\.\+8 cm"):
+        scenario_stage(cfg, out, "stepping-stones", stones_file=p, plots=False)
+
+
+def test_stairs_and_rough_walk_a_4d_fit(small_4d):
+    """A small fit walks two 2 cm steps up and down and a 1 cm rough course; the records carry each
+    step's height and the footholds' course."""
+    cfg, out = small_4d
+    s = scenario_stage(cfg, out, "stairs", plots=False)
+    assert not s["failed"] and s["steps"] == 4
+    rows = (out / "scenario-stairs" / "steps.csv").read_text().splitlines()
+    col = rows[0].split(",").index("foothold_height")
+    assert [float(r.split(",")[col]) for r in rows[1:]] == pytest.approx([0.02, 0.02, -0.02, -0.02])
+    r = scenario_stage(cfg, out, "rough", plots=False)
+    assert r["steps"] == 4 and not r["failed"]
+    assert json.loads(json.dumps(r))["scenario"] == "rough"
