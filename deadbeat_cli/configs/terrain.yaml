@@ -121,6 +121,8 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   sensor: [0.05, 0.1, 0.2, 0.3]     # rad/s, std of the noise on the measured mid-stance speed
   mismatch: [0.05, 0.1, 0.2, 0.3]   # plant masses and COM offsets scaled by U(1 - m, 1 + m)
   mismatch_push: 4.0                # N s, the pushes a mismatched walk also meets
+  terrain: [0.01, 0.02, 0.03, 0.04] # m, std of each foothold's height over the last (rows terrain:
+                                    #   told the next foothold; terrain_blind: assuming flat ground)
   walks: 20                         # per controller, disturbance and magnitude
   max_steps: 100                    # a walk that lasts this long is censored
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)

@@ -55,9 +55,12 @@ class Setting:
 
 @dataclass(frozen=True)
 class LinearStepMap:
-    """``F(s, a, p) ~ s* + J_s (s - s*) + J_a (a - a*) + J_p (p - p*)`` at the periodic gait
-    ``(s*, a*, p*)``: affine in the controls, so it satisfies ``control.deadbeat.StepMap`` with
-    constant ``g1 = J_a``, ``g2 = J_p`` and eqs. 12-13 are exact on it."""
+    """``F(s, a, p, h) ~ s* + J_s (s - s*) + J_a (a - a*) + J_p (p - p*) + J_h h`` at the periodic
+    gait ``(s*, a*, p*)`` on flat ground: affine in the controls, so it satisfies
+    ``control.deadbeat.StepMap`` with constant ``g1 = J_a``, ``g2 = J_p`` and eqs. 12-13 are exact on
+    it; ``J_h`` is its drift per metre of the next foothold's height (``control.footholds``)."""
+
+    heights = True
 
     speed: float
     foot_placement: float
@@ -65,6 +68,10 @@ class LinearStepMap:
     j_speed: float
     j_foot_placement: float
     j_push_off: float
+    j_height: float = 0.0
+
+    def height_drift(self, s: float) -> float:
+        return self.j_height
 
     def f(self, s: float) -> float:
         return (self.speed + self.j_speed * (s - self.speed) - self.j_foot_placement * self.foot_placement
@@ -76,20 +83,20 @@ class LinearStepMap:
     def g2(self, s: float) -> float:
         return self.j_push_off
 
-    def mean(self, s: float, a: float, p: float) -> float:
-        return self.f(s) + self.j_foot_placement * a + self.j_push_off * p
+    def mean(self, s: float, a: float, p: float, h: float = 0.0) -> float:
+        return self.f(s) + self.j_foot_placement * a + self.j_push_off * p + self.j_height * h
 
 
 def linearise(bp: Biped, st: StepSettings, speed: float, foot_placement: float, push_off: float,
               h: float = 1e-4) -> LinearStepMap:
     """Central differences of the simulated 1-D map (eq. 10) at the gait; ``h`` in each input's unit."""
-    x0 = np.array([speed, foot_placement, push_off])
-    rows = [x0 + d * h * e for e in np.eye(3) for d in (1.0, -1.0)]
+    x0 = np.array([speed, foot_placement, push_off, 0.0])
+    rows = [x0 + d * h * e for e in np.eye(4) for d in (1.0, -1.0)]
     nxt = evaluate_points(bp, st, np.array(rows)).next_speed
     if not np.all(np.isfinite(nxt)):
         raise ValueError("linear controller: a step next to the periodic gait fails; cannot linearise")
     j = (nxt[0::2] - nxt[1::2]) / (2 * h)
-    return LinearStepMap(speed, foot_placement, push_off, float(j[0]), float(j[1]), float(j[2]))
+    return LinearStepMap(speed, foot_placement, push_off, *(float(x) for x in j))
 
 
 def deadbeat(s: Setting) -> Controller:

@@ -33,6 +33,7 @@ from ..control.maxmargin import decide_max_margin
 from ..control.twostep import two_step
 from ..errors import ConfigError, DataFileError
 from ..io.modelfile import load_step_map
+from ..learn.affine import with_height
 from ..learn.online import AdaptiveStepMap
 from ..sim.build import build
 from .exact import exact_decide, sim_map
@@ -159,8 +160,10 @@ def _fast_gp(model):
 
 
 def _kernel_rows(fast, X: np.ndarray) -> np.ndarray:
-    """The fitted GP's test-train covariances ``C k(x, X_train)`` at the rows of X (N, n)."""
-    z = (np.atleast_2d(X) - fast.box.low) / (fast.box.high - fast.box.low) / fast.ls
+    """The fitted GP's test-train covariances ``C k(x, X_train)`` at the rows of X (N, n; 3-column
+    rows are flat ground for a fit with foothold heights)."""
+    X = with_height(X, len(fast.box.low))
+    z = (X - fast.box.low) / (fast.box.high - fast.box.low) / fast.ls
     r = cdist(z, fast.X)
     if fast.rbf:
         return fast.const * np.exp(-0.5 * r * r)
@@ -181,6 +184,8 @@ def map_means(model) -> Callable[[np.ndarray], np.ndarray]:
         s = X[:, 0]
         aff = (c[0] + c[1] * s + c[2] * s * s + (c[3] + c[4] * s + c[5] * s * s) * X[:, 1]
                + (c[6] + c[7] * s + c[8] * s * s) * X[:, 2])
+        if len(c) > 9 and X.shape[1] > 3:  # the height drift h (b0 + b1 s) of a 4-D fit
+            aff = aff + X[:, 3] * (c[9] + c[10] * s)
         g = fast.y_std * (_kernel_rows(fast, X) @ fast.alpha) + fast.y_mean
         if model.target == "speed":
             return aff + g
@@ -189,20 +194,20 @@ def map_means(model) -> Callable[[np.ndarray], np.ndarray]:
     return means
 
 
-def map_variance(model) -> Callable[[float, float, float, float], float]:
-    """``var(s, a, p, mean)``: the fitted GP's predictive variance of the next speed (rad/s)^2 at one
+def map_variance(model) -> Callable[..., float]:
+    """``var(s, a, p, mean, h=0)``: the fitted GP's predictive variance of the next speed (rad/s)^2 at one
     point (as ``StepMapModel.predict``'s std, white noise included, first-order in the speed for the
     ``energy`` target); 0 for a map without a GP. An adaptive map's is its fitted map's."""
     base = getattr(model, "model", model)
     fast = _fast_gp(base)
     if fast is None:
-        return lambda s, a, p, mean: 0.0
+        return lambda s, a, p, mean, h=0.0: 0.0
     gpr = base.gp.gpr_
     white = float(gpr.kernel_.k2.noise_level) if hasattr(gpr.kernel_.k2, "noise_level") else 0.0
     L = gpr.L_
 
-    def var(s: float, a: float, p: float, mean: float) -> float:
-        k = _kernel_rows(fast, np.array([[s, a, p]]))[0]
+    def var(s: float, a: float, p: float, mean: float, h: float = 0.0) -> float:
+        k = _kernel_rows(fast, np.array([[s, a, p, h]] if h != 0.0 else [[s, a, p]]))[0]
         v = solve_triangular(L, k, lower=True, check_finite=False)
         g_var = max(fast.const + white - float(v @ v), 0.0) * fast.y_std ** 2
         per = 1.0 if base.target == "speed" else max(2.0 * abs(mean), 1e-12)
@@ -279,4 +284,5 @@ class FilteredController(_Wrapper):
         slope = (m(est.mean + h, a, p) - m(est.mean - h, a, p)) / (2 * h)
         if not (math.isfinite(mean) and math.isfinite(slope)):
             return None
-        return kalman.predict(est, mean, slope, self._variance(est.mean, a, p, mean), self.process_noise)
+        return kalman.predict(est, mean, slope, self._variance(est.mean, a, p, mean, height),
+                              self.process_noise)
