@@ -2,11 +2,13 @@
 
     python bench/grid_agreement.py                 # both tracking models, 2 processes
     python bench/grid_agreement.py --tracking ideal --jobs 1
+    python bench/grid_agreement.py --tracking computed-torque-rest   # references from rest
 
 For each tracking model: failure codes equal on how many of the 891 rows, and the largest
 difference of the next mid-stance speed, step time and step length where both walk. The tests keep
-every 4th row (tests/sim/test_fast.py); this is the whole grid. Writes the key "grid_agreement" of
-bench/results.json.
+every 7th row under ideal tracking and every 23rd under computed-torque with references from rest
+(``computed-torque-rest``: ``control.reference_start: rest``; tests/sim/test_fast.py); this is the
+whole grid. Writes the key "grid_agreement" of bench/results.json.
 """
 
 from __future__ import annotations
@@ -22,6 +24,12 @@ from deadbeat_cli.config import Config, replace
 from deadbeat_cli.learn.designs import make_design
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.plant import make_plant
+
+#: --tracking name -> config changes
+TRACKINGS = {"ideal": {"control.tracking": "ideal"},
+             "computed-torque": {"control.tracking": "computed-torque"},
+             "computed-torque-rest": {"control.tracking": "computed-torque",
+                                      "control.reference_start": "rest"}}
 
 
 def _reference_rows(cfg: Config, rows: np.ndarray) -> np.ndarray:
@@ -50,14 +58,14 @@ def compare(cfg: Config, jobs: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tracking", nargs="+", default=["ideal", "computed-torque"],
-                    choices=["ideal", "computed-torque"])
+                    choices=list(TRACKINGS))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--results", default=str(RESULTS))
     args = ap.parse_args()
     machine = start("grid_agreement.py")
     out: dict = {}
     for tracking in args.tracking:
-        res = compare(replace(Config(), **{"control.tracking": tracking}), args.jobs)
+        res = compare(replace(Config(), **TRACKINGS[tracking]), args.jobs)
         out[tracking] = res
         d = res["max_abs_diff"]
         print(f"[{tracking}] failure codes equal on {res['failure_codes_equal']}/{res['rows']} rows, "

@@ -5,6 +5,7 @@ by field (types, ranges, enums, unknown keys) on the shipped configs and the REA
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import re
@@ -13,7 +14,7 @@ from typing import Any
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from deadbeat_cli.config import AUTO, AUTO_FIELDS, Config, config_from_dict, config_to_dict, load_config
@@ -233,35 +234,46 @@ CROSS_FIELD = re.compile(r"^model\.\w+\.(com|length)$|^simulation\.(method|simul
                          r"|^control\.torque_limit$|^mujoco\.(timestep|control_rate|push_off_pulse|torque_off|impact_window)$")
 #: scalar leaves (lists are bounds the loader also wants ordered: the table covers them)
 SCALAR_LEAVES = [p for p in _leaves(PAPER) if not CROSS_FIELD.match(p) and not isinstance(_value_at(p), list)]
+#: the values the property draws besides random numbers and short strings; every leaf x every one of
+#: them: bench/schema_agreement.py
+FIXED_VALUES = [0, -0.0, 1, -1, 0.5, 1.5, math.pi / 2, -math.pi, math.pi, 3.2, 5, -5, -5.0001, 10, 60,
+                1e-3, 1e-2, 1e-12, 0.003, 2**32 - 1, 2**32, None, True, False, AUTO, "", "ideal",
+                "computed-torque", "reference", "DOP853", "sobol", "fit", "secant", "measured", "svm",
+                "none", "margins", "rbf", "speed", [], [1.0], {}]
 VALUES = st.one_of(
-    st.sampled_from([0, -0.0, 1, -1, 0.5, 1.5, math.pi / 2, -math.pi, math.pi, 3.2, 5, -5, -5.0001, 10,
-                     60, 1e-3, 1e-2, 1e-12, 0.003, 2**32 - 1, 2**32, None, True, False, AUTO, "",
-                     "ideal", "computed-torque", "reference", "DOP853", "sobol", "fit", "secant",
-                     "measured", "svm", "none", "margins", "rbf", "speed", [], [1.0], {}]),
+    st.sampled_from(FIXED_VALUES),
     st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
     st.integers(min_value=-10**6, max_value=10**6),
     st.text(max_size=5),
 )
 
 
+def comparable(path: str, value: Any) -> bool:
+    """Not compared: a float with an integral value in an integer field (JSON Schema counts 2.0 an
+    integer; the loader wants an int)."""
+    schema_type = _field_schema(path).get("type")
+    return not (schema_type == "integer" and isinstance(value, float) and value.is_integer())
+
+
+# every leaf x every one of FIXED_VALUES, plus random values per leaf: bench/schema_agreement.py
 @settings(max_examples=300, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(path=st.sampled_from(SCALAR_LEAVES), value=VALUES)
 def test_schema_and_loader_agree_on_one_field(validator, path, value):
-    """One leaf of the paper's config replaced: the schema accepts it exactly when the loader does.
-
-    Not compared: a float with an integral value in an integer field (JSON Schema counts 2.0 an
-    integer; the loader wants an int).
-    """
-    schema_type = _field_schema(path).get("type")
-    if schema_type == "integer" and isinstance(value, float) and value.is_integer():
-        return
+    """One leaf of the paper's config replaced: the schema accepts it exactly when the loader does."""
+    assume(comparable(path, value))
     data = _with(path, value)
     assert _valid(validator, data) == _loads(data), (path, value)
 
 
+@functools.cache
+def _schema() -> dict:
+    """config_schema() once (it reads the field comments from the source: ~65 ms a call); not mutated."""
+    return config_schema()
+
+
 def _field_schema(path: str) -> dict:
-    schema = config_schema()
+    schema = _schema()
     node = schema
     for k in path.split("."):
         node = node["properties"][k]

@@ -77,10 +77,13 @@ def test_points_design_exact_rows_in_order(tmp_path, tiny_yaml) -> None:
 
 
 def test_kill_resume_equals_uninterrupted(tmp_path, tiny_yaml) -> None:
+    """Killed after 3 of 8 chunks, refused without --resume or with another seed, resumed: equal to
+    an uninterrupted run on loky workers. More kill points on 40 rows: bench/resume.py."""
     out = tmp_path / "run"
     data = out / "samples.h5"
     ck = checkpoint_path(data)
-    args = ["-c", str(tiny_yaml), "--n", "40", "--seed", "7", "--jobs", "1", "--out", str(out),
+    n, chunks = 16, 8  # chunk_size 2; the reference simulator, ~0.3 s a step
+    args = ["-c", str(tiny_yaml), "--n", str(n), "--seed", "7", "--jobs", "1", "--out", str(out),
             "--no-plots"]
     proc = subprocess.Popen([sys.executable, "-m", "deadbeat_cli.cli", "sample", *args], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -95,7 +98,7 @@ def test_kill_resume_equals_uninterrupted(tmp_path, tiny_yaml) -> None:
         proc.wait()
     assert not data.exists()
     n_done = len(list(ck.glob("chunk-*.npz")))
-    assert 3 <= n_done < 20
+    assert 3 <= n_done < chunks
 
     again = cli(*args)
     assert again.returncode == 2 and "--resume" in again.stderr and "--force" in again.stderr
@@ -105,12 +108,13 @@ def test_kill_resume_equals_uninterrupted(tmp_path, tiny_yaml) -> None:
     r = cli(*args, "--resume", "--json")
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
-    assert summary["resumed"] >= 2 * n_done and summary["computed"] == 40 - summary["resumed"]
+    assert summary["resumed"] >= 2 * n_done and summary["computed"] == n - summary["resumed"]
     assert not ck.exists()
 
-    full = sample_stage(_cfg(tiny_yaml, **{"sample.n": 40, "sample.seed": 7}), tmp_path / "full",
+    full = sample_stage(_cfg(tiny_yaml, **{"sample.n": n, "sample.seed": 7}), tmp_path / "full",
                         plots=False, jobs=2)  # loky workers: also checks loky == in-process
-    assert full["n"] == 40 and full["valid"] == summary["valid"]
+    assert full["backend"] == "loky"
+    assert full["n"] == n and full["valid"] == summary["valid"]
     same(read_samples(data), read_samples(tmp_path / "full" / "samples.h5"))
 
 

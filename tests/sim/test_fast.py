@@ -1,8 +1,8 @@
 """The fast simulator (sim/fast/) against the reference (sim/step.py, scipy DOP853 at 1e-10).
 
-- every 4th point of the paper's 891-point grid (paper 4.2) under ideal tracking: identical failure
+- every 7th point of the paper's 891-point grid (paper 4.2) under ideal tracking: identical failure
   codes, next mid-stance speed within 1e-7 rad/s (the whole grid, both trackings:
-  ``python bench/grid_agreement.py``); a 60-point subset under computed-torque tracking;
+  ``python bench/grid_agreement.py``); every 23rd point (39) under computed-torque tracking;
 - single steps field by field, including a non-critical Kd (over- and under-damped error dynamics);
 - the compiled kernels one by one: eq. 8's torso row and bias, the ground force, eq. 3;
 - the event-dip point of tests/sim/test_events.py: the interior event checks catch a 6 ms graze.
@@ -88,15 +88,17 @@ def _compare(st: StepSettings, x: np.ndarray, min_fraction: float = 0.2) -> None
 
 @pytest.mark.slow
 def test_paper_grid_ideal_tracking_agrees_with_reference():
-    x = _grid()[::4]  # 223 of the 891 points, spread over the box; all 891: bench/grid_agreement.py
-    assert len(x) == 223
+    # 128 of the 891 points, spread over the box (7 is prime to the 11 push-offs and 9 foot
+    # placements, so every value of each axis is met); all 891: bench/grid_agreement.py
+    x = _grid()[::7]
+    assert len(x) == 128
     _compare(ST_IDEAL, x)
 
 
 @pytest.mark.slow
 def test_grid_subset_computed_torque_agrees_with_reference():
-    x = _grid()[::15]  # 60 points spread over the whole box
-    assert len(x) == 60
+    x = _grid()[::23]  # 39 points spread over the whole box (every speed, foot placement, push-off)
+    assert len(x) == 39
     # under computed-torque only 151 of the 891 grid steps are valid (17 %): the impact's rate jumps
     # make the PD accelerations at the start of phase B pull the new stance foot off the ground
     _compare(ST_CT, x, min_fraction=0.15)
