@@ -385,10 +385,11 @@ class RobustnessConfig:
     #: the default leaves out ``robust`` (issue 22), which is asked for by name
     controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal", "robust"], ...] = \
         CONTROLLER_NAMES
-    push: tuple[float, ...] = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})
+    #: each disturbance's magnitudes; null leaves its rows out of the study
+    push: tuple[float, ...] | None = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})
     push_height: float = _num(0.5, ge=0, le=10)
-    sensor: tuple[float, ...] = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "le": 5})
-    mismatch: tuple[float, ...] = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "lt": 1})
+    sensor: tuple[float, ...] | None = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "le": 5})
+    mismatch: tuple[float, ...] | None = field(default=(0.05, 0.1, 0.2, 0.3), metadata={"ge": 0, "lt": 1})
     mismatch_push: float = _num(4.0, ge=0, le=1000)
     #: m, std of each foothold's height over the last (none: flat ground only)
     terrain: tuple[float, ...] | None = field(default=None, metadata={"ge": 0, "le": 0.25})

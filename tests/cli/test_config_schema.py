@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from deadbeat_cli.config import AUTO, AUTO_FIELDS, Config, config_from_dict, config_to_dict, load_config
 from deadbeat_cli.config.schema import config_schema
 from deadbeat_cli.errors import ConfigError
-from deadbeat_cli.robot import LATE_AUTO
+from deadbeat_cli.robot import LATE_AUTO, resolve
 from tests.conftest import PAPER_YAML, ROOT, run_cli
 
 jsonschema = pytest.importorskip("jsonschema")
@@ -296,13 +296,19 @@ def test_show_paper_reads_back_equal_with_nothing_auto(tmp_path, validator):
     data = yaml.safe_load(r.stdout)
     assert _no_auto(data) == [] and _valid(validator, data)
     (tmp_path / "shown.yaml").write_text(r.stdout)
-    assert load_config(tmp_path / "shown.yaml") == load_config(PAPER_YAML)
+    # the paper's config has nothing robot-dependent left to resolve but the riser, which only a
+    # step onto a foothold of another height sees (half the flat step at the nominal foot placement)
+    paper = load_config(PAPER_YAML)
+    assert paper.simulation.riser == AUTO
+    assert load_config(tmp_path / "shown.yaml") == resolve(paper)
+    leg = paper.model.thigh.length + paper.model.calf.length
+    assert resolve(paper).simulation.riser == pytest.approx(leg * math.sin(0.375))
 
 
 def test_show_json_is_the_same_config():
     r = run_cli("config", "show", "--json", timeout=300)
     assert r.returncode == 0, r.stderr
-    assert json.loads(r.stdout) == config_to_dict(load_config(PAPER_YAML))
+    assert json.loads(r.stdout) == config_to_dict(resolve(load_config(PAPER_YAML)))
 
 
 def test_show_rabbit_derives_every_auto_field(tmp_path, validator):
