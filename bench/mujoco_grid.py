@@ -2,11 +2,14 @@
 
     python bench/mujoco_grid.py            # 2 processes
     python bench/mujoco_grid.py --jobs 1
+    python bench/mujoco_grid.py --config configs/robust.yaml   # another config's swing and grid
 
-Both plants under ``control.tracking: computed-torque`` (paper config otherwise): failure names equal
-on how many of the 891 rows (and a table of the disagreements by pair of names), and on the rows
-valid on both, how many next mid-stance speeds agree within 1 % (with the mean and worst relative
-difference). Writes the key "mujoco_grid" of bench/results.json.
+Both plants under ``control.tracking: computed-torque`` (the paper's config, or ``--config``'s with
+``controller.sections: null``): failure names equal on how many rows of the config's sample grid
+(``make_design(cfg.sample)``, 891 for the paper's) (and a table of the disagreements by pair of
+names), and on the rows valid on both, how many next mid-stance speeds agree within 1 % (with the
+mean and worst relative difference). Writes the key "mujoco_grid" of bench/results.json for the
+paper's config, "mujoco_grid_<config stem>" for another (e.g. mujoco_grid_robust).
 """
 
 from __future__ import annotations
@@ -14,12 +17,13 @@ from __future__ import annotations
 import argparse
 import collections
 import time
+from pathlib import Path
 
 import numpy as np
 from common import RESULTS, finish, print_table, start, update_results
 from joblib import Parallel, delayed
 
-from deadbeat_cli.config import Config, replace
+from deadbeat_cli.config import Config, load_config, replace
 from deadbeat_cli.learn.designs import make_design
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.plant import make_plant
@@ -33,9 +37,12 @@ def _rows(cfg: Config, rows: np.ndarray) -> np.ndarray:
     return np.column_stack([v.failure, v.next_speed])
 
 
-def compare(jobs: int) -> dict:
-    compiled = replace(Config(), **CT)
-    mj = replace(Config(), **CT, **{"simulation.simulator": "mujoco"})
+def compare(jobs: int, base: Config | None = None) -> dict:
+    base = Config() if base is None else base
+    if base.controller.sections is not None:
+        base = replace(base, **{"controller.sections": None})
+    compiled = replace(base, **CT)
+    mj = replace(base, **CT, **{"simulation.simulator": "mujoco"})
     x = make_design(compiled.sample)
     t = time.perf_counter()
     got = np.concatenate(Parallel(n_jobs=jobs)(delayed(_rows)(mj, c) for c in np.array_split(x, 16)))
@@ -60,10 +67,13 @@ def compare(jobs: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--config", type=Path, default=None,
+                    help="config file for both plants (default: the paper's); key mujoco_grid_<stem>")
     ap.add_argument("--results", default=str(RESULTS))
     args = ap.parse_args()
+    key = "mujoco_grid" if args.config is None else f"mujoco_grid_{args.config.stem}"
     machine = start("mujoco_grid.py")
-    res = compare(args.jobs)
+    res = compare(args.jobs, None if args.config is None else load_config(args.config))
     print_table(["rows", "names equal", "valid (compiled / MuJoCo / both)", "next speed within 1 %",
                  "mean / worst rel. diff"],
                 [[res["rows"], f"{res['names_equal']} ({100 * res['names_equal_fraction']:.1f} %)",
@@ -71,7 +81,8 @@ def main() -> None:
                   f"{res['within_1pct']} ({100 * (res['within_1pct_fraction'] or 0):.1f} %)",
                   f"{100 * (res['mean_rel_diff'] or 0):.2f} % / {100 * (res['max_rel_diff'] or 0):.2f} %"]])
     print("compiled -> MuJoCo where the names differ:", res["disagreements"])
-    update_results(args.results, "mujoco_grid", {**res, "machine": finish(machine)})
+    extra = {} if args.config is None else {"config": str(args.config)}
+    update_results(args.results, key, {**res, **extra, "machine": finish(machine)})
 
 
 if __name__ == "__main__":
