@@ -55,7 +55,8 @@ def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]
     all_sc = st.get("scenarios", {}).get("scenarios", {})
     sc = {n: r for n, r in all_sc.items() if "error" not in r}
     for name, paper in (("perturbation", "one step"), ("tracking", "negligible"),
-                        ("stepping-stones", "zero")):
+                        ("stepping-stones", "zero"), ("stairs", "not in the paper"),
+                        ("rough", "not in the paper")):
         if name in sc:
             r = sc[name]
             ours = f"{100 * r['max_rel_error']:.3f} % max error" + (" (FAILED)" if r["failed"] else "")
@@ -109,7 +110,7 @@ def write_report(out: str | Path, summary: dict[str, Any], *, plots: bool = True
     lines += _section("## Gait", [torques, img("gait-joints.png"), img("gait-strip.png"), img("gait.gif")])
     lines += _section("## Fit", [img("fit-parity.png"), img("fit-residuals.png")])
     scenarios: list[str] = []
-    for name in ("perturbation", "tracking", "stepping-stones"):
+    for name in ("perturbation", "tracking", "stepping-stones", "stairs", "rough"):  # those run
         scenarios += _section(f"### {name}", [img(f"scenario-{name}/figure.png"),
                                               img(f"scenario-{name}/walk.gif")])
     lines += _section("## Scenarios", scenarios)

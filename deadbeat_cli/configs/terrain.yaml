@@ -59,7 +59,7 @@ sample:                     # section 4.2
   foot_placement: [0.2, 0.7]  # a step down holds the speed with a long step
   push_off: [0.0, 1.0]
   grid_step: [0.1, 0.05, 0.1]   # 9 x 9 x 11 = 891 points
-  n: 2048                   # for random, lhs, sobol
+  n: 4096                   # for random, lhs, sobol
   height_range: [-0.08, 0.08]  # m: the next foothold's height over the stance foot (the 4th input)
   seed: 0
   chunk_size: 32
@@ -76,7 +76,7 @@ fit:                        # sections 3.4 and 4.2, eq. 11
   seed: 0
   kernel: matern52          # rbf | matern52 (matern52 chosen by measurement, see README)
   gp_target: energy         # energy: GP on y^2 - F_affine^2 | speed: GP on y - F_affine (the paper)
-  restarts: 3               # the GP on ~1,000 valid 4-D steps: each restart takes minutes
+  restarts: 3               # the GP on ~1,900 valid 4-D steps: about 40 s a restart on 2 cores
   classifier: svm           # svm: valid-region classifier on all samples (valid and failed) | none
 
 controller:                 # sections 3.5-3.6, eqs. 12-15
