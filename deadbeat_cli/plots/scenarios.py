@@ -97,6 +97,15 @@ def plot_tracking(res: ScenarioResult, nominal_a: float, nominal_p: float,
     return save_figure(fig, path)
 
 
+def _speed_and_push_off(ax: plt.Axes, res: ScenarioResult, reference: float, steps: np.ndarray) -> None:
+    """Each step's next mid-stance speed minus the reference, and the push-off it used."""
+    ax.plot(steps, [r.simulated_next_speed - reference for r in res.records], "r-", marker="o",
+            ms=4, label="next mid-stance speed - reference (rad/s)")
+    ax.plot(steps, [r.push_off for r in res.records], "k--", marker="^", ms=4,
+            label="push-off (fraction of M sqrt(gL))")
+    ax.axhline(0.0, color="k", lw=0.6)
+
+
 def plot_stepping_stones(res: ScenarioResult, reference: float, path: str | Path,
                          torque_limit: float | None = None) -> Path:
     """Figure 6: (a) the imposed foot placements, (b) speed error and the push-off used, (c) peak
@@ -108,11 +117,7 @@ def plot_stepping_stones(res: ScenarioResult, reference: float, path: str | Path
     ax1.set_title("(a) stepping stones: imposed foot placement")
     lo = min(r.foot_placement for r in res.records)
     ax1.set_ylim(max(0.0, lo - 0.1), None)
-    ax2.plot(steps, [r.simulated_next_speed - reference for r in res.records], "r-", marker="o",
-             ms=4, label="next mid-stance speed - reference (rad/s)")
-    ax2.plot(steps, [r.push_off for r in res.records], "k--", marker="^", ms=4,
-             label="push-off (fraction of M sqrt(gL))")
-    ax2.axhline(0.0, color="k", lw=0.6)
+    _speed_and_push_off(ax2, res, reference, steps)
     ax2.set_title("(b) speed regulation and push-off")
     ax2.legend(fontsize=8)
     _effort(ax3, [res], torque_limit)
@@ -155,11 +160,7 @@ def plot_terrain(res: ScenarioResult, reference: float, footholds: np.ndarray, r
         fig.suptitle(title)
     ax1.legend(fontsize=8)
     steps = np.array([r.step for r in res.records])
-    ax2.plot(steps, [r.simulated_next_speed - reference for r in res.records], "r-", marker="o",
-             ms=4, label="next mid-stance speed - reference (rad/s)")
-    ax2.plot(steps, [r.push_off for r in res.records], "k--", marker="^", ms=4,
-             label="push-off (fraction of M sqrt(gL))")
-    ax2.axhline(0.0, color="k", lw=0.6)
+    _speed_and_push_off(ax2, res, reference, steps)
     ax2.set_title("(b) speed regulation, push-off and foot placement")
     tw = ax2.twinx()
     tw.plot(steps, [r.foot_placement for r in res.records], "b:", marker="s", ms=4,
