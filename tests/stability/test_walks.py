@@ -94,10 +94,18 @@ def test_disturbance_draws_depend_on_the_walk_not_the_controller(setting) -> Non
         a = fn(rc, 0.1, W.walk_rng(7, name, 2, 3), 20, step_time)
         b = fn(rc, 0.1, W.walk_rng(7, name, 2, 3), 20, step_time)
         c = fn(rc, 0.1, W.walk_rng(7, name, 2, 4), 20, step_time)
-        for x, y in ((a.noise, b.noise), (a.pushes, b.pushes), (a.scales, b.scales)):
+        for x, y in ((a.noise, b.noise), (a.pushes, b.pushes), (a.scales, b.scales),
+                     (a.heights, b.heights)):
             np.testing.assert_array_equal(x, y)
-        random_part = {"push": "pushes", "sensor": "noise", "mismatch": "scales"}[name]
+        random_part = {"push": "pushes", "sensor": "noise", "mismatch": "scales", "terrain": "heights",
+                       "terrain_blind": "heights"}[name]
         assert not np.array_equal(getattr(a, random_part), getattr(c, random_part))
+    # blind walks meet the look-ahead walks' ground, and only they are told nothing of it
+    seen = W.terrain(rc, 0.02, W.walk_rng(7, "terrain", 1, 0), 50, step_time)
+    blind = W.terrain_blind(rc, 0.02, W.walk_rng(7, "terrain_blind", 1, 0), 50, step_time)
+    np.testing.assert_array_equal(seen.heights, blind.heights)
+    assert seen.lookahead and not blind.lookahead
+    assert seen.heights.std() == pytest.approx(0.02, rel=0.3)
     p = W.push(rc, 8.0, np.random.default_rng(0), 5000, step_time)
     assert p.pushes[:, 0].std() == pytest.approx(8.0, rel=0.05)
     assert np.all((p.pushes[:, 2] >= 0) & (p.pushes[:, 2] < step_time))
