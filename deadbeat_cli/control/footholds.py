@@ -21,12 +21,17 @@ from .reference import phase_a_target
 LANDING_TOL = 1e-12
 
 
+def _landing_pose(ctrl: ControlConfig, stance: float, foot_placement: float) -> np.ndarray:
+    """``q = [x, y, th0..th4]`` with the stance foot at the origin, the actuated joints at phase A's
+    target for ``foot_placement`` and the stance thigh at ``stance`` (th1, rad)."""
+    tc = phase_a_target(ctrl, foot_placement)
+    return np.array([0.0, 0.0, tc[0], stance, tc[1], tc[2], tc[3]])
+
+
 def landing_point(bp: Biped, ctrl: ControlConfig, stance: float, foot_placement: float) -> np.ndarray:
     """The swing foot (x, y) from the stance foot, with the actuated joints at phase A's target for
     ``foot_placement`` and the stance thigh at ``stance`` (th1, rad)."""
-    tc = phase_a_target(ctrl, foot_placement)
-    th = np.array([tc[0], stance, tc[1], tc[2], tc[3]])
-    return points(bp, np.r_[0.0, 0.0, th])["swing_foot"]
+    return points(bp, _landing_pose(ctrl, stance, foot_placement))["swing_foot"]
 
 
 def foot_placement_for(bp: Biped, ctrl: ControlConfig, dx: float, dh: float,
@@ -57,9 +62,7 @@ def foot_placement_for(bp: Biped, ctrl: ControlConfig, dx: float, dh: float,
         err = landing_point(bp, ctrl, u[0], u[1]) - target
         if np.max(np.abs(err)) < LANDING_TOL:
             return float(u[1])
-        tc = phase_a_target(ctrl, u[1])
-        th = np.array([tc[0], u[0], tc[1], tc[2], tc[3]])
-        J = point_jacobian(bp, np.r_[0.0, 0.0, th], "swing_foot")[:, [3, 4]]  # d/d(th1, th2)
+        J = point_jacobian(bp, _landing_pose(ctrl, u[0], u[1]), "swing_foot")[:, [3, 4]]  # d/d(th1, th2)
         u = u - np.linalg.solve(J, err)
     raise ValueError(f"no foot placement lands on the foothold ({dx:g}, {dh:g}) m")
 
@@ -79,7 +82,7 @@ class AtHeight:
     """The map at one foothold height ``h``: a 3-input ``control.deadbeat.StepMap`` whose drift
     carries the height's term, ``f(s) + h (b0 + b1 s)``, so eqs. 12-13 solve on it unchanged."""
 
-    model: Any
+    model: HeightMap
     height: float
 
     def f(self, s: float) -> float:
@@ -138,7 +141,6 @@ def step_length_for(bp: Biped, ctrl: ControlConfig, foot_placement: float, dh: f
         err = foot[1] - dh
         if abs(err) < LANDING_TOL:
             return float(foot[0])
-        th = np.array([tc[0], u, tc[1], tc[2], tc[3]])
-        u -= err / point_jacobian(bp, np.r_[0.0, 0.0, th], "swing_foot")[1, 3]
+        u -= err / point_jacobian(bp, _landing_pose(ctrl, u, foot_placement), "swing_foot")[1, 3]
     raise ValueError(f"the swing foot at foot placement {foot_placement:g} rad never reaches the "
                      f"foothold height {dh:g} m")
