@@ -98,7 +98,7 @@ def _base_controller(model, cfg: Config, viability, margins):
             return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
                                 nominal_push_off=cfg.nominal.push_off, bounds=bounds,
                                 fixed_foot_placement=fixed, rule=c.one_sided_rule,
-                                step_map=F if height == 0.0 else sim_map(bp, st, height))
+                                step_map=F if height == 0.0 else lambda s, a, p: F(s, a, p, height))
 
         return exact
 

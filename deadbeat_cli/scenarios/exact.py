@@ -20,21 +20,22 @@ from ..sim.batch import evaluate_points
 from ..sim.step import StepSettings
 
 
-def sim_map(bp: Biped, st: StepSettings, height: float = 0.0) -> Callable[[float, float, float], float]:
-    """The simulated 1-D map (eq. 10) ``F(s, a, p)`` onto a foothold ``height`` m above the stance
+def sim_map(bp: Biped, st: StepSettings) -> Callable[..., float]:
+    """The simulated 1-D map (eq. 10) ``F(s, a, p, h=0)`` onto a foothold ``h`` m above the stance
     foot, NaN where the step fails."""
-    tail = [] if height == 0.0 else [height]
     if st.simulator == "fast":  # the compiled tables once, not at every evaluation
         from ..sim.fast import CompiledPlant
 
         plant = CompiledPlant.of(bp, st)
 
-        def F_fast(s: float, a: float, p: float) -> float:
-            return float(plant.steps(np.array([[s, a, p, *tail]])).next_speed[0])
+        def F_fast(s: float, a: float, p: float, h: float = 0.0) -> float:
+            row = [s, a, p] if h == 0.0 else [s, a, p, h]
+            return float(plant.steps(np.array([row])).next_speed[0])
         return F_fast
 
-    def F(s: float, a: float, p: float) -> float:
-        return float(evaluate_points(bp, st, np.array([[s, a, p, *tail]])).next_speed[0])
+    def F(s: float, a: float, p: float, h: float = 0.0) -> float:
+        row = [s, a, p] if h == 0.0 else [s, a, p, h]
+        return float(evaluate_points(bp, st, np.array([row])).next_speed[0])
     return F
 
 
