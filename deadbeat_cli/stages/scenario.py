@@ -19,7 +19,7 @@ from ..io.tables import read_columns_csv, write_csv
 from ..learn.gp import Box
 from ..model.kinematics import Biped
 from ..robot import resolve
-from ..scenarios.controllers import load_model_for, make_controller
+from ..scenarios.controllers import check_heights, load_model_for, make_controller
 from ..scenarios.loop import Controller
 from ..scenarios.runner import (
     ScenarioResult,
@@ -185,21 +185,25 @@ def _stepping_stones(s: ScenarioSetup) -> list[ScenarioResult]:
             s.progress(f"stepping stones: foot placements in [{span[0]:.3f}, {span[1]:.3f}] rad "
                        "(auto: inside the fitted valid region)")
         alphas = random_stones(*span, sc.stones, sc.seed)
-    for i, a in enumerate(alphas):
-        if not lo <= a <= hi:
-            raise UserError(f"--stones: stone {i + 1} asks for foot placement {a:.4f} rad; "
-                            f"allowed: {lo:g}..{hi:g} rad (the training box)")
+    _check_foot_placements(alphas, s.box, "--stones", "stone")
     return [run_closed_loop(s.plant, controller, s.reference, [s.reference] * len(alphas),
                             name="stepping-stones", foot_placements=alphas, dense=s.plots)]
+
+
+def _check_foot_placements(alphas: list[float], box: Box, source: str, noun: str) -> None:
+    """Every foot placement inside the training box, else one line naming the first that is not."""
+    lo, hi = box.low[1], box.high[1]
+    for i, a in enumerate(alphas):
+        if not lo <= a <= hi:
+            raise UserError(f"{source}: {noun} {i + 1} asks for foot placement {a:.4f} rad; "
+                            f"allowed: {lo:g}..{hi:g} rad (the training box)")
 
 
 def _walk_course(s: ScenarioSetup, course: Course, name: str, source: str) -> ScenarioResult:
     """Walk a course of footholds with heights: each step's foot placement lands on the next
     foothold (geometry), the push-off holds the reference on the map at that height."""
     box = s.box
-    if len(box.low) < 4:
-        raise UserError(f"{source}: footholds with heights need a fit with sample.height_range "
-                        "(this model file was fitted on flat ground)")
+    check_heights(s.cfg, len(box.low), source)
     hlo, hhi = float(box.low[3]), float(box.high[3])
     for i, dh in enumerate(course.dh):
         if not hlo - 1e-12 <= dh <= hhi + 1e-12:
@@ -209,13 +213,7 @@ def _walk_course(s: ScenarioSetup, course: Course, name: str, source: str) -> Sc
         alphas = foot_placements(s.model_biped, s.cfg.control, course)
     except ValueError as exc:
         raise UserError(f"{source}: {exc}") from None
-    for i, a in enumerate(alphas):
-        if not box.low[1] <= a <= box.high[1]:
-            raise UserError(f"{source}: step {i + 1} asks for foot placement {a:.4f} rad; allowed: "
-                            f"{box.low[1]:g}..{box.high[1]:g} rad (the training box)")
-    if s.cfg.controller.adapt or s.cfg.controller.choose == "max-margin":
-        raise UserError(f"{source}: footholds with heights need controller.adapt: false and "
-                        "controller.choose: one-sided (both learn or choose on flat ground only)")
+    _check_foot_placements(alphas, box, source, "step")
     return run_closed_loop(s.plant, s.new_controller(), s.reference, [s.reference] * len(alphas),
                            name=name, foot_placements=alphas, heights=list(course.dh),
                            footholds=course.footholds, dense=s.plots)
@@ -284,12 +282,12 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
     bp = build_plant(cfg)
+    model_bp, settings = build(cfg)
     setup = ScenarioSetup(
         cfg=cfg, plant=simulated_plant(cfg),  # what is simulated; the controller knows only the fit
         new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier")),
-        reference=ref, box=model.box, model_biped=build(cfg)[0], riser=build(cfg)[1].riser,
-        stones_file=stones_file,
-        plots=plots, progress=progress)
+        reference=ref, box=model.box, model_biped=model_bp, riser=settings.riser,
+        stones_file=stones_file, plots=plots, progress=progress)
     runs = SCENARIOS[name](setup)
     records = [r for run in runs for r in run.records]
     cols = ["run", *(f.name for f in dataclasses.fields(StepRecord))]
