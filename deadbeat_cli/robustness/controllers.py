@@ -160,6 +160,14 @@ def robust(s: Setting) -> Controller:
     return make_controller(s.model, robust_config(s.cfg), s.classifier)
 
 
+def fit_config(name: str, cfg: Config) -> Config | None:
+    """The config the controller ``name`` decides with on the fitted map (None: it does not use the
+    fit's decisions: exact root-finds on the simulator, linear and nominal have maps of their own)."""
+    if name in ("deadbeat", "partial"):
+        return once_per_step(cfg, "fit")
+    return robust_config(cfg) if name == "robust" else None
+
+
 def carries_state(name: str, cfg: Config) -> bool:
     """Whether the controller ``name`` remembers earlier steps (it learns, or filters the speed) or
     acts within the step (the chain steps the plant without sections): its walk is then no Markov

@@ -39,12 +39,12 @@ from ..io.atomic import write_text_atomic
 from ..io.jsonsafe import json_safe
 from ..io.tables import write_csv
 from ..parallel import check_args, choose_mode, executor, progress_bar
-from ..scenarios.controllers import load_model_for
+from ..scenarios.controllers import check_heights, load_model_for
 from ..scenarios.loop import CONTROLLER_STATUS
 from ..sim.build import build, build_plant
 from ..sim.fast import CompiledPlant
 from ..sim.step import FAILURE_NAMES
-from .controllers import carries_state
+from .controllers import carries_state, fit_config
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
 from .walks import (
     CONTROLLER_FAILED,
@@ -326,7 +326,12 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
                         "study walks on the compiled plant; remove the limit for this study")
     out = Path(out)
     model_path = Path(model_path or out / "model.joblib")
-    load_model_for(cfg, model_path)  # a clear error before any work
+    model, _ = load_model_for(cfg, model_path)  # a clear error before any work
+    if "terrain" in active_disturbances(cfg):  # controllers told the next foothold's height
+        for name in cfg.robustness.controllers:
+            c = fit_config(name, cfg)
+            if c is not None:
+                check_heights(c, len(model.box.low), f"robustness.terrain ({name})")
     t0 = time.perf_counter()
     ref, step_time, step_length, energy = periodic_gait(cfg)
     study = Study(cfg, str(model_path.resolve()), ref, step_time, step_length, energy)

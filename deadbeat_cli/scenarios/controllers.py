@@ -31,7 +31,7 @@ from ..control.deadbeat import Decision, bounds_from_box, decide
 from ..control.footholds import ask, at_height
 from ..control.maxmargin import decide_max_margin
 from ..control.twostep import two_step
-from ..errors import ConfigError, DataFileError
+from ..errors import ConfigError, DataFileError, UserError
 from ..io.modelfile import load_step_map
 from ..learn.affine import with_height
 from ..learn.online import AdaptiveStepMap
@@ -54,6 +54,18 @@ def load_model_for(cfg: Config, model_path: str | Path):
     model.margin_model = payload.get("margin_model")
     model.section_policy = payload.get("section_policy")
     return model, payload
+
+
+def check_heights(cfg: Config, box_dims: int, source: str) -> None:
+    """One line (UserError) where ``cfg``'s controller cannot be told foothold heights: a map fitted
+    on flat ground (``box_dims`` inputs, 3), or ``controller.adapt`` / ``choose: max-margin``, which
+    learn or choose on flat-ground rows only."""
+    if box_dims < 4:
+        raise UserError(f"{source}: footholds with heights need a fit with sample.height_range "
+                        "(this model file was fitted on flat ground)")
+    if cfg.controller.adapt or cfg.controller.choose == "max-margin":
+        raise UserError(f"{source}: footholds with heights need controller.adapt: false and "
+                        "controller.choose: one-sided (both learn or choose on flat ground only)")
 
 
 def make_controller(model, cfg: Config, viability=None, margins=None):

@@ -12,6 +12,7 @@ import pytest
 from deadbeat_cli.config import load_config, replace
 from deadbeat_cli.errors import UserError
 from deadbeat_cli.learn.sampling import sample_stage
+from deadbeat_cli.robustness.study import robustness_stage
 from deadbeat_cli.stages import fit_stage, scenario_stage
 from tests.conftest import ROOT, run_cli
 
@@ -76,3 +77,17 @@ def test_stairs_and_rough_walk_a_4d_fit(small_4d):
     r = scenario_stage(cfg, out, "rough", plots=False)
     assert r["steps"] == 4 and not r["failed"]
     assert json.loads(json.dumps(r))["scenario"] == "rough"
+
+
+def test_terrain_robustness_refuses_what_cannot_see_heights(small_model, fit_yaml, small_4d, tmp_path):
+    """Look-ahead walks need a map with heights, and controllers that neither learn nor choose by
+    margins on flat-ground rows: one line before any walk, not a traceback mid-study."""
+    flat = replace(load_config(fit_yaml), **{"robustness.terrain": [0.02]})
+    with pytest.raises(UserError, match=r"robustness.terrain \(deadbeat\): .*need a fit with "
+                                        "sample.height_range"):
+        robustness_stage(flat, tmp_path, model_path=small_model / "model.joblib", plots=False)
+    cfg, out = small_4d
+    margin = replace(cfg, **{"robustness.controllers": ["nominal", "robust"],
+                             "robustness.robust_choose": "max-margin"})
+    with pytest.raises(UserError, match=r"robustness.terrain \(robust\): .*choose: one-sided"):
+        robustness_stage(margin, tmp_path, model_path=out / "model.joblib", plots=False)
