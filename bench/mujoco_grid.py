@@ -3,13 +3,16 @@
     python bench/mujoco_grid.py            # 2 processes
     python bench/mujoco_grid.py --jobs 1
     python bench/mujoco_grid.py --config configs/robust.yaml   # another config's swing and grid
+    python bench/mujoco_grid.py --sweep    # the contact settings of docs/mujoco.md, one grid each
 
 Both plants under ``control.tracking: computed-torque`` (the paper's config, or ``--config``'s with
 ``controller.sections: null``): failure names equal on how many rows of the config's sample grid
 (``make_design(cfg.sample)``, 891 for the paper's) (and a table of the disagreements by pair of
 names), and on the rows valid on both, how many next mid-stance speeds agree within 1 % (with the
 mean and worst relative difference). Writes the key "mujoco_grid" of bench/results.json for the
-paper's config, "mujoco_grid_<config stem>" for another (e.g. mujoco_grid_robust).
+paper's config, "mujoco_grid_<config stem>" for another (e.g. mujoco_grid_robust). ``--sweep``
+runs the grid once per contact setting of ``SWEEP`` (MuJoCo's ``solref`` and ``impratio``) with
+the gait-point step's next speed beside it, into "mujoco_contact_sweep".
 """
 
 from __future__ import annotations
@@ -30,6 +33,10 @@ from deadbeat_cli.sim.plant import make_plant
 from deadbeat_cli.sim.step import FAILURE_NAMES
 
 CT = {"control.tracking": "computed-torque"}
+#: (solref time constant s, damping ratio, impratio): from the prototype's contact to the default
+SWEEP = ((0.002, 1.0, 1.0), (0.002, 1.0, 10.0), (0.002, 2.0, 10.0), (0.0015, 2.0, 10.0),
+         (0.001, 2.0, 1.0), (0.001, 2.0, 10.0), (0.001, 3.0, 10.0))
+GAIT_POINT = (-1.1148, 0.375, 0.18)
 
 
 def _rows(cfg: Config, rows: np.ndarray) -> np.ndarray:
@@ -64,13 +71,42 @@ def compare(jobs: int, base: Config | None = None) -> dict:
             "mujoco_wall_seconds": t_mj}
 
 
+def sweep(jobs: int) -> list[dict]:
+    """The grid and the gait-point step under each contact setting of ``SWEEP``."""
+    out = []
+    ref = _rows(replace(Config(), **CT), np.array([GAIT_POINT]))[0, 1]
+    for tc, zeta, ir in SWEEP:
+        base = replace(Config(), **{"mujoco.solref": (tc, zeta), "mujoco.impratio": ir})
+        res = compare(jobs, base)
+        gp = _rows(replace(base, **CT, **{"simulation.simulator": "mujoco"}), np.array([GAIT_POINT]))[0, 1]
+        out.append({"solref": [tc, zeta], "impratio": ir, "gait_point_rel_diff": float(gp / ref - 1.0),
+                    **res})
+        print(f"solref ({tc}, {zeta}), impratio {ir}: names {100 * res['names_equal_fraction']:.1f} %, "
+              f"within 1 % {100 * (res['within_1pct_fraction'] or 0):.1f} %, gait point "
+              f"{100 * (gp / ref - 1.0):+.2f} %", flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--config", type=Path, default=None,
                     help="config file for both plants (default: the paper's); key mujoco_grid_<stem>")
     ap.add_argument("--results", default=str(RESULTS))
+    ap.add_argument("--sweep", action="store_true", help="one grid per contact setting of SWEEP")
     args = ap.parse_args()
+    if args.sweep:
+        machine = start("mujoco_grid.py --sweep")
+        rows = sweep(args.jobs)
+        print_table(["solref", "impratio", "names equal", "next speed within 1 %", "gait-point step",
+                     "disagreements"],
+                    [[f"({r['solref'][0]:g}, {r['solref'][1]:g})", f"{r['impratio']:g}",
+                      f"{100 * r['names_equal_fraction']:.1f} %",
+                      f"{100 * (r['within_1pct_fraction'] or 0):.1f} %",
+                      f"{100 * r['gait_point_rel_diff']:+.2f} %",
+                      ", ".join(f"{k} {n}" for k, n in r["disagreements"].items())] for r in rows])
+        update_results(args.results, "mujoco_contact_sweep", {"rows": rows, "machine": finish(machine)})
+        return
     key = "mujoco_grid" if args.config is None else f"mujoco_grid_{args.config.stem}"
     machine = start("mujoco_grid.py")
     res = compare(args.jobs, None if args.config is None else load_config(args.config))

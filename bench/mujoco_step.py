@@ -7,8 +7,11 @@ Both plants step from the 1-D map's mid-stance state under ``control.tracking: c
 (paper config otherwise): ``sim.mujoco.MujocoPlant.step`` (MuJoCo's contact, the compiled controller
 at every 0.25 ms timestep) and the compiled plant's ``step`` (``simulation.simulator: fast``), both
 after a warm-up call. Median wall and process CPU times per step, and their ratio; the next speeds
-side by side. With ``--results PATH`` the numbers are also written under the key "mujoco_step" of
-that JSON file (e.g. bench/results.json; read-modify-write under a lock, other keys kept).
+side by side. Then a walk of ``--walk`` steps at the gait point's controls with MuJoCo's state carried
+over from step to step: where it settles and its step-to-step jitter (the largest change of the
+next speed between consecutive steps over the walk's second half). With ``--results PATH`` the
+numbers are also written under the key "mujoco_step" of that JSON file (e.g. bench/results.json;
+read-modify-write under a lock, other keys kept).
 """
 
 from __future__ import annotations
@@ -42,11 +45,28 @@ def _time(plant, inputs: np.ndarray, repeats: int) -> tuple[float, float, np.nda
     return float(np.median(wall)), float(np.median(cpu)), speeds
 
 
+def nominal_walk(plant: MujocoPlant, steps: int) -> dict:
+    """``steps`` steps at the gait point's controls, each from the last one's full mid-stance state."""
+    th, thd = plant.mid_stance(GAIT[0])
+    speeds = []
+    for _ in range(steps):
+        r = plant.step(th, thd, *GAIT[1:])
+        if not r.ok:
+            return {"steps": len(speeds), "failure": r.status, "speeds": speeds}
+        th, thd = r.th, r.thd
+        speeds.append(float(r.next_speed))
+    half = np.asarray(speeds[steps // 2:])
+    jitter = float(np.max(np.abs(np.diff(half))))
+    return {"steps": steps, "failure": None, "settles_at": speeds[-1], "jitter": jitter,
+            "jitter_rel": jitter / abs(speeds[-1]), "speeds": speeds}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--n", type=int, default=20, help="random inputs from the sampling box")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--walk", type=int, default=40, help="steps of the carried-over nominal walk")
     ap.add_argument("--results", default=None, help="JSON file to write the key 'mujoco_step' of")
     args = ap.parse_args()
     machine = start("mujoco_step.py")
@@ -77,9 +97,17 @@ def main() -> None:
                 title=f"median time of one step, {args.repeats} repeats (MuJoCo timestep "
                       f"{mj.mujoco.timestep * 1e3:g} ms; first MuJoCo step in this process "
                       f"{first:.2f} s with the plant's construction)")
+    walk = nominal_walk(mj, args.walk)
+    if walk["failure"] is None:
+        print(f"nominal walk, state carried over: {walk['steps']} steps ok, settles at "
+              f"{walk['settles_at']:.5f} rad/s, step-to-step jitter {walk['jitter']:.2e} rad/s "
+              f"({100 * walk['jitter_rel']:.4f} %)")
+    else:
+        print(f"nominal walk: {walk['failure']} at step {walk['steps'] + 1}")
     if args.results:
         update_results(args.results, "mujoco_step", {"machine": finish(machine), "repeats": args.repeats,
-                                                     "first_step_s": first, "results": out})
+                                                     "first_step_s": first, "results": out,
+                                                     "nominal_walk": walk})
 
 
 if __name__ == "__main__":

@@ -171,9 +171,10 @@ class MujocoConfig:
     """
 
     timestep: float = _num(0.00025, ge=1e-6, le=0.002)
-    #: contact stiffness (time constant s, damping ratio): 0.002 s critically damped is near-rigid and
-    #: plastic; MuJoCo's 0.02 lets the stance foot slip 15 mm, 0.001 makes the new stance foot bounce
-    solref: tuple[float, float] = (0.002, 1.0)
+    #: contact stiffness (time constant s, damping ratio): 1 ms, damping ratio 2 is near-rigid and
+    #: plastic like eq. 3; critically damped, the new stance foot rebounds up to 0.3 mm after a large
+    #: push-off and slides while unloaded; MuJoCo's 0.02 lets the stance foot slip 15 mm
+    solref: tuple[float, float] = (0.001, 2.0)
     #: impedance (dmin, dmax, width, midpoint, power): dmin 0.95 makes the stance contact chatter
     solimp: tuple[float, float, float, float, float] = (0.5, 0.95, 0.001, 0.5, 2.0)
     #: Coulomb friction of foot and floor: 10 makes the cone wide enough that a stance foot slides
@@ -183,6 +184,12 @@ class MujocoConfig:
     cone: Literal["elliptic", "pyramidal"] = "elliptic"
     iterations: int = _num(100, ge=1, le=10_000)
     tolerance: float = _num(1e-12, gt=0, le=1e-3)
+    #: MuJoCo's no-slip post-solve (iterations; 0: off): it removes the creep a soft friction cone
+    #: allows a lightly loaded stance foot, which the rigid plants pin
+    noslip_iterations: int = _num(0, ge=0, le=10_000)
+    #: frictional-to-normal impedance of the elliptic cone (MuJoCo's ``impratio``): above 1 the
+    #: friction constraint is stiffer than the normal one, so a loaded foot creeps less
+    impratio: float = _num(10.0, ge=1.0, le=1000.0)
     #: the controller's rate (Hz; zero-order hold between updates), a whole divisor of 1 / timestep
     control_rate: float = _num(4000.0, gt=0)
     #: the push-off as a force pulse of this length (s) from the strike: 5 ms outlasts the impact

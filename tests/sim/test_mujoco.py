@@ -105,6 +105,31 @@ def test_soft_contact_slips(bp_st):
     assert r.failure == Failure.SLIP and r.status == "slip"
 
 
+def _compiled(bp_st, row):
+    return make_plant(*bp_st).evaluate(np.array([row]))
+
+
+def test_large_push_off_keeps_the_landing_foot_down_as_eq_3_does(bp_st, plant):
+    """A large push-off (0.5) that the rigid plant walks: the default contact (1 ms, damping ratio
+    2, impratio 10) keeps the landing foot down and walks it within 1 %; a critically damped 2 ms
+    contact lets that foot rebound (0.3 mm) and slide 10 mm while it carries no weight."""
+    row = (-1.2, 0.5, 0.5)
+    ref = _compiled(bp_st, row)
+    assert ref.failure[0] == Failure.OK
+    r = plant.step(*plant.mid_stance(row[0]), *row[1:])
+    assert r.ok and abs(r.next_speed / ref.next_speed[0] - 1.0) < 0.01
+    soft = MujocoPlant(*bp_st, MujocoConfig(solref=(0.002, 1.0), impratio=1.0))
+    assert soft.step(*soft.mid_stance(row[0]), *row[1:]).failure == Failure.FLIGHT
+
+
+def test_an_unloaded_foot_sliding_is_flight_not_slip(bp_st, plant):
+    """Where the rigid plant's ground force on the new stance foot vanishes (push-off 0.6), MuJoCo's
+    foot skims the floor less than ``lift_off`` above it and slides 15-50 mm: flight, as there."""
+    row = (-1.2, 0.5, 0.6)
+    assert _compiled(bp_st, row).failure[0] == Failure.FLIGHT
+    assert plant.step(*plant.mid_stance(row[0]), *row[1:]).failure == Failure.FLIGHT
+
+
 def test_push_pulse_on_the_torso_changes_the_step(plant):
     th, thd = plant.mid_stance(GAIT[0])
     free = plant.step(th, thd, *GAIT[1:])

@@ -42,11 +42,12 @@ _G_L1, _G_L2, _G_C2, _G_R, _G_C0 = range(5)
 N_OUT = 30
 #: columns of a recorded row: step time, th (5), thd (5), torques on th1..th4 (4), stance foot x
 N_REC = 16
-#: a stance foot that slid more than ``mujoco.max_slip`` fails the step as ``slip`` at the phase's
-#: end (so a foot that lifts off while sliding is ``flight``), or at once past this many times it
+#: a stance foot that slid more than ``mujoco.max_slip`` fails the step at the phase's end (so a
+#: foot that lifts off while sliding is ``flight``), or at once past this many times it: ``slip``
+#: if it slid mostly while loaded, ``flight`` if mostly while unloaded (``_slid``)
 SLIDE_AWAY = 10.0
-#: a stance foot pressed less than this into the floor (m) carries no weight: sliding away on it is
-#: ``flight`` (a loaded foot sinks 0.1-0.7 mm into the soft contact)
+#: a stance foot pressed less than this into the floor (m) carries no weight (a loaded foot sinks
+#: 0.1-0.7 mm into the soft contact)
 UNLOADED = 1e-5
 #: the failure codes (``sim.step.Failure``); slip's comes in the settings vector
 _F_OK, _F_STUB, _F_SHORT, _F_FELL, _F_HIP, _F_FLIGHT, _F_TIMEOUT = 0, 1, 2, 3, 4, 5, 6
@@ -69,6 +70,21 @@ def _foot(qpos, leg, geo):
     cz = kz - rr * cb
     return (kx + geo[_G_L2] * sb, kz - geo[_G_L2] * cb, cz - geo[_G_R], kx + rr * sb + geo[_G_R] * b, b,
             kx + geo[_G_C2] * sb, kz - geo[_G_C2] * cb)
+
+
+@_jit_inline
+def _slid(slide, phase, f_slip):
+    """The failure of a stance foot that slid past ``mujoco.max_slip`` in ``phase`` (0: A, 1: B):
+    ``slip`` if it slid mostly while pressed into the floor, ``flight`` if mostly while it carried
+    no weight (skimming the floor, as an unloaded foot does where the rigid plants lift it off)."""
+    return f_slip if slide[2 * phase] >= slide[2 * phase + 1] else _F_FLIGHT
+
+
+@_jit_inline
+def _slide(slide, phase, dx, bottom):
+    """Adds the stance foot's rolling-contact travel ``dx`` over one timestep to ``slide``'s loaded
+    (pressed more than ``UNLOADED``) or unloaded tally of ``phase``."""
+    slide[2 * phase + (0 if -bottom >= UNLOADED else 1)] += abs(dx)
 
 
 @_jit_inline
@@ -216,6 +232,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     tgt = np.empty(4)
     slip_a = 0.0
     slip_b = 0.0
+    slide = np.zeros(4)  # rolling-contact travel of the stance foot: loaded, unloaded; phases A, B
     pen = 0.0
     s = 0
     o = 1
@@ -234,6 +251,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         out[_O_FAIL_T] = 0.0
         return
     x0 = _foot(qpos, s, geo)[3]
+    xp = x0
     k = 0
     ts = 0.0
     fail = -1
@@ -245,7 +263,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             _apply(ctrl, s, tau)
         else:
             _measure(qpos, qvel, s, th, thd)
-        _record(rec[0], nrec[0], t, th, thd, tau, 0.0)
+        _record(rec[0], nrec[0], t, th, thd, tau, _foot(qpos, s, geo)[0])
         nrec[0] += 1
         xfrc[_B_TORSO, 0] = 0.0
         xfrc[_B_TORSO, 4] = 0.0
@@ -273,6 +291,8 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         st = _foot(qpos, s, geo)
         pen = max(pen, -st[2])
         slip_a = max(slip_a, abs(st[3] - x0))
+        _slide(slide, 0, st[3] - xp, st[2])
+        xp = st[3]
         if qvel[3 + 2 * s] >= 0.0:
             fail = _F_FELL
         elif qpos[1] <= 0.0:
@@ -280,7 +300,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         elif st[2] > lift:
             fail = _F_FLIGHT
         elif slip_a > SLIDE_AWAY * max_slip:  # sliding away; a smaller slip is judged at the strike
-            fail = _F_FLIGHT if -st[2] < UNLOADED else f_slip
+            fail = _slid(slide, 0, f_slip)
         elif t1 >= tmax:
             fail = _F_TIMEOUT
         if fail >= 0:
@@ -291,8 +311,8 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         k += 1
     out[_O_SLIP_A] = slip_a
     out[_O_SWING_T] = ts
-    if slip_a > max_slip:  # the phase ended on a foot that slid: slip (a lift-off first is flight)
-        out[_O_FAIL] = f_slip
+    if slip_a > max_slip:  # the phase ended on a foot that slid (a lift-off first is flight)
+        out[_O_FAIL] = _slid(slide, 0, f_slip)
         out[_O_FAIL_T] = ts
         return
     fa = _foot(qpos, s, geo)
@@ -318,6 +338,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         out[_O_FAIL_T] = ts
         return
     x0b = _foot(qpos, s, geo)[3]
+    xp = x0b
     for k in range(4):
         tgt[k] = cfg[_C_TB + k]
     for i in range(4):
@@ -337,7 +358,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             if (j - n_off) % cs == 0:
                 computed_torque(tab, ph, (j - n_off) * dt, th, thd, kp, kd, lim, tau)
                 _apply(ctrl, s, tau)
-        _record(rec[1], nrec[1], t, th, thd, tau, step_len)
+        _record(rec[1], nrec[1], t, th, thd, tau, _foot(qpos, s, geo)[0])
         nrec[1] += 1
         for i in range(xfrc.shape[0]):
             for c in range(6):
@@ -373,6 +394,8 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         st = _foot(qpos, s, geo)
         pen = max(pen, -st[2])
         slip_b = max(slip_b, abs(st[3] - x0b))
+        _slide(slide, 1, st[3] - xp, st[2])
+        xp = st[3]
         if trn[2] > lift:
             lifted = True
         if sprev > 0.0 and snow <= 0.0:  # mid-stance inside this timestep: interpolate
@@ -384,7 +407,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                 out[_O_TH + i] = thp[i] + f * (th[i] - thp[i])
                 out[_O_THD + i] = thdp[i] + f * (thd[i] - thdp[i])
             tb = tau_b + f * dt
-            out[_O_FAIL] = _F_OK if slip_b <= max_slip else f_slip
+            out[_O_FAIL] = _F_OK if slip_b <= max_slip else _slid(slide, 1, f_slip)
             out[_O_STEP_T] = ts + tb
             out[_O_B_T] = tb
             break
@@ -398,7 +421,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         elif st[2] > lift:
             fail = _F_FLIGHT
         elif slip_b > SLIDE_AWAY * max_slip:
-            fail = _F_FLIGHT if -st[2] < UNLOADED else f_slip
+            fail = _slid(slide, 1, f_slip)
         elif tau_b1 >= tmax:
             fail = _F_TIMEOUT
         if fail >= 0:

@@ -70,7 +70,8 @@ def mjcf_from_biped(biped: Biped, settings: MujocoConfig, *, name: str = "biped"
        positive = counter-clockwise seen with x forward, z up (the project's th0..th4) -->
   <compiler angle="radian" inertiafromgeom="false"/>
   <option timestep="{_n(s.timestep)}" gravity="0 0 {_n(-p.g)}" integrator="Euler" cone="{s.cone}"
-          iterations="{s.iterations}" tolerance="{_n(s.tolerance)}"/>
+          iterations="{s.iterations}" tolerance="{_n(s.tolerance)}"
+          noslip_iterations="{s.noslip_iterations}" impratio="{_n(s.impratio)}"/>
   <worldbody>
     <geom name="floor" type="plane" size="0 0 1" contype="0" conaffinity="1" {contact}/>
     <body name="torso" pos="0 0 0">
