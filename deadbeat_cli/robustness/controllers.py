@@ -36,6 +36,7 @@ from ..model.kinematics import Biped
 from ..scenarios.controllers import fit_controller, make_controller
 from ..scenarios.loop import Controller
 from ..sim.batch import evaluate_points
+from ..sim.plant import TERRAIN_BACKENDS
 from ..sim.step import StepSettings
 
 
@@ -89,9 +90,11 @@ class LinearStepMap:
 
 def linearise(bp: Biped, st: StepSettings, speed: float, foot_placement: float, push_off: float,
               h: float = 1e-4) -> LinearStepMap:
-    """Central differences of the simulated 1-D map (eq. 10) at the gait; ``h`` in each input's unit."""
-    x0 = np.array([speed, foot_placement, push_off, 0.0])
-    rows = [x0 + d * h * e for e in np.eye(4) for d in (1.0, -1.0)]
+    """Central differences of the simulated 1-D map (eq. 10) at the gait; ``h`` in each input's unit.
+    The foothold height's column only on a backend that steps onto one (else ``J_h = 0``)."""
+    n = 4 if st.simulator in TERRAIN_BACKENDS else 3
+    x0 = np.array([speed, foot_placement, push_off, 0.0][:n])
+    rows = [x0 + d * h * e for e in np.eye(n) for d in (1.0, -1.0)]
     nxt = evaluate_points(bp, st, np.array(rows)).next_speed
     if not np.all(np.isfinite(nxt)):
         raise ValueError("linear controller: a step next to the periodic gait fails; cannot linearise")

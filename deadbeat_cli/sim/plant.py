@@ -114,6 +114,10 @@ BACKENDS: dict[str, Callable[[Biped, StepSettings, bool, Biped], Plant]] = {
 }
 
 
+#: the backends whose step takes a foothold height ``dh != 0`` (MuJoCo's scene is a flat floor)
+TERRAIN_BACKENDS = frozenset({"reference", "fast"})
+
+
 def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Biped | None = None) -> Plant:
     """The plant of ``st.simulator`` simulating ``bp``. ``metrics``: the compiled backend also
     integrates each step's joint work and peak torques (about 30 % more per step; the others always
@@ -127,4 +131,4 @@ def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Bip
     return backend(bp, st, metrics, bp if model is None else model)
 
 
-__all__ = ["Plant", "ReferencePlant", "BACKENDS", "make_plant"]
+__all__ = ["Plant", "ReferencePlant", "BACKENDS", "TERRAIN_BACKENDS", "make_plant"]

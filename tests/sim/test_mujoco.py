@@ -161,3 +161,17 @@ def test_ideal_tracking_is_refused():
     bp, st = build(replace(Config(), **{"control.tracking": "ideal"}))
     with pytest.raises(ValueError, match="computed-torque"):
         MujocoPlant(bp, st)
+
+
+def test_linear_controller_linearises_the_flat_floor_map(bp_st):
+    """``deadbeat robustness`` on MuJoCo: the linear controller's finite differences stay on the
+    flat floor (no foothold-height column), and agree in sign with the compiled plant's."""
+    from deadbeat_cli.robustness.controllers import linearise  # noqa: PLC0415
+
+    bp, st = bp_st
+    mj = build(replace(CFG, **{"simulation.simulator": "mujoco"}))[1]
+    a, b = linearise(bp, mj, *GAIT), linearise(bp, st, *GAIT)
+    assert a.j_height == 0.0 and b.j_height != 0.0
+    for k in ("j_speed", "j_foot_placement", "j_push_off"):
+        assert np.sign(getattr(a, k)) == np.sign(getattr(b, k))
+        assert getattr(a, k) == pytest.approx(getattr(b, k), rel=0.1)
