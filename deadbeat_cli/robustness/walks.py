@@ -25,9 +25,10 @@ from ..control.footholds import ask
 from ..errors import NoFixedPointError
 from ..model.kinematics import Biped
 from ..scenarios.loop import Controller, closed_loop
-from ..sim.build import build
+from ..sim.build import build, simulated_plant
 from ..sim.fast import NO_PUSH, CompiledPlant, model_table
 from ..sim.gait import bracketed_root
+from ..sim.plant import OWN_BACKENDS
 
 #: failure code of a walk whose controller returned controls that are not finite numbers
 CONTROLLER_FAILED = 100
@@ -222,14 +223,39 @@ def basin(starts: np.ndarray, recovered: np.ndarray, reference: float) -> list[f
     return [float(starts[lo]), float(starts[hi])]
 
 
+def _no_gait(cfg: Config, a: float, p: float) -> NoFixedPointError:
+    lo, hi = cfg.gait.speed_bracket
+    return NoFixedPointError(f"robustness: no periodic gait at the nominal controls (foot placement "
+                             f"{a:g}, push-off {p:g}) for mid-stance speeds in gait.speed_bracket "
+                             f"[{lo:g}, {hi:g}] rad/s")
+
+
+def _plant_gait(cfg: Config, a: float, p: float) -> tuple[float, float, float, float]:
+    """:func:`periodic_gait` on the configured backend's own map, through the ``Plant`` protocol."""
+    plant = simulated_plant(cfg)
+
+    def residual(s: float) -> float:
+        return float(plant.evaluate(np.array([[s, a, p]])).next_speed[0]) - s
+
+    lo, hi = cfg.gait.speed_bracket
+    s = bracketed_root(residual, lo, hi, 9, 1e-10)
+    if s is None:
+        raise _no_gait(cfg, a, p)
+    r = plant.step(*plant.mid_stance(s), a, p)
+    return s, r.step_time, r.step_length, r.positive_work + r.push_off_work
+
+
 def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
-    """The periodic gait at the nominal controls on the compiled map (eq. 16): (mid-stance speed,
-    step time, step length, energy per step). The walks start there and aim at it, so ``nominal``
-    walks from its fixed point."""
+    """The periodic gait at the nominal controls (eq. 16): (mid-stance speed, step time, step length,
+    energy per step). The walks start there and aim at it, so ``nominal`` walks from its fixed
+    point. The compiled map stands for the project's own plant (both its backends); another backend
+    (MuJoCo) finds its own gait."""
 
     bp, st = build(cfg)
-    plant = CompiledPlant.of(bp, st, work=True)
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
+    if st.simulator not in OWN_BACKENDS:
+        return _plant_gait(cfg, a, p)
+    plant = CompiledPlant.of(bp, st, work=True)
 
     def residual(s: float) -> float:
         return float(plant.steps(np.array([s, a, p]), NO_PUSH).next_speed[0]) - s
@@ -237,8 +263,6 @@ def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     lo, hi = cfg.gait.speed_bracket
     s = bracketed_root(residual, lo, hi, 9, 1e-12)
     if s is None:
-        raise NoFixedPointError(f"robustness: no periodic gait at the nominal controls (foot placement "
-                                f"{a:g}, push-off {p:g}) for mid-stance speeds in gait.speed_bracket "
-                                f"[{lo:g}, {hi:g}] rad/s")
+        raise _no_gait(cfg, a, p)
     r = plant.steps(np.array([s, a, p]), NO_PUSH)
     return s, float(r.step_time[0]), float(r.step_length[0]), float(r.positive_work[0] + r.push_off_work[0])

@@ -114,8 +114,11 @@ BACKENDS: dict[str, Callable[[Biped, StepSettings, bool, Biped], Plant]] = {
 }
 
 
+#: the two backends of the project's own plant (they agree to about 1e-11: the compiled map stands
+#: for both); the others (MuJoCo) are other plants
+OWN_BACKENDS = frozenset({"reference", "fast"})
 #: the backends whose step takes a foothold height ``dh != 0`` (MuJoCo's scene is a flat floor)
-TERRAIN_BACKENDS = frozenset({"reference", "fast"})
+TERRAIN_BACKENDS = OWN_BACKENDS
 
 
 def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Biped | None = None) -> Plant:
@@ -131,4 +134,4 @@ def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Bip
     return backend(bp, st, metrics, bp if model is None else model)
 
 
-__all__ = ["Plant", "ReferencePlant", "BACKENDS", "TERRAIN_BACKENDS", "make_plant"]
+__all__ = ["Plant", "ReferencePlant", "BACKENDS", "OWN_BACKENDS", "TERRAIN_BACKENDS", "make_plant"]

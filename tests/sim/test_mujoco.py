@@ -175,3 +175,18 @@ def test_linear_controller_linearises_the_flat_floor_map(bp_st):
     for k in ("j_speed", "j_foot_placement", "j_push_off"):
         assert np.sign(getattr(a, k)) == np.sign(getattr(b, k))
         assert getattr(a, k) == pytest.approx(getattr(b, k), rel=0.1)
+
+
+def test_robustness_walks_from_mujocos_own_gait():
+    """``deadbeat robustness`` on MuJoCo starts its walks at, and aims them at, MuJoCo's periodic
+    gait at the nominal controls (a fixed point of MuJoCo's map), not the compiled plant's."""
+    from deadbeat_cli.robustness.walks import periodic_gait  # noqa: PLC0415
+
+    mj = replace(CFG, **{"simulation.simulator": "mujoco"})
+    s, step_time, step_length, energy = periodic_gait(mj)
+    plant = make_plant(*build(mj))
+    n = mj.nominal
+    nxt = plant.evaluate(np.array([[s, n.foot_placement, n.push_off]])).next_speed[0]
+    assert nxt == pytest.approx(s, abs=1e-8)
+    assert abs(s - periodic_gait(CFG)[0]) > 1e-3  # the two plants' gaits differ (soft contact)
+    assert 0.5 < step_time < 0.7 and 0.6 < step_length < 0.8 and energy > 0
