@@ -105,6 +105,10 @@ class SectionPolicy:
     min_remaining: float = 0.05
     log: list[SectionDecision] = field(default_factory=list)
     keep_log: bool = False
+    #: evaluate the candidates nearest the plan first, ``chunk`` at a time, and stop at the first
+    #: that passes (the same choice as over the whole grid, in a fraction of the time)
+    lazy: bool = True
+    chunk: int = 3
 
     def __post_init__(self) -> None:
         self.sections = tuple(sorted(self.maps))
@@ -130,42 +134,67 @@ class SectionPolicy:
         z = np.array([s.foot_placement, s.th[1], s.thd[1]])
         c = self._fast[s.time]
         c.at(z)
-        a = np.append(self._grid, s.foot_placement)  # the candidates, and the plan last
-        n = len(a) - 1
-        lo, hi = self.push_off_range
         r2 = ref * ref
+        plan = np.array([s.foot_placement])
+        F = c.speed(plan, np.array([s.push_off]))
+        if c.probability(plan, np.array([s.push_off]))[0] >= self.valid_probability[0] \
+                and abs(F[0] - ref) <= self.speed_tolerance:
+            self._last = float(F[0])
+            return None
+        grid = self._grid
+        if not self.lazy:
+            return self._choose(grid, *self._solve(c, grid, r2, s.push_off), ref, s.foot_placement)
+        # the candidates nearest the plan's foot placement first: the first that passes the first
+        # margin and reaches the reference is the choice, as over the whole grid
+        order = np.argsort(np.abs(grid - s.foot_placement), kind="stable")
+        parts = []
+        for k in range(0, len(order), self.chunk):
+            idx = order[k:k + self.chunk]
+            p, F, P = self._solve(c, grid[idx], r2, s.push_off)
+            parts.append((idx, p, F, P))
+            hit = np.flatnonzero((P >= self.valid_probability[0]) & (np.abs(F - ref) <= self.speed_tolerance))
+            if hit.size:
+                self._last = float(F[hit[0]])
+                return float(grid[idx[hit[0]]]), float(p[hit[0]])
+        idx = np.concatenate([q[0] for q in parts])
+        back = np.argsort(idx)
+        p, F, P = (np.concatenate([q[j] for q in parts])[back] for j in (1, 2, 3))
+        return self._choose(grid, p, F, P, ref, s.foot_placement)
+
+    def _solve(self, c: _Candidates, a: np.ndarray, r2: float, fallback: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Push-off, predicted next speed and valid-region probability of each foot placement ``a``:
+        the affine part solved for the push-off (eq. 13), then one Newton step on the full map, its
+        push-off slope taken from the affine part (the GP's dependence on p is second order over one
+        step) and the energy linearised there."""
+        lo, hi = self.push_off_range
         slope = c.g2 + c.cap * a  # d(energy)/dp on the affine part
         with np.errstate(divide="ignore", invalid="ignore"):
             p = (r2 - c.energy(a, 0.0)) / slope
-        p = np.clip(np.where(np.isfinite(p), p, s.push_off), lo, hi)
-        p[n] = s.push_off
-        F = c.speed(a, p)
-        # one Newton step on the full map, its push-off slope taken from the affine part (the GP's
-        # dependence on p is second order over one step), and the energy linearised there
-        e0 = F * F
+        p = np.clip(np.where(np.isfinite(p), p, fallback), lo, hi)
+        e0 = c.speed(a, p) ** 2
         with np.errstate(divide="ignore", invalid="ignore"):
             dp = (r2 - e0) / slope
-        dp[n] = 0.0
         p1 = np.clip(p + np.where(np.isfinite(dp), dp, 0.0), lo, hi)
         F = -np.sqrt(np.maximum(e0 + slope * (p1 - p), 0.0))
-        p = p1
-        P = c.probability(a, p)
+        return p1, F, c.probability(a, p1)
+
+    def _choose(self, a: np.ndarray, p: np.ndarray, F: np.ndarray, P: np.ndarray, ref: float,
+                plan: float) -> tuple[float, float] | None:
+        """Of the candidates passing the first margin that can: the one reaching the reference
+        closest to the plan's foot placement, else the closest to the reference; none: None."""
         err = np.abs(F - ref)
-        if P[n] >= self.valid_probability[0] and err[n] <= self.speed_tolerance:
-            self._last = float(F[n])
-            return None
-        a, F, P, err, pp = a[:n], F[:n], P[:n], err[:n], p[:n]
         for margin in self.valid_probability:
             ok = P >= margin
             if not ok.any():
                 continue
             reach = ok & (err <= self.speed_tolerance)
             if reach.any():
-                i = int(np.flatnonzero(reach)[np.argmin(np.abs(a[reach] - s.foot_placement))])
+                i = int(np.flatnonzero(reach)[np.argmin(np.abs(a[reach] - plan))])
             else:
                 i = int(np.flatnonzero(ok)[np.argmin(err[ok])])
             self._last = float(F[i])
-            return float(a[i]), float(pp[i])
+            return float(a[i]), float(p[i])
         return None
 
 

@@ -5,8 +5,6 @@ reference speed."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -81,19 +79,31 @@ def test_closed_loop_passes_the_section_policy(setup) -> None:
     assert len(with_sec) == 2 and all(s.ok for s in with_sec)
 
 
-def test_decision_time(setup) -> None:
-    """A re-planning decision takes well under a millisecond (target: 100 us median, measured in
-    the bench on an idle core; here a loose bound for a shared machine)."""
-    plant, policy = setup
+def test_lazy_choice_equals_the_whole_grid(setup) -> None:
+    """Evaluating the candidates nearest the plan first and stopping at the first that passes
+    chooses what the whole grid chooses, at states pushed forward and backward at the section."""
+    import dataclasses
+
     from deadbeat_cli.sim.sections import SectionState
 
-    th, thd = plant.mid_stance(GAIT)
-    sec = plant.section_states(np.array([[GAIT, 0.375]]), 0.075, np.array([[16.0, 0.5, 0.05]]))[0]
-    s = SectionState(0, 0.075, sec[:5], sec[5:10], 0.375, 0.18, False, th, thd)
-    policy(s, GAIT)
-    ts = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        policy(s, GAIT)
-        ts.append(time.perf_counter() - t0)
-    assert np.median(ts) < 1e-3
+    plant, policy = setup
+    whole = dataclasses.replace(policy, lazy=False)
+    rng = np.random.default_rng(7)
+    n = 60
+    speeds = rng.uniform(-1.3, -0.9, n)
+    alphas = rng.uniform(0.3, 0.45, n)
+    pushes = np.c_[rng.uniform(-30.0, 30.0, n), np.full(n, 0.5), rng.uniform(0.0, 0.07, n)]
+    sec = plant.section_states(np.c_[speeds, alphas], 0.075, pushes)
+    replanned = 0
+    for k in range(n):
+        if not np.all(np.isfinite(sec[k, :10])):
+            continue
+        th, thd = plant.mid_stance(float(speeds[k]))
+        s = SectionState(0, 0.075, sec[k, :5], sec[k, 5:10], float(alphas[k]), 0.18, False, th, thd)
+        for ref in (GAIT, -1.0):
+            got, want = policy(s, ref), whole(s, ref)
+            assert (got is None) == (want is None)
+            if got is not None:  # the same candidate; its push-off to rounding (fewer rows summed)
+                assert got[0] == want[0] and got[1] == pytest.approx(want[1], abs=1e-9)
+            replanned += got is not None
+    assert replanned >= 20  # the comparison saw re-plans, not only kept plans
