@@ -29,10 +29,16 @@ import numpy as np
 from .config import AUTO, AUTO_FIELDS, Config, replace
 from .errors import ConfigError
 from .sim.build import build
+from .sim.plant import OWN_BACKENDS
 from .sim.step import StepSettings
 
 #: the paper's robot and numbers: the config's defaults (config.py keeps them in one place)
 PAPER = Config()
+
+
+#: ``robustness.walks`` / ``max_steps`` when ``auto``, on another plant (MuJoCo) and on our own
+ROBUSTNESS_WALKS = {False: 4, True: 20}
+ROBUSTNESS_STEPS = {False: 20, True: 100}
 
 
 def speed_scale(cfg: Config) -> float:
@@ -142,7 +148,11 @@ def resolve(cfg: Config) -> Config:
         partial = replace(partial, **{"nominal.foot_placement": PAPER.nominal.foot_placement})
     if partial.simulation.riser == AUTO:  # half the flat step at the nominal foot placement
         partial = replace(partial, **{"simulation.riser": StepSettings.from_config(partial).riser})
-    return partial
+    own = partial.simulation.simulator in OWN_BACKENDS
+    study = {"robustness.walks": (partial.robustness.walks, ROBUSTNESS_WALKS[own]),
+             "robustness.max_steps": (partial.robustness.max_steps, ROBUSTNESS_STEPS[own])}
+    auto = {k: default for k, (value, default) in study.items() if value == AUTO}
+    return replace(partial, **auto) if auto else partial
 
 
 #: the family of robots around the paper's (issue "any point-foot 5-link biped"): per segment, mass

@@ -120,7 +120,8 @@ Auto = Literal["auto"]
 AUTO_FIELDS = ("nominal.foot_placement", "nominal.push_off", "nominal.mid_stance_speed",
                "gait.speed_bracket", "sample.speed", "sample.grid_step", "scenarios.reference_speed",
                "scenarios.perturbation_speeds", "scenarios.tracking_amplitude",
-               "scenarios.stone_foot_placement", "simulation.riser")
+               "scenarios.stone_foot_placement", "simulation.riser", "robustness.walks",
+               "robustness.max_steps")
 
 
 @dataclass(frozen=True)
@@ -400,8 +401,10 @@ class RobustnessConfig:
     mismatch_push: float = _num(4.0, ge=0, le=1000)
     #: m, std of each foothold's height over the last (none: flat ground only)
     terrain: tuple[float, ...] | None = field(default=None, metadata={"ge": 0, "le": 0.25})
-    walks: int = _num(20, ge=1, le=100_000)
-    max_steps: int = _num(100, ge=1, le=1_000_000)
+    #: walks per cell and steps per walk; ``auto``: 20 x 100 on the project's plant, 4 x 20 on MuJoCo
+    #: (a MuJoCo step costs about 40 compiled ones: the default study there takes about 2 minutes)
+    walks: int | Auto = _num(AUTO, ge=1, le=100_000)
+    max_steps: int | Auto = _num(AUTO, ge=1, le=1_000_000)
     partial_gain: float = _num(0.5, gt=0, lt=1)
     #: the ``robust`` controller: deadbeat with these parts (each switchable; the filter's noises
     #: are controller.sensor_noise and controller.process_noise)

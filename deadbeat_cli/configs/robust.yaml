@@ -120,8 +120,8 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   sensor: [0.05, 0.1, 0.2, 0.3]     # rad/s, std of the noise on the measured mid-stance speed
   mismatch: [0.05, 0.1, 0.2, 0.3]   # plant masses and COM offsets scaled by U(1 - m, 1 + m)
   mismatch_push: 4.0                # N s, the pushes a mismatched walk also meets
-  walks: 20                         # per controller, disturbance and magnitude
-  max_steps: 100                    # a walk that lasts this long is censored
+  walks: auto                       # per controller, disturbance and magnitude (auto: 20; 4 on MuJoCo)
+  max_steps: auto                   # a walk that lasts this long is censored (auto: 100; 20 on MuJoCo)
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)
   robust_filter: kalman             # robust: deadbeat with controller.sections and these parts
   robust_choose: one-sided          #   switched on (max-margin measured worse here: docs/robust-walking.md); its filter's noises are

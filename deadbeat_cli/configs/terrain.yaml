@@ -123,8 +123,8 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   mismatch_push: 4.0                # N s, the pushes a mismatched walk also meets
   terrain: [0.01, 0.02, 0.03, 0.04] # m, std of each foothold's height over the last (rows terrain:
                                     #   told the next foothold; terrain_blind: assuming flat ground)
-  walks: 20                         # per controller, disturbance and magnitude
-  max_steps: 100                    # a walk that lasts this long is censored
+  walks: auto                       # per controller, disturbance and magnitude (auto: 20; 4 on MuJoCo)
+  max_steps: auto                   # a walk that lasts this long is censored (auto: 100; 20 on MuJoCo)
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)
   robust_filter: kalman             # robust: deadbeat with controller.sections and these parts
   robust_choose: one-sided          #   switched on (max-margin measured worse here: docs/robust-walking.md); its filter's noises are

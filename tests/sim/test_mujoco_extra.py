@@ -8,6 +8,7 @@ import pytest
 
 from deadbeat_cli.config import Config, replace
 from deadbeat_cli.errors import ConfigError, UserError
+from deadbeat_cli.robot import resolve
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.plant import make_plant
 from tests.conftest import run_cli
@@ -32,3 +33,14 @@ def test_ideal_tracking_on_mujoco_is_a_config_error(tmp_path):
     r = run_cli("gait", "--config", str(bad), "--no-plots", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and r.stderr.startswith("error: simulation.simulator: mujoco needs")
     assert "Traceback" not in r.stderr
+
+
+def test_robustness_study_is_smaller_on_mujoco_by_default():
+    """``robustness.walks`` / ``max_steps`` ``auto``: 20 x 100 on the project's plant, 4 x 20 on
+    MuJoCo (a MuJoCo step costs about 40 compiled ones); a value the user set stays."""
+    ours = resolve(Config()).robustness
+    mj = replace(Config(), **{"simulation.simulator": "mujoco", "control.tracking": "computed-torque"})
+    theirs = resolve(mj).robustness
+    assert (ours.walks, ours.max_steps) == (20, 100) and (theirs.walks, theirs.max_steps) == (4, 20)
+    asked = resolve(replace(mj, **{"robustness.walks": 7})).robustness
+    assert (asked.walks, asked.max_steps) == (7, 20)
