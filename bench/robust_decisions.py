@@ -8,12 +8,16 @@ Walks ``--steps`` steps of configs/robust.yaml's plant from its gait under torso
 ``robustness.push_height``), with ``robust``'s controller (``robustness.controllers.robust_config``)
 and its section policy. Times every mid-stance decision and every section decision (perf_counter
 around each call) and sums them per step: median and p90 per step, of each kind alone, and how many
-sections re-planned. Writes the key "robust_decisions" of bench/results.json.
+sections re-planned. Then every re-planning section's state is decided again, ``--repeats`` times,
+by the policy as configured (the candidates nearest the plan first) and by the same policy over the
+whole grid of candidates (``lazy=False``), alternating: medians of both and their ratio, same run.
+Writes the key "robust_decisions" of bench/results.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -30,13 +34,29 @@ class _Timed:
     """A section policy that records how long each of its calls took."""
 
     def __init__(self, policy):
-        self.policy, self.calls = policy, []
+        self.policy, self.calls, self.replans = policy, [], []
 
     def __call__(self, state, reference):
         t0 = time.perf_counter()
         plan = self.policy(state, reference)
         self.calls.append((time.perf_counter() - t0, plan is not None))
+        if plan is not None:
+            self.replans.append((state, reference))
         return plan
+
+
+def ab_replans(policy, replans, repeats: int) -> tuple[float, float]:
+    """Median seconds of one re-planning decision: as configured, and over the whole grid."""
+    whole = dataclasses.replace(policy, lazy=False, keep_log=False)
+    lazy = dataclasses.replace(policy, lazy=True, keep_log=False)
+    t_lazy, t_whole = [], []
+    for state, ref in replans:
+        for _ in range(repeats):
+            for pol, out in ((lazy, t_lazy), (whole, t_whole)):
+                t0 = time.perf_counter()
+                pol(state, ref)
+                out.append(time.perf_counter() - t0)
+    return float(np.median(t_lazy)), float(np.median(t_whole))
 
 
 def main() -> None:
@@ -46,6 +66,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--pushes", type=float, default=8.0, help="push std (N s)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=20, help="A/B repeats per re-planning state")
     ap.add_argument("--results", default=str(RESULTS))
     args = ap.parse_args()
     machine = start("robust_decisions.py")
@@ -85,6 +106,10 @@ def main() -> None:
            "section_median_us": float(np.median(sec) * us) if sec.size else None,
            "section_replan_median_us": float(np.median(sec[replanned]) * us) if replanned.any() else None,
            "sections": int(sec.size), "replanned": int(replanned.sum())}
+    if timed.replans:
+        t_lazy, t_whole = ab_replans(controller.section_policy, timed.replans, args.repeats)
+        res.update(replan_nearest_first_median_us=t_lazy * us, replan_whole_grid_median_us=t_whole * us,
+                   replan_speedup=t_whole / t_lazy)
     print_table(["decisions of one step", "median us", "p90 us"],
                 [["mid-stance + sections", f"{res['per_step_median_us']:.0f}",
                   f"{res['per_step_p90_us']:.0f}"],
@@ -93,6 +118,10 @@ def main() -> None:
                  ["one re-planning section", f"{res['section_replan_median_us'] or 0:.0f}", ""]])
     print(f"{res['sections']} section calls, {res['replanned']} re-planned; "
           f"{falls} falls in {args.steps} steps")
+    if timed.replans:
+        print(f"re-planning decision, A/B over {len(timed.replans)} states x {args.repeats}: nearest "
+              f"first {res['replan_nearest_first_median_us']:.0f} us, whole grid "
+              f"{res['replan_whole_grid_median_us']:.0f} us ({res['replan_speedup']:.1f}x)")
     update_results(args.results, "robust_decisions", {**res, "machine": finish(machine)})
 
 

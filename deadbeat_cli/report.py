@@ -41,8 +41,11 @@ def reproduction_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]
         rows.append(("non-zero eigenvalue", "0.75", f"{ev:.3f}",
                      f"{100 * (ev - 0.75) / 0.75:+.1f} %"))
     s = st.get("sample", {})
-    if "valid" in s:
+    if "valid" in s and s.get("design", "grid") == "grid" and s.get("n") == PAPER["n"]:
         rows.append(("valid steps on the 891 grid", "242", str(s["valid"]), f"{s['valid'] - 242:+d}"))
+    elif "valid" in s:  # another design: the paper's count does not compare
+        rows.append((f"valid steps of {s.get('n', '?')} ({s.get('design', '?')})", "242 of 891",
+                     str(s["valid"]), ""))
     f = st.get("fit", {})
     if "affine" in f:
         a, ag = f["affine"], f["affine_gp"]
