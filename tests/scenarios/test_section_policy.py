@@ -107,3 +107,24 @@ def test_lazy_choice_equals_the_whole_grid(setup) -> None:
                 assert got[0] == want[0] and got[1] == pytest.approx(want[1], abs=1e-9)
             replanned += got is not None
     assert replanned >= 20  # the comparison saw re-plans, not only kept plans
+
+
+def test_compiled_map_equals_the_section_map(setup) -> None:
+    """The kernel's map (``section_kernel.map_speed``) is ``SectionMap.predict``, and a re-planned
+    choice passes the classifier's first margin and reaches the reference on ``predict``."""
+    from deadbeat_cli.scenarios.section_kernel import map_speed
+    from deadbeat_cli.sim.sections import SectionState
+
+    plant, policy = setup
+    m = policy.maps[0.075]
+    rng = np.random.default_rng(3)
+    X = m.box.low + rng.random((200, 5)) * (m.box.high - m.box.low)
+    got = map_speed(*policy._fast[0.075].params[:8], X)
+    np.testing.assert_allclose(got, m.predict(X), rtol=0, atol=1e-9)  # d2 expanded there
+    th, thd = plant.mid_stance(GAIT)
+    sec = plant.section_states(np.array([[GAIT, 0.375]]), 0.075, np.array([[16.0, 0.5, 0.05]]))[0]
+    s = SectionState(0, 0.075, sec[:5], sec[5:10], 0.375, 0.18, False, th, thd)
+    a, p = policy(s, GAIT)
+    x = np.array([[0.375, sec[1], sec[6], a, p]])
+    assert m.classifier.probability(x)[0] >= policy.valid_probability[0]
+    assert abs(m.predict(x)[0] - GAIT) < 2 * policy.speed_tolerance
