@@ -6,11 +6,12 @@
     python bench/mujoco_grid.py --sweep    # the contact settings of docs/mujoco.md, one grid each
 
 Both plants under ``control.tracking: computed-torque`` (the paper's config, or ``--config``'s with
-``controller.sections: null``): failure names equal on how many rows of the config's sample grid
-(``make_design(cfg.sample)``, 891 for the paper's) (and a table of the disagreements by pair of
-names), and on the rows valid on both, how many next mid-stance speeds agree within 1 % (with the
-mean and worst relative difference). Writes the key "mujoco_grid" of bench/results.json for the
-paper's config, "mujoco_grid_<config stem>" for another (e.g. mujoco_grid_robust). ``--sweep``
+``controller.sections: null``), on the config's box at its ``grid_step`` whatever its sample design
+(891 rows for the paper's): on how many rows the failure names are equal (and a table of the
+disagreements by pair of names), and on the rows valid on both, how many next mid-stance speeds
+agree within 1 % (with the mean and worst relative difference). Writes the key "mujoco_grid" of
+bench/results.json for the paper's config, "mujoco_grid_<config stem>" for another (e.g.
+mujoco_grid_robust). ``--sweep``
 runs the grid once per contact setting of ``SWEEP`` (MuJoCo's ``solref`` and ``impratio``) with
 the gait-point step's next speed beside it, into "mujoco_contact_sweep".
 """
@@ -50,7 +51,7 @@ def compare(jobs: int, base: Config | None = None) -> dict:
         base = replace(base, **{"controller.sections": None})
     compiled = replace(base, **CT)
     mj = replace(base, **CT, **{"simulation.simulator": "mujoco"})
-    x = make_design(compiled.sample)
+    x = make_design(replace(compiled, **{"sample.design": "grid"}).sample)  # the box on its grid_step
     t = time.perf_counter()
     got = np.concatenate(Parallel(n_jobs=jobs)(delayed(_rows)(mj, c) for c in np.array_split(x, 16)))
     t_mj = time.perf_counter() - t
