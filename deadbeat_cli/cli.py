@@ -430,6 +430,8 @@ def design(
     points: int = typer.Option(256, "--points", help="Sobol points of the coarse search (>= 1)."),
     refine: int = typer.Option(3, "--refine", help="Nelder-Mead refinements from the best points (>= 0)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the scrambled Sobol design."),
+    clearance: float = typer.Option(0.0, "--clearance", help="Least swing-foot height (m, >= 0) in "
+                                    "phase A before its final descent; a candidate under it is infeasible."),
 ) -> None:
     """A swing reference (control.phase_a, phase_b) searched for the largest margins to the failure
     edges at a gait speed within a torque budget; writes design.yaml (control: and nominal.push_off)
@@ -446,9 +448,11 @@ def design(
             raise UserError(f"--points: {points} is out of range; allowed: an integer >= 1")
         if refine < 0:
             raise UserError(f"--refine: {refine} is out of range; allowed: an integer >= 0")
+        if not (math.isfinite(clearance) and 0.0 <= clearance < 0.5):
+            raise UserError(f"--clearance: {clearance!r} is out of range; allowed: 0 <= clearance < 0.5 m")
         _check_out(out)
         return design_stage(_load(config), out, speed=speed, budget=budget_torque, points=points,
-                            refine=refine, seed=seed, progress=lambda m: err.log(m))
+                            refine=refine, seed=seed, clearance=clearance, progress=lambda m: err.log(m))
 
     def table(s: dict[str, Any]) -> None:
         t = Table(title=f"swing references at {s['speed']:.5g} rad/s within {s['budget_torque']:g} N m: "

@@ -271,9 +271,10 @@ def one_step_basin(cfg: Config, speed: float, *, starts: np.ndarray | None = Non
 
 def evaluate_candidate(cfg: Config, params: dict[str, float], *, speed: float, budget: float,
                        min_walking_speed: float = 0.0, min_phase_slack: float = MIN_PHASE_SLACK,
-                       push_height: float = 0.5) -> Candidate:
+                       push_height: float = 0.5, min_clearance: float = 0.0) -> Candidate:
     """The gait at ``speed`` (push-off solved) of the reference ``params`` and its margins; the
-    margins are measured only where the gait meets the constraints (:func:`_constraint`)."""
+    margins are measured only where the gait meets the constraints (:func:`_constraint`; the swing
+    foot at least ``min_clearance`` m above the ground in phase A before its final descent)."""
     try:
         c = with_params(cfg, params)
     except ConfigError as exc:
@@ -293,7 +294,7 @@ def evaluate_candidate(cfg: Config, params: dict[str, float], *, speed: float, b
                      walking_speed=float(g.step_length / g.step_time), step_time=float(g.step_time),
                      swing_time=float(g.swing_time), peak_torque=[float(x) for x in g.peak_torque],
                      clearance=cl, clearance_time=cl_t)
-    reason = _constraint(cand, c, speed, budget, min_walking_speed, min_phase_slack)
+    reason = _constraint(cand, c, speed, budget, min_walking_speed, min_phase_slack, min_clearance)
     if not reason:
         cand = _replace(cand, stone_push_offs=_stones(plant, c, speed))
         if not np.all(np.isfinite(cand.stone_push_offs)):
@@ -334,7 +335,7 @@ def _replace(c: Candidate, **kw: Any) -> Candidate:
 
 
 def _constraint(c: Candidate, cfg: Config, speed: float, budget: float, min_walking_speed: float,
-                min_phase_slack: float) -> str:
+                min_phase_slack: float, min_clearance: float = 0.0) -> str:
     """Why the candidate is infeasible ('' if it is not)."""
     if not math.isfinite(c.mid_stance_speed) or abs(c.mid_stance_speed - speed) > 0.01 * abs(speed):
         return "the gait's step is not periodic at the speed"
@@ -348,6 +349,8 @@ def _constraint(c: Candidate, cfg: Config, speed: float, budget: float, min_walk
         return f"mid-stance less than {min_phase_slack:g} s after the phase-B reference ends"
     if not c.clearance > 0:
         return "the swing foot touches the ground in phase A"
+    if c.clearance < min_clearance:
+        return f"swing clearance {1e3 * c.clearance:.1f} mm, under {1e3 * min_clearance:g} mm"
     return ""
 
 
@@ -387,8 +390,8 @@ class DesignResult:
 
 def search(cfg: Config, *, speed: float, budget: float, min_walking_speed: float = 0.0,
            min_phase_slack: float = MIN_PHASE_SLACK, sobol: int = 256, refine: int = 3,
-           iterations: int = 60, keep: int = 5, seed: int = 0,
-           push_height: float = 0.5, progress: Callable[[str], None] = lambda m: None) -> DesignResult:
+           iterations: int = 60, keep: int = 5, seed: int = 0, push_height: float = 0.5,
+           min_clearance: float = 0.0, progress: Callable[[str], None] = lambda m: None) -> DesignResult:
     """Sobol design over :data:`PARAMETERS` (``sobol`` points, the config's own reference first),
     then Nelder-Mead (at most ``iterations`` evaluations each) from the best ``refine`` feasible
     ones on the unit cube; returns the ``keep`` best distinct candidates by :func:`objective`, their
@@ -399,7 +402,7 @@ def search(cfg: Config, *, speed: float, budget: float, min_walking_speed: float
     def ev(params: dict[str, float]) -> Candidate:
         c = evaluate_candidate(cfg, params, speed=speed, budget=budget,
                                min_walking_speed=min_walking_speed, min_phase_slack=min_phase_slack,
-                               push_height=push_height)
+                               push_height=push_height, min_clearance=min_clearance)
         history.append(c)
         return c
 

@@ -61,7 +61,8 @@ def design_yaml(cfg: Config, best: Candidate, speed: float, budget: float) -> st
 
 def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                  budget: float | None = None, points: int = 256, refine: int = 3, iterations: int = 60,
-                 keep: int = 5, seed: int = 0, progress: Progress = quiet) -> dict[str, Any]:
+                 keep: int = 5, seed: int = 0, clearance: float = 0.0,
+                 progress: Progress = quiet) -> dict[str, Any]:
     """``deadbeat design``: search (``learn.design.search``), write OUT/design.yaml and design.json."""
     cfg = resolve(cfg)
     out = Path(out)
@@ -76,9 +77,9 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
         budget = float(math.floor(BUDGET_FACTOR * ref.max_torque))
     slowest = WALKING_SPEED_FACTOR * ref.walking_speed
     progress(f"design: speed {speed:.6g} rad/s, torque budget {budget:g} N m, walking at least "
-             f"{slowest:.4g} m/s, {points} Sobol points")
+             f"{slowest:.4g} m/s, swing clearance at least {1e3 * clearance:g} mm, {points} Sobol points")
     res = search(cfg, speed=speed, budget=budget, min_walking_speed=slowest, sobol=points, refine=refine,
-                 iterations=iterations, keep=keep, seed=seed, progress=progress)
+                 iterations=iterations, keep=keep, seed=seed, min_clearance=clearance, progress=progress)
     if not res.best:
         raise UserError(f"design: no candidate of {res.evaluations} walks at {speed:g} rad/s within "
                         f"{budget:g} N m; allowed: a larger --budget-torque or another --speed")
@@ -87,7 +88,7 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
         tmp.write_text(design_yaml(cfg, res.best[0], speed, budget))
     files.append(str(out / "design.yaml"))
     summary = {
-        "speed": speed, "budget_torque": budget, "min_walking_speed": slowest,
+        "speed": speed, "budget_torque": budget, "min_walking_speed": slowest, "min_clearance": clearance,
         "evaluations": res.evaluations, "seconds": res.seconds,
         "feasible": sum(c.feasible for c in res.history),
         "objective": "smooth smallest normalised margin, -log sum exp(-m)", "normalisers": NORMALISERS,

@@ -33,6 +33,22 @@ def test_search_returns_a_candidate_within_budget_at_speed(paper_cfg):
     assert ref.params == reference_params(paper_cfg)
 
 
+def test_a_swing_clearance_rules_out_the_papers_reference(paper_cfg):
+    """``--clearance``: the paper's reference (1.6 mm above the ground in phase A) is feasible at
+    1 mm and infeasible at 5 mm, with the reason said; robust.yaml's designed swing passes 20 mm."""
+    from deadbeat_cli.learn.design import evaluate_candidate
+
+    cfg = resolve(paper_cfg)
+    ok = evaluate_candidate(cfg, reference_params(cfg), speed=SPEED, budget=BUDGET, min_clearance=0.001)
+    assert ok.feasible
+    bad = evaluate_candidate(cfg, reference_params(cfg), speed=SPEED, budget=BUDGET, min_clearance=0.005)
+    assert not bad.feasible and "clearance" in bad.reason and "under 5 mm" in bad.reason
+    robust = resolve(load_config(ROOT / "configs" / "robust.yaml"))
+    designed = evaluate_candidate(robust, reference_params(robust), speed=SPEED, budget=BUDGET,
+                                  min_clearance=0.02)
+    assert designed.feasible and designed.clearance > 0.02
+
+
 def test_edges_agree_with_direct_bracketing_on_the_simulator(paper_cfg):
     cfg = resolve(paper_cfg)
     bp, st = build(cfg)
@@ -59,6 +75,7 @@ def test_edges_agree_with_direct_bracketing_on_the_simulator(paper_cfg):
     (["--speed", "0.5"], "--speed"),
     (["--budget-torque", "0"], "--budget-torque"),
     (["--points", "0"], "--points"),
+    (["--clearance", "-0.01"], "--clearance"),
 ])
 def test_bad_flags_one_line_exit_2(tmp_path, flags, says):
     r = run_cli("design", *flags, "--out", str(tmp_path), timeout=120)
