@@ -52,12 +52,13 @@ gait:                       # eq. 16 and the Poincare Jacobian
   animation_steps: 4
 
 sample:                     # section 4.2
-  design: grid              # grid | random | lhs | sobol | points | adaptive
+  design: sobol             # grid | random | lhs | sobol | points | adaptive (the grid's 452 valid
+                            # steps fit this wide valid region to 0.22 % max scenario error; 4,096 Sobol: 0.095 %)
   speed: [-1.5, -0.7]
   foot_placement: [0.2, 0.6]
   push_off: [0.0, 1.0]
   grid_step: [0.1, 0.05, 0.1]   # 9 x 9 x 11 = 891 points
-  n: 1000                   # for random, lhs, sobol
+  n: 4096                   # for random, lhs, sobol
   seed: 0
   chunk_size: 32
   budget: 200               # adaptive: total simulations, seed included
@@ -73,7 +74,7 @@ fit:                        # sections 3.4 and 4.2, eq. 11
   seed: 0
   kernel: matern52          # rbf | matern52 (matern52 chosen by measurement, see README)
   gp_target: energy         # energy: GP on y^2 - F_affine^2 | speed: GP on y - F_affine (the paper)
-  restarts: 10
+  restarts: 3               # the GP on ~2,400 valid steps (10 restarts: the same scenario errors)
   classifier: svm           # svm: valid-region classifier on all samples (valid and failed) | none
 
 controller:                 # sections 3.5-3.6, eqs. 12-15
