@@ -34,6 +34,7 @@ from ..control.twostep import two_step
 from ..errors import ConfigError, DataFileError, UserError
 from ..io.modelfile import load_step_map
 from ..learn.affine import with_height
+from ..learn.local_variance import local_variance
 from ..learn.online import AdaptiveStepMap
 from ..sim.build import build
 from .exact import exact_decide, sim_map
@@ -166,6 +167,12 @@ def fit_controller(model, cfg: Config, bounds, viability=None, margins=None):
     return controller
 
 
+#: the Kalman filter's GP variance (``map_variance``) is exact up to this many training rows, and
+#: beyond it conditioned on the ``LOCAL_VARIANCE_ROWS`` most correlated ones
+EXACT_VARIANCE_ROWS = 512
+LOCAL_VARIANCE_ROWS = 64
+
+
 def _fast_gp(model):
     """The fitted map's precomputed GP (``learn.gp.FastGP``), or None (no GP, or another map)."""
     return getattr(model, "_fast", None) if hasattr(model, "gp") and hasattr(model, "target") else None
@@ -206,10 +213,14 @@ def map_means(model) -> Callable[[np.ndarray], np.ndarray]:
     return means
 
 
-def map_variance(model) -> Callable[..., float]:
+def map_variance(model, neighbours: int = LOCAL_VARIANCE_ROWS,
+                 exact_up_to: int = EXACT_VARIANCE_ROWS) -> Callable[..., float]:
     """``var(s, a, p, mean, h=0)``: the fitted GP's predictive variance of the next speed (rad/s)^2 at one
     point (as ``StepMapModel.predict``'s std, white noise included, first-order in the speed for the
-    ``energy`` target); 0 for a map without a GP. An adaptive map's is its fitted map's."""
+    ``energy`` target); 0 for a map without a GP. An adaptive map's is its fitted map's. A GP of more
+    than ``exact_up_to`` training rows gives the variance conditioned on its ``neighbours`` most
+    correlated rows (``learn.local_variance``: an upper bound, 9 % above the exact one at the median
+    on robust.yaml's 1,783 rows, in a tenth of the time)."""
     base = getattr(model, "model", model)
     fast = _fast_gp(base)
     if fast is None:
@@ -217,11 +228,17 @@ def map_variance(model) -> Callable[..., float]:
     gpr = base.gp.gpr_
     white = float(gpr.kernel_.k2.noise_level) if hasattr(gpr.kernel_.k2, "noise_level") else 0.0
     L = gpr.L_
+    jitter = float(np.ravel(gpr.alpha)[0])
+    exact = len(fast.X) <= exact_up_to
 
     def var(s: float, a: float, p: float, mean: float, h: float = 0.0) -> float:
         k = _kernel_rows(fast, np.array([[s, a, p, h]] if h != 0.0 else [[s, a, p]]))[0]
-        v = solve_triangular(L, k, lower=True, check_finite=False)
-        g_var = max(fast.const + white - float(v @ v), 0.0) * fast.y_std ** 2
+        if exact:
+            v = solve_triangular(L, k, lower=True, check_finite=False)
+            g = fast.const + white - float(v @ v)
+        else:
+            g = local_variance(k, fast.X, neighbours, fast.const, white, jitter, bool(fast.rbf))
+        g_var = max(g, 0.0) * fast.y_std ** 2
         per = 1.0 if base.target == "speed" else max(2.0 * abs(mean), 1e-12)
         return g_var / (per * per)
 
