@@ -33,6 +33,26 @@ def _features(z: np.ndarray, q: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def _at_state(z, coef, g_low, g_scale, g_X, has_gp, q, aff, gz):
+    """The state's share of a decision: the affine part's ``f, g1, g2`` (and the ``a^2``, ``a p``
+    coefficients) into ``aff``, and each GP training row's squared scaled distance in the state's
+    three inputs into ``gz`` (``q``: room for the monomials)."""
+    _features(z, q)
+    aff[:] = 0.0
+    for k in range(10):
+        aff[0] += q[k] * coef[k]
+        aff[1] += q[k] * coef[10 + k]
+        aff[2] += q[k] * coef[20 + k]
+    aff[3], aff[4] = coef[30], coef[31]
+    gz[:] = 0.0
+    if has_gp:
+        for i in range(g_X.shape[0]):
+            for j in range(3):
+                d = g_X[i, j] - (z[j] - g_low[j]) * g_scale[j]
+                gz[i] += d * d
+
+
+@njit(cache=True)
 def _speed(a, p, aff, gz, g_low, g_scale, g_X, g_alpha, g_std, g_mean, has_gp):
     """The map's next speed at (a, p): affine energy plus the GP mean (Matern 5/2), ``-sqrt``."""
     e = aff[0] + aff[1] * a + aff[2] * p + aff[3] * a * a + aff[4] * a * p
@@ -76,20 +96,8 @@ def replan(coef, g_low, g_scale, g_X, g_alpha, g_std, g_mean, has_gp,
     plan first and stops at the first candidate that passes the first margin and reaches ``ref``:
     the same choice, in fewer evaluations.
     """
-    q = np.empty(10)
-    _features(z, q)
-    aff = np.zeros(5)
-    for k in range(10):
-        aff[0] += q[k] * coef[k]
-        aff[1] += q[k] * coef[10 + k]
-        aff[2] += q[k] * coef[20 + k]
-    aff[3], aff[4] = coef[30], coef[31]
-    gz = np.zeros(g_X.shape[0])
-    if has_gp:
-        for i in range(g_X.shape[0]):
-            for j in range(3):
-                d = g_X[i, j] - (z[j] - g_low[j]) * g_scale[j]
-                gz[i] += d * d
+    aff, gz = np.empty(5), np.empty(g_X.shape[0])
+    _at_state(z, coef, g_low, g_scale, g_X, has_gp, np.empty(10), aff, gz)
     cz = np.zeros(c_sv.shape[0])
     for i in range(c_sv.shape[0]):
         for j in range(3):
@@ -150,22 +158,8 @@ def map_speed(coef, g_low, g_scale, g_X, g_alpha, g_std, g_mean, has_gp, X):
     """The section map's next speed at rows ``X`` (N, 5), as :func:`replan` evaluates it (for the
     tests against ``SectionMap.predict``)."""
     out = np.empty(X.shape[0])
-    q = np.empty(10)
-    aff = np.zeros(5)
-    gz = np.zeros(g_X.shape[0])
+    q, aff, gz = np.empty(10), np.empty(5), np.empty(g_X.shape[0])
     for r in range(X.shape[0]):
-        _features(X[r, :3], q)
-        aff[:] = 0.0
-        for k in range(10):
-            aff[0] += q[k] * coef[k]
-            aff[1] += q[k] * coef[10 + k]
-            aff[2] += q[k] * coef[20 + k]
-        aff[3], aff[4] = coef[30], coef[31]
-        gz[:] = 0.0
-        if has_gp:
-            for i in range(g_X.shape[0]):
-                for j in range(3):
-                    d = g_X[i, j] - (X[r, j] - g_low[j]) * g_scale[j]
-                    gz[i] += d * d
+        _at_state(X[r, :3], coef, g_low, g_scale, g_X, has_gp, q, aff, gz)
         out[r] = _speed(X[r, 3], X[r, 4], aff, gz, g_low, g_scale, g_X, g_alpha, g_std, g_mean, has_gp)
     return out

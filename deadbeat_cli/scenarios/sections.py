@@ -121,7 +121,6 @@ class SectionPolicy:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self.__dict__.setdefault("lazy", True)
-        self.__dict__.pop("chunk", None)
         self.__post_init__()
 
 
