@@ -140,6 +140,9 @@ def resolve(cfg: Config) -> Config:
     pick("scenarios.perturbation_speeds", sc.perturbation_speeds,
          tuple(v * k for v in PAPER.scenarios.perturbation_speeds))
     pick("scenarios.tracking_amplitude", sc.tracking_amplitude, PAPER.scenarios.tracking_amplitude * k)
+    own = cfg.simulation.simulator in OWN_BACKENDS
+    pick("robustness.walks", cfg.robustness.walks, ROBUSTNESS_WALKS[own])
+    pick("robustness.max_steps", cfg.robustness.max_steps, ROBUSTNESS_STEPS[own])
     partial = replace(cfg, **changes)
     if n.push_off == AUTO:
         alpha, push = _auto_gait(partial, speed, n.foot_placement)
@@ -148,11 +151,7 @@ def resolve(cfg: Config) -> Config:
         partial = replace(partial, **{"nominal.foot_placement": PAPER.nominal.foot_placement})
     if partial.simulation.riser == AUTO:  # half the flat step at the nominal foot placement
         partial = replace(partial, **{"simulation.riser": StepSettings.from_config(partial).riser})
-    own = partial.simulation.simulator in OWN_BACKENDS
-    study = {"robustness.walks": (partial.robustness.walks, ROBUSTNESS_WALKS[own]),
-             "robustness.max_steps": (partial.robustness.max_steps, ROBUSTNESS_STEPS[own])}
-    auto = {k: default for k, (value, default) in study.items() if value == AUTO}
-    return replace(partial, **auto) if auto else partial
+    return partial
 
 
 #: the family of robots around the paper's (issue "any point-foot 5-link biped"): per segment, mass

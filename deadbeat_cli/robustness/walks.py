@@ -27,7 +27,7 @@ from ..model.kinematics import Biped
 from ..scenarios.loop import Controller, closed_loop
 from ..sim.build import build, simulated_plant
 from ..sim.fast import NO_PUSH, CompiledPlant, model_table
-from ..sim.gait import bracketed_root
+from ..sim.gait import bracketed_root, periodic_residual
 from ..sim.plant import OWN_BACKENDS
 
 #: failure code of a walk whose controller returned controls that are not finite numbers
@@ -233,12 +233,8 @@ def _no_gait(cfg: Config, a: float, p: float) -> NoFixedPointError:
 def _plant_gait(cfg: Config, a: float, p: float) -> tuple[float, float, float, float]:
     """:func:`periodic_gait` on the configured backend's own map, through the ``Plant`` protocol."""
     plant = simulated_plant(cfg)
-
-    def residual(s: float) -> float:
-        return float(plant.evaluate(np.array([[s, a, p]])).next_speed[0]) - s
-
     lo, hi = cfg.gait.speed_bracket
-    s = bracketed_root(residual, lo, hi, 9, 1e-10)
+    s = bracketed_root(periodic_residual(plant, a, p), lo, hi, 9, 1e-10)
     if s is None:
         raise _no_gait(cfg, a, p)
     r = plant.step(*plant.mid_stance(s), a, p)
@@ -251,11 +247,10 @@ def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     point. The compiled map stands for the project's own plant (both its backends); another backend
     (MuJoCo) finds its own gait."""
 
-    bp, st = build(cfg)
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
-    if st.simulator not in OWN_BACKENDS:
+    if cfg.simulation.simulator not in OWN_BACKENDS:
         return _plant_gait(cfg, a, p)
-    plant = CompiledPlant.of(bp, st, work=True)
+    plant = CompiledPlant.of(*build(cfg), work=True)
 
     def residual(s: float) -> float:
         return float(plant.steps(np.array([s, a, p]), NO_PUSH).next_speed[0]) - s

@@ -40,7 +40,8 @@ def _map(plant: Plant, speed: float, foot_placement: float, push_off: float) -> 
     return plant.step(*plant.mid_stance(speed), foot_placement, push_off).next_speed
 
 
-def _residual(plant: Plant, alpha: float, push_off: float):
+def periodic_residual(plant: Plant, alpha: float, push_off: float):
+    """``s -> F(s, alpha, I) - s`` on ``plant``'s 1-D map (eq. 16's residual; NaN where it fails)."""
     def f(s: float) -> float:
         return _map(plant, s, alpha, push_off) - s
     return f
@@ -62,7 +63,7 @@ def bracketed_root(f, lo: float, hi: float, n: int, xtol: float) -> float | None
 def periodic_speed(bp: Biped, st: StepSettings, foot_placement: float, push_off: float,
                    bracket: tuple[float, float], xtol: float = 1e-12, scan: int = 9) -> float:
     """Mid-stance speed s with F(s, alpha, I) = s (eq. 16 on the 1-D map)."""
-    root = bracketed_root(_residual(make_plant(bp, st), foot_placement, push_off), bracket[0],
+    root = bracketed_root(periodic_residual(make_plant(bp, st), foot_placement, push_off), bracket[0],
                           bracket[1], scan, xtol)
     if root is None:
         raise NoFixedPointError(
