@@ -179,14 +179,14 @@ class MujocoConfig:
     #: impedance (dmin, dmax, width, midpoint, power): dmin 0.95 makes the stance contact chatter
     solimp: tuple[float, float, float, float, float] = (0.5, 0.95, 0.001, 0.5, 2.0)
     #: Coulomb friction of foot and floor: 10 makes the cone wide enough that a stance foot slides
-    #: only where its load nearly vanishes (the rigid plants pin it; at 2, 50 of their valid grid steps
-    #: slide more than max_slip)
+    #: only where its load nearly vanishes (the rigid plants pin it; at 2, 41 of their valid grid steps
+    #: lift or slide in MuJoCo)
     friction: float = _num(10.0, gt=0, le=100)
     cone: Literal["elliptic", "pyramidal"] = "elliptic"
     iterations: int = _num(100, ge=1, le=10_000)
     tolerance: float = _num(1e-12, gt=0, le=1e-3)
-    #: MuJoCo's no-slip post-solve (iterations; 0: off): it removes the creep a soft friction cone
-    #: allows a lightly loaded stance foot, which the rigid plants pin
+    #: MuJoCo's no-slip post-solve (iterations; 0: off), against the creep a soft friction cone
+    #: allows a lightly loaded foot; off here: 20 iterations did not remove the rebound's slides
     noslip_iterations: int = _num(0, ge=0, le=10_000)
     #: frictional-to-normal impedance of the elliptic cone (MuJoCo's ``impratio``): above 1 the
     #: friction constraint is stiffer than the normal one, so a loaded foot creeps less

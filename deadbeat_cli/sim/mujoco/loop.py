@@ -81,7 +81,7 @@ def _slid(slide, phase, f_slip):
 
 
 @_jit_inline
-def _slide(slide, phase, dx, bottom):
+def _tally_slide(slide, phase, dx, bottom):
     """Adds the stance foot's rolling-contact travel ``dx`` over one timestep to ``slide``'s loaded
     (pressed more than ``UNLOADED``) or unloaded tally of ``phase``."""
     slide[2 * phase + (0 if -bottom >= UNLOADED else 1)] += abs(dx)
@@ -291,7 +291,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         st = _foot(qpos, s, geo)
         pen = max(pen, -st[2])
         slip_a = max(slip_a, abs(st[3] - x0))
-        _slide(slide, 0, st[3] - xp, st[2])
+        _tally_slide(slide, 0, st[3] - xp, st[2])
         xp = st[3]
         if qvel[3 + 2 * s] >= 0.0:
             fail = _F_FELL
@@ -394,7 +394,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         st = _foot(qpos, s, geo)
         pen = max(pen, -st[2])
         slip_b = max(slip_b, abs(st[3] - x0b))
-        _slide(slide, 1, st[3] - xp, st[2])
+        _tally_slide(slide, 1, st[3] - xp, st[2])
         xp = st[3]
         if trn[2] > lift:
             lifted = True
