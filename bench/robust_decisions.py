@@ -5,9 +5,10 @@
 
 Walks ``--steps`` steps of configs/robust.yaml's plant from its gait under torso pushes of std
 ``--pushes`` N s (like the robustness study's draw: a push at a uniform time in each step, at
-``robustness.push_height``), with ``robust``'s controller (``robustness.controllers.robust_config``)
-and its section policy. Times every mid-stance decision and every section decision (perf_counter
-around each call) and sums them per step: median and p90 per step, of each kind alone, and how many
+``robustness.push_height``), with ``robust``'s controller (``robustness.controllers.robust_config``),
+its section policy and its recovery policy after the strike. Times every mid-stance decision and
+every section decision, in phase A and in phase B (perf_counter around each call), and sums them
+per step: median and p90 per step, of each kind alone, and how many
 sections re-planned. Then every re-planning section's state is decided again, ``--repeats`` times,
 by the policy as configured (the candidates nearest the plan first) and by the same policy over the
 whole grid of candidates (``lazy=False``), alternating: medians of both and their ratio, same run.
@@ -36,9 +37,9 @@ class _Timed:
     def __init__(self, policy):
         self.policy, self.calls, self.replans = policy, [], []
 
-    def __call__(self, state, reference):
+    def __call__(self, state, reference=None):
         t0 = time.perf_counter()
-        plan = self.policy(state, reference)
+        plan = self.policy(state) if reference is None else self.policy(state, reference)
         self.calls.append((time.perf_counter() - t0, plan is not None))
         if plan is not None:
             self.replans.append((state, reference))
@@ -74,6 +75,9 @@ def main() -> None:
     model, payload = load_model_for(cfg, args.model)
     controller = make_controller(model, cfg, payload.get("valid_classifier"))
     timed = _Timed(controller.section_policy)
+    rescue = getattr(controller, "rescue_policy", None)
+    timed_b = _Timed(rescue) if rescue is not None else None
+    within_b = {} if rescue is None else dict(b_sections=rescue.sections, b_policy=timed_b)
     plant = simulated_plant(cfg, metrics=False)
     rng = np.random.default_rng(args.seed)
     ref = -1.1148  # configs/robust.yaml's gait (the paper's speed)
@@ -82,13 +86,15 @@ def main() -> None:
     controller(ref, ref)  # warm-up
     for _ in range(args.steps):
         n0 = len(timed.calls)
+        nb = len(timed_b.calls) if timed_b is not None else 0
         t0 = time.perf_counter()
         d = controller(float(thd[1]), ref)
         mid.append(time.perf_counter() - t0)
         push = np.array([rng.normal(0.0, args.pushes), cfg.robustness.push_height, rng.uniform(0.0, 0.65)])
         r = plant.step(th, thd, d.foot_placement, d.push_off, push=push, sections=cfg.controller.sections,
-                       policy=lambda s, _ref=ref: timed(s, _ref))
-        per_step.append(mid[-1] + sum(t for t, _ in timed.calls[n0:]))
+                       policy=lambda s, _ref=ref: timed(s, _ref), **within_b)
+        per_step.append(mid[-1] + sum(t for t, _ in timed.calls[n0:])
+                        + (sum(t for t, _ in timed_b.calls[nb:]) if timed_b is not None else 0.0))
         if not r.ok:
             falls += 1
             th, thd = plant.mid_stance(ref)
@@ -106,6 +112,10 @@ def main() -> None:
            "section_median_us": float(np.median(sec) * us) if sec.size else None,
            "section_replan_median_us": float(np.median(sec[replanned]) * us) if replanned.any() else None,
            "sections": int(sec.size), "replanned": int(replanned.sum())}
+    if timed_b is not None and timed_b.calls:
+        bsec = np.array([t for t, _ in timed_b.calls])
+        res.update(phase_b_section_median_us=float(np.median(bsec) * us), phase_b_sections=int(bsec.size),
+                   recovered=int(sum(1 for _, p in timed_b.calls if p is not None)))
     if timed.replans:
         t_lazy, t_whole = ab_replans(controller.section_policy, timed.replans, args.repeats)
         res.update(replan_nearest_first_median_us=t_lazy * us, replan_whole_grid_median_us=t_whole * us,
@@ -115,8 +125,11 @@ def main() -> None:
                   f"{res['per_step_p90_us']:.0f}"],
                  ["mid-stance alone", f"{res['mid_stance_median_us']:.0f}", ""],
                  ["one section (keeps the plan or re-plans)", f"{res['section_median_us'] or 0:.0f}", ""],
-                 ["one re-planning section", f"{res['section_replan_median_us'] or 0:.0f}", ""]])
+                 ["one re-planning section", f"{res['section_replan_median_us'] or 0:.0f}", ""],
+                 ["one phase-B section (keeps or recovers)",
+                  f"{res.get('phase_b_section_median_us') or 0:.0f}", ""]])
     print(f"{res['sections']} section calls, {res['replanned']} re-planned; "
+          f"{res.get('phase_b_sections', 0)} phase-B section calls, {res.get('recovered', 0)} recovered; "
           f"{falls} falls in {args.steps} steps")
     if timed.replans:
         print(f"re-planning decision, A/B over {len(timed.replans)} states x {args.repeats}: nearest "

@@ -308,6 +308,29 @@ class FitConfig:
 
 
 @dataclass(frozen=True)
+class Rescue:
+    """Decisions after the foot-strike (not in the paper): at each of ``sections`` (s after the
+    foot-strike) the controller may replace the rest of phase B's reference by a recovery from a
+    backward push: a quintic from the actual state to ``posture`` ([torso, swing thigh, stance knee,
+    swing knee]) in ``duration`` s, then back to phase B's target in ``back`` s (0: stay there);
+    ``deadbeat fit`` fits each section's maps of the outcome with and without it."""
+
+    sections: tuple[float, ...] | None = field(default=None, metadata={"gt": 0, "le": 2})
+    torso: float = _num(0.0, ge=-math.pi, le=math.pi)
+    swing_thigh: float = _num(0.0, ge=-math.pi, le=math.pi)
+    stance_knee: float = _num(0.0, ge=-math.pi, le=math.pi)
+    swing_knee: float = _num(-0.5, ge=-math.pi, le=math.pi)
+    duration: float = _num(0.2, gt=0, le=5)
+    back: float = _num(0.0, ge=0, le=5)
+    #: sampled steps per section for its maps (deadbeat fit)
+    samples: int = _num(1500, ge=50, le=1_000_000)
+
+    @property
+    def posture(self) -> tuple[float, float, float, float]:
+        return (self.torso, self.swing_thigh, self.stance_knee, self.swing_knee)
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
@@ -341,6 +364,15 @@ class ControllerConfig:
     filter: Literal["none", "kalman"] = "none"
     sensor_noise: float = _num(0.1, ge=0, le=5)
     process_noise: float = _num(0.1, ge=0, le=5)
+    #: the filter's validation gate (standard deviations of the innovation): a measurement further
+    #: than this from the prediction means a disturbance the map did not predict (a push), and the
+    #: estimate is the measurement alone; null: no gate
+    filter_gate: float | None = _num(None, gt=0, le=100)
+    #: a speed outside the fit's speed range: decided on the fit as it extrapolates, or by root
+    #: finding on the model's simulator (scenarios/exact.py), as controller.kind: exact does
+    outside_fit: Literal["extrapolate", "exact"] = "extrapolate"
+    #: the recovery from a backward push after the foot-strike (phase-B sections)
+    rescue: Rescue = Rescue()
     #: which member of the 1-D family of controls that reach the target: one-sided (eqs. 12-13) or
     #: the one with the largest failure margins (control/maxmargin.py; needs the fit's margin model)
     choose: Literal["one-sided", "max-margin"] = "one-sided"
@@ -411,6 +443,7 @@ class RobustnessConfig:
     robust_filter: Literal["none", "kalman"] = "kalman"
     robust_choose: Literal["one-sided", "max-margin"] = "max-margin"
     robust_two_step: bool = True
+    robust_outside_fit: Literal["extrapolate", "exact"] = "exact"
     markov_speed: tuple[float, float] = _box((-2.4, -0.3), "rad/s (walking forward)", **SPEED_BOUNDS)
     markov_bins: int = _num(84, ge=2, le=10_000)
     markov_samples: int = _num(6, ge=1, le=100_000)

@@ -99,6 +99,22 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   sections: [0.025, 0.05, 0.075, 0.1]  # decisions within the step (not in the paper): times after
                             #   mid-stance (s) at which the swing may be re-planned on that section's
                             #   own map (deadbeat fit fits them); the study's five stay once per step
+  filter_gate: null         # a validation gate (e.g. 3 std: a measurement beyond it is a push, trusted
+                            #   alone) measured no better at 16 N s and worse at sensor noise 0.3
+  outside_fit: extrapolate  # (robust decides by root finding on the model outside the fit's speeds:
+                            #   robustness.robust_outside_fit)
+  rescue:                   # after the foot-strike (not in the paper): at these times (s after the
+                            #   strike) the rest of phase B may turn into a recovery from a backward
+                            #   push, on each section's maps (deadbeat fit fits them)
+    sections: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14,
+               0.15, 0.16, 0.17, 0.18, 0.19, 0.2, 0.21, 0.22, 0.23, 0.24, 0.25]
+    torso: 0.203            # the recovery posture: leaning forward, the swing thigh far ahead,
+    swing_thigh: 0.796      #   the stance knee bent, the swing calf folded (searched by
+    stance_knee: -0.456     #   bench/rescue_design.py for the largest backward push survived
+    swing_knee: -1.19       #   after the strike, the next step walking on, within 933 N m)
+    duration: 0.344
+    back: 0.0
+    samples: 1000
 
 # plant:                    # the simulated robot, when it differs from model: (not in the paper);
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:

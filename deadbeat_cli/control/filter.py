@@ -10,7 +10,10 @@ map linearised at the previous estimate, as the extended Kalman filter does):
   and ``q = controller.process_noise`` are the model's uncertainty: pushes, model error);
 - measurement update: ``K = P^- / (P^- + R)``, ``m = m^- + K (z - m^-)``, ``P = (1 - K) P^-``.
 
-With no prior (the first step) the estimate is the measurement, with variance ``R``. Pure functions
+With no prior (the first step) the estimate is the measurement, with variance ``R``. A validation
+gate (Bar-Shalom and Fortmann, *Tracking and Data Association*, 1988): an innovation ``z - m^-``
+beyond ``gate`` standard deviations ``sqrt(P^- + R)`` is a disturbance the map did not predict (a
+push), so the prediction is dropped and the estimate is the measurement alone. Pure functions
 on a small dataclass; the controller that keeps the state is ``scenarios.controllers``'s.
 """
 
@@ -42,11 +45,16 @@ def gain(prior_variance: float, sensor_variance: float) -> float:
     return 1.0 if total <= 0.0 else prior_variance / total
 
 
-def update(prior: Estimate | None, measurement: float, sensor_noise: float) -> Estimate:
+def update(prior: Estimate | None, measurement: float, sensor_noise: float,
+           gate: float | None = None) -> Estimate:
     """Measurement update of ``prior`` with ``measurement`` of std ``sensor_noise``; without a
-    prior (or a non-finite one) the measurement itself."""
+    prior (or a non-finite one), or with the innovation beyond ``gate`` standard deviations, the
+    measurement itself."""
     r = sensor_noise * sensor_noise
     if prior is None or not (math.isfinite(prior.mean) and math.isfinite(prior.variance)) or r == 0.0:
+        return Estimate(float(measurement), r)
+    innovation = measurement - prior.mean
+    if gate is not None and innovation * innovation > gate * gate * (prior.variance + r):
         return Estimate(float(measurement), r)
     k = gain(prior.variance, r)
     return Estimate(prior.mean + k * (measurement - prior.mean), (1.0 - k) * prior.variance)

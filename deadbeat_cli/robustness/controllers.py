@@ -149,14 +149,16 @@ def nominal(s: Setting) -> Controller:
 
 def once_per_step(cfg: Config, kind: str) -> Config:
     """The paper's controllers decide once per step: no sections, whatever ``controller.sections``."""
-    return replace(cfg, **{"controller.kind": kind, "controller.sections": None})
+    return replace(cfg, **{"controller.kind": kind, "controller.sections": None,
+                           "controller.rescue.sections": None})
 
 
 def robust_config(cfg: Config) -> Config:
     """The config ``robust`` decides with: the fit, and the parts ``robustness.robust_*`` switch on."""
     rc = cfg.robustness
     return replace(cfg, **{"controller.kind": "fit", "controller.filter": rc.robust_filter,
-                           "controller.choose": rc.robust_choose, "controller.two_step": rc.robust_two_step})
+                           "controller.choose": rc.robust_choose, "controller.two_step": rc.robust_two_step,
+                           "controller.outside_fit": rc.robust_outside_fit})
 
 
 def robust(s: Setting) -> Controller:
@@ -177,7 +179,7 @@ def carries_state(name: str, cfg: Config) -> bool:
     chain on the speed, and every walk needs a fresh one."""
     if name == "robust":
         c = robust_config(cfg).controller
-        return c.adapt or c.filter == "kalman" or bool(c.sections)
+        return c.adapt or c.filter == "kalman" or bool(c.sections) or bool(c.rescue.sections)
     c = cfg.controller
     return name not in ("nominal", "linear") and (c.adapt or c.filter == "kalman")
 

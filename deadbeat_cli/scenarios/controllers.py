@@ -54,6 +54,7 @@ def load_model_for(cfg: Config, model_path: str | Path):
                             f"tracking: {cfg.control.tracking}; refit or change control.tracking")
     model.margin_model = payload.get("margin_model")
     model.section_policy = payload.get("section_policy")
+    model.rescue_policy = payload.get("rescue_policy")
     return model, payload
 
 
@@ -86,17 +87,28 @@ def make_controller(model, cfg: Config, viability=None, margins=None):
                           "with deadbeat fit (it fits one when the margins are readable: "
                           "simulation.simulator: fast, no control.torque_limit) or use one-sided")
     inner = _base_controller(model, cfg, viability, margins)
+    if c.outside_fit == "exact" and c.kind == "fit":
+        exact = _exact_controller(cfg, bounds_from_box(model.box.low, model.box.high))
+        inner = OutsideFitController(inner, exact, (float(model.box.low[0]), float(model.box.high[0])))
     if c.two_step:
         inner = TwoStepController(inner)
     if c.filter == "kalman":
-        inner = FilteredController(inner, model, c.sensor_noise, c.process_noise)
+        inner = FilteredController(inner, model, c.sensor_noise, c.process_noise, c.filter_gate)
+    policy = rescue = None
     if c.sections:
         policy = getattr(model, "section_policy", None)
         if policy is None or sorted(policy.maps) != sorted(float(t) for t in c.sections):
             raise ConfigError(f"controller.sections: {list(c.sections)}: the model file has no section "
                               "maps at these times; refit with deadbeat fit (it fits them when "
                               "controller.sections is set)")
-        inner = WithSections(inner, policy)
+    if c.rescue.sections:
+        rescue = getattr(model, "rescue_policy", None)
+        if rescue is None or sorted(rescue.maps) != sorted(float(t) for t in c.rescue.sections):
+            raise ConfigError(f"controller.rescue.sections: {list(c.rescue.sections)}: the model file "
+                              "has no recovery maps at these times; refit with deadbeat fit (it fits "
+                              "them when controller.rescue.sections is set)")
+    if policy is not None or rescue is not None:
+        inner = WithSections(inner, policy, rescue)
     return inner
 
 
@@ -104,21 +116,45 @@ def _base_controller(model, cfg: Config, viability, margins):
     bounds = bounds_from_box(model.box.low, model.box.high)
     c = cfg.controller
     if c.kind == "exact":
-        bp, st = build(cfg)
-        F = sim_map(bp, st)
-
-        def exact(speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
-            return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
-                                nominal_push_off=cfg.nominal.push_off, bounds=bounds,
-                                fixed_foot_placement=fixed, rule=c.one_sided_rule,
-                                step_map=F if height == 0.0 else lambda s, a, p: F(s, a, p, height))
-
-        return exact
-
+        return _exact_controller(cfg, bounds)
     if c.adapt:
         return AdaptiveController(AdaptiveStepMap(model, window=c.adapt_window, sigma=c.adapt_sigma,
                                                   noise=c.adapt_noise), cfg, bounds, viability, margins)
     return fit_controller(model, cfg, bounds, viability, margins)
+
+
+def _exact_controller(cfg: Config, bounds):
+    """Root finding on the model's simulator (``scenarios/exact.py``): (s, ref, fixed, h) -> Decision."""
+    bp, st = build(cfg)
+    F = sim_map(bp, st)
+    c = cfg.controller
+
+    def exact(speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
+        return exact_decide(bp, st, speed, ref, nominal_foot_placement=cfg.nominal.foot_placement,
+                            nominal_push_off=cfg.nominal.push_off, bounds=bounds,
+                            fixed_foot_placement=fixed, rule=c.one_sided_rule,
+                            step_map=F if height == 0.0 else lambda s, a, p: F(s, a, p, height))
+
+    return exact
+
+
+class OutsideFitController:
+    """``controller.outside_fit: exact``: the fit's decision at a speed inside its sampled speed
+    range, root finding on the model's simulator outside it (after a large push the walker may
+    reach mid-stance far slower than any sampled step, where the fit only extrapolates)."""
+
+    def __init__(self, inner, exact, speed_range: tuple[float, float]):
+        self.inner, self.exact = inner, exact
+        self.low, self.high = min(speed_range), max(speed_range)
+        for name in ("observe", "map"):
+            if hasattr(inner, name):
+                setattr(self, name, getattr(inner, name))
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
+        if self.low <= speed <= self.high:
+            return ask(self.inner, speed, ref, fixed, height)
+        return self.exact(speed, ref, fixed, height)
 
 
 class AdaptiveController:
@@ -280,15 +316,18 @@ class FilteredController(_Wrapper):
     predicts the next mid-stance speed on the map at (estimate, decided controls), with variance
     ``(dF/ds)^2 P + var_GP + process_noise^2``; the next call fuses that prediction with the
     measurement (variance ``sensor_noise^2``). :meth:`reset` forgets the belief (a new walk);
-    ``Decision.estimated_speed`` is the speed decided on, ``microseconds`` includes the filter."""
+    ``Decision.estimated_speed`` is the speed decided on, ``microseconds`` includes the filter.
+    ``gate`` (``controller.filter_gate``): the validation gate of ``control.filter.update``."""
 
     #: the step in speed of the central difference dF/ds (rad/s)
     SLOPE_STEP = 1e-4
 
-    def __init__(self, inner, model, sensor_noise: float, process_noise: float):
+    def __init__(self, inner, model, sensor_noise: float, process_noise: float,
+                 gate: float | None = None):
         self.inner = inner
         self.map = getattr(inner, "map", model)  # an adaptive controller's corrected map
         self.sensor_noise, self.process_noise = float(sensor_noise), float(process_noise)
+        self.gate = gate
         self._variance = map_variance(model)
         self.prior: kalman.Estimate | None = None
 
@@ -298,7 +337,7 @@ class FilteredController(_Wrapper):
     def __call__(self, speed: float, ref: float, fixed: float | None = None,
                  height: float = 0.0) -> Decision:
         t0 = time.perf_counter()
-        est = kalman.update(self.prior, speed, self.sensor_noise)
+        est = kalman.update(self.prior, speed, self.sensor_noise, self.gate)
         d = ask(self.inner, est.mean, ref, fixed, height)
         self.prior = self._predict(est, d, height)
         return dataclasses.replace(d, estimated_speed=est.mean,

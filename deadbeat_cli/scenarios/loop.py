@@ -76,6 +76,7 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     th, thd = plant.mid_stance(float(start_speed))
     observe = getattr(controller, "observe", None)
     sp = getattr(controller, "section_policy", None)
+    rp = getattr(controller, "rescue_policy", None)
     for i, ref in enumerate(references):
         s = float(thd[1])
         seen = s if noise is None else s + float(noise[i])
@@ -89,6 +90,8 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
         if sp is not None and sp.sections and dh == 0.0:
             within = dict(sections=sp.sections, min_remaining=sp.min_remaining,
                           policy=lambda state, ref=float(ref): sp(state, ref))
+        if rp is not None and dh == 0.0:
+            within.update(b_sections=rp.sections, b_policy=rp)
         r = plant.step(th, thd, d.foot_placement, d.push_off,
                        push=None if pushes is None else pushes[i], dense=dense,
                        samples_per_phase=samples_per_phase, dh=dh, **within)

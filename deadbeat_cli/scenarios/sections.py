@@ -125,12 +125,14 @@ class SectionPolicy:
 
 
 class WithSections:
-    """A once-per-step controller plus a :class:`SectionPolicy`: the closed loop
-    (``scenarios.loop``) passes ``section_policy`` to the plant's step."""
+    """A once-per-step controller plus a :class:`SectionPolicy` (None: none) and a recovery policy
+    after the foot-strike (``scenarios.rescue.RescuePolicy``, None: none): the closed loop
+    (``scenarios.loop``) passes ``section_policy`` and ``rescue_policy`` to the plant's step."""
 
-    def __init__(self, inner, policy: SectionPolicy):
+    def __init__(self, inner, policy: SectionPolicy | None, rescue=None):
         self.inner = inner
         self.section_policy = policy
+        self.rescue_policy = rescue
         for name in ("observe", "reset"):  # learning and filtering pass through
             if hasattr(inner, name):
                 setattr(self, name, getattr(inner, name))

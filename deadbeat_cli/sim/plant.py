@@ -38,9 +38,12 @@ class Plant(Protocol):
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, sections: Sequence[float] = (),
              policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
-             min_remaining: float = 0.05, dh: float = 0.0) -> StepResult:
+             min_remaining: float = 0.05, dh: float = 0.0, b_sections: Sequence[float] = (),
+             b_policy: Callable[[SectionState], Sequence[tuple[np.ndarray, float]] | None] | None = None
+             ) -> StepResult:
         """One step onto a foothold ``dh`` above the stance foot; at each of ``sections`` (s after
-        mid-stance) ``policy`` may re-plan the rest of it (``sim.sections``)."""
+        mid-stance) ``policy`` may re-plan the rest of it (``sim.sections``), at each of
+        ``b_sections`` (s after the foot-strike) ``b_policy`` the rest of phase B."""
         ...
 
     def evaluate(self, inputs: np.ndarray) -> MapValues: ...
@@ -61,10 +64,12 @@ class ReferencePlant:
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, sections: Sequence[float] = (),
              policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
-             min_remaining: float = 0.05, dh: float = 0.0) -> StepResult:
+             min_remaining: float = 0.05, dh: float = 0.0, b_sections: Sequence[float] = (),
+             b_policy: Callable[[SectionState], Sequence[tuple[np.ndarray, float]] | None] | None = None
+             ) -> StepResult:
         if push is not None and np.any(np.asarray(push, dtype=float)[..., 0] != 0.0):
             raise ValueError("a push during the step needs simulation.simulator: fast")
-        if sections and policy is not None:
+        if sections and policy is not None or b_sections and b_policy is not None:
             raise ValueError("decisions within the step (sections) need simulation.simulator: fast")
         return simulate_step(self.biped, self.settings, th, thd, foot_placement, push_off,
                              dense=dense, samples_per_phase=samples_per_phase, dh=dh)

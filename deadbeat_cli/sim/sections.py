@@ -32,6 +32,9 @@ class SectionState:
     replanned: bool
     start_th: np.ndarray
     start_thd: np.ndarray
+    #: "A": ``time`` after mid-stance, the swing and push-off may change; "B": ``time`` after the
+    #: foot-strike (``th``, ``thd`` in the new stance leg's labels), the rest of phase B may change
+    phase: str = "A"
 
 
 class SectionPolicy(Protocol):

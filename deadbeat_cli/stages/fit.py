@@ -12,6 +12,7 @@ import yaml
 
 from .. import __version__
 from ..config import Config, config_to_yaml
+from ..control.reference import phase_b_target
 from ..errors import ConfigError, DataFileError
 from ..io.datasets import read_samples
 from ..io.modelfile import write_model_file
@@ -26,6 +27,7 @@ from ..learn.viability import (
     margins_readable,
     step_margins,
 )
+from ..scenarios.rescue import fit_rescue_policy
 from ..scenarios.sections import fit_section_policy
 from ..sim.build import build
 from ..sim.fast import CompiledPlant
@@ -82,6 +84,7 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     classifier, classifier_summary = _fit_valid_classifier(cfg, samples, box, progress)
     margin_model, margin_summary = _fit_margin_model(cfg, samples, box, progress)
     section_policy = _fit_section_policy(cfg, box, progress)
+    rescue_policy = _fit_rescue_policy(cfg, box, progress)
     test_summary = None
     if held_out is not None:
         test_summary = _score_on(res.model, classifier, held_out, cfg)
@@ -100,6 +103,10 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
         "test_data_scores": test_summary,
         "margin_model": margin_model, "margin_model_scores": margin_summary,
         "section_policy": section_policy,
+        "rescue_policy": rescue_policy,
+        "rescue_scores": None if rescue_policy is None else {
+            f"{t:g}": {"keep_accuracy": m.accuracy[0], "rescue_accuracy": m.accuracy[1]}
+            for t, m in rescue_policy.maps.items()},
     }
     files = [str(write_model_file(out / "model.joblib", payload))]
     if plots and len(res.test):
@@ -218,6 +225,22 @@ def _fit_margin_model(cfg: Config, samples, box, progress: Progress):
         summary["edge_accuracy"] = float(np.mean((mm.score(samples.inputs[te]) < 0) == fails))
         summary["n_test"] = int(len(te))
     return mm, summary
+
+
+def _fit_rescue_policy(cfg: Config, box, progress: Progress):
+    """The recovery maps of ``controller.rescue.sections`` (``scenarios.rescue``), sampled on the
+    compiled plant over the fitted box; None when the config has none."""
+    r = cfg.controller.rescue
+    if not r.sections:
+        return None
+    if cfg.simulation.simulator != "fast" or cfg.control.tracking != "ideal":
+        raise ConfigError("controller.rescue.sections: the recovery maps are sampled on "
+                          "simulation.simulator: fast under control.tracking: ideal; set both, or drop "
+                          "controller.rescue.sections")
+    progress(f"sampling and fitting the recovery maps at {len(r.sections)} phase-B sections "
+             f"({r.samples} steps each)")
+    return fit_rescue_policy(CompiledPlant.of(*build(cfg)), r, phase_b_target(cfg.control), box.low,
+                             box.high, seed=cfg.fit.seed)
 
 
 def _fit_section_policy(cfg: Config, box, progress: Progress):

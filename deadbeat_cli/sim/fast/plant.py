@@ -16,6 +16,7 @@ from ..step import Failure, StepResult, StepSettings, Trajectory
 from .batch import _batch, _batch_state, _dense_step
 from .sections import (
     N_SEC,
+    _b_section_states,
     _batch_section_states,
     _batch_sections,
     _dense_plan_step,
@@ -25,6 +26,7 @@ from .sections import (
 )
 from .step import _mid_stance
 from .tables import (
+    _CTRL,
     _F_OK,
     _N_PH,
     _O_B_T,
@@ -44,12 +46,15 @@ from .tables import (
     _O_THD,
     _O_WORK,
     _S_DTC,
+    _S_KD,
+    _S_KP,
     _S_TMAX,
     MARGINS,
     NO_PUSH,
     model_table,
     settings_vector,
 )
+from .tracking import _replan_vector
 
 
 def _check_finite(name: str, x: float) -> None:
@@ -235,7 +240,9 @@ class CompiledPlant:
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, sections: Sequence[float] = (),
              policy: Callable[[SectionState], tuple[float, float] | None] | None = None,
-             min_remaining: float = 0.05, dh: float = 0.0) -> StepResult:
+             min_remaining: float = 0.05, dh: float = 0.0, b_sections: Sequence[float] = (),
+             b_policy: Callable[[SectionState], Sequence[tuple[np.ndarray, float]] | None] | None = None
+             ) -> StepResult:
         """One step (eq. 9) from the full mid-stance state (th, thd) onto a foothold ``dh`` (m) above
         the stance foot; like ``simulate_step``, with the peak joint torques and (with ``work=True``
         settings) the joints' work. ``dense`` adds the trajectory, sampled on the event-check grid.
@@ -256,13 +263,19 @@ class CompiledPlant:
         _check_finite("push_off", push_off)
         _check_finite("dh", dh)
         pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
-        if sections and policy is not None and dh != 0.0:
+        if (sections and policy is not None or b_sections and b_policy is not None) and dh != 0.0:
             raise ValueError("decisions within the step (sections) are on flat ground only (dh = 0)")
-        if sections and policy is not None:
-            phh, tsw, m, p = self._plan(th, thd, foot_placement, push_off, pu, sections, policy,
-                                        min_remaining)
-            if m > 1:
-                return self._planned_step(th, thd, phh, tsw, m, p, pu, dense, samples_per_phase)
+        if sections and policy is not None or b_sections and b_policy is not None:
+            if sections and policy is not None:
+                phh, tsw, m, p = self._plan(th, thd, foot_placement, push_off, pu, sections, policy,
+                                            min_remaining)
+            else:
+                phh, tsw, m, p = np.empty((1, _N_PH)), np.zeros(1), 1, float(push_off)
+                _initial_vector(self.settings, th, thd, float(foot_placement), phh[0])
+            phbh, tbsw, mb = self._plan_b(th, thd, phh, tsw, m, p, pu, b_sections, b_policy)
+            if m > 1 or mb > 0:
+                return self._planned_step(th, thd, phh, tsw, m, p, pu, dense, samples_per_phase,
+                                          phbh, tbsw, mb)
             push_off = p  # only the push-off changed: phase A is the mid-stance plan's
         if not dense:
             u = np.array([[foot_placement, push_off, dh]])
@@ -295,13 +308,65 @@ class CompiledPlant:
         return _batch_sections(self.table, self.settings, x, self._pushes(pushes, len(x)),
                                float(t_sec), float(min_remaining))
 
+    def _plan_b(self, th: np.ndarray, thd: np.ndarray, phh: np.ndarray, tsw: np.ndarray, m: int,
+                push_off: float, push: np.ndarray, sections: Sequence[float],
+                policy: Callable[[SectionState], Sequence[tuple[np.ndarray, float]] | None] | None
+                ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Phase B's plan history after the policy's decision at ``sections`` (phase time after the
+        foot-strike, in order; one re-plan per step): (reference vectors, switch times, count; 0:
+        no re-plan, phase B is the strike's own reference). A re-plan is a sequence of legs
+        (target (4), duration): the first from the actual state at the section, each next one from
+        the last one's target at rest when it ends."""
+        times = np.array(sorted(float(t) for t in sections if t > 0.0) if policy is not None else [])
+        one = np.empty((1, _N_PH))
+        secs = np.empty((len(times), N_SEC))
+        _b_section_states(self.table, self.settings, th, thd, phh, tsw, m, float(push_off), push, times,
+                          one[0], secs)
+        for k, t in enumerate(times):
+            sec = secs[k]
+            if sec[N_SEC - 1] == 0.0:  # the step failed or phase B ended first: so for later ones
+                break
+            legs = policy(SectionState(k, float(t), sec[0:5].copy(), sec[5:10].copy(), math.nan,
+                                       float(push_off), False, th.copy(), thd.copy(), phase="B"))
+            if legs is None:
+                continue
+            return self._legs(legs, float(t), sec, one[0])
+        return one, np.zeros(1), 0
+
+    def _legs(self, legs: Sequence[tuple[np.ndarray, float]], t: float, sec: np.ndarray,
+              strike_vector: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """The plan history of a phase-B re-plan at phase time ``t`` (state ``sec``)."""
+        if len(legs) == 0:
+            raise ValueError("phase-B section: a re-plan needs at least one leg")
+        phbh = np.empty((1 + len(legs), _N_PH))
+        tbsw = np.zeros(1 + len(legs))
+        phbh[0] = strike_vector
+        q, qd, qdd = sec[0:5].copy(), sec[5:10].copy(), sec[10:15].copy()
+        kp, kd = self.settings[_S_KP], self.settings[_S_KD]
+        for j, (target, duration) in enumerate(legs):
+            target, duration = np.asarray(target, dtype=float), float(duration)
+            if target.shape != (4,) or not np.all(np.isfinite(target)) or not duration > 0.0:
+                raise ValueError(f"phase-B section: a leg is 4 finite targets and a duration > 0, "
+                                 f"got {(target, duration)!r}")
+            _replan_vector(t, q, qd, qdd, target, duration, kp, kd, phbh[1 + j])
+            tbsw[1 + j] = t
+            t += duration
+            q[_CTRL] = target  # the next leg starts where this one ends, at rest
+            qd[:] = 0.0
+            qdd[:] = 0.0
+        return phbh, tbsw, 1 + len(legs)
+
     def _planned_step(self, th: np.ndarray, thd: np.ndarray, phh: np.ndarray, tsw: np.ndarray,
                       m: int, push_off: float, pu: np.ndarray, dense: bool,
-                      samples_per_phase: int) -> StepResult:
-        """A step whose phase A follows a plan history (:meth:`_plan`)."""
-        cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64 + 2 * m
+                      samples_per_phase: int, phbh: np.ndarray | None = None,
+                      tbsw: np.ndarray | None = None, mb: int = 0) -> StepResult:
+        """A step whose phase A (and phase B, ``mb > 0``) follows a plan history (:meth:`_plan`,
+        :meth:`_plan_b`)."""
+        cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64 + 2 * (m + mb)
+        if phbh is None or tbsw is None:
+            phbh, tbsw, mb = np.empty((1, _N_PH)), np.zeros(1), 0
         out, traj, counts = _dense_plan_step(self.table, self.settings, th.copy(), thd.copy(), phh, tsw,
-                                             m, float(push_off), pu, cap if dense else 0)
+                                             m, float(push_off), pu, phbh, tbsw, mb, cap if dense else 0)
         tr = None
         if dense and out[_O_FAIL] == _F_OK:
             tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)

@@ -9,7 +9,10 @@ a *plan history*: reference vectors ``phh[j]`` in force from phase time ``tsw[j]
 to ``tsw[j + 1]``; the integration is restarted at each switch, and the push of the step is applied
 in the segment that holds its time (a push at a section's time comes just after the section).
 
-Kernels: :func:`_phase_a_plan` (phase A over a plan history, optionally stopped at ``t_stop``),
+Phase B may follow a plan history too (``phbh``, ``tbsw``: phase time after the foot-strike), for
+decisions after the strike (:func:`_b_section_states`, the states there).
+
+Kernels: :func:`_phase_plan` (a phase over a plan history, optionally stopped at ``t_stop``),
 :func:`_section_state` (the state at a section under a plan history), :func:`_step_plan` (a whole
 step under one), :func:`_dense_plan_step` (the same with dense samples), and the sampling drivers
 :func:`_batch_section_states` and :func:`_batch_sections` (no Python per row). Without a re-plan the
@@ -22,10 +25,10 @@ import numpy as np
 
 from ._jit import _jit
 from .dynamics import _dense_row, _eval
-from .events import _ACTIVE_A, _EV_NONE
+from .events import _ACTIVE_A, _ACTIVE_B, _EV_NONE
 from .phase import _run_phase
 from .pushes import _push
-from .step import _finish, _mid_stance
+from .step import _finish, _mid_stance, _phase_b_end, _phase_b_vector, _strike
 from .tables import (
     _N_PH,
     _S_ATOL,
@@ -62,10 +65,11 @@ def _initial_vector(cfg, th, thd, alpha, ph):
 
 
 @_jit
-def _phase_a_plan(tab, cfg, phh, tsw, m, y0, t_stop, push, work, rec, nrec, fmin, y):
-    """Phase A under the plan history ``phh[:m]``, ``tsw[:m]``, to its first event, or stopped at
-    ``t_stop`` (>= 0). The push acts in the segment that holds its time (it writes its tracking
-    error into that segment's vector under computed torque). Returns (event, time, pushed, index of
+def _phase_plan(tab, cfg, phh, tsw, m, y0, t_stop, push, work, rec, nrec, fmin, y, active):
+    """A phase (events ``active``: phase A's or B's) under the plan history ``phh[:m]``, ``tsw[:m]``,
+    to its first event, or stopped at ``t_stop`` (>= 0). The push (its time in phase time) acts in
+    the segment that holds its time (it writes its tracking error into that segment's vector under
+    computed torque). Returns (event, time, pushed, index of
     the segment in force at the end); (``_EV_NONE``, ``t_stop``) when the stop was reached."""
     rtol = cfg[_S_RTOL]
     atol = cfg[_S_ATOL]
@@ -90,7 +94,7 @@ def _phase_a_plan(tab, cfg, phh, tsw, m, y0, t_stop, push, work, rec, nrec, fmin
             t_end = t_stop
         if has_push and not pushed and t0 <= t_push < t_end and t_push < tmax:
             if t_push > t0:
-                ev, t = _run_phase(tab, ph, yin, _ACTIVE_A, t_push, rtol, atol, hmax, dtc, y, t0,
+                ev, t = _run_phase(tab, ph, yin, active, t_push, rtol, atol, hmax, dtc, y, t0,
                                    work, rec, nrec, fmin)
                 if ev != _EV_NONE or t < t_push:
                     return ev, t, pushed, j
@@ -102,7 +106,7 @@ def _phase_a_plan(tab, cfg, phh, tsw, m, y0, t_stop, push, work, rec, nrec, fmin
             yin[0] = y[0]
             yin[1] = y[1]
             t0 = t_push
-        ev, t = _run_phase(tab, ph, yin, _ACTIVE_A, t_end, rtol, atol, hmax, dtc, y, t0, work, rec,
+        ev, t = _run_phase(tab, ph, yin, active, t_end, rtol, atol, hmax, dtc, y, t0, work, rec,
                            nrec, fmin)
         if ev != _EV_NONE or t < t_end or (last and t_stop < 0.0):
             return ev, t, pushed, j
@@ -126,7 +130,8 @@ def _section_state(tab, cfg, th, thd, phh, tsw, m, t_sec, push, sec):
     rec = np.empty((0, 3))
     nrec = np.zeros(1, dtype=np.int64)
     fmin = np.full(1, np.inf)
-    ev, t, pushed, j = _phase_a_plan(tab, cfg, ph2, tsw, m, y0, t_sec, push, work, rec, nrec, fmin, y)
+    ev, t, pushed, j = _phase_plan(tab, cfg, ph2, tsw, m, y0, t_sec, push, work, rec, nrec, fmin, y,
+                                   _ACTIVE_A)
     for i in range(N_SEC):
         sec[i] = np.nan
     sec[N_SEC - 1] = 0.0
@@ -159,9 +164,20 @@ def _replan_at(cfg, sec, t_sec, alpha, min_remaining, ph):
 
 
 @_jit
-def _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs):
+def _phase_b_push(push, pushed, ta):
+    """The step's push in phase B's time (a copy; time -1: none left, it came in phase A)."""
+    pb = push.copy()
+    pb[_X_TIME] = -1.0 if pushed else push[_X_TIME] - ta
+    return pb
+
+
+@_jit
+def _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs, phbh, tbsw, mb):
     """One step (eq. 9) from (th, thd) whose phase A follows the plan history ``phh[:m]``, ``tsw``
-    (written back: a push's error under computed torque); fills ``out`` like ``_step_core``."""
+    (written back: a push's error under computed torque) and whose phase B follows ``phbh[:mb]``,
+    ``tbsw`` (phase time after the foot-strike; ``phbh[0]`` is written here, the strike's own
+    reference; ``mb = 0``: phase B as in ``_step_core``); fills ``out`` like ``_step_core``.
+    Returns the indices of the segments in force at the ends of phases A and B."""
     for i in range(N_OUT):
         out[i] = np.nan
     y0 = np.empty(2)
@@ -170,21 +186,95 @@ def _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, 
     y = np.empty(2)
     work = np.zeros(6 if cfg[_S_WORK] != 0.0 else 0)
     fmin = np.full(1, np.inf)
-    ev, ta, pushed, j = _phase_a_plan(tab, cfg, phh, tsw, m, y0, -1.0, push, work, rec[0], nrec[0:1],
-                                      fmin, y)
-    _finish(tab, cfg, phh[j], ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin)
-    return j
+    ev, ta, pushed, j = _phase_plan(tab, cfg, phh, tsw, m, y0, -1.0, push, work, rec[0], nrec[0:1],
+                                    fmin, y, _ACTIVE_A)
+    if mb == 0:
+        _finish(tab, cfg, phh[j], ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin)
+        return j, 0
+    thb = np.empty(5)
+    thdb = np.empty(5)
+    if not _strike(tab, cfg, phh[j], ev, ta, pushed, y, push_frac, out, phs, work, fmin, thb, thdb):
+        return j, 0
+    _phase_b_vector(cfg, thb, thdb, phh[j], out, phbh[0])
+    y0[0] = thb[1]
+    y0[1] = thdb[1]
+    fmin[0] = np.inf
+    ev, tb, pushed_b, jb = _phase_plan(tab, cfg, phbh, tbsw, mb, y0, -1.0, _phase_b_push(push, pushed, ta),
+                                       work, rec[1], nrec[1:2], fmin, y, _ACTIVE_B)
+    phs[1, :] = phbh[jb]
+    _phase_b_end(ev, tb, ta, pushed_b, False, phbh[jb], y, out, work, fmin)
+    return j, jb
 
 
 @_jit
-def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, rows):
-    """:func:`_step_plan` with dense samples, as ``batch._dense_step``: each phase-A sample is
-    reconstructed with the reference in force at its time."""
+def _b_section_states(tab, cfg, th, thd, phh, tsw, m, push_frac, push, times, phb0, secs):
+    """The states at phase-B times ``times`` (after the foot-strike, increasing) of the step from
+    mid-stance (th, thd) under phase A's plan history (a copy) and phase B's own reference (written
+    to ``phb0``), in one integration: ``secs`` (K, N_SEC) as :data:`N_SEC`, a row's flag 0 where
+    the step failed or phase B ended before its time."""
+    for k in range(secs.shape[0]):
+        for i in range(N_SEC):
+            secs[k, i] = np.nan
+        secs[k, N_SEC - 1] = 0.0
+    ph2 = phh[:m].copy()
+    y0 = np.empty(2)
+    y0[0] = th[1]
+    y0[1] = thd[1]
+    y = np.empty(2)
+    work = np.zeros(0)
+    rec = np.empty((0, 3))
+    nrec = np.zeros(1, dtype=np.int64)
+    fmin = np.full(1, np.inf)
+    ev, ta, pushed, j = _phase_plan(tab, cfg, ph2, tsw, m, y0, -1.0, push, work, rec, nrec, fmin, y,
+                                    _ACTIVE_A)
+    out = np.empty(N_OUT)
+    phs = np.empty((2, _N_PH))
+    thb = np.empty(5)
+    thdb = np.empty(5)
+    if not _strike(tab, cfg, ph2[j], ev, ta, pushed, y, push_frac, out, phs, work, fmin, thb, thdb):
+        return
+    _phase_b_vector(cfg, thb, thdb, ph2[j], out, phb0)
+    pb = phb0.reshape((1, _N_PH)).copy()  # a push's error under computed torque is written here
+    pushb = _phase_b_push(push, pushed, ta)
+    y0[0] = thb[1]
+    y0[1] = thdb[1]
+    t0 = np.zeros(1)
+    q = np.zeros(5)
+    qd = np.zeros(5)
+    qdd = np.zeros(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    for k in range(len(times)):
+        if times[k] <= t0[0]:
+            continue
+        if pushb[_X_TIME] < t0[0]:  # applied in an earlier stretch
+            pushb[_X_IMP] = 0.0
+        ev, t, pushed_b, jb = _phase_plan(tab, cfg, pb, t0, 1, y0, times[k], pushb, work, rec, nrec,
+                                          fmin, y, _ACTIVE_B)
+        if ev != _EV_NONE or t < times[k]:
+            return
+        _eval(tab, pb[0], times[k], y[0], y[1], q, qd, qdd, sa, ca, ad)
+        for i in range(5):
+            secs[k, i] = q[i]
+            secs[k, 5 + i] = qd[i]
+            secs[k, 10 + i] = qdd[i]
+        secs[k, N_SEC - 1] = 1.0
+        y0[0] = y[0]
+        y0[1] = y[1]
+        t0[0] = times[k]
+
+
+@_jit
+def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, phbh, tbsw, mb, rows):
+    """:func:`_step_plan` with dense samples, as ``batch._dense_step``: each sample is
+    reconstructed with the reference in force at its time in its phase."""
     out = np.empty(N_OUT)
     rec = np.empty((2, rows, 3))
     nrec = np.zeros(2, dtype=np.int64)
     phs = np.full((2, _N_PH), np.nan)
-    jend = _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs)
+    jend, jbend = _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs,
+                             phbh, tbsw, mb)
     traj = np.full((2, rows, 15), np.nan)
     q = np.zeros(5)
     qd = np.zeros(5)
@@ -201,6 +291,10 @@ def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, rows):
                 while j < jend and tsw[j + 1] <= t:
                     j += 1
                 ph = phh[j]
+            elif mb > 0:
+                while j < jbend and tbsw[j + 1] <= t:
+                    j += 1
+                ph = phbh[j]
             else:
                 ph = phs[1]
             _dense_row(tab, ph, t, rec[k, r, 1], rec[k, r, 2], traj[k, r], q, qd, qdd, sa, ca, ad, tau)
@@ -244,6 +338,8 @@ def _batch_sections(tab, cfg, x, pushes, t_sec, min_remaining):
     rec = np.empty((2, 0, 3))
     nrec = np.zeros(2, dtype=np.int64)
     phs = np.empty((2, _N_PH))
+    phb = np.empty((1, _N_PH))
+    tbsw = np.zeros(1)
     none = np.zeros(3)
     for i in range(n):
         pu = pushes[i] if pushes.shape[0] > 0 else none
@@ -256,5 +352,5 @@ def _batch_sections(tab, cfg, x, pushes, t_sec, min_remaining):
             tsw[1] = t_sec
             m = 2
         _initial_vector(cfg, th, thd, x[i, 1], phh[0])  # a push's error written into it: afresh
-        _step_plan(tab, cfg, th, thd, phh, tsw, m, x[i, 3], pu, out[i], rec, nrec, phs)
+        _step_plan(tab, cfg, th, thd, phh, tsw, m, x[i, 3], pu, out[i], rec, nrec, phs, phb, tbsw, 0)
     return out, sec

@@ -145,14 +145,32 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     """The step after phase A: its outcome (event ``ev`` at ``ta``, state ``y``, under the phase-A
     reference ``ph`` in force then), foot-strike with push-off (eq. 3), the leg swap and phase B;
     fills ``out`` as :func:`_step_core` describes."""
-    kp = cfg[_S_KP]
-    kd = cfg[_S_KD]
-    rtol = cfg[_S_RTOL]
-    atol = cfg[_S_ATOL]
-    hmax = cfg[_S_HMAX]
-    dtc = cfg[_S_DTC]
-    tmax = cfg[_S_TMAX]
+    thb = np.empty(5)
+    thdb = np.empty(5)
+    if not _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, thb, thdb):
+        return
+    phb = np.empty(_N_PH)
+    _phase_b_vector(cfg, thb, thdb, ph, out, phb)
     y0 = np.empty(2)
+    y0[0] = thb[1]
+    y0[1] = thdb[1]
+    t_push_b = -1.0 if pushed else push[_X_TIME] - ta
+    fmin[0] = np.inf
+    terrain = ph[_P_HIGH] - ph[_P_LOW] != 0.0
+    active = _ACTIVE_BT if terrain else _ACTIVE_B
+    ev, tb, pushed_b = _phase_with_push(tab, phb, y0, active, cfg[_S_TMAX], cfg[_S_RTOL], cfg[_S_ATOL],
+                                        cfg[_S_HMAX], cfg[_S_DTC], y, push, t_push_b, work, rec[1],
+                                        nrec[1:2], cfg[_S_IDEAL] != 0.0, fmin)
+    phs[1, :] = phb
+    _phase_b_end(ev, tb, ta, pushed_b, terrain, phb, y, out, work, fmin)
+
+
+@_jit
+def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, thb, thdb):
+    """Phase A's outcome and the foot-strike: the checks at phase A's end in ``simulate_step``'s
+    order, then the impact with push-off (eq. 3), the leg swap and (ideal tracking) the impulsive
+    reset of th_c; the post-strike state into ``thb``, ``thdb``. Writes the strike's fields of
+    ``out`` (swing time, step length, impulses); False where the step failed there."""
     phs[0, :] = ph
     out[_O_MARGIN] = fmin[0]
     out[_O_PUSHED] = 1.0 if pushed else 0.0
@@ -162,7 +180,7 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     if ev != (_GOAL_AT if terrain else _GOAL_A):
         out[_O_FAIL] = _event_failure(ev, _FAIL_AT if terrain else _FAIL_A)
         out[_O_FAIL_T] = ta
-        return
+        return False
     tha = np.zeros(5)
     thda = np.zeros(5)
     thdda = np.zeros(5)
@@ -182,16 +200,16 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     if terrain and foot_y - dh < riser - foot_x:  # into the riser's face, not onto the tread
         out[_O_FAIL] = _F_STUB
         out[_O_FAIL_T] = ta
-        return
+        return False
     if foot_x <= 0.0:
         out[_O_FAIL] = _F_STUB
         out[_O_FAIL_T] = ta
-        return
+        return False
     if ta < cfg[_S_MINSW]:
         out[_O_FAIL] = _F_SHORT
         out[_O_FAIL_T] = ta
         out[_O_SWING_T] = ta
-        return
+        return False
     # ---- foot-strike with push-off (eq. 3), then the leg swap
     qd_plus = np.empty(7)
     imp2 = np.empty(2)
@@ -202,9 +220,7 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
         out[_O_FAIL] = _F_FLIGHT
         out[_O_FAIL_T] = ta
         out[_O_SWING_T] = ta
-        return
-    thb = np.empty(5)
-    thdb = np.empty(5)
+        return False
     for i in range(5):
         thb[i] = tha[_SWAP[i]]
         thdb[i] = qd_plus[2 + _SWAP[i]]
@@ -231,33 +247,36 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
             work[0] += w
             if w > 0.0:
                 work[1] += w
-    # ---- phase B: foot-strike -> next mid-stance
-    tgtb = np.empty(4)
-    for k in range(4):
-        tgtb[k] = cfg[_S_TB + k]
-    ph = np.empty(_N_PH)
-    _phase_vector(thb, tgtb, cfg[_S_DB], thdb, kp, kd, ph, cfg[_S_MATCH] != 0.0)
-    if terrain:  # the tread left behind (-dh) up to the riser, the new stance foot's (0) beyond
-        ph[_P_RISER] = riser - foot_x
-        ph[_P_LOW] = -dh
-    y0[0] = thb[1]
-    y0[1] = thdb[1]
-    t_push_b = -1.0 if pushed else push[_X_TIME] - ta
-    fmin[0] = np.inf
-    active = _ACTIVE_BT if terrain else _ACTIVE_B
-    ev, tb, pushed_b = _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push,
-                                        t_push_b, work, rec[1], nrec[1:2], cfg[_S_IDEAL] != 0.0,
-                                        fmin)
-    phs[1, :] = ph
-    out[_O_MARGIN + 3] = fmin[0]
-    if pushed_b:
-        out[_O_PUSHED] = 1.0
     out[_O_SWING_T] = ta
     out[_O_LEN] = foot_x
     out[_O_IMP] = imp2[0]
     out[_O_IMP + 1] = imp2[1]
     out[_O_PUSH] = imp1[0]
     out[_O_PUSH + 1] = imp1[1]
+    return True
+
+
+@_jit
+def _phase_b_vector(cfg, thb, thdb, pha, out, ph):
+    """Phase B's reference from the post-strike state to the phase-B target (``ph``); on uneven
+    ground the tread left behind and the riser, from phase A's vector ``pha`` and the step length."""
+    tgtb = np.empty(4)
+    for k in range(4):
+        tgtb[k] = cfg[_S_TB + k]
+    _phase_vector(thb, tgtb, cfg[_S_DB], thdb, cfg[_S_KP], cfg[_S_KD], ph, cfg[_S_MATCH] != 0.0)
+    dh = pha[_P_HIGH] - pha[_P_LOW]
+    if dh != 0.0:  # the tread left behind (-dh) up to the riser, the new stance foot's (0) beyond
+        ph[_P_RISER] = pha[_P_RISER] - out[_O_LEN]
+        ph[_P_LOW] = -dh
+
+
+@_jit
+def _phase_b_end(ev, tb, ta, pushed_b, terrain, ph, y, out, work, fmin):
+    """Phase B's outcome (event ``ev`` at phase time ``tb``, state ``y``, under the reference ``ph``
+    in force then): the failure, or the next mid-stance state, the times, the work."""
+    out[_O_MARGIN + 3] = fmin[0]
+    if pushed_b:
+        out[_O_PUSHED] = 1.0
     if ev != (_GOAL_BT if terrain else _GOAL_B):
         out[_O_FAIL] = _event_failure(ev, _FAIL_BT if terrain else _FAIL_B)
         out[_O_FAIL_T] = ta + tb

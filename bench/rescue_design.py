@@ -1,0 +1,131 @@
+"""The recovery posture of configs/robust.yaml (``controller.rescue``): a search for the largest
+backward push after the foot-strike that the walker survives, and walks on from.
+
+    python bench/rescue_design.py                      # 100 random + 80 local candidates, seed 1
+    python bench/rescue_design.py --random 40 --local 40 --seed 3
+
+On the compiled plant from the config's gait (-1.1148 rad/s, foot placement 0.375, its push-off), a
+torso push at each of ``TIMES`` s after mid-stance (the strike is at 0.33 s); the recovery is taken
+at the first phase-B section after the push (every 10 ms). A push of ``P`` N s is *survived* when
+the step, kept or recovered, reaches mid-stance within the torque budget (933 N m, 1.2x the paper's
+gait peak) and the next step, decided by root finding on the model (``controller.outside_fit:
+exact``'s rule), reaches a speed in [-1.7, -0.5] rad/s. The edge at each time is the largest
+backward push survived (bisection). The score is the probability that the study's 16 N s push
+(N(0, 16), uniform in time) falls on the phase-B times past the edge. Candidates: the posture
+(torso [-0.2, 0.6], swing thigh [-0.3, 1.0], stance knee [-0.6, 0.06] (no hyper-extension beyond the
+gait's own), swing knee [-1.6, -0.5] rad), its duration, and optionally a leg back to phase B's
+target. Prints the edges kept and recovered and writes the key "rescue_design" of bench/results.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+from common import RESULTS, ROOT, finish, print_table, start, update_results
+from scipy.stats import norm
+
+from deadbeat_cli.config import load_config
+from deadbeat_cli.control.deadbeat import bounds_from_box
+from deadbeat_cli.control.reference import phase_b_target
+from deadbeat_cli.scenarios.controllers import _exact_controller
+from deadbeat_cli.sim.build import build
+from deadbeat_cli.sim.fast import CompiledPlant
+
+SPEED, ALPHA, BUDGET, STD = -1.1148, 0.375, 933.0, 16.0
+TIMES = (0.333, 0.34, 0.35, 0.365, 0.38, 0.40, 0.43, 0.46, 0.50, 0.55)
+LOW = np.array([-0.2, -0.3, -0.6, -1.6, 0.04, 0.0])
+HIGH = np.array([0.6, 1.0, 0.06, -0.5, 0.4, 0.35])
+SECTION = 0.01
+
+
+class Search:
+    def __init__(self, cfg):
+        self.plant = CompiledPlant.of(*build(cfg), work=True)
+        box = cfg.sample
+        self.exact = _exact_controller(cfg, bounds_from_box(np.array([box.speed[0], box.foot_placement[0],
+                                                                      box.push_off[0]]),
+                                                            np.array([box.speed[1], box.foot_placement[1],
+                                                                      box.push_off[1]])))
+        self.push_off = cfg.nominal.push_off
+        self.target = phase_b_target(cfg.control)
+        self.th, self.thd = self.plant.mid_stance(SPEED)
+        self.strike = self.plant.step(self.th, self.thd, ALPHA, self.push_off).swing_time
+
+    def legs(self, x: np.ndarray) -> list:
+        legs = [(x[:4], float(x[4]))]
+        return legs + [(self.target, float(x[5]))] if x[5] > 0.05 else legs
+
+    def _walks_on(self, r) -> bool:
+        if not r.ok or max(r.peak_torque) > BUDGET:
+            return False
+        d = self.exact(float(r.thd[1]), SPEED)
+        nxt = self.plant.step(r.th, r.thd, d.foot_placement, d.push_off)
+        return nxt.ok and -1.7 < nxt.next_speed < -0.5 and max(nxt.peak_torque) <= BUDGET
+
+    def survives(self, impulse: float, t: float, x: np.ndarray | None) -> bool:
+        push = np.array([impulse, 0.5, t])
+        if self._walks_on(self.plant.step(self.th, self.thd, ALPHA, self.push_off, push=push)):
+            return True
+        if x is None:
+            return False
+        sec = round(SECTION * (math.floor((t - self.strike) / SECTION) + 1), 6)
+        r = self.plant.step(self.th, self.thd, ALPHA, self.push_off, push=push, b_sections=(sec,),
+                            b_policy=lambda s: self.legs(x))
+        return self._walks_on(r)
+
+    def edge(self, t: float, x: np.ndarray | None, iters: int = 9) -> float:
+        lo, hi = -15.0, -95.0
+        if not self.survives(lo, t, x):
+            return lo
+        for _ in range(iters):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.survives(mid, t, x) else (lo, mid)
+        return lo
+
+    def score(self, x: np.ndarray | None) -> tuple[float, np.ndarray]:
+        e = np.array([self.edge(t, x) for t in TIMES])
+        return float(norm.cdf(e / STD).mean()), e
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "robust.yaml"))
+    ap.add_argument("--random", type=int, default=100)
+    ap.add_argument("--local", type=int, default=80)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--results", default=str(RESULTS))
+    args = ap.parse_args()
+    machine = start("rescue_design.py")
+    cfg = load_config(args.config)
+    s = Search(cfg)
+    rng = np.random.default_rng(args.seed)
+    kept, e_kept = s.score(None)
+    r = cfg.controller.rescue
+    configured = np.r_[r.posture, r.duration, r.back]
+    best = (*s.score(configured), configured)
+    for i in range(args.random + args.local):
+        if i < args.random:
+            x = rng.uniform(LOW, HIGH)
+        else:
+            x = np.clip(best[2] + rng.normal(0, [0.05, 0.05, 0.05, 0.05, 0.015, 0.015]), LOW, HIGH)
+        sc, e = s.score(x)
+        if sc < best[0]:
+            best = (sc, e, x)
+            print(f"{i}: {sc:.2e} {np.round(x, 3).tolist()}", flush=True)
+    sc, e, x = best
+    print_table(["push time (s)", "edge kept (N s)", "edge recovered (N s)"],
+                [[f"{t:.3f}", f"{a:.1f}", f"{b:.1f}"] for t, a, b in zip(TIMES, e_kept, e, strict=True)])
+    print(f"P(16 N s past the edge | phase-B time): kept {kept:.4f}, recovered {sc:.4f} "
+          f"({kept / max(sc, 1e-12):.1f}x fewer)")
+    print("posture [torso, swing thigh, stance knee, swing knee], duration, back: "
+          f"{np.round(x, 3).tolist()}")
+    update_results(args.results, "rescue_design", {
+        "times": list(TIMES), "edge_kept": e_kept.tolist(), "edge_recovered": e.tolist(),
+        "p16_kept": kept, "p16_recovered": sc, "rescue": x.tolist(), "seed": args.seed,
+        "machine": finish(machine)})
+
+
+if __name__ == "__main__":
+    main()

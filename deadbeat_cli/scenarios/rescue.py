@@ -1,0 +1,85 @@
+"""The recovery policy after the foot-strike (``controller.rescue``): phase-B sections.
+
+At each phase-B section the policy reads the state (``sim.sections.SectionState``, phase "B") and
+takes the recovery (returns its legs, ``sim/fast/sections.py`` re-plans the rest of phase B from the
+actual state) where the section's maps (``learn.rescue``) say the kept plan will not reach a
+mid-stance the next step can walk on (P < 0.5) and the recovery is likelier to; otherwise it keeps
+the plan (returns None). An undisturbed step is always kept: its states are inside the kept plan's
+valid region. One recovery per step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..learn.rescue import RescueMap, fit_rescue_map, sample_rescue, section_state
+from ..sim.sections import SectionState
+
+
+@dataclass
+class RescueDecision:
+    """A record of one decision: section time, P(ok) kept and recovered, whether it recovered, us."""
+
+    time: float
+    keep: float
+    rescue: float
+    rescued: bool
+    microseconds: float
+
+
+@dataclass
+class RescuePolicy:
+    """``policy(state) -> legs | None`` (module docstring); ``legs``: ((posture (4), duration), ...)."""
+
+    maps: dict[float, RescueMap]
+    legs: tuple[tuple[tuple[float, float, float, float], float], ...]
+    log: list[RescueDecision] = field(default_factory=list)
+    keep_log: bool = False
+
+    @property
+    def sections(self) -> tuple[float, ...]:
+        return tuple(sorted(self.maps))
+
+    def __call__(self, s: SectionState) -> Sequence[tuple[np.ndarray, float]] | None:
+        t0 = time.perf_counter()
+        m = self.maps.get(s.time)
+        if m is None:
+            return None
+        x = section_state(s.th, s.thd)
+        p_keep = m.keep.probability(x)
+        take = p_keep < 0.5
+        p_rescue = m.rescue.probability(x) if take else float("nan")
+        take = take and p_rescue > p_keep
+        if self.keep_log:
+            self.log.append(RescueDecision(s.time, p_keep, p_rescue, take, (time.perf_counter() - t0) * 1e6))
+        return [(np.asarray(q, dtype=float), d) for q, d in self.legs] if take else None
+
+
+def rescue_legs(rescue, phase_b_target: Sequence[float]) -> tuple:
+    """The recovery's legs from the config's ``controller.rescue``: to its posture, then (``back``
+    > 0) back to phase B's own target."""
+    legs = [(tuple(float(v) for v in rescue.posture), float(rescue.duration))]
+    if rescue.back > 0.0:
+        legs.append((tuple(float(v) for v in phase_b_target), float(rescue.back)))
+    return tuple(legs)
+
+
+def fit_rescue_policy(plant, rescue, phase_b_target: Sequence[float], box_low: np.ndarray,
+                      box_high: np.ndarray, *, seed: int = 0, progress=None) -> RescuePolicy:
+    """Sample and fit the maps of each of ``rescue.sections`` on the compiled ``plant``."""
+    legs = rescue_legs(rescue, phase_b_target)
+    arr = [(np.asarray(q, dtype=float), d) for q, d in legs]
+    maps = {}
+    for k, t in enumerate(sorted(rescue.sections)):
+        X, keep, res = sample_rescue(plant, t, rescue.samples, box_low, box_high, arr, seed=seed + k)
+        maps[float(t)] = fit_rescue_map(t, X, keep, res, seed=seed)
+        if progress is not None:
+            progress(k + 1)
+    return RescuePolicy(maps, legs)
+
+
+__all__ = ["RescuePolicy", "RescueDecision", "fit_rescue_policy", "rescue_legs"]
