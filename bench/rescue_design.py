@@ -115,6 +115,9 @@ def main() -> None:
             best = (sc, e, x)
             print(f"{i}: {sc:.2e} {np.round(x, 3).tolist()}", flush=True)
     sc, e, x = best
+    x = x.copy()
+    if x[5] <= 0.05:  # as legs() reads it: no leg back
+        x[5] = 0.0
     print_table(["push time (s)", "edge kept (N s)", "edge recovered (N s)"],
                 [[f"{t:.3f}", f"{a:.1f}", f"{b:.1f}"] for t, a, b in zip(TIMES, e_kept, e, strict=True)])
     print(f"P(16 N s past the edge | phase-B time): kept {kept:.4f}, recovered {sc:.4f} "

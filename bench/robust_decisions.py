@@ -115,13 +115,13 @@ def main() -> None:
     if timed_b is not None and timed_b.calls:
         bsec = np.array([t for t, _ in timed_b.calls])
         res.update(phase_b_section_median_us=float(np.median(bsec) * us), phase_b_sections=int(bsec.size),
-                   recovered=int(sum(1 for _, p in timed_b.calls if p is not None)))
+                   recovered=int(sum(1 for _, p in timed_b.calls if p)))
     if timed.replans:
         t_lazy, t_whole = ab_replans(controller.section_policy, timed.replans, args.repeats)
         res.update(replan_nearest_first_median_us=t_lazy * us, replan_whole_grid_median_us=t_whole * us,
                    replan_speedup=t_whole / t_lazy)
     print_table(["decisions of one step", "median us", "p90 us"],
-                [["mid-stance + sections", f"{res['per_step_median_us']:.0f}",
+                [["mid-stance + sections (phase A and B)", f"{res['per_step_median_us']:.0f}",
                   f"{res['per_step_p90_us']:.0f}"],
                  ["mid-stance alone", f"{res['mid_stance_median_us']:.0f}", ""],
                  ["one section (keeps the plan or re-plans)", f"{res['section_median_us'] or 0:.0f}", ""],

@@ -17,6 +17,7 @@ from deadbeat_cli.sim.fast import CompiledPlant
 from deadbeat_cli.sim.plant import ReferencePlant
 from deadbeat_cli.sim.step import Failure
 from tests.conftest import ROOT
+from tests.sim.test_fast_sections import _fields
 
 ROBUST = ROOT / "configs" / "robust.yaml"
 GAIT = -1.1148  # robust.yaml's periodic gait
@@ -36,16 +37,6 @@ def plant(request, robust_cfg):
 def _legs(cfg):
     r = cfg.controller.rescue
     return [(np.array(r.posture), r.duration)]
-
-
-def _fields(r) -> np.ndarray:
-    vals = [r.th, r.thd, r.step_time, r.swing_time, r.phase_b_time, r.step_length, r.impact_impulse,
-            r.push_off_impulse, r.failure_time, r.peak_torque, r.joint_work, r.positive_work,
-            r.push_off_work, int(r.failure)]
-    if r.trajectory is not None:
-        t = r.trajectory
-        vals += [t.t, t.th, t.thd, t.torque]
-    return np.concatenate([np.ravel(np.asarray(v, float)) for v in vals])
 
 
 def test_keeping_the_plan_after_the_strike_is_no_sections_bit_for_bit(plant, robust_cfg) -> None:

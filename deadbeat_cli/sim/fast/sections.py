@@ -118,37 +118,49 @@ def _phase_plan(tab, cfg, phh, tsw, m, y0, t_stop, push, work, rec, nrec, fmin, 
 
 
 @_jit
-def _section_state(tab, cfg, th, thd, phh, tsw, m, t_sec, push, sec):
-    """The state at phase time ``t_sec`` of the step from mid-stance (th, thd) under the plan history
-    (a copy: a push's error is written into the copy): ``sec`` (N_SEC,) as :data:`N_SEC`."""
+def _phase_a_alone(tab, cfg, th, thd, phh, tsw, m, t_stop, push):
+    """Phase A from mid-stance (th, thd) under a copy of the plan history (a push's error is written
+    into the copy), no records, to its event or ``t_stop`` (>= 0): (event, time, pushed, segment,
+    the copy, state y)."""
     ph2 = phh[:m].copy()
     y0 = np.empty(2)
     y0[0] = th[1]
     y0[1] = thd[1]
     y = np.empty(2)
-    work = np.zeros(0)
-    rec = np.empty((0, 3))
-    nrec = np.zeros(1, dtype=np.int64)
-    fmin = np.full(1, np.inf)
-    ev, t, pushed, j = _phase_plan(tab, cfg, ph2, tsw, m, y0, t_sec, push, work, rec, nrec, fmin, y,
-                                   _ACTIVE_A)
-    for i in range(N_SEC):
-        sec[i] = np.nan
-    sec[N_SEC - 1] = 0.0
-    if ev != _EV_NONE or t < t_sec:
-        return
+    ev, t, pushed, j = _phase_plan(tab, cfg, ph2, tsw, m, y0, t_stop, push, np.zeros(0), np.empty((0, 3)),
+                                   np.zeros(1, dtype=np.int64), np.full(1, np.inf), y, _ACTIVE_A)
+    return ev, t, pushed, j, ph2, y
+
+
+@_jit
+def _state_row(tab, ph, t, y, sec):
+    """``sec`` (N_SEC,): the state at phase time ``t`` under the reference ``ph`` with the stance
+    thigh at ``y``, flagged reached."""
     q = np.zeros(5)
     qd = np.zeros(5)
     qdd = np.zeros(5)
     sa = np.empty(5)
     ca = np.empty(5)
     ad = np.empty(5)
-    _eval(tab, ph2[j], t_sec, y[0], y[1], q, qd, qdd, sa, ca, ad)
+    _eval(tab, ph, t, y[0], y[1], q, qd, qdd, sa, ca, ad)
     for i in range(5):
         sec[i] = q[i]
         sec[5 + i] = qd[i]
         sec[10 + i] = qdd[i]
     sec[N_SEC - 1] = 1.0
+
+
+@_jit
+def _section_state(tab, cfg, th, thd, phh, tsw, m, t_sec, push, sec):
+    """The state at phase time ``t_sec`` of the step from mid-stance (th, thd) under the plan history
+    (a copy: a push's error is written into the copy): ``sec`` (N_SEC,) as :data:`N_SEC`."""
+    ev, t, pushed, j, ph2, y = _phase_a_alone(tab, cfg, th, thd, phh, tsw, m, t_sec, push)
+    for i in range(N_SEC):
+        sec[i] = np.nan
+    sec[N_SEC - 1] = 0.0
+    if ev != _EV_NONE or t < t_sec:
+        return
+    _state_row(tab, ph2[j], t_sec, y, sec)
 
 
 @_jit
@@ -216,35 +228,24 @@ def _b_section_states(tab, cfg, th, thd, phh, tsw, m, push_frac, push, times, ph
         for i in range(N_SEC):
             secs[k, i] = np.nan
         secs[k, N_SEC - 1] = 0.0
-    ph2 = phh[:m].copy()
-    y0 = np.empty(2)
-    y0[0] = th[1]
-    y0[1] = thd[1]
-    y = np.empty(2)
+    ev, ta, pushed, j, ph2, y = _phase_a_alone(tab, cfg, th, thd, phh, tsw, m, -1.0, push)
     work = np.zeros(0)
-    rec = np.empty((0, 3))
-    nrec = np.zeros(1, dtype=np.int64)
     fmin = np.full(1, np.inf)
-    ev, ta, pushed, j = _phase_plan(tab, cfg, ph2, tsw, m, y0, -1.0, push, work, rec, nrec, fmin, y,
-                                    _ACTIVE_A)
-    out = np.empty(N_OUT)
-    phs = np.empty((2, _N_PH))
     thb = np.empty(5)
     thdb = np.empty(5)
-    if not _strike(tab, cfg, ph2[j], ev, ta, pushed, y, push_frac, out, phs, work, fmin, thb, thdb):
+    out = np.empty(N_OUT)
+    if not _strike(tab, cfg, ph2[j], ev, ta, pushed, y, push_frac, out, np.empty((2, _N_PH)), work, fmin,
+                   thb, thdb):
         return
     _phase_b_vector(cfg, thb, thdb, ph2[j], out, phb0)
     pb = phb0.reshape((1, _N_PH)).copy()  # a push's error under computed torque is written here
     pushb = _phase_b_push(push, pushed, ta)
+    y0 = np.empty(2)
     y0[0] = thb[1]
     y0[1] = thdb[1]
     t0 = np.zeros(1)
-    q = np.zeros(5)
-    qd = np.zeros(5)
-    qdd = np.zeros(5)
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
+    rec = np.empty((0, 3))
+    nrec = np.zeros(1, dtype=np.int64)
     for k in range(len(times)):
         if times[k] <= t0[0]:
             continue
@@ -254,12 +255,7 @@ def _b_section_states(tab, cfg, th, thd, phh, tsw, m, push_frac, push, times, ph
                                           fmin, y, _ACTIVE_B)
         if ev != _EV_NONE or t < times[k]:
             return
-        _eval(tab, pb[0], times[k], y[0], y[1], q, qd, qdd, sa, ca, ad)
-        for i in range(5):
-            secs[k, i] = q[i]
-            secs[k, 5 + i] = qd[i]
-            secs[k, 10 + i] = qdd[i]
-        secs[k, N_SEC - 1] = 1.0
+        _state_row(tab, pb[0], times[k], y, secs[k])
         y0[0] = y[0]
         y0[1] = y[1]
         t0[0] = times[k]
