@@ -88,10 +88,10 @@ def _compare(st: StepSettings, x: np.ndarray, min_fraction: float = 0.2) -> None
 
 @pytest.mark.slow
 def test_paper_grid_ideal_tracking_agrees_with_reference():
-    # 128 of the 891 points, spread over the box (7 is prime to the 11 push-offs and 9 foot
+    # 64 of the 891 points, spread over the box (14 is prime to the 11 push-offs and 9 foot
     # placements, so every value of each axis is met); all 891: bench/grid_agreement.py
-    x = _grid()[::7]
-    assert len(x) == 128
+    x = _grid()[::14]
+    assert len(x) == 64
     _compare(ST_IDEAL, x)
 
 

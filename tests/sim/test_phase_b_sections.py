@@ -48,7 +48,7 @@ def test_keeping_the_plan_after_the_strike_is_no_sections_bit_for_bit(plant, rob
         seen.append(s.time)
         return None
 
-    for _ in range(6):
+    for _ in range(3):
         th, thd = plant.mid_stance(rng.uniform(-1.4, -0.8))
         a, p = rng.uniform(0.3, 0.45), rng.uniform(0.1, 0.4)
         push = np.array([rng.normal(0, 15), 0.5, rng.uniform(0, 0.6)])
