@@ -94,22 +94,24 @@ def make_controller(model, cfg: Config, viability=None, margins=None):
         inner = TwoStepController(inner)
     if c.filter == "kalman":
         inner = FilteredController(inner, model, c.sensor_noise, c.process_noise, c.filter_gate)
-    policy = rescue = None
-    if c.sections:
-        policy = getattr(model, "section_policy", None)
-        if policy is None or sorted(policy.maps) != sorted(float(t) for t in c.sections):
-            raise ConfigError(f"controller.sections: {list(c.sections)}: the model file has no section "
-                              "maps at these times; refit with deadbeat fit (it fits them when "
-                              "controller.sections is set)")
-    if c.rescue.sections:
-        rescue = getattr(model, "rescue_policy", None)
-        if rescue is None or sorted(rescue.maps) != sorted(float(t) for t in c.rescue.sections):
-            raise ConfigError(f"controller.rescue.sections: {list(c.rescue.sections)}: the model file "
-                              "has no recovery maps at these times; refit with deadbeat fit (it fits "
-                              "them when controller.rescue.sections is set)")
+    policy = _policy_at(model, "section_policy", c.sections, "controller.sections", "section maps")
+    rescue = _policy_at(model, "rescue_policy", c.rescue.sections, "controller.rescue.sections",
+                        "recovery maps")
     if policy is not None or rescue is not None:
         inner = WithSections(inner, policy, rescue)
     return inner
+
+
+def _policy_at(model, attribute: str, times, field: str, what: str):
+    """The model file's policy ``attribute`` with maps at ``times`` (None: the config asks for none);
+    a ConfigError naming ``field`` where the file has no maps at these times."""
+    if not times:
+        return None
+    policy = getattr(model, attribute, None)
+    if policy is None or sorted(policy.maps) != sorted(float(t) for t in times):
+        raise ConfigError(f"{field}: {list(times)}: the model file has no {what} at these times; "
+                          f"refit with deadbeat fit (it fits them when {field} is set)")
+    return policy
 
 
 def _base_controller(model, cfg: Config, viability, margins):
@@ -136,25 +138,6 @@ def _exact_controller(cfg: Config, bounds):
                             step_map=F if height == 0.0 else lambda s, a, p: F(s, a, p, height))
 
     return exact
-
-
-class OutsideFitController:
-    """``controller.outside_fit: exact``: the fit's decision at a speed inside its sampled speed
-    range, root finding on the model's simulator outside it (after a large push the walker may
-    reach mid-stance far slower than any sampled step, where the fit only extrapolates)."""
-
-    def __init__(self, inner, exact, speed_range: tuple[float, float]):
-        self.inner, self.exact = inner, exact
-        self.low, self.high = min(speed_range), max(speed_range)
-        for name in ("observe", "map"):
-            if hasattr(inner, name):
-                setattr(self, name, getattr(inner, name))
-
-    def __call__(self, speed: float, ref: float, fixed: float | None = None,
-                 height: float = 0.0) -> Decision:
-        if self.low <= speed <= self.high:
-            return ask(self.inner, speed, ref, fixed, height)
-        return self.exact(speed, ref, fixed, height)
 
 
 class AdaptiveController:
@@ -291,6 +274,22 @@ class _Wrapper:
         if name == "inner":
             raise AttributeError(name)
         return getattr(self.inner, name)
+
+
+class OutsideFitController(_Wrapper):
+    """``controller.outside_fit: exact``: the fit's decision at a speed inside its sampled speed
+    range, root finding on the model's simulator outside it (after a large push the walker may
+    reach mid-stance far slower than any sampled step, where the fit only extrapolates)."""
+
+    def __init__(self, inner, exact, speed_range: tuple[float, float]):
+        self.inner, self.exact = inner, exact
+        self.low, self.high = min(speed_range), max(speed_range)
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
+        if self.low <= speed <= self.high:
+            return ask(self.inner, speed, ref, fixed, height)
+        return self.exact(speed, ref, fixed, height)
 
 
 class TwoStepController(_Wrapper):

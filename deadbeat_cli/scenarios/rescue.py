@@ -44,7 +44,7 @@ class RescuePolicy:
     def sections(self) -> tuple[float, ...]:
         return tuple(sorted(self.maps))
 
-    def __call__(self, s: SectionState) -> Sequence[tuple[np.ndarray, float]] | None:
+    def __call__(self, s: SectionState) -> Sequence[tuple[Sequence[float], float]] | None:
         t0 = time.perf_counter()
         m = self.maps.get(s.time)
         if m is None:
@@ -56,7 +56,7 @@ class RescuePolicy:
         take = take and p_rescue > p_keep
         if self.keep_log:
             self.log.append(RescueDecision(s.time, p_keep, p_rescue, take, (time.perf_counter() - t0) * 1e6))
-        return [(np.asarray(q, dtype=float), d) for q, d in self.legs] if take else None
+        return self.legs if take else None
 
 
 def rescue_legs(rescue, phase_b_target: Sequence[float]) -> tuple:
@@ -72,10 +72,9 @@ def fit_rescue_policy(plant, rescue, phase_b_target: Sequence[float], box_low: n
                       box_high: np.ndarray, *, seed: int = 0, progress=None) -> RescuePolicy:
     """Sample and fit the maps of each of ``rescue.sections`` on the compiled ``plant``."""
     legs = rescue_legs(rescue, phase_b_target)
-    arr = [(np.asarray(q, dtype=float), d) for q, d in legs]
     maps = {}
     for k, t in enumerate(sorted(rescue.sections)):
-        X, keep, res = sample_rescue(plant, t, rescue.samples, box_low, box_high, arr, seed=seed + k)
+        X, keep, res = sample_rescue(plant, t, rescue.samples, box_low, box_high, legs, seed=seed + k)
         maps[float(t)] = fit_rescue_map(t, X, keep, res, seed=seed)
         if progress is not None:
             progress(k + 1)

@@ -227,20 +227,25 @@ def _fit_margin_model(cfg: Config, samples, box, progress: Progress):
     return mm, summary
 
 
+def _sampling_plant(cfg: Config, field: str, what: str) -> CompiledPlant:
+    """The compiled ideal-tracking plant the maps of ``field`` are sampled on; a ConfigError where
+    the config says another."""
+    if cfg.simulation.simulator != "fast" or cfg.control.tracking != "ideal":
+        raise ConfigError(f"{field}: the {what} are sampled on simulation.simulator: fast under "
+                          f"control.tracking: ideal; set both, or drop {field}")
+    return CompiledPlant.of(*build(cfg))
+
+
 def _fit_rescue_policy(cfg: Config, box, progress: Progress):
     """The recovery maps of ``controller.rescue.sections`` (``scenarios.rescue``), sampled on the
     compiled plant over the fitted box; None when the config has none."""
     r = cfg.controller.rescue
     if not r.sections:
         return None
-    if cfg.simulation.simulator != "fast" or cfg.control.tracking != "ideal":
-        raise ConfigError("controller.rescue.sections: the recovery maps are sampled on "
-                          "simulation.simulator: fast under control.tracking: ideal; set both, or drop "
-                          "controller.rescue.sections")
+    plant = _sampling_plant(cfg, "controller.rescue.sections", "recovery maps")
     progress(f"sampling and fitting the recovery maps at {len(r.sections)} phase-B sections "
              f"({r.samples} steps each)")
-    return fit_rescue_policy(CompiledPlant.of(*build(cfg)), r, phase_b_target(cfg.control), box.low,
-                             box.high, seed=cfg.fit.seed)
+    return fit_rescue_policy(plant, r, phase_b_target(cfg.control), box.low, box.high, seed=cfg.fit.seed)
 
 
 def _fit_section_policy(cfg: Config, box, progress: Progress):
@@ -249,11 +254,9 @@ def _fit_section_policy(cfg: Config, box, progress: Progress):
     sections = cfg.controller.sections
     if not sections:
         return None
-    if cfg.simulation.simulator != "fast" or cfg.control.tracking != "ideal":
-        raise ConfigError("controller.sections: the section maps are sampled on simulation.simulator: "
-                          "fast under control.tracking: ideal; set both, or drop controller.sections")
+    plant = _sampling_plant(cfg, "controller.sections", "section maps")
     progress(f"sampling and fitting the section maps at {', '.join(f'{t:g}' for t in sections)} s")
     c = cfg.controller
-    return fit_section_policy(CompiledPlant.of(*build(cfg)), sections, box.low, box.high,
+    return fit_section_policy(plant, sections, box.low, box.high,
                               tolerance=c.section_tolerance, valid_probability=c.valid_probability,
                               min_remaining=c.section_min_remaining, seed=cfg.fit.seed)

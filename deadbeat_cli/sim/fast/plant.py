@@ -263,16 +263,19 @@ class CompiledPlant:
         _check_finite("push_off", push_off)
         _check_finite("dh", dh)
         pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
-        if (sections and policy is not None or b_sections and b_policy is not None) and dh != 0.0:
+        within_a = bool(sections) and policy is not None
+        within_b = bool(b_sections) and b_policy is not None
+        if (within_a or within_b) and dh != 0.0:
             raise ValueError("decisions within the step (sections) are on flat ground only (dh = 0)")
-        if sections and policy is not None or b_sections and b_policy is not None:
-            if sections and policy is not None:
+        if within_a or within_b:
+            if within_a:
                 phh, tsw, m, p = self._plan(th, thd, foot_placement, push_off, pu, sections, policy,
                                             min_remaining)
             else:
                 phh, tsw, m, p = np.empty((1, _N_PH)), np.zeros(1), 1, float(push_off)
                 _initial_vector(self.settings, th, thd, float(foot_placement), phh[0])
-            phbh, tbsw, mb = self._plan_b(th, thd, phh, tsw, m, p, pu, b_sections, b_policy)
+            phbh, tbsw, mb = (self._plan_b(th, thd, phh, tsw, m, p, pu, b_sections, b_policy) if within_b
+                              else (np.empty((1, _N_PH)), np.zeros(1), 0))
             if m > 1 or mb > 0:
                 return self._planned_step(th, thd, phh, tsw, m, p, pu, dense, samples_per_phase,
                                           phbh, tbsw, mb)
@@ -310,14 +313,14 @@ class CompiledPlant:
 
     def _plan_b(self, th: np.ndarray, thd: np.ndarray, phh: np.ndarray, tsw: np.ndarray, m: int,
                 push_off: float, push: np.ndarray, sections: Sequence[float],
-                policy: Callable[[SectionState], Sequence[tuple[np.ndarray, float]] | None] | None
+                policy: Callable[[SectionState], Sequence[tuple[np.ndarray, float]] | None]
                 ) -> tuple[np.ndarray, np.ndarray, int]:
         """Phase B's plan history after the policy's decision at ``sections`` (phase time after the
         foot-strike, in order; one re-plan per step): (reference vectors, switch times, count; 0:
         no re-plan, phase B is the strike's own reference). A re-plan is a sequence of legs
         (target (4), duration): the first from the actual state at the section, each next one from
         the last one's target at rest when it ends."""
-        times = np.array(sorted(float(t) for t in sections if t > 0.0) if policy is not None else [])
+        times = np.array(sorted(float(t) for t in sections if t > 0.0))
         one = np.empty((1, _N_PH))
         secs = np.empty((len(times), N_SEC))
         _b_section_states(self.table, self.settings, th, thd, phh, tsw, m, float(push_off), push, times,
@@ -358,13 +361,10 @@ class CompiledPlant:
 
     def _planned_step(self, th: np.ndarray, thd: np.ndarray, phh: np.ndarray, tsw: np.ndarray,
                       m: int, push_off: float, pu: np.ndarray, dense: bool,
-                      samples_per_phase: int, phbh: np.ndarray | None = None,
-                      tbsw: np.ndarray | None = None, mb: int = 0) -> StepResult:
+                      samples_per_phase: int, phbh: np.ndarray, tbsw: np.ndarray, mb: int) -> StepResult:
         """A step whose phase A (and phase B, ``mb > 0``) follows a plan history (:meth:`_plan`,
         :meth:`_plan_b`)."""
         cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64 + 2 * (m + mb)
-        if phbh is None or tbsw is None:
-            phbh, tbsw, mb = np.empty((1, _N_PH)), np.zeros(1), 0
         out, traj, counts = _dense_plan_step(self.table, self.settings, th.copy(), thd.copy(), phh, tsw,
                                              m, float(push_off), pu, phbh, tbsw, mb, cap if dense else 0)
         tr = None

@@ -249,8 +249,6 @@ def _b_section_states(tab, cfg, th, thd, phh, tsw, m, push_frac, push, times, ph
     for k in range(len(times)):
         if times[k] <= t0[0]:
             continue
-        if pushb[_X_TIME] < t0[0]:  # applied in an earlier stretch
-            pushb[_X_IMP] = 0.0
         ev, t, pushed_b, jb = _phase_plan(tab, cfg, pb, t0, 1, y0, times[k], pushb, work, rec, nrec,
                                           fmin, y, _ACTIVE_B)
         if ev != _EV_NONE or t < times[k]:
