@@ -6,10 +6,13 @@ progress, tables and errors go to stderr. A user mistake is one line on stderr a
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import shlex
 import sys
 from collections.abc import Callable
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +25,7 @@ from . import __version__
 from .config import MAX_SPEED, PAPER_CONFIG, Config, load_config, replace
 from .errors import UserError
 from .io.jsonsafe import json_safe
+from .io.lock import folder_lock
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   pretty_exceptions_show_locals=False,
@@ -55,6 +59,21 @@ def _check_out(out: Path) -> None:
         raise UserError(f"--out: {out} is a file; allowed: a folder (it is created if missing)")
 
 
+#: what the running ``_run`` body holds until it ends (the --out folder's writer lock)
+_body_stack: ContextVar[contextlib.ExitStack | None] = ContextVar("_body_stack", default=None)
+
+
+def _lock_out(out: Path) -> None:
+    """Check ``--out``, create it and hold its one-writer lock (io/lock.py) until the body ends;
+    another live deadbeat process writing there is a UserError (--force never bypasses it)."""
+    _check_out(out)
+    stack = _body_stack.get()
+    if stack is None:
+        raise RuntimeError("_lock_out belongs in a body run by _run")
+    stack.enter_context(folder_lock(out, shlex.join(["deadbeat", *sys.argv[1:]]),
+                                    log=lambda m: err.print(m, soft_wrap=True)))
+
+
 def _load(config: Path | None, overrides: dict[str, Any] | None = None) -> Config:
     """The config (default: the paper's, packaged) with the flags' overrides and its ``auto``
     fields derived from the robot."""
@@ -68,8 +87,11 @@ def _load(config: Path | None, overrides: dict[str, Any] | None = None) -> Confi
 def _run(body: Callable[[], dict[str, Any]], as_json: bool,
          table: Callable[[dict[str, Any]], None] | None = None) -> None:
     """Run a stage; map user errors to one line and their exit code, print the summary."""
+    stack = contextlib.ExitStack()
+    token = _body_stack.set(stack)
     try:
-        summary = body()
+        with stack:  # the body's --out lock (_lock_out) is released as the body ends
+            summary = body()
     except UserError as exc:
         msg = " ".join(str(exc).split("\n"))  # always one line
         err.print(f"error: {msg}", style="bold red", soft_wrap=True)
@@ -77,6 +99,8 @@ def _run(body: Callable[[], dict[str, Any]], as_json: bool,
     except KeyboardInterrupt:
         err.print("interrupted; finished work is kept (resume with --resume where offered)")
         raise typer.Exit(130) from None
+    finally:
+        _body_stack.reset(token)
     if table is not None:
         table(summary)
     if as_json:
@@ -116,7 +140,7 @@ def gait(
         if speed is not None and not (math.isfinite(speed) and -MAX_SPEED <= speed < 0):
             raise UserError(f"--speed: {speed!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s "
                             "(walking forward is th1dot < 0)")
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config, {"control.tracking": tracking})
         with err.status(Text("gait: solving eq. 16 and the Jacobian")):
             return gait_stage(cfg, out, speed=speed, plots=not no_plots,
@@ -156,7 +180,7 @@ def fit(
     from .stages import fit_stage
 
     def body() -> dict[str, Any]:
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
         with err.status(Text("fit: affine least squares, then the Gaussian process")):
             return fit_stage(cfg, out, data=data, test_data=test_data, plots=not no_plots,
@@ -217,7 +241,7 @@ def sample(
             raise UserError(f"--points needs --design points (got --design {design})")
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config, {"sample.design": "points" if points is not None and design is None
                              else design, "sample.n": n, "sample.seed": seed, "sample.budget": budget})
         if budget is not None and cfg.sample.design != "adaptive":
@@ -262,7 +286,7 @@ def control(
     from .stages import control_stage
 
     def body() -> dict[str, Any]:
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config)
         return control_stage(cfg, out, speed=speed, ref=ref, foot_placement=foot_placement,
                              model_path=model, verify=verify)
@@ -305,7 +329,7 @@ def scenario(
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
         with err.status(Text(f"scenario {name}: closed loop on the plant")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
@@ -359,7 +383,7 @@ def robustness(
         if max_steps is not None and not 1 <= max_steps <= 1_000_000:
             raise UserError(f"--max-steps: {max_steps} is out of range; allowed: an integer, "
                             "1 <= max-steps <= 1000000")
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config, {"robustness.walks": walks, "robustness.max_steps": max_steps})
         return robustness_stage(cfg, out, model_path=model, jobs=jobs, backend=backend,
                                 scheduler=scheduler, force=force, plots=not no_plots, console=err)
@@ -400,7 +424,7 @@ def run(
     def body() -> dict[str, Any]:
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
-        _check_out(out)
+        _lock_out(out)
         cfg = _load(config)
         return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err,
                             plots=not no_plots)
@@ -450,7 +474,7 @@ def design(
             raise UserError(f"--refine: {refine} is out of range; allowed: an integer >= 0")
         if not (math.isfinite(clearance) and 0.0 <= clearance < 0.5):
             raise UserError(f"--clearance: {clearance!r} is out of range; allowed: 0 <= clearance < 0.5 m")
-        _check_out(out)
+        _lock_out(out)
         return design_stage(_load(config), out, speed=speed, budget=budget_torque, points=points,
                             refine=refine, seed=seed, clearance=clearance, progress=lambda m: err.log(m))
 
