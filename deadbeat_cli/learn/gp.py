@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
 
 from .affine import ControlAffineModel, with_height
+from .hyper import fit_gpr
 
 #: length scales (in the unit box) below this are not allowed: on gridded data (the paper's grid
 #: has 9 foot placements, spacing 0.125) a length scale of 0.002 fits every training row and
@@ -62,15 +62,11 @@ class GPErrorModel:
         self.theta = theta  # fixed log-hyperparameters (no optimisation), e.g. from an earlier fit
 
     def fit(self, X: np.ndarray, residual: np.ndarray) -> GPErrorModel:
-        kernel = make_kernel(self.kernel, np.shape(X)[1])
-        if self.theta is not None:
-            kernel = kernel.clone_with_theta(np.asarray(self.theta, dtype=float))
-        self.gpr_ = GaussianProcessRegressor(
-            kernel=kernel, normalize_y=True, n_restarts_optimizer=self.restarts,
-            random_state=self.seed, optimizer=None if self.theta is not None else "fmin_l_bfgs_b")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            self.gpr_.fit(self.box.scale(X), np.asarray(residual, dtype=float))
+        """Hyperparameters by type-II maximum likelihood (``learn.hyper``: scikit-learn's objective
+        and starts, on at most ``hyper.HYPER_ROWS`` rows), then exact conditioning on every row."""
+        self.gpr_ = fit_gpr(make_kernel(self.kernel, np.shape(X)[1]), self.box.scale(X),
+                            np.asarray(residual, dtype=float), restarts=self.restarts, seed=self.seed,
+                            theta=self.theta)
         return self
 
     def predict(self, X: np.ndarray, return_std: bool = False):

@@ -18,12 +18,12 @@ state is close to it.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from .gp import Box
+from .hyper import fit_gpr
 from .viability import ValidRegionClassifier
 
 #: the section map's inputs
@@ -157,8 +157,6 @@ def fit_section_map(t_sec: float, X: np.ndarray, failure: np.ndarray, next_speed
     """Fit the section's map on the valid rows whose next speed lies in ``speed_box`` (the 1-D
     map's box, widened: a step that leaves it is not a target) and its classifier on all rows (a
     step ending outside the box counts as not valid)."""
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
     rng = np.random.default_rng(seed)
@@ -174,10 +172,8 @@ def fit_section_map(t_sec: float, X: np.ndarray, failure: np.ndarray, next_speed
     sub = tr[rng.permutation(len(tr))[:gp_points]]
     kernel = (ConstantKernel(1.0, (1e-4, 1e4)) * Matern(np.ones(5), (0.05, 1e3), nu=2.5)
               + WhiteKernel(1e-6, (1e-10, 1e-1)))
-    gpr = GaussianProcessRegressor(kernel, normalize_y=True, n_restarts_optimizer=1, random_state=seed)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        gpr.fit(box.scale(X[sub]), y[sub] - section_features(X[sub]) @ coef)
+    gpr = fit_gpr(kernel, box.scale(X[sub]), y[sub] - section_features(X[sub]) @ coef, restarts=1,
+                  seed=seed)
     gp = _FastMatern(gpr, box)
     clf = ValidRegionClassifier(box, seed=seed).fit(X, good)
     m = SectionMap(float(t_sec), box, coef, gp, clf, {})

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from joblib import parallel_backend
 from scipy.spatial.distance import cdist
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.linear_model import LogisticRegression
@@ -28,6 +29,11 @@ from ..sim.build import build
 from ..sim.step import Failure
 from .affine import with_height
 from .gp import Box
+from .hyper import fit_gpr
+
+#: threads the classifier's cross-validation runs on (the machines this is measured on have two cores;
+#: the 80 fits of the 4 x 4 grid on 3,072 Sobol steps: 5.3 s on one thread, 3.5 s on two)
+SVM_THREADS = 2
 
 
 class ValidRegionClassifier(ClassifierMixin, BaseEstimator):
@@ -56,12 +62,16 @@ class ValidRegionClassifier(ClassifierMixin, BaseEstimator):
         cv = StratifiedKFold(n_splits=n_splits, shuffle=True, random_state=self.seed)
         weights = {0: self.failure_weight, 1: 1.0}
         grid = {"C": list(self.C_grid), "gamma": list(self.gamma_grid)}
-        search = GridSearchCV(SVC(kernel="rbf", class_weight=weights), grid, cv=cv, n_jobs=1)
-        search.fit(Z, y)
+        # threads, not processes: libsvm releases the GIL, each fit is tens of ms (a process pool
+        # costs more to start), and the folds' results do not depend on how they are scheduled
+        with parallel_backend("threading", n_jobs=SVM_THREADS):
+            search = GridSearchCV(SVC(kernel="rbf", class_weight=weights), grid, cv=cv,
+                                  n_jobs=SVM_THREADS)
+            search.fit(Z, y)
+            oof = cross_val_predict(SVC(kernel="rbf", class_weight=weights, **search.best_params_),
+                                    Z, y, cv=cv, method="decision_function", n_jobs=SVM_THREADS)
         self.svc_ = search.best_estimator_
         self.cv_accuracy_ = float(search.best_score_)
-        oof = cross_val_predict(SVC(kernel="rbf", class_weight=weights, **search.best_params_), Z, y,
-                                cv=cv, method="decision_function")
         platt = LogisticRegression(C=1e6).fit(oof[:, None], y)
         self.platt_ = (float(platt.coef_[0, 0]), float(platt.intercept_[0]))
         # the decision function in plain numpy (the controller's hot path)
@@ -134,10 +144,6 @@ class MarginClassifier:
         self.restarts = restarts
 
     def fit(self, X: np.ndarray, failure: np.ndarray, margins: np.ndarray) -> MarginClassifier:
-        import warnings
-
-        from sklearn.exceptions import ConvergenceWarning
-        from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
         X = np.asarray(X, dtype=float)
@@ -153,11 +159,8 @@ class MarginClassifier:
                 continue
             kernel = (ConstantKernel(1.0) * Matern([0.3] * Z.shape[1], (0.01, 100.0), nu=2.5)
                       + WhiteKernel(1e-4, (1e-8, 1e-1)))
-            gp = GaussianProcessRegressor(kernel, normalize_y=True, random_state=self.seed,
-                                          n_restarts_optimizer=self.restarts)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ConvergenceWarning)
-                self.gps_.append(gp.fit(Z[seen], margins[seen, m]))
+            self.gps_.append(fit_gpr(kernel, Z[seen], margins[seen, m], restarts=self.restarts,
+                                     seed=self.seed))
         rest = ~np.isin(failure, MARGIN_FAILURES)
         self.svm_ = None
         if (~valid[rest]).sum() >= 2:
@@ -239,10 +242,6 @@ class MarginModel:
         self.fit_rows = fit_rows
 
     def fit(self, X: np.ndarray, margins: np.ndarray) -> MarginModel:
-        import warnings
-
-        from sklearn.exceptions import ConvergenceWarning
-        from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
         from .gp import MIN_LENGTH_SCALE
@@ -262,10 +261,7 @@ class MarginModel:
                                                                              replace=False))
             kernel = (ConstantKernel(1.0) * Matern([0.3] * Z.shape[1], (MIN_LENGTH_SCALE, 100.0), nu=2.5)
                       + WhiteKernel(1e-4, (1e-8, 1e-1)))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ConvergenceWarning)
-                gp = GaussianProcessRegressor(kernel, normalize_y=True, random_state=self.seed)
-                gp.fit(Z[sub], margins[sub, m])
+            gp = fit_gpr(kernel, Z[sub], margins[sub, m], seed=self.seed)
             k = gp.kernel_.k1
             ls = np.asarray(k.k2.length_scale, dtype=float) * np.ones(Z.shape[1])
             self.names_.append(m)
