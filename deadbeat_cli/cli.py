@@ -175,16 +175,20 @@ def fit(
     kernel: str = typer.Option(None, "--kernel", help="Override fit.kernel: rbf | matern52."),
     seed: int = typer.Option(None, "--seed", help="Override fit.seed (train/test split, GP)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the parity and residual plots."),
+    jobs: int = typer.Option(2, "--jobs", "-j", help="Worker processes for the section and recovery "
+                             "maps (>= 1); 1 runs in-process."),
 ) -> None:
     """Fit the control-affine and GP error models (equation 11); writes model.joblib."""
     from .stages import fit_stage
 
     def body() -> dict[str, Any]:
+        if jobs < 1:
+            raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         _lock_out(out)
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
         with err.status(Text("fit: affine least squares, then the Gaussian process")):
             return fit_stage(cfg, out, data=data, test_data=test_data, plots=not no_plots,
-                             progress=lambda m: err.log(m))
+                             progress=lambda m: err.log(m), jobs=jobs)
 
     def table(s: dict[str, Any]) -> None:
         if s["affine"]:
@@ -413,7 +417,7 @@ def run(
     config: Path | None = ConfigOpt,
     out: Path = OutOpt,
     as_json: bool = JsonOpt,
-    jobs: int = typer.Option(2, "--jobs", help="Worker processes for sampling (>= 1)."),
+    jobs: int = typer.Option(2, "--jobs", help="Worker processes for sampling and the section maps (>= 1)."),
     force: bool = typer.Option(False, "--force", help="Re-run every stage, even if up to date."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip every figure and animation."),
 ) -> None:

@@ -97,6 +97,27 @@ def executor(work: Callable[[int, Any], Any], mode: str, jobs: int,
         yield run_dask
 
 
+def map_ordered(work: Callable[[int, Any], Any], payloads: list[Any], jobs: int,
+                seconds: float = float("inf")) -> list[Any]:
+    """``[work(i, payloads[i]) ...]`` in order, on ``jobs`` loky workers where :func:`choose_mode`
+    says so (``seconds``: the estimated work); ``work`` as for :func:`executor`. Each task is
+    seeded by its own index, so the results do not depend on where or in which order they ran."""
+    mode = choose_mode(jobs, "loky", None, len(payloads), seconds)
+    with executor(_indexed(work), mode, jobs, None) as run:
+        done = dict(run(list(enumerate(payloads))))
+    return [done[i] for i in range(len(payloads))]
+
+
+class _indexed:
+    """``work`` whose result travels with its task's index (results arrive in any order)."""
+
+    def __init__(self, work: Callable[[int, Any], Any]):
+        self.work = work
+
+    def __call__(self, i: int, payload: Any) -> tuple[int, Any]:
+        return i, self.work(i, payload)
+
+
 def progress_bar(console: Any, label: str, unit: str, total: int, done: int, *columns: Any,
                  **fields: Any) -> Any:
     """A started rich progress bar of ``total`` ``unit`` on ``console`` (None: no bar, returns None):

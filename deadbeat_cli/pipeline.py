@@ -104,7 +104,7 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
 
     run("sample", [out / "samples.h5"], [], sample)
     run("fit", [out / "model.joblib"], [out / "samples.h5"], lambda: fit_stage(cfg, out, progress=log,
-                                                                         plots=plots))
+                                                                         plots=plots, jobs=jobs))
     scen: dict[str, Any] = {}
 
     def all_scenarios() -> dict:

@@ -10,6 +10,7 @@ valid region. One recovery per step.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..learn.rescue import RescueMap, fit_rescue_map, sample_rescue, section_state
+from ..parallel import map_ordered
 from ..sim.sections import SectionState
 
 
@@ -69,16 +71,21 @@ def rescue_legs(rescue, phase_b_target: Sequence[float]) -> tuple:
 
 
 def fit_rescue_policy(plant, rescue, phase_b_target: Sequence[float], box_low: np.ndarray,
-                      box_high: np.ndarray, *, seed: int = 0, progress=None) -> RescuePolicy:
-    """Sample and fit the maps of each of ``rescue.sections`` on the compiled ``plant``."""
+                      box_high: np.ndarray, *, seed: int = 0, jobs: int = 1) -> RescuePolicy:
+    """Sample and fit the maps of each of ``rescue.sections`` on the compiled ``plant``, on ``jobs``
+    worker processes (each section seeded by its own index: the same maps on any number)."""
     legs = rescue_legs(rescue, phase_b_target)
-    maps = {}
-    for k, t in enumerate(sorted(rescue.sections)):
-        X, keep, res = sample_rescue(plant, t, rescue.samples, box_low, box_high, legs, seed=seed + k)
-        maps[float(t)] = fit_rescue_map(t, X, keep, res, seed=seed)
-        if progress is not None:
-            progress(k + 1)
-    return RescuePolicy(maps, legs)
+    times = sorted(float(t) for t in rescue.sections)
+    work = functools.partial(_fit_one_rescue, plant, rescue.samples, np.asarray(box_low, float),
+                             np.asarray(box_high, float), legs, seed)
+    return RescuePolicy(dict(zip(times, map_ordered(work, times, jobs), strict=True)), legs)
+
+
+def _fit_one_rescue(plant, samples: int, box_low: np.ndarray, box_high: np.ndarray, legs: tuple,
+                    seed: int, k: int, t: float) -> RescueMap:
+    """The maps of section ``k`` at ``t`` (a task of ``map_ordered``)."""
+    X, keep, res = sample_rescue(plant, t, samples, box_low, box_high, legs, seed=seed + k)
+    return fit_rescue_map(t, X, keep, res, seed=seed)
 
 
 __all__ = ["RescuePolicy", "RescueDecision", "fit_rescue_policy", "rescue_legs"]

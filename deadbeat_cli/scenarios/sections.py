@@ -19,6 +19,7 @@ One re-plan per step: the section maps are sampled from the mid-stance plan's re
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ import numpy as np
 
 from ..control.footholds import ask
 from ..learn.sections import SectionMap, UndisturbedSection
+from ..parallel import map_ordered
 from ..sim.sections import SectionState
 from .section_kernel import REPLAN, replan
 
@@ -144,20 +146,28 @@ class WithSections:
 def fit_section_policy(plant, sections: Sequence[float], box_low: np.ndarray, box_high: np.ndarray, *,
                        samples: int = 2000, tolerance: float = 0.02, speed_tolerance: float = 0.001,
                        valid_probability: Sequence[float] = (0.9, 0.5), min_remaining: float = 0.05,
-                       seed: int = 0) -> SectionPolicy:
+                       seed: int = 0, jobs: int = 1) -> SectionPolicy:
     """Sample and fit each section's map (``learn.sections``) on the compiled ``plant`` over the
-    1-D map's box (``box_low``, ``box_high``: speed, foot placement, push-off)."""
-    from ..learn.sections import fit_section_map, fit_undisturbed, sample_section
-
-    maps, und = {}, {}
+    1-D map's box (``box_low``, ``box_high``: speed, foot placement, push-off); the sections on
+    ``jobs`` worker processes (each seeded by its own index: the same maps on any number)."""
     lo, hi = np.asarray(box_low, float), np.asarray(box_high, float)
-    for k, t in enumerate(sections):
-        X, fail, nxt = sample_section(plant, t, samples, lo, hi, min_remaining=min_remaining, seed=seed + k)
-        maps[float(t)] = fit_section_map(t, X, fail, nxt, seed=seed)
-        und[float(t)] = fit_undisturbed(plant, t, (lo[0], hi[0]), (lo[1], hi[1]), seed=seed)
+    work = functools.partial(_fit_one_section, plant, lo, hi, samples, min_remaining, seed)
+    fitted = map_ordered(work, [float(t) for t in sections], jobs)
+    maps = {float(t): m for t, (m, _) in zip(sections, fitted, strict=True)}
+    und = {float(t): u for t, (_, u) in zip(sections, fitted, strict=True)}
     return SectionPolicy(maps, und, (float(lo[1]), float(hi[1])), (float(lo[2]), float(hi[2])),
                          tolerance=tolerance, speed_tolerance=speed_tolerance,
                          valid_probability=tuple(valid_probability), min_remaining=min_remaining)
+
+
+def _fit_one_section(plant, lo: np.ndarray, hi: np.ndarray, samples: int, min_remaining: float,
+                     seed: int, k: int, t: float):
+    """Section ``k`` at ``t``: its map and its undisturbed states (a task of ``map_ordered``)."""
+    from ..learn.sections import fit_section_map, fit_undisturbed, sample_section
+
+    X, fail, nxt = sample_section(plant, t, samples, lo, hi, min_remaining=min_remaining, seed=seed + k)
+    return (fit_section_map(t, X, fail, nxt, seed=seed),
+            fit_undisturbed(plant, t, (lo[0], hi[0]), (lo[1], hi[1]), seed=seed))
 
 
 __all__ = ["SectionPolicy", "SectionDecision", "WithSections", "fit_section_policy"]

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+from threadpoolctl import threadpool_limits
 
 from .. import __version__
 from ..config import Config, config_to_yaml
@@ -47,12 +48,24 @@ INPUT_NAMES = ("mid-stance speed", "foot placement", "push-off")
 
 def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
               test_data: str | Path | None = None, progress: Progress = quiet,
-              plots: bool = True) -> dict[str, Any]:
+              plots: bool = True, jobs: int = 1) -> dict[str, Any]:
     """``deadbeat fit``: affine + GP on the valid rows of a samples file; writes model.joblib.
 
     ``test_data`` is a separate samples file (any design, the same model and control) the fit and
     the valid-region classifier are also scored on; with it ``fit.test_fraction`` may be 0.
+    ``jobs``: worker processes for the section and recovery maps (one task per section).
+
+    BLAS runs on one thread throughout: every matrix here is small (at most a few thousand rows),
+    and OpenBLAS's second thread spins whenever the other core is busy (measured: a 66-feature
+    logistic regression 0.105 s on two threads beside one busy core, 0.016 s on one).
     """
+    with threadpool_limits(1):
+        return _fit_stage(cfg, out, data=data, test_data=test_data, progress=progress, plots=plots,
+                          jobs=jobs)
+
+
+def _fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None, test_data: str | Path | None,
+               progress: Progress, plots: bool, jobs: int) -> dict[str, Any]:
     out = Path(out)
     data = Path(data) if data is not None else out / "samples.h5"
     samples = read_samples(data)
@@ -83,8 +96,8 @@ def fit_stage(cfg: Config, out: str | Path, *, data: str | Path | None = None,
     seconds = time.perf_counter() - t0
     classifier, classifier_summary = _fit_valid_classifier(cfg, samples, box, progress)
     margin_model, margin_summary = _fit_margin_model(cfg, samples, box, progress)
-    section_policy = _fit_section_policy(cfg, box, progress)
-    rescue_policy = _fit_rescue_policy(cfg, box, progress)
+    section_policy = _fit_section_policy(cfg, box, progress, jobs)
+    rescue_policy = _fit_rescue_policy(cfg, box, progress, jobs)
     test_summary = None
     if held_out is not None:
         test_summary = _score_on(res.model, classifier, held_out, cfg)
@@ -236,7 +249,7 @@ def _sampling_plant(cfg: Config, field: str, what: str) -> CompiledPlant:
     return CompiledPlant.of(*build(cfg))
 
 
-def _fit_rescue_policy(cfg: Config, box, progress: Progress):
+def _fit_rescue_policy(cfg: Config, box, progress: Progress, jobs: int):
     """The recovery maps of ``controller.rescue.sections`` (``scenarios.rescue``), sampled on the
     compiled plant over the fitted box; None when the config has none."""
     r = cfg.controller.rescue
@@ -245,10 +258,11 @@ def _fit_rescue_policy(cfg: Config, box, progress: Progress):
     plant = _sampling_plant(cfg, "controller.rescue.sections", "recovery maps")
     progress(f"sampling and fitting the recovery maps at {len(r.sections)} phase-B sections "
              f"({r.samples} steps each)")
-    return fit_rescue_policy(plant, r, phase_b_target(cfg.control), box.low, box.high, seed=cfg.fit.seed)
+    return fit_rescue_policy(plant, r, phase_b_target(cfg.control), box.low, box.high, seed=cfg.fit.seed,
+                             jobs=jobs)
 
 
-def _fit_section_policy(cfg: Config, box, progress: Progress):
+def _fit_section_policy(cfg: Config, box, progress: Progress, jobs: int):
     """The section maps of ``controller.sections`` (``scenarios.sections``), sampled on the compiled
     plant over the fitted box; None when the config has no sections."""
     sections = cfg.controller.sections
@@ -259,4 +273,4 @@ def _fit_section_policy(cfg: Config, box, progress: Progress):
     c = cfg.controller
     return fit_section_policy(plant, sections, box.low, box.high,
                               tolerance=c.section_tolerance, valid_probability=c.valid_probability,
-                              min_remaining=c.section_min_remaining, seed=cfg.fit.seed)
+                              min_remaining=c.section_min_remaining, seed=cfg.fit.seed, jobs=jobs)
