@@ -63,7 +63,7 @@ class GPErrorModel:
 
     def fit(self, X: np.ndarray, residual: np.ndarray) -> GPErrorModel:
         """Hyperparameters by type-II maximum likelihood (``learn.hyper``: scikit-learn's objective
-        and starts, on at most ``hyper.HYPER_ROWS`` rows), then exact conditioning on every row."""
+        and starts, on subsets of a few hundred rows), then exact conditioning on every row."""
         self.gpr_ = fit_gpr(make_kernel(self.kernel, np.shape(X)[1]), self.box.scale(X),
                             np.asarray(residual, dtype=float), restarts=self.restarts, seed=self.seed,
                             theta=self.theta)

@@ -15,8 +15,8 @@ are scikit-learn's (the kernel's own theta, then ``restarts`` draws uniform in t
 ``RandomState(seed)``, the same L-BFGS-B), so on the same rows the optimum is the same to the
 optimiser's tolerance.
 
-Above ``max_rows`` rows the hyperparameters are optimised on a seeded random subset of that many
-rows (the subset-of-data estimate, R&W section 8.3.1; its length scales describe the same smooth
+Above a few hundred rows the hyperparameters are optimised on seeded random subsets (the
+subset-of-data estimate, R&W section 8.3.1; its length scales describe the same smooth
 function), and the fitted GP is then conditioned exactly on every row by scikit-learn with the
 optimiser off: predictions are exact GP predictions at those hyperparameters. Measured in
 ``bench/fit.py``.
@@ -36,10 +36,11 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, Product, Sum, WhiteKernel
 from threadpoolctl import threadpool_limits
 
-#: rows the hyperparameters are optimised on at most (bench/fit.py: on robust.yaml's and the paper
-#: box's 4,096 Sobol steps, 512 rows give the held-out accuracy of every row at a fraction of the cost)
-HYPER_ROWS = 512
-#: rows every optimiser start runs on before the best is polished on ``HYPER_ROWS``
+#: rows per input the hyperparameters are polished on at most (bench/fit.py, held-out random steps:
+#: the paper box's 4,096 Sobol steps, 3-D, within 2 % and RMSE as with every row from 512 rows on;
+#: terrain.yaml's 4-D fit 1,010 of 1,018 within 2 % on 512 rows, 1,012 as with every row on 768)
+HYPER_ROWS_PER_INPUT = 192
+#: rows every optimiser start runs on before the best is polished on more
 SCREEN_ROWS = 256
 #: scikit-learn's default jitter on the diagonal (``GaussianProcessRegressor(alpha=1e-10)``)
 JITTER = 1e-10
@@ -122,16 +123,18 @@ def _normalised(y: np.ndarray) -> np.ndarray:
 
 
 def optimise_theta(kernel, Z: np.ndarray, y: np.ndarray, *, restarts: int, seed: int,
-                   max_rows: int = HYPER_ROWS, screen_rows: int = SCREEN_ROWS) -> np.ndarray:
+                   max_rows: int | None = None, screen_rows: int = SCREEN_ROWS) -> np.ndarray:
     """The log-hyperparameters maximising the marginal likelihood of ``y`` at ``Z``, from
     scikit-learn's starting points (see the module).
 
     Up to ``screen_rows`` rows every start runs on all of them (scikit-learn's optimum). Beyond,
     the starts run on ``screen_rows`` seeded random rows and the best is polished on ``max_rows``
-    (a superset of them): the restarts only choose the basin, which the screen already shows.
+    (default :data:`HYPER_ROWS_PER_INPUT` per input; a superset of them): the restarts only choose
+    the basin, which the screen already shows.
     """
     Z, y = np.asarray(Z, dtype=float), np.ravel(np.asarray(y, dtype=float))
     shape = KernelShape.of(kernel, Z.shape[1])
+    max_rows = HYPER_ROWS_PER_INPUT * Z.shape[1] if max_rows is None else max_rows
     order = np.random.default_rng(seed).permutation(len(y))
     screen = np.sort(order[:screen_rows]) if len(y) > screen_rows else np.arange(len(y))
     rng = np.random.RandomState(seed)
@@ -163,7 +166,7 @@ def _best_of(starts: list[np.ndarray], Z: np.ndarray, y: np.ndarray, shape: Kern
 
 
 def fit_gpr(kernel, Z: np.ndarray, y: np.ndarray, *, restarts: int = 0, seed: int = 0,
-            max_rows: int = HYPER_ROWS, theta: np.ndarray | None = None) -> GaussianProcessRegressor:
+            max_rows: int | None = None, theta: np.ndarray | None = None) -> GaussianProcessRegressor:
     """scikit-learn's GP with ``normalize_y`` conditioned on every row at the hyperparameters of
     :func:`optimise_theta` (or the given log ``theta``): the same fitted object, its optimiser off."""
     KernelShape.of(kernel, np.shape(Z)[1])  # another kernel family is refused, theta given or not
