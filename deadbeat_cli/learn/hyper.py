@@ -36,10 +36,11 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, Product, Sum, WhiteKernel
 from threadpoolctl import threadpool_limits
 
-#: rows per input the hyperparameters are polished on at most (bench/fit.py, held-out random steps:
-#: the paper box's 4,096 Sobol steps, 3-D, within 2 % and RMSE as with every row from 512 rows on;
-#: terrain.yaml's 4-D fit 1,010 of 1,018 within 2 % on 512 rows, 1,012 as with every row on 768)
-HYPER_ROWS_PER_INPUT = 192
+#: rows the best start is polished on at most. Measured (held-out steps within 2 %, against
+#: scikit-learn's optimum on every row): the paper box's 4,096 Sobol steps (1,222 training rows) as
+#: with every row from 512 on; terrain.yaml's 4-D fit (1,441) 1,010 of 1,018 on 512, 1,012 (as with
+#: every row) from 768; robust.yaml's (1,783) 593 of its 594 test rows on 512-768, 594 on 1,024
+POLISH_ROWS = 1024
 #: rows every optimiser start runs on before the best is polished on more
 SCREEN_ROWS = 256
 #: scikit-learn's default jitter on the diagonal (``GaussianProcessRegressor(alpha=1e-10)``)
@@ -89,25 +90,37 @@ def log_marginal_likelihood(theta: np.ndarray, S: np.ndarray, y: np.ndarray,
     if matern:
         r = np.sqrt(5.0 * r2)
         e = np.exp(-r)
-        kc = c * (1.0 + r + r * r / 3.0) * e
-        g = (c * 5.0 / 3.0) * (1.0 + r) * e  # dK/dlog l_j = g * S_j / l_j^2
+        kc = r * r  # c (1 + r + r^2 / 3) e, in place
+        kc *= 1.0 / 3.0
+        kc += r
+        kc += 1.0
+        kc *= e
+        kc *= c
+        g = r  # dK/dlog l_j = g * S_j / l_j^2, g = c 5/3 (1 + r) e
+        g += 1.0
+        g *= e
+        g *= c * 5.0 / 3.0
     else:
-        kc = c * np.exp(-0.5 * r2)
+        kc = np.exp(-0.5 * r2)
+        kc *= c
         g = kc  # dK/dlog l_j = K * S_j / l_j^2
     K = kc.copy()
     K.flat[:: n + 1] += noise + JITTER
-    L, info = lapack.dpotrf(K, lower=1, clean=1, overwrite_a=1)
+    L, info = lapack.dpotrf(K, lower=1, clean=1, overwrite_a=1)  # clean: zeros above the diagonal
     if info != 0:
         return -np.inf, np.zeros_like(theta)
     alpha, _ = lapack.dpotrs(L, y, lower=1)
     lml = -0.5 * float(y @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * n * _LOG_2PI
-    Kinv, info = lapack.dpotri(L, lower=1, overwrite_c=1)
+    Kinv, info = lapack.dpotri(L, lower=1, overwrite_c=1)  # K^-1's lower triangle, zeros above
     if info != 0:
         return -np.inf, np.zeros_like(theta)
-    Kinv = np.tril(Kinv)
-    Kinv += np.tril(Kinv, -1).T
+    # W = alpha alpha^T - K^-1 enters only as sum(W * M) with M symmetric: with K^-1's strict lower
+    # triangle doubled and its upper left out, the sums are the same (no transposed copy)
+    diag = np.diag(Kinv).copy()
     W = np.outer(alpha, alpha)
+    Kinv *= 2.0
     W -= Kinv
+    W.flat[:: n + 1] += diag
     grad = np.empty_like(theta)
     grad[0] = 0.5 * float(np.vdot(W, kc))
     grad[-1] = 0.5 * noise * float(np.trace(W))
@@ -123,18 +136,16 @@ def _normalised(y: np.ndarray) -> np.ndarray:
 
 
 def optimise_theta(kernel, Z: np.ndarray, y: np.ndarray, *, restarts: int, seed: int,
-                   max_rows: int | None = None, screen_rows: int = SCREEN_ROWS) -> np.ndarray:
+                   max_rows: int = POLISH_ROWS, screen_rows: int = SCREEN_ROWS) -> np.ndarray:
     """The log-hyperparameters maximising the marginal likelihood of ``y`` at ``Z``, from
     scikit-learn's starting points (see the module).
 
     Up to ``screen_rows`` rows every start runs on all of them (scikit-learn's optimum). Beyond,
     the starts run on ``screen_rows`` seeded random rows and the best is polished on ``max_rows``
-    (default :data:`HYPER_ROWS_PER_INPUT` per input; a superset of them): the restarts only choose
-    the basin, which the screen already shows.
+    (a superset of them): the restarts only choose the basin, which the screen already shows.
     """
     Z, y = np.asarray(Z, dtype=float), np.ravel(np.asarray(y, dtype=float))
     shape = KernelShape.of(kernel, Z.shape[1])
-    max_rows = HYPER_ROWS_PER_INPUT * Z.shape[1] if max_rows is None else max_rows
     order = np.random.default_rng(seed).permutation(len(y))
     screen = np.sort(order[:screen_rows]) if len(y) > screen_rows else np.arange(len(y))
     rng = np.random.RandomState(seed)
@@ -166,7 +177,7 @@ def _best_of(starts: list[np.ndarray], Z: np.ndarray, y: np.ndarray, shape: Kern
 
 
 def fit_gpr(kernel, Z: np.ndarray, y: np.ndarray, *, restarts: int = 0, seed: int = 0,
-            max_rows: int | None = None, theta: np.ndarray | None = None) -> GaussianProcessRegressor:
+            max_rows: int = POLISH_ROWS, theta: np.ndarray | None = None) -> GaussianProcessRegressor:
     """scikit-learn's GP with ``normalize_y`` conditioned on every row at the hyperparameters of
     :func:`optimise_theta` (or the given log ``theta``): the same fitted object, its optimiser off."""
     KernelShape.of(kernel, np.shape(Z)[1])  # another kernel family is refused, theta given or not
