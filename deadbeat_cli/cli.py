@@ -70,8 +70,8 @@ def _lock_out(out: Path) -> None:
     stack = _body_stack.get()
     if stack is None:
         raise RuntimeError("_lock_out belongs in a body run by _run")
-    stack.enter_context(folder_lock(out, shlex.join(["deadbeat", *sys.argv[1:]]),
-                                    log=lambda m: err.print(m, soft_wrap=True)))
+    # a stale lock (its process killed) is taken over silently: a user error after it stays one line
+    stack.enter_context(folder_lock(out, shlex.join(["deadbeat", *sys.argv[1:]])))
 
 
 def _load(config: Path | None, overrides: dict[str, Any] | None = None) -> Config:
@@ -140,8 +140,8 @@ def gait(
         if speed is not None and not (math.isfinite(speed) and -MAX_SPEED <= speed < 0):
             raise UserError(f"--speed: {speed!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s "
                             "(walking forward is th1dot < 0)")
-        _lock_out(out)
         cfg = _load(config, {"control.tracking": tracking})
+        _lock_out(out)
         with err.status(Text("gait: solving eq. 16 and the Jacobian")):
             return gait_stage(cfg, out, speed=speed, plots=not no_plots,
                               progress=lambda m: err.log(m))
@@ -184,8 +184,8 @@ def fit(
     def body() -> dict[str, Any]:
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
-        _lock_out(out)
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
+        _lock_out(out)
         with err.status(Text("fit: affine least squares, then the Gaussian process")):
             return fit_stage(cfg, out, data=data, test_data=test_data, plots=not no_plots,
                              progress=lambda m: err.log(m), jobs=jobs)
@@ -245,9 +245,9 @@ def sample(
             raise UserError(f"--points needs --design points (got --design {design})")
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
-        _lock_out(out)
         cfg = _load(config, {"sample.design": "points" if points is not None and design is None
                              else design, "sample.n": n, "sample.seed": seed, "sample.budget": budget})
+        _lock_out(out)
         if budget is not None and cfg.sample.design != "adaptive":
             raise UserError(f"--budget needs --design adaptive (the design is {cfg.sample.design!r})")
         if cfg.sample.design == "points" and points is None:
@@ -290,7 +290,7 @@ def control(
     from .stages import control_stage
 
     def body() -> dict[str, Any]:
-        _lock_out(out)
+        _check_out(out)  # reads the model file; writes nothing, so it takes no writer lock
         cfg = _load(config)
         return control_stage(cfg, out, speed=speed, ref=ref, foot_placement=foot_placement,
                              model_path=model, verify=verify)
@@ -333,8 +333,8 @@ def scenario(
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
-        _lock_out(out)
         cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
+        _lock_out(out)
         with err.status(Text(f"scenario {name}: closed loop on the plant")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
                                   stones_file=stones, plots=not no_plots,
@@ -387,8 +387,8 @@ def robustness(
         if max_steps is not None and not 1 <= max_steps <= 1_000_000:
             raise UserError(f"--max-steps: {max_steps} is out of range; allowed: an integer, "
                             "1 <= max-steps <= 1000000")
-        _lock_out(out)
         cfg = _load(config, {"robustness.walks": walks, "robustness.max_steps": max_steps})
+        _lock_out(out)
         return robustness_stage(cfg, out, model_path=model, jobs=jobs, backend=backend,
                                 scheduler=scheduler, force=force, plots=not no_plots, console=err)
 
@@ -428,8 +428,8 @@ def run(
     def body() -> dict[str, Any]:
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
-        _lock_out(out)
         cfg = _load(config)
+        _lock_out(out)
         return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err,
                             plots=not no_plots)
 
@@ -478,8 +478,9 @@ def design(
             raise UserError(f"--refine: {refine} is out of range; allowed: an integer >= 0")
         if not (math.isfinite(clearance) and 0.0 <= clearance < 0.5):
             raise UserError(f"--clearance: {clearance!r} is out of range; allowed: 0 <= clearance < 0.5 m")
+        cfg = _load(config)
         _lock_out(out)
-        return design_stage(_load(config), out, speed=speed, budget=budget_torque, points=points,
+        return design_stage(cfg, out, speed=speed, budget=budget_torque, points=points,
                             refine=refine, seed=seed, clearance=clearance, progress=lambda m: err.log(m))
 
     def table(s: dict[str, Any]) -> None:

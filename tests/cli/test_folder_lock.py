@@ -146,13 +146,14 @@ def test_cli_second_writer_refused(holder):
     assert _record(out)["pid"] == p.pid and p.poll() is None
 
 
-def test_cli_takes_over_a_killed_writers_lock(holder, tmp_path):
+def test_cli_takes_over_a_killed_writers_lock(holder):
+    """After kill -9 of the holder the next command gets past the lock to its own next error (no
+    samples to fit: one line) and releases the lock it took over."""
     p, out = holder()
     _kill(p)
-    missing = tmp_path / "missing.yaml"  # gets past the lock to the next error, the config's
-    r = run_cli("sample", "--out", str(out), "--config", str(missing), timeout=120)
+    assert (out / LOCK_NAME).exists()  # the killed holder's record is still there
+    r = run_cli("fit", "--out", str(out), "--no-plots", timeout=120)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 2 and "stale" in lines[0] and f"pid {p.pid}" in lines[0], r.stderr
-    assert f"config file not found: {missing}" in lines[1]
+    assert len(lines) == 1 and "samples.h5" in lines[0] and "being written" not in lines[0], r.stderr
     assert "Traceback" not in r.stderr and not (out / LOCK_NAME).exists()

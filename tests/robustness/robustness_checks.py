@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from deadbeat_cli.io.lock import LOCK_NAME
+
 ROOT = Path(__file__).resolve().parents[2]
 
 #: the reference dataset of the suite (conftest ``ref_baseline``): rows and seed of the design
@@ -33,7 +35,11 @@ def assert_complete(path: Path) -> None:
     """``path`` is a whole artifact: it opens and reads fully with the package's readers."""
     path = Path(path)
     name, suffix = path.name, path.suffix
-    if suffix == ".h5":
+    if name == LOCK_NAME:  # the writer lock a killed command leaves (the next command takes it over)
+        text = path.read_text()
+        if text:  # empty only if killed between creating and writing it
+            assert json.loads(text)["pid"] > 0, f"{path}: a lock record without a pid"
+    elif suffix == ".h5":
         import h5py
 
         with h5py.File(path, "r") as f:
