@@ -16,8 +16,10 @@
    scikit-learn's GP with ``fit.restarts``), and the three scenarios walked with each model: their
    max errors side by side.
 
-Wall times (both sides in this process, one after the other, the same machine state). Writes the
-key "fit" (or "fit-<config stem>") of bench/results.json.
+Wall times (both sides in this process, one after the other, the same machine state, BLAS on one
+thread on both: the shipped fit runs so, and scikit-learn's gradient einsum is single-threaded
+anyway, while its second BLAS thread spins whenever the other core is busy). Writes the key "fit"
+(or "fit-<config stem>") of bench/results.json.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import warnings
 from pathlib import Path
 
 from common import RESULTS, finish, now, print_table, start, update_results
+from threadpoolctl import threadpool_limits
 
 from deadbeat_cli.config import PAPER_CONFIG, load_config, replace
 from deadbeat_cli.io.datasets import read_samples
@@ -57,7 +60,7 @@ def sklearn_gp(samples, cfg, restarts: int) -> tuple[StepMapModel, float]:
     t0 = time.perf_counter()
     gpr = GaussianProcessRegressor(make_kernel(cfg.fit.kernel, X.shape[1]), normalize_y=True,
                                    n_restarts_optimizer=restarts, random_state=cfg.fit.seed)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), threadpool_limits(1):
         warnings.simplefilter("ignore", ConvergenceWarning)
         gpr.fit(box.scale(X[tr]), residual)
     seconds = time.perf_counter() - t0
