@@ -43,6 +43,10 @@ from threadpoolctl import threadpool_limits
 POLISH_ROWS = 1024
 #: rows every optimiser start runs on before the best is polished on more
 SCREEN_ROWS = 256
+#: likelihood evaluations the polish is stopped after (L-BFGS-B's ``maxfun``): on the three fits
+#: above it has reached the uncapped polish's optimum by then (log likelihood equal to 1e-3), which
+#: on the paper box's Sobol steps wanders on for 62 evaluations along the flat noise direction
+POLISH_EVALUATIONS = 30
 #: scikit-learn's default jitter on the diagonal (``GaussianProcessRegressor(alpha=1e-10)``)
 JITTER = 1e-10
 _LOG_2PI = math.log(2.0 * math.pi)
@@ -156,12 +160,14 @@ def optimise_theta(kernel, Z: np.ndarray, y: np.ndarray, *, restarts: int, seed:
         theta = _best_of(starts, Z[screen], y[screen], shape)
         if len(screen) < len(y):
             polish = np.sort(order[:max_rows]) if len(y) > max_rows else np.arange(len(y))
-            theta = _best_of([theta], Z[polish], y[polish], shape)
+            theta = _best_of([theta], Z[polish], y[polish], shape, maxfun=POLISH_EVALUATIONS)
     return theta
 
 
-def _best_of(starts: list[np.ndarray], Z: np.ndarray, y: np.ndarray, shape: KernelShape) -> np.ndarray:
-    """L-BFGS-B on the negative log marginal likelihood from each start; the best optimum."""
+def _best_of(starts: list[np.ndarray], Z: np.ndarray, y: np.ndarray, shape: KernelShape,
+             maxfun: int = 15000) -> np.ndarray:
+    """L-BFGS-B on the negative log marginal likelihood from each start (at most ``maxfun``
+    evaluations each; scipy's default otherwise); the best optimum."""
     S, yn = squared_distances(Z), _normalised(y)
 
     def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
@@ -170,7 +176,8 @@ def _best_of(starts: list[np.ndarray], Z: np.ndarray, y: np.ndarray, shape: Kern
 
     best_theta, best = np.asarray(starts[0], dtype=float), np.inf
     for theta0 in starts:
-        res = minimize(objective, theta0, method="L-BFGS-B", jac=True, bounds=shape.bounds)
+        res = minimize(objective, theta0, method="L-BFGS-B", jac=True, bounds=shape.bounds,
+                       options={"maxfun": maxfun})
         if res.fun < best:
             best_theta, best = np.asarray(res.x, dtype=float), float(res.fun)
     return best_theta
