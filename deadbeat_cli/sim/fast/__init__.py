@@ -18,7 +18,7 @@ The modules, from the bottom up:
 - ``events``: the guards as event functions, the trigger rule, root finding and polish;
 - ``phase``: one stance phase integrated to its first event;
 - ``pushes``: an external push within a phase;
-- ``impact``: foot-strike (eq. 3);
+- ``impact``: foot-strike (eq. 3), its linear system solved by ``lapack``;
 - ``step``: one step of the Poincare map (eq. 9), mid-stance to mid-stance;
 - ``sections``: decisions within the step: phase A stopped at sections and re-planned from there
   (the paper's "multiple step-to-step maps along the trajectory");

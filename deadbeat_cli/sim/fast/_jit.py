@@ -7,15 +7,32 @@ its stale machine code after an edit of that module. Here every kernel of this p
 the stamps of all the package's files: an edit of any of them recompiles them all, as it did when
 the simulator was one file. (Without numba's file-backed locators, should a numba release drop
 them, the kernels are still cached, per file.)
+
+Compile time (a fresh clone's first run compiles every kernel; ``bench/compile.py`` measures it):
+numba compiles each kernel with the code of all it calls linked in, optimised and emitted again,
+and inlines ``_jit_inline`` kernels at numba-IR level, re-typing and copying their IR at every call
+site and once more per level of nesting. Hence the shape of the package: one compiled driver for
+every kind of batch (``batch._steps``), the step's thin wrappers inlined into it, IR inlining only in
+the hot loops (the integrator's stages, the phase loop's event checks) and compiled-once calls for
+the evaluations once a phase or an event (``dynamics._eval``, ``tracking._controlled_at``, ...),
+one specialisation per kernel (no read-only arrays or literal constants as arguments), LAPACK
+without numba's ``np.linalg`` wrapper (``lapack``), and the garbage collector paced down while
+numba compiles (:class:`_PacedCollector`).
 """
 
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 
 from numba import njit
 from numba.core import caching
+
+try:
+    from numba.core import event
+except ImportError:  # pragma: no cover (numba's event API, since 0.53)
+    event = None
 
 _HERE = Path(__file__).resolve().parent
 
@@ -50,9 +67,44 @@ def _install_package_stamp() -> None:
 
 _install_package_stamp()
 
+
+class _PacedCollector(event.Listener if event is not None else object):
+    """While numba compiles, Python's garbage collector visits its older generations 10x less often.
+
+    numba's IR inlining deep-copies the inlined functions' IR (millions of short-lived objects), and
+    at the default thresholds the collector keeps traversing them, and every live object of a
+    process with the pipeline's modules loaded, in about twenty full collections: some 6 s of a
+    first run's compile, against about 1.5 s at these thresholds (for some 10 % more memory at the
+    peak). The thresholds are restored when the outermost compile ends."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.saved: tuple[int, ...] | None = None
+
+    def on_start(self, _event: object) -> None:
+        if self.depth == 0:
+            self.saved = g0, g1, g2 = gc.get_threshold()
+            gc.set_threshold(g0, max(g1, 100), max(g2, 100))
+        self.depth += 1
+
+    def on_end(self, _event: object) -> None:
+        self.depth -= 1
+        if self.depth == 0 and self.saved is not None:
+            gc.set_threshold(*self.saved)
+            self.saved = None
+
+
+if event is not None:  # (without numba's event API the collector keeps its pace)
+    event.register("numba:compile", _PacedCollector())
+
 #: every kernel: cached, and numpy's float semantics (no ZeroDivisionError checks, which block
 #: LLVM's optimisation of the branches in the inner loop)
 _jit = njit(cache=True, error_model="numpy")
-#: the small kernels of the right-hand side are inlined at numba-IR level (calls of jitted functions
-#: with many array arguments cost more than the arithmetic)
+#: inlined at numba-IR level into every caller: the small kernels of the right-hand side in the hot
+#: loops (calls of jitted functions with many array arguments cost more than the arithmetic; LLVM's
+#: inlining of them leaves a few percent of the step's time in reference counting) and the step's
+#: thin wrappers (each compiled kernel would optimise and emit the whole step again)
 _jit_inline = njit(cache=True, error_model="numpy", inline="always")
+#: compiled once and inlined by LLVM into every caller: the re-planned reference of sections
+#: (``tracking._replanned``), a branch of the right-hand side the steps without sections never take
+_jit_force = njit(cache=True, error_model="numpy", forceinline=True)

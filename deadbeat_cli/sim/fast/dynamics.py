@@ -19,7 +19,7 @@ import numpy as np
 
 from ._jit import _jit, _jit_inline
 from .tables import _R_A, _R_MC, _R_RJR, _R_SCAL, _R_W
-from .tracking import _controlled
+from .tracking import _controlled_at
 
 
 @_jit_inline
@@ -166,22 +166,35 @@ def _power(tab, th, thd, thdd, sa, ca, ad, work):
     return net, pos
 
 
-@_jit_inline
+@_jit
 def _eval(tab, ph, t, th1, th1d, th, thd, thdd, sa, ca, ad):
-    """Full state at phase time t from (th1, th1d); returns th1dd (eq. 8)."""
-    _controlled(t, ph, th, thd, thdd)
+    """Full state at phase time t from (th1, th1d); returns th1dd (eq. 8).
+
+    A call, for the evaluations once a phase, an event or a dense sample. The hot loops (the
+    integrator's stages, the phase loop's event checks) write its two lines out,
+    ``tracking._controlled`` then :func:`_accel`, both inlined there."""
+    _controlled_at(t, ph, th, thd, thdd)
     th[1] = th1
     thd[1] = th1d
     return _accel(tab, th, thd, thdd, sa, ca, ad)
 
 
-@_jit_inline
+@_jit
+def _power_at(tab, th, thd, thdd, sa, ca, ad, work):
+    """:func:`_power` as a call (the phase loop's event checks inline it), for the phase's start and
+    its event."""
+    return _power(tab, th, thd, thdd, sa, ca, ad, work)
+
+
+@_jit
 def _dense_row(tab, ph, t, th1, th1d, row, q, qd, qdd, sa, ca, ad, tau):
     """One dense trajectory sample at phase time t under reference ``ph``: ``row`` (15,) =
     (t, th 5, thd 5, tau 4); ``q`` ... ``tau`` are scratch."""
     _eval(tab, ph, t, th1, th1d, q, qd, qdd, sa, ca, ad)
     _joint_torques(tab, qdd, sa, ca, ad, tau)
     row[0] = t
-    row[1:6] = q
-    row[6:11] = qd
-    row[11:15] = tau
+    for i in range(5):  # (loops, not slice assignments: no shape-mismatch error path to compile)
+        row[1 + i] = q[i]
+        row[6 + i] = qd[i]
+    for i in range(4):
+        row[11 + i] = tau[i]

@@ -97,11 +97,27 @@ def _treads(tab, ph, sa, ca, gv):
 
 
 @_jit
-def _g_interp(tab, ph, t0, h, y0, f0, y1, f1, t, e, th, thd, thdd, sa, ca, ad, gv):
-    p, v = _hermite(t0, h, y0, f0, y1, f1, t)
-    _eval(tab, ph, t, p, v, th, thd, thdd, sa, ca, ad)
+def _state_events(tab, ph, t, p, v, th, thd, thdd, sa, ca, ad, gv):
+    """The full state at phase time t from (th1, th1d) = (p, v) (``dynamics._eval``) and every event
+    function there into ``gv``; returns th1dd. A call, for the evaluations once a phase or an event
+    (the phase loop's event checks inline the same functions)."""
+    f = _eval(tab, ph, t, p, v, th, thd, thdd, sa, ca, ad)
     _events(tab, th, thd, thdd, sa, ca, ad, gv)
     _treads(tab, ph, sa, ca, gv)
+    return f
+
+
+@_jit
+def _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv):
+    """:func:`_events` and :func:`_treads` as a call."""
+    _events(tab, th, thd, thdd, sa, ca, ad, gv)
+    _treads(tab, ph, sa, ca, gv)
+
+
+@_jit
+def _g_interp(tab, ph, t0, h, y0, f0, y1, f1, t, e, th, thd, thdd, sa, ca, ad, gv):
+    p, v = _hermite(t0, h, y0, f0, y1, f1, t)
+    _state_events(tab, ph, t, p, v, th, thd, thdd, sa, ca, ad, gv)
     return gv[e]
 
 
@@ -157,9 +173,7 @@ def _polish(tab, ph, t0, h, y0, f0, y1, f1, tr, e, K, ys, th, thd, thdd, sa, ca,
         t_done = tr
         if not good:
             break
-        _eval(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad)
-        _events(tab, th, thd, thdd, sa, ca, ad, gv)
-        _treads(tab, ph, sa, ca, gv)
+        _state_events(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad, gv)
         step = gv[e] / slope
         if abs(step) > 0.01 * h:  # grazing root: keep the interpolant's
             break

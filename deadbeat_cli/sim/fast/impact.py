@@ -12,6 +12,7 @@ import numpy as np
 
 from ._jit import _jit
 from .dynamics import _full_dynamics, _trig
+from .lapack import _solve
 from .tables import _R_A, _R_SCAL, _R_SW
 
 
@@ -65,7 +66,7 @@ def _foot_strike(tab, th, thd, push, qd_plus, imp_c2, imp_c1):
             Kk[7 + d, i] = J2[d, i]
     rhs[0] += imp_c1[0]  # J1 = [I2, 0]: the push-off enters the base rows only
     rhs[1] += imp_c1[1]
-    sol = np.linalg.solve(Kk, rhs)
+    sol = _solve(Kk, rhs)
     for i in range(7):
         qd_plus[i] = sol[i]
     imp_c2[0] = sol[7]

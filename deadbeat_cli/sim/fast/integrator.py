@@ -13,7 +13,8 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from ._jit import _jit, _jit_inline
-from .dynamics import _eval
+from .dynamics import _accel
+from .tracking import _controlled
 
 # ---- Butcher tableau of DOP853 (Hairer, Norsett, Wanner), as in scipy -------------------------
 _NS = _dop.N_STAGES  # 12
@@ -28,30 +29,39 @@ _ERR_EXP = -1.0 / 8.0
 
 @_jit
 def _rk_step(tab, ph, t, y, f, h, K, ynew, th, thd, thdd, sa, ca, ad):
-    """One DOP853 step of size h from (t, y) with f = y'(t); K (13, 2) receives the stages."""
+    """One DOP853 step of size h from (t, y) with f = y'(t); K (13, 2) receives the stages.
+
+    The last pass of the loop is the step's end (``ynew``) and f there: one call site of the
+    right-hand side, which is inlined (compiled) once."""
     K[0, 0] = f[0]
     K[0, 1] = f[1]
-    for s in range(1, _NS):
+    for s in range(1, _NS + 1):
         d0 = 0.0
         d1 = 0.0
-        for j in range(s):
-            a = _A[s, j]
-            if a != 0.0:
-                d0 += a * K[j, 0]
-                d1 += a * K[j, 1]
+        if s < _NS:
+            for j in range(s):
+                a = _A[s, j]
+                if a != 0.0:
+                    d0 += a * K[j, 0]
+                    d1 += a * K[j, 1]
+            ts = t + _C[s] * h
+        else:
+            for j in range(_NS):
+                d0 += _B[j] * K[j, 0]
+                d1 += _B[j] * K[j, 1]
+            ts = t + h
         y0 = y[0] + h * d0
         y1 = y[1] + h * d1
+        if s == _NS:
+            ynew[0] = y0
+            ynew[1] = y1
         K[s, 0] = y1
-        K[s, 1] = _eval(tab, ph, t + _C[s] * h, y0, y1, th, thd, thdd, sa, ca, ad)
-    d0 = 0.0
-    d1 = 0.0
-    for j in range(_NS):
-        d0 += _B[j] * K[j, 0]
-        d1 += _B[j] * K[j, 1]
-    ynew[0] = y[0] + h * d0
-    ynew[1] = y[1] + h * d1
-    K[_NS, 0] = ynew[1]
-    K[_NS, 1] = _eval(tab, ph, t + h, ynew[0], ynew[1], th, thd, thdd, sa, ca, ad)
+        # dynamics._eval written out, its two kernels inlined here (numba's IR inlining copies
+        # the inlined IR once more at each level of nesting)
+        _controlled(ts, ph, th, thd, thdd)
+        th[1] = y0
+        thd[1] = y1
+        K[s, 1] = _accel(tab, th, thd, thdd, sa, ca, ad)
 
 
 @_jit

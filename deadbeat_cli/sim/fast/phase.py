@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from ._jit import _jit
-from .dynamics import _eval, _power
+from .dynamics import _eval, _power_at
 from .events import (
     _EV_DIR,
     _EV_FORCE,
@@ -18,10 +18,10 @@ from .events import (
     _EV_STOP,
     _N_EV,
     _START,
-    _events,
+    _events_at,
     _polish,
     _root_interp,
-    _treads,
+    _state_events,
     _triggered,
 )
 from .integrator import _ERR_EXP, _MAX_FACTOR, _MIN_FACTOR, _NS, _SAFETY, _err_norm, _hermite, _rk_step
@@ -77,12 +77,10 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
     y[0] = y_init[0]
     y[1] = y_init[1]
     f[0] = y[1]
-    f[1] = _eval(tab, ph, t, y[0], y[1], th, thd, thdd, sa, ca, ad)
+    f[1] = _state_events(tab, ph, t, y[0], y[1], th, thd, thdd, sa, ca, ad, gold)
     if dowork:
-        p_net, p_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
+        p_net, p_pos = _power_at(tab, th, thd, thdd, sa, ca, ad, work)
     _record(rec, nrec, t, y[0], y[1])
-    _events(tab, th, thd, thdd, sa, ca, ad, gold)
-    _treads(tab, ph, sa, ca, gold)
     fmin[0] = min(fmin[0], gold[_EV_FORCE])
     for e in _START:  # a failure condition that already holds at the phase start is a failure
         if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
@@ -143,10 +141,9 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                 p, v = _hermite(t, h, y, f, ynew, fnew, tb)
             _eval(tab, ph, tb, p, v, th, thd, thdd, sa, ca, ad)
             if dowork:
-                q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
-            _events(tab, th, thd, thdd, sa, ca, ad, gnew)
-            _treads(tab, ph, sa, ca, gnew)
-            best = -1
+                q_net, q_pos = _power_at(tab, th, thd, thdd, sa, ca, ad, work)
+            _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gnew)
+            best = np.int64(-1)  # not the literal -1: _polish would be compiled for it too
             tbest = 0.0
             for e in range(_N_EV):
                 if active[e] != 0 and _triggered(gold[e], gnew[e], _EV_DIR[e]):
@@ -162,7 +159,7 @@ def _run_phase(tab, ph, y_init, active, t_end, rtol, atol, hmax, dt_check, yout,
                              th, thd, thdd, sa, ca, ad, gv)
                 if dowork:
                     _eval(tab, ph, tr, ys[0], ys[1], th, thd, thdd, sa, ca, ad)
-                    q_net, q_pos = _power(tab, th, thd, thdd, sa, ca, ad, work)
+                    q_net, q_pos = _power_at(tab, th, thd, thdd, sa, ca, ad, work)
                     work[0] += 0.5 * (tr - ta) * (p_net + q_net)
                     work[1] += 0.5 * (tr - ta) * (p_pos + q_pos)
                 yout[0] = ys[0]

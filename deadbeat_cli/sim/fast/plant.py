@@ -13,7 +13,7 @@ from ...model.kinematics import Biped
 from ..points import MapValues, check_inputs
 from ..sections import SectionState
 from ..step import Failure, StepResult, StepSettings, Trajectory
-from .batch import _batch, _batch_state, _dense_step
+from .batch import _batch, _batch_state, _dense_rows, _dense_step, _pick_index
 from .sections import (
     N_SEC,
     _b_section_states,
@@ -21,6 +21,7 @@ from .sections import (
     _batch_sections,
     _dense_plan_step,
     _initial_vector,
+    _plan_rows,
     _replan_at,
     _section_state,
 )
@@ -79,19 +80,21 @@ def _result(row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult
     )
 
 
-def _trajectory(traj: np.ndarray, counts: np.ndarray, step_length: float,
-                samples_per_phase: int) -> Trajectory:
-    """The dense samples of :func:`_dense_step` as a ``Trajectory`` (about ``samples_per_phase``
-    evenly spread samples of each phase, its end included)."""
+def _picks(counts: np.ndarray, samples_per_phase: int) -> list[np.ndarray]:
+    """Which of each phase's ``counts[k]`` dense samples a ``Trajectory`` keeps: about
+    ``samples_per_phase`` evenly spread ones, the phase's end included."""
+    return [np.unique(np.round(np.linspace(0, n - 1, min(samples_per_phase, n))).astype(int))
+            for n in (int(c) for c in counts)]
+
+
+def _trajectory(phases: Sequence[np.ndarray], step_length: float) -> Trajectory:
+    """Each phase's kept dense samples (:func:`_picks`; rows of t, th 5, thd 5, tau 4 in the phase's
+    own labelling and time) as one ``Trajectory``."""
     parts = []
     t_off = 0.0
-    for k in range(2):
-        rows = traj[k, :int(counts[k])]
+    for k, rows in enumerate(phases):
         if len(rows) == 0:
             continue
-        pick = np.unique(np.round(np.linspace(0, len(rows) - 1, min(samples_per_phase, len(rows))))
-                         .astype(int))
-        rows = rows[pick]
         parts.append(dict(t=rows[:, 0] + t_off, th=rows[:, 1:6], thd=rows[:, 6:11],
                           torque=rows[:, 11:15], phase=np.full(len(rows), k),
                           stance_x=np.full(len(rows), 0.0 if k == 0 else step_length)))
@@ -285,11 +288,12 @@ class CompiledPlant:
             return _result(_batch_state(self.table, self.settings, np.concatenate([th, thd])[None],
                                         u, pu[None])[0])
         cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64
-        out, traj, counts = _dense_step(self.table, self.settings, th.copy(), thd.copy(),
-                                        float(foot_placement), float(push_off), pu, cap, float(dh))
+        out, rec, counts, phs = _dense_step(self.table, self.settings, th.copy(), thd.copy(),
+                                            float(foot_placement), float(push_off), pu, cap, float(dh))
         tr = None
         if out[_O_FAIL] == _F_OK:
-            tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)
+            tr = _trajectory(_dense_rows(self.table, phs, rec, _picks(counts, samples_per_phase)),
+                             float(out[_O_LEN]))
         return _result(out, tr)
 
 
@@ -365,11 +369,14 @@ class CompiledPlant:
         """A step whose phase A (and phase B, ``mb > 0``) follows a plan history (:meth:`_plan`,
         :meth:`_plan_b`)."""
         cap = int(math.ceil(self.settings[_S_TMAX] / self.settings[_S_DTC])) + 64 + 2 * (m + mb)
-        out, traj, counts = _dense_plan_step(self.table, self.settings, th.copy(), thd.copy(), phh, tsw,
-                                             m, float(push_off), pu, phbh, tbsw, mb, cap if dense else 0)
+        out, rec, counts, phs, jend, jbend = _dense_plan_step(
+            self.table, self.settings, th.copy(), thd.copy(), phh, tsw, m, float(push_off), pu, phbh,
+            tbsw, mb, cap if dense else 0)
         tr = None
         if dense and out[_O_FAIL] == _F_OK:
-            tr = _trajectory(traj, counts, float(out[_O_LEN]), samples_per_phase)
+            idx, nidx = _pick_index(_picks(counts, samples_per_phase))
+            traj = _plan_rows(self.table, phh, tsw, jend, phbh, tbsw, jbend, mb, phs, rec, idx, nidx)
+            tr = _trajectory([traj[k, :nidx[k]] for k in range(2)], float(out[_O_LEN]))
         return _result(out, tr)
 
 

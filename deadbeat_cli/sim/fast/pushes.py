@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import _jit
+from ._jit import _jit, _jit_inline
 from .dynamics import _full_dynamics, _trig
 from .events import _EV_NONE
+from .lapack import _solve
 from .phase import _run_phase
 from .tables import _CTRL, _P_TP, _P_V1, _R_A, _R_HIP, _X_HEIGHT, _X_IMP
-from .tracking import _controlled
+from .tracking import _controlled_at
 
 
 @_jit
@@ -29,7 +30,7 @@ def _push(tab, ph, t, y, impulse, height, ideal):
     th = np.zeros(5)
     thd = np.zeros(5)
     thdd = np.zeros(5)
-    _controlled(t, ph, th, thd, thdd)
+    _controlled_at(t, ph, th, thd, thdd)
     th[1] = y[0]
     sa = np.empty(5)
     ca = np.empty(5)
@@ -46,14 +47,14 @@ def _push(tab, ph, t, y, impulse, height, ideal):
     if ideal:
         y[1] += Q[0] / Mth[0, 1]
         return
-    dthd = np.linalg.solve(Mth, Q)
+    dthd = _solve(Mth, Q)
     y[1] += dthd[1]
     for k in range(4):
         ph[_P_V1 + k] = dthd[_CTRL[k]]
     ph[_P_TP] = t
 
 
-@_jit
+@_jit_inline
 def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work, rec,
                      nrec, ideal, fmin):
     """``_run_phase`` from 0 with the push applied at phase time ``t_push`` if the phase lasts that

@@ -213,7 +213,8 @@ def _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, 
     fmin[0] = np.inf
     ev, tb, pushed_b, jb = _phase_plan(tab, cfg, phbh, tbsw, mb, y0, -1.0, _phase_b_push(push, pushed, ta),
                                        work, rec[1], nrec[1:2], fmin, y, _ACTIVE_B)
-    phs[1, :] = phbh[jb]
+    for i in range(_N_PH):
+        phs[1, i] = phbh[jb, i]
     _phase_b_end(ev, tb, ta, pushed_b, False, phbh[jb], y, out, work, fmin)
     return j, jb
 
@@ -261,15 +262,25 @@ def _b_section_states(tab, cfg, th, thd, phh, tsw, m, push_frac, push, times, ph
 
 @_jit
 def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, phbh, tbsw, mb, rows):
-    """:func:`_step_plan` with dense samples, as ``batch._dense_step``: each sample is
-    reconstructed with the reference in force at its time in its phase."""
+    """:func:`_step_plan` recording up to ``rows`` dense samples (t, th1, th1d) of each phase, as
+    ``batch._dense_step``: returns (out, the samples, their counts, the phases' references, the
+    indices of the segments in force at the ends of phases A and B); :func:`_plan_rows` makes full
+    samples of them."""
     out = np.empty(N_OUT)
     rec = np.empty((2, rows, 3))
     nrec = np.zeros(2, dtype=np.int64)
     phs = np.full((2, _N_PH), np.nan)
     jend, jbend = _step_plan(tab, cfg, th, thd, phh, tsw, m, push_frac, push, out, rec, nrec, phs,
                              phbh, tbsw, mb)
-    traj = np.full((2, rows, 15), np.nan)
+    return out, rec, nrec, phs, jend, jbend
+
+
+@_jit
+def _plan_rows(tab, phh, tsw, jend, phbh, tbsw, jbend, mb, phs, rec, idx, nidx):
+    """The dense samples ``rec[k, idx[k, :nidx[k]]]`` (increasing) of :func:`_dense_plan_step` as
+    (2, P, 15) rows of (t, th 5, thd 5, tau 4), each reconstructed with the reference in force at
+    its time in its phase."""
+    traj = np.full((2, idx.shape[1], 15), np.nan)
     q = np.zeros(5)
     qd = np.zeros(5)
     qdd = np.zeros(5)
@@ -279,8 +290,9 @@ def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, phbh, tbsw
     tau = np.empty(4)
     for k in range(2):
         j = 0
-        for r in range(nrec[k]):
-            t = rec[k, r, 0]
+        for r in range(nidx[k]):
+            i = idx[k, r]
+            t = rec[k, i, 0]
             if k == 0:
                 while j < jend and tsw[j + 1] <= t:
                     j += 1
@@ -291,8 +303,8 @@ def _dense_plan_step(tab, cfg, th, thd, phh, tsw, m, push_frac, push, phbh, tbsw
                 ph = phbh[j]
             else:
                 ph = phs[1]
-            _dense_row(tab, ph, t, rec[k, r, 1], rec[k, r, 2], traj[k, r], q, qd, qdd, sa, ca, ad, tau)
-    return out, traj, nrec
+            _dense_row(tab, ph, t, rec[k, i, 1], rec[k, i, 2], traj[k, r], q, qd, qdd, sa, ca, ad, tau)
+    return traj
 
 
 @_jit

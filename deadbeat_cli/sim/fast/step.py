@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import _jit
+from ._jit import _jit, _jit_inline
 from .dynamics import _full_dynamics, _trig
 from .events import (
     _ACTIVE_A,
@@ -78,7 +78,7 @@ from .tables import (
     _X_TIME,
     N_OUT,
 )
-from .tracking import _controlled, _phase_vector
+from .tracking import _controlled_at, _phase_vector
 
 
 @_jit
@@ -95,7 +95,7 @@ def _mid_stance(cfg, speed, th, thd):
     thd[1] = speed
 
 
-@_jit
+@_jit_inline
 def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs, dh):
     """One step of the Poincare map (eq. 9) from the mid-stance state (th, thd) (5 + 5) onto a
     foothold ``dh`` (m) above the stance foot; fills ``out`` (N_OUT,).
@@ -140,7 +140,7 @@ def _step_core(tab, cfg, th, thd, alpha, push_frac, push, out, rec, nrec, phs, d
     _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin)
 
 
-@_jit
+@_jit_inline
 def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, phs, work, fmin):
     """The step after phase A: its outcome (event ``ev`` at ``ta``, state ``y``, under the phase-A
     reference ``ph`` in force then), foot-strike with push-off (eq. 3), the leg swap and phase B;
@@ -161,7 +161,8 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
     ev, tb, pushed_b = _phase_with_push(tab, phb, y0, active, cfg[_S_TMAX], cfg[_S_RTOL], cfg[_S_ATOL],
                                         cfg[_S_HMAX], cfg[_S_DTC], y, push, t_push_b, work, rec[1],
                                         nrec[1:2], cfg[_S_IDEAL] != 0.0, fmin)
-    phs[1, :] = phb
+    for i in range(_N_PH):
+        phs[1, i] = phb[i]
     _phase_b_end(ev, tb, ta, pushed_b, terrain, phb, y, out, work, fmin)
 
 
@@ -171,7 +172,8 @@ def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, th
     order, then the impact with push-off (eq. 3), the leg swap and (ideal tracking) the impulsive
     reset of th_c; the post-strike state into ``thb``, ``thdb``. Writes the strike's fields of
     ``out`` (swing time, step length, impulses); False where the step failed there."""
-    phs[0, :] = ph
+    for i in range(_N_PH):
+        phs[0, i] = ph[i]
     out[_O_MARGIN] = fmin[0]
     out[_O_PUSHED] = 1.0 if pushed else 0.0
     dh = ph[_P_HIGH] - ph[_P_LOW]
@@ -184,7 +186,7 @@ def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, th
     tha = np.zeros(5)
     thda = np.zeros(5)
     thdda = np.zeros(5)
-    _controlled(ta, ph, tha, thda, thdda)
+    _controlled_at(ta, ph, tha, thda, thdda)
     tha[1] = y[0]
     thda[1] = y[1]
     sa = np.empty(5)
@@ -284,7 +286,7 @@ def _phase_b_end(ev, tb, ta, pushed_b, terrain, ph, y, out, work, fmin):
     thm = np.zeros(5)
     thdm = np.zeros(5)
     thddm = np.zeros(5)
-    _controlled(tb, ph, thm, thdm, thddm)
+    _controlled_at(tb, ph, thm, thdm, thddm)
     thm[1] = y[0]
     thdm[1] = y[1]
     out[_O_FAIL] = _F_OK

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import _jit, _jit_inline
+from ._jit import _jit, _jit_force, _jit_inline
 from .tables import (
     _CTRL,
     _P_A0,
@@ -114,7 +114,14 @@ def _controlled(t, ph, th, thd, thdd):
         thdd[j] = d * Acc + v0 * Edd + v1 * Fdd
 
 
-@_jit_inline
+@_jit
+def _controlled_at(t, ph, th, thd, thdd):
+    """:func:`_controlled` as a call: for the uses once a phase or a step (the right-hand side of
+    eq. 8 inlines it)."""
+    _controlled(t, ph, th, thd, thdd)
+
+
+@_jit_force
 def _replanned(t, ph, th, thd, thdd):
     """th_c on a reference re-planned at phase time ``T0``: ``x = r0 + d P(s) + v0 D H(s) + a0 D^2 G(s)``,
     ``s = (t - T0) / D``, ``D = T - T0``, with the quintics ``P`` (0 -> 1), ``H`` (unit start rate) and
