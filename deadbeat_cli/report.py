@@ -135,12 +135,20 @@ def robustness_section(out: Path) -> str:
     ctrls = list(summary["controllers"])
     lines = ["", ROBUSTNESS_MARK, "## Robustness", "",
              f"Mean steps to failure [95 % interval], {summary['walks']} walks of at most "
-             f"{summary['max_steps']} steps per cell (`deadbeat robustness`; the whole study with "
-             "errors, energy and basins: [robustness/report.md](robustness/report.md)).", "",
+             f"{summary['max_steps']} steps per cell{_walked_on(summary)} (`deadbeat robustness`; the "
+             "whole study with errors, energy and basins: [robustness/report.md](robustness/report.md)).",
+             "",
              "| disturbance | magnitude | " + " | ".join(ctrls) + " |", "|---|---|" + "---|" * len(ctrls)]
     lines += ["| " + " | ".join(r) + " |" for r in robustness_rows(summary)]
     lines += robustness_footnotes(summary)
     return "\n".join(lines + ["", _img(Path(out), "robustness/mfpt.png")])
+
+
+def _walked_on(summary: dict[str, Any]) -> str:
+    """' on the MuJoCo, computed-torque plant': where the study's numbers were walked ('' for a
+    summary written before the study named its plant)."""
+    p = summary.get("plant")
+    return "" if not p else f" on the **{p['name']}** plant"
 
 
 def update_robustness_section(out: str | Path) -> Path | None:
@@ -209,8 +217,8 @@ def robustness_markdown(summary: dict[str, Any], *, plots: bool = True) -> str:
     sep = "|---|---|" + "---|" * len(ctrls)
     u = summary["units"]
     lines = ["# deadbeat: robustness", "",
-             f"Walks of at most {summary['max_steps']} steps from the periodic gait "
-             f"({summary['reference_speed']:.4f} rad/s), {summary['walks']} per cell, the same "
+             f"Walks of at most {summary['max_steps']} steps{_walked_on(summary)} from its periodic "
+             f"gait ({summary['reference_speed']:.4f} rad/s), {summary['walks']} per cell, the same "
              "disturbance sequence for every controller. Mean steps to failure (counted: steps walked "
              "/ falls, exact Poisson 95 % interval); '> N' when no walk fell, with the Markov-chain "
              "estimate (Byl & Tedrake 2009) where the disturbance allows one.", "",

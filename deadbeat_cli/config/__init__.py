@@ -736,6 +736,13 @@ def _check_combinations(cfg: Config) -> Config:
     if cfg.simulation.simulator == "mujoco" and cfg.control.tracking != "computed-torque":
         raise ConfigError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
                           "tracking cannot be reproduced with finite torques)")
+    plant = (cfg.simulation.simulator, cfg.control.tracking)
+    for name, times in (("controller.sections", cfg.controller.sections),
+                        ("controller.rescue.sections", cfg.controller.rescue.sections)):
+        if times and plant != ("fast", "ideal"):
+            raise ConfigError(f"{name}: decisions within the step are sampled and taken on "
+                              "simulation.simulator: fast under control.tracking: ideal only (here "
+                              f"{plant[0]} under {plant[1]}); set {name}: null for this plant")
     return cfg
 
 

@@ -4,8 +4,10 @@ The study is cut into independent tasks, run in-process, on loky workers or a Da
 (``parallel.py``, as ``deadbeat sample``):
 
 - ``walks`` (controller, disturbance, magnitude): ``robustness.walks`` walks from the periodic
-  gait, each capped at ``max_steps``; steps to failure, the counted mean first-passage time with
-  its exact Poisson interval (``markov.counted_mfpt``), RMS and max next-speed error;
+  gait on the config's plant (``simulation.simulator``: reference, compiled or MuJoCo; every
+  walk, Markov sample and basin steps it), each capped at ``max_steps``; steps to failure, the
+  counted mean first-passage time with its exact Poisson interval (``markov.counted_mfpt``), RMS
+  and max next-speed error;
 - ``markov`` (controller, push or sensor, magnitude): the Markov chain of the disturbed closed loop
   on the binned mid-stance speed and its MFPT from the gait's bin (Byl & Tedrake 2009), which
   covers cells whose walks outlive the cap;
@@ -34,15 +36,14 @@ from rich.console import Console
 
 from .. import __version__
 from ..config import Config, config_to_yaml
-from ..errors import UserError
 from ..io.atomic import write_text_atomic
 from ..io.jsonsafe import json_safe
 from ..io.tables import write_csv
 from ..parallel import check_args, choose_mode, executor, progress_bar
-from ..scenarios.controllers import check_heights, load_model_for
+from ..scenarios.controllers import carried_over, check_heights, fitted_simulator, load_model_for
 from ..scenarios.loop import CONTROLLER_STATUS
-from ..sim.build import build, build_plant
-from ..sim.fast import CompiledPlant
+from ..sim.build import build, build_plant, simulated_plant
+from ..sim.plant import plant_name
 from ..sim.step import FAILURE_NAMES
 from .controllers import carries_state, fit_config
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
@@ -52,6 +53,7 @@ from .walks import (
     MARKOV,
     active_disturbances,
     basin,
+    check_plant,
     disturbance_code,
     magnitudes,
     markov_step,
@@ -139,7 +141,7 @@ def _setting(study: Study):
     plant_bp = build_plant(study.cfg)
     s = Setting(study.cfg, model, payload.get("valid_classifier"), bp, st, study.reference,
                 bounds_from_box(model.box.low, model.box.high))
-    return s, CompiledPlant.of(plant_bp, st, work=True), plant_bp
+    return s, simulated_plant(study.cfg), plant_bp
 
 
 def _controller(study: Study, name: str):
@@ -169,7 +171,7 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                                                    rc.max_steps, study.step_time)
                 if w and hasattr(ctrl, "observe"):  # only an adapting controller carries state
                     ctrl = _controller(study, task.controller)
-                r = walk(plant_for(plant, plant_bp, d.scales), ctrl, ref, ref, d)
+                r = walk(plant_for(plant, plant_bp, s.st, s.bp, d.scales), ctrl, ref, ref, d)
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
                                      "distance": float(r.step_length.sum())})
@@ -312,6 +314,13 @@ def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]
 
 
 # ------------------------------------------------------------------------------ the stage
+def walked_on(cfg: Config) -> dict[str, str]:
+    """The plant every number of the study was walked on, as summary.json and report.md name it."""
+    sim, tracking = cfg.simulation.simulator, cfg.control.tracking
+    return {"simulator": sim, "tracking": tracking, "name": plant_name(sim, tracking),
+            "robot": "plant:" if cfg.plant is not None else "model:"}
+
+
 def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | None = None,
                      gait_path: str | Path | None = None, jobs: int = 1, backend: str = "loky",
                      scheduler: str | None = None, force: bool = False, plots: bool = True,
@@ -321,12 +330,13 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
 
     check_args(jobs, backend, scheduler)
     cfg = resolve(cfg)
-    if cfg.control.torque_limit is not None:
-        raise UserError("robustness: control.torque_limit needs the reference simulator, and the "
-                        "study walks on the compiled plant; remove the limit for this study")
+    check_plant(cfg)  # (decisions within the step on another plant: refused when the config was read)
     out = Path(out)
     model_path = Path(model_path or out / "model.joblib")
-    model, _ = load_model_for(cfg, model_path)  # a clear error before any work
+    model, payload = load_model_for(cfg, model_path)  # a clear error before any work
+    note = carried_over(cfg, payload)
+    if note and console is not None:
+        console.print(note)
     if "terrain" in active_disturbances(cfg):  # controllers told the next foothold's height
         for name in cfg.robustness.controllers:
             c = fit_config(name, cfg)
@@ -356,6 +366,7 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     summary_rows = _summarise(study, results)
     files = _write_tables(folder, study, results)
     summary = {
+        "plant": {**walked_on(cfg), "fitted_on": fitted_simulator(payload)},
         "reference_speed": ref, "step_time": step_time, "model": str(model_path), "folder": str(folder),
         "gait": {"mid_stance_speed": ref, "step_time": step_time, "step_length": step_length,
                  "energy_per_step": energy,

@@ -1,9 +1,11 @@
-"""Walks of one controller on the compiled plant under one disturbance (the robustness study's unit).
+"""Walks of one controller on the config's plant under one disturbance (the robustness study's unit).
 
 A walk is the closed loop of ``scenarios.loop``, ``x_{k+1} = P_plant(x_k, decide(s_k + noise_k),
-push_k)`` on the full mid-stance state ``x`` (eq. 9), each step simulated by the compiled plant
-(``sim/fast/``) with the disturbance of that step; the controller sees the mid-stance speed
-``s = th1dot`` only. Under ideal tracking, and under matched computed torque without a push, ``x``
+push_k)`` on the full mid-stance state ``x`` (eq. 9), each step simulated by the plant
+``simulation.simulator`` names (``sim.build.simulated_plant``: the reference, the compiled one or
+MuJoCo) with the disturbance of that step; the controller sees the mid-stance speed ``s = th1dot``
+only. A disturbance a plant cannot take is refused before any walk (:func:`check_plant`).
+Under ideal tracking, and under matched computed torque without a push, ``x``
 stays on the 1-D map's section (eq. 10); a push under computed torque leaves tracking errors that
 the next step inherits.
 A disturbance draws, per walk, everything random up front from a seed that depends on
@@ -22,13 +24,14 @@ import numpy as np
 
 from ..config import Config, RobustnessConfig
 from ..control.footholds import ask
-from ..errors import NoFixedPointError
+from ..errors import ConfigError, NoFixedPointError
 from ..model.kinematics import Biped
 from ..scenarios.loop import Controller, closed_loop
 from ..sim.build import build, simulated_plant
-from ..sim.fast import NO_PUSH, CompiledPlant, model_table
+from ..sim.fast import NO_PUSH, CompiledPlant
 from ..sim.gait import bracketed_root, periodic_residual
-from ..sim.plant import OWN_BACKENDS
+from ..sim.plant import PUSH_BACKENDS, TERRAIN_BACKENDS, Plant, make_plant
+from ..sim.step import StepSettings
 
 #: failure code of a walk whose controller returned controls that are not finite numbers
 CONTROLLER_FAILED = 100
@@ -120,12 +123,39 @@ def mismatched(bp: Biped, scales: np.ndarray) -> Biped:
     return Biped.from_params(q)
 
 
-def plant_for(model_plant: CompiledPlant, bp: Biped, scales: np.ndarray) -> CompiledPlant:
-    """The plant of one walk: the model's, or a mismatched biped under the model's settings (the
-    push-off command stays a fraction of the *model's* M sqrt(g L), as a controller would send it)."""
+def plant_for(plant: Plant, bp: Biped, st: StepSettings, model: Biped, scales: np.ndarray) -> Plant:
+    """The plant of one walk: ``plant`` (the config's, simulating ``bp``), or the mismatched biped on
+    the same backend under the model's settings ``st`` (the push-off command stays a fraction of the
+    *model's* M sqrt(g L), as a controller would send it; on MuJoCo a model built from the scaled
+    links, its controller's torques still computed on ``model``)."""
     if np.all(scales == 1.0):
-        return model_plant
-    return CompiledPlant(model_table(mismatched(bp, scales)), model_plant.settings)
+        return plant
+    return make_plant(mismatched(bp, scales), st, metrics=True, model=model)
+
+
+def pushes_of(cfg: Config, disturbance: str) -> bool:
+    """Whether the walks of ``disturbance`` push the torso within a step (any nonzero magnitude)."""
+    rc = cfg.robustness
+    if disturbance == "push":
+        return any(m > 0 for m in magnitudes(cfg, disturbance))
+    return disturbance == "mismatch" and rc.mismatch_push > 0
+
+
+def check_plant(cfg: Config) -> None:
+    """A ConfigError (one line) where a disturbance of the study cannot be walked on the config's
+    plant: pushes within a step on the reference simulator, footholds with heights on MuJoCo's
+    flat floor. Checked before any walk (nothing is substituted)."""
+    sim = cfg.simulation.simulator
+    for d in active_disturbances(cfg):
+        if pushes_of(cfg, d) and sim not in PUSH_BACKENDS:
+            field = "robustness.mismatch_push" if d == "mismatch" else "robustness.push"
+            raise ConfigError(f"{field}: a push within the step needs simulation.simulator: "
+                              f"{' or '.join(sorted(PUSH_BACKENDS))} (the plant here is {sim}); "
+                              f"set it to null (or 0) or change the simulator")
+        if d in ("terrain", "terrain_blind") and sim not in TERRAIN_BACKENDS:
+            raise ConfigError(f"robustness.terrain: footholds with heights need simulation.simulator: "
+                              f"{' or '.join(sorted(TERRAIN_BACKENDS))} ({sim}'s floor is flat); "
+                              "set it to null or change the simulator")
 
 
 @dataclass(frozen=True)
@@ -146,7 +176,7 @@ class Walk:
     energy: np.ndarray
 
 
-def walk(plant: CompiledPlant, controller: Controller, start: float, reference: float,
+def walk(plant: Plant, controller: Controller, start: float, reference: float,
          draws: Draws) -> Walk:
     """Walk from mid-stance speed ``start`` toward ``reference`` until a fall or ``len(draws.noise)``
     steps (``scenarios.loop``); the controller sees the speed plus that step's sensor noise. A
@@ -172,7 +202,7 @@ def walk(plant: CompiledPlant, controller: Controller, start: float, reference: 
                 np.array(times), np.array(lengths), np.array(energy))
 
 
-def markov_step(plant: CompiledPlant, controller: Controller, reference: float, rc: RobustnessConfig,
+def markov_step(plant: Plant, controller: Controller, reference: float, rc: RobustnessConfig,
                 disturbance: str, magnitude: float, step_time: float
                 ) -> Callable[[np.ndarray, np.random.Generator], np.ndarray]:
     """``step(speeds, rng)`` for ``markov.estimate_chain``: one disturbed closed-loop step from each
@@ -190,14 +220,30 @@ def markov_step(plant: CompiledPlant, controller: Controller, reference: float, 
             x[:, 3] = h
         bad = ~np.all(np.isfinite(x), axis=1)
         x[bad, :3] = (-1.0, 0.3, 0.0)  # a placeholder step whose outcome is discarded
-        nxt = plant.steps(x, d.pushes).next_speed
+        nxt = _next_speeds(plant, x, d.pushes)
         nxt[bad] = math.nan
         return nxt
 
     return step
 
 
-def recovery(plant: CompiledPlant, controller: Controller, starts: np.ndarray, reference: float,
+def _next_speeds(plant: Plant, x: np.ndarray, pushes: np.ndarray) -> np.ndarray:
+    """The next mid-stance speed of one step from each row of ``x`` (speed, foot placement, push-off
+    [, foothold height]) with that row's push, NaN where it fails: the compiled plant's batch, or
+    one ``Plant.step`` per row on another backend."""
+    if isinstance(plant, CompiledPlant):
+        return plant.steps(x, pushes).next_speed
+    nxt = np.full(len(x), math.nan)
+    for i, row in enumerate(x):
+        r = plant.step(*plant.mid_stance(float(row[0])), float(row[1]), float(row[2]),
+                       push=None if not np.any(pushes[i]) else pushes[i],
+                       dh=float(row[3]) if len(row) > 3 else 0.0)
+        if r.ok:
+            nxt[i] = r.next_speed
+    return nxt
+
+
+def recovery(plant: Plant, controller: Controller, starts: np.ndarray, reference: float,
              steps: int) -> np.ndarray:
     """Undisturbed walks of ``steps`` steps from each start: next speeds (len(starts), steps), NaN
     from a fall on."""
@@ -244,11 +290,11 @@ def _plant_gait(cfg: Config, a: float, p: float) -> tuple[float, float, float, f
 def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     """The periodic gait at the nominal controls (eq. 16): (mid-stance speed, step time, step length,
     energy per step). The walks start there and aim at it, so ``nominal`` walks from its fixed
-    point. The compiled map stands for the project's own plant (both its backends); another backend
-    (MuJoCo) finds its own gait."""
+    point: on the compiled plant by its batched map, on another backend (the reference, MuJoCo) by
+    that plant's own steps."""
 
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
-    if cfg.simulation.simulator not in OWN_BACKENDS:
+    if cfg.simulation.simulator != "fast":
         return _plant_gait(cfg, a, p)
     plant = CompiledPlant.of(*build(cfg), work=True)
 

@@ -22,6 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.linalg import solve_triangular
 from scipy.spatial.distance import cdist
 
@@ -56,6 +57,31 @@ def load_model_for(cfg: Config, model_path: str | Path):
     model.section_policy = payload.get("section_policy")
     model.rescue_policy = payload.get("rescue_policy")
     return model, payload
+
+
+def fitted_config(payload: dict) -> dict:
+    """The config a model file's map was fitted under, as a mapping ({} if unreadable)."""
+    try:
+        fitted = yaml.safe_load(str(payload.get("config", ""))) or {}
+    except yaml.YAMLError:
+        return {}
+    return fitted if isinstance(fitted, dict) else {}
+
+
+def fitted_simulator(payload: dict) -> str | None:
+    """The simulator a model file's map was fitted on, None if its config does not say."""
+    sim = fitted_config(payload).get("simulation", {})
+    return sim.get("simulator") if isinstance(sim, dict) else None
+
+
+def carried_over(cfg: Config, payload: dict) -> str | None:
+    """The note a stage prints where the model file was fitted on another plant than the one the
+    config walks (a controller carried over: used, and said), else None."""
+    fitted_on = fitted_simulator(payload)
+    if fitted_on in (None, cfg.simulation.simulator):
+        return None
+    return (f"note: the map was fitted on the {fitted_on} simulator and walks the "
+            f"{cfg.simulation.simulator} plant (a controller carried over)")
 
 
 def check_heights(cfg: Config, box_dims: int, source: str) -> None:

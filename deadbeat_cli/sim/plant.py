@@ -124,6 +124,16 @@ BACKENDS: dict[str, Callable[[Biped, StepSettings, bool, Biped], Plant]] = {
 OWN_BACKENDS = frozenset({"reference", "fast"})
 #: the backends whose step takes a foothold height ``dh != 0`` (MuJoCo's scene is a flat floor)
 TERRAIN_BACKENDS = OWN_BACKENDS
+#: the backends whose step takes a push within it (``push=``; MuJoCo's is a force pulse on the torso)
+PUSH_BACKENDS = frozenset({"fast", "mujoco"})
+#: what each backend is, in the words a summary uses for the plant a number was walked on
+PLANT_NAMES = {"reference": "reference (scipy)", "fast": "compiled", "mujoco": "MuJoCo"}
+
+
+def plant_name(simulator: str, tracking: str) -> str:
+    """The plant of ``simulation.simulator`` under ``control.tracking``, as summaries name it: e.g.
+    ``compiled, computed-torque``."""
+    return f"{PLANT_NAMES.get(simulator, simulator)}, {tracking}"
 
 
 def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Biped | None = None) -> Plant:
@@ -139,4 +149,5 @@ def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Bip
     return backend(bp, st, metrics, bp if model is None else model)
 
 
-__all__ = ["Plant", "ReferencePlant", "BACKENDS", "OWN_BACKENDS", "TERRAIN_BACKENDS", "make_plant"]
+__all__ = ["Plant", "ReferencePlant", "BACKENDS", "OWN_BACKENDS", "TERRAIN_BACKENDS", "PUSH_BACKENDS",
+           "PLANT_NAMES", "make_plant", "plant_name"]

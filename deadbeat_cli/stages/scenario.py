@@ -10,7 +10,6 @@ from typing import Any
 
 import h5py
 import numpy as np
-import yaml
 
 from ..config import AUTO, Config, config_to_dict, replace
 from ..control.footholds import step_length_for
@@ -19,7 +18,13 @@ from ..io.tables import read_columns_csv, write_csv
 from ..learn.gp import Box
 from ..model.kinematics import Biped
 from ..robot import resolve
-from ..scenarios.controllers import check_heights, load_model_for, make_controller
+from ..scenarios.controllers import (
+    carried_over,
+    check_heights,
+    fitted_config,
+    load_model_for,
+    make_controller,
+)
 from ..scenarios.loop import Controller
 from ..scenarios.runner import (
     ScenarioResult,
@@ -89,21 +94,6 @@ def auto_stones(controller, ref: float, low: float, high: float, n: int = 41) ->
     return mid - half, mid + half
 
 
-def _fitted_config(payload: dict) -> dict:
-    """The config a model file's map was fitted under, as a mapping ({} if unreadable)."""
-    try:
-        fitted = yaml.safe_load(str(payload.get("config", ""))) or {}
-    except yaml.YAMLError:
-        return {}
-    return fitted if isinstance(fitted, dict) else {}
-
-
-def _simulator_of(payload: dict) -> str | None:
-    """The simulator a model file's map was fitted on, None if its config does not say."""
-    sim = _fitted_config(payload).get("simulation", {})
-    return sim.get("simulator") if isinstance(sim, dict) else None
-
-
 def resolve_stones(cfg: Config, out: str | Path) -> Config:
     """``cfg`` (resolved) with ``scenarios.stone_foot_placement: auto`` chosen as the stepping-stone
     scenario would choose it from ``OUT/model.joblib`` and ``OUT/gait.h5`` (:func:`auto_stones`);
@@ -112,7 +102,7 @@ def resolve_stones(cfg: Config, out: str | Path) -> Config:
     if cfg.scenarios.stone_foot_placement != AUTO or not (out / "model.joblib").is_file():
         return cfg
     model, payload = load_model_for(cfg, out / "model.joblib")
-    if _fitted_config(payload).get("model") != config_to_dict(cfg)["model"]:
+    if fitted_config(payload).get("model") != config_to_dict(cfg)["model"]:
         return cfg  # a fit of another robot says nothing about this one's valid region
     ref, _ = _reference_speed(cfg, out / "gait.h5", explicit=False)
     span = auto_stones(make_controller(model, cfg, payload.get("valid_classifier")), ref,
@@ -275,10 +265,9 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     out = Path(out)
     folder = out / f"scenario-{name}"
     model, payload = load_model_for(cfg, model_path or out / "model.joblib")
-    fitted_on = _simulator_of(payload)
-    if fitted_on not in (None, cfg.simulation.simulator):
-        progress(f"note: the map was fitted on the {fitted_on} simulator and walks the "
-                 f"{cfg.simulation.simulator} plant (a controller carried over)")
+    note = carried_over(cfg, payload)
+    if note:
+        progress(note)
     ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
     bp = build_plant(cfg)

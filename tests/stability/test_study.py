@@ -128,12 +128,18 @@ def test_bad_robustness_section_is_one_line_and_exit_2(body, field, tmp_path, sm
     assert not (tmp_path / "robustness").exists()
 
 
-def test_torque_limit_and_missing_model_are_refused(tmp_path, small_model) -> None:
-    p = tmp_path / "tl.yaml"
+def test_pushes_the_plant_cannot_take_and_missing_model_are_refused(tmp_path, small_model) -> None:
+    """The study walks the config's plant: the reference simulator takes no push within a step, so
+    a study with pushes there is refused in one line before any walk (nothing is substituted)."""
+    p = tmp_path / "ref.yaml"
     p.write_text("control: {tracking: computed-torque, torque_limit: 700}\n"
                  "simulation: {simulator: reference}\n")
     r = run_cli("robustness", "-c", str(p), "-o", str(tmp_path), "--model", str(small_model / "model.joblib"))
-    assert r.returncode == 2 and "torque_limit" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.returncode == 2 and "robustness.push" in r.stderr and "reference" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "robustness").exists()
+    p.write_text("simulation: {simulator: reference}\nrobustness: {push: null}\n")
+    r = run_cli("robustness", "-c", str(p), "-o", str(tmp_path), "--model", str(small_model / "model.joblib"))
+    assert r.returncode == 2 and "robustness.mismatch_push" in r.stderr
     r = run_cli("robustness", "-o", str(tmp_path / "empty"))
     assert r.returncode == 2 and "model" in r.stderr.lower()
     r = run_cli("robustness", "-o", str(tmp_path), "--jobs", "0", "--model",

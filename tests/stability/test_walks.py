@@ -116,8 +116,8 @@ def test_disturbance_draws_depend_on_the_walk_not_the_controller(setting) -> Non
 
 def test_mismatched_plant_changes_the_gait_and_ones_keep_the_model(setting) -> None:
     s, plant, _ = setting
-    assert W.plant_for(plant, s.bp, np.ones(6)) is plant
-    heavier = W.plant_for(plant, s.bp, np.array([1.2, 1, 1, 1, 1, 1]))
+    assert W.plant_for(plant, s.bp, s.st, s.bp, np.ones(6)) is plant
+    heavier = W.plant_for(plant, s.bp, s.st, s.bp, np.array([1.2, 1, 1, 1, 1, 1]))
     x = np.array([s.reference, s.cfg.nominal.foot_placement, s.cfg.nominal.push_off])
     assert abs(heavier.steps(x).next_speed[0] - s.reference) > 1e-3
     far = W.mismatched(s.bp, np.array([1, 1, 1, 5.0, 1, 1]))  # COM pushed past the torso's end
