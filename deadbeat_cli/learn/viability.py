@@ -16,6 +16,7 @@ The controller searches only controls whose probability of a valid step is at le
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from joblib import parallel_backend
@@ -98,6 +99,18 @@ class ValidRegionClassifier(ClassifierMixin, BaseEstimator):
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         return (self.probability(X) >= 0.5).astype(int)
+
+
+@dataclass(frozen=True, eq=False)
+class ClassifierMargin:
+    """Max-margin's score where no failure margins are readable (MuJoCo's contact, a torque limit):
+    the valid-region classifier's SVM decision value, larger the deeper a step lies inside the
+    valid region it learnt from pass/fail labels alone (``control.maxmargin.MarginScore``)."""
+
+    classifier: ValidRegionClassifier
+
+    def score(self, X: np.ndarray) -> np.ndarray:
+        return self.classifier.decision_function(X)
 
 
 def classifier_scores(clf: ValidRegionClassifier, X: np.ndarray, valid: np.ndarray,

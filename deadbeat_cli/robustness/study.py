@@ -345,6 +345,8 @@ def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | N
     t0 = time.perf_counter()
     ref, step_time, step_length, energy = periodic_gait(cfg)
     study = Study(cfg, str(model_path.resolve()), ref, step_time, step_length, energy)
+    for name in cfg.robustness.controllers:  # a part the plant or the file lacks: refused before any walk
+        _controller(study, name)
     folder = out / "robustness"
     partial = folder / PARTIAL
     tasks = plan(cfg)

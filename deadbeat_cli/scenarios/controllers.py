@@ -37,6 +37,7 @@ from ..io.modelfile import load_step_map
 from ..learn.affine import with_height
 from ..learn.local_variance import local_variance
 from ..learn.online import AdaptiveStepMap
+from ..learn.viability import ClassifierMargin
 from ..sim.build import build
 from .exact import exact_decide, sim_map
 from .sections import WithSections
@@ -100,18 +101,22 @@ def make_controller(model, cfg: Config, viability=None, margins=None):
     """The config's deadbeat controller over a fitted map: (s, ref, fixed alpha) -> Decision.
 
     ``viability`` is the model file's valid-region classifier (None: search the whole box);
-    ``margins`` its margin model (default: the one :func:`load_model_for` put on the map), needed
-    by ``controller.choose: max-margin``. ``controller.kind: exact`` root-finds on the simulator
-    instead (the fit then only gives bounds; ``choose`` does not apply). ``controller.two_step``
-    and ``controller.filter`` wrap whichever decides.
+    ``margins`` its margin model (default: the one :func:`load_model_for` put on the map; where the
+    file has none, the plant's margins being unreadable, the classifier's decision value,
+    ``learn.viability.ClassifierMargin``), needed by ``controller.choose: max-margin``.
+    ``controller.kind: exact`` root-finds on the simulator instead (the fit then only gives
+    bounds; ``choose`` does not apply). ``controller.two_step`` and ``controller.filter`` wrap
+    whichever decides.
     """
     c = cfg.controller
     if margins is None:
         margins = getattr(model, "margin_model", None)
+    if c.choose == "max-margin" and c.kind == "fit" and margins is None and viability is not None:
+        margins = ClassifierMargin(viability)  # no readable margins on this plant: the classifier's
     if c.choose == "max-margin" and c.kind == "fit" and margins is None:
-        raise ConfigError("controller.choose: max-margin needs a margin model in the model file; refit "
-                          "with deadbeat fit (it fits one when the margins are readable: "
-                          "simulation.simulator: fast, no control.torque_limit) or use one-sided")
+        raise ConfigError("controller.choose: max-margin needs a margin model or a valid-region "
+                          "classifier in the model file; refit with deadbeat fit (fit.classifier: svm) "
+                          "or use one-sided")
     inner = _base_controller(model, cfg, viability, margins)
     if c.outside_fit == "exact" and c.kind == "fit":
         exact = _exact_controller(cfg, bounds_from_box(model.box.low, model.box.high))

@@ -211,3 +211,27 @@ def test_max_margin_without_a_margin_model_is_a_config_error():
 def test_paper_config_keeps_the_parts_off():
     c = load_config(PAPER_YAML).controller
     assert (c.filter, c.choose, c.two_step) == ("none", "one-sided", False)
+
+
+def test_max_margin_without_readable_margins_chooses_by_the_classifier(small_model):
+    """Where a plant's margins are unreadable (MuJoCo), max-margin scores the family by the
+    valid-region classifier's decision value: the chosen member still reaches the target on the
+    map and lies at least as deep inside the learnt valid region as the one-sided law's."""
+    from deadbeat_cli.io.modelfile import load_step_map
+    from deadbeat_cli.learn.viability import ClassifierMargin
+
+    model, payload = load_step_map(small_model / "model.joblib")
+    model.margin_model = None
+    clf = payload["valid_classifier"]
+    cfg = load_config(PAPER_YAML)  # (the small model's: the paper's, fitted with one restart)
+    safest = make_controller(model, replace(cfg, **{"controller.choose": "max-margin"}), clf)
+    one_sided = make_controller(model, cfg, clf)
+    score = ClassifierMargin(clf).score
+    gains = []
+    for speed in (-1.0, -1.1, -1.2):
+        d, o = safest(speed, -1.1148), one_sided(speed, -1.1148)
+        assert d.mode == "max-margin"
+        assert abs(model.mean(speed, d.foot_placement, d.push_off) - (-1.1148)) < 2e-3
+        gains.append(score(np.array([[speed, d.foot_placement, d.push_off]]))[0]
+                     - score(np.array([[speed, o.foot_placement, o.push_off]]))[0])
+    assert min(gains) >= -1e-9 and max(gains) > 0.1, gains
