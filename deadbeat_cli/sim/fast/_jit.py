@@ -16,8 +16,8 @@ every kind of batch (``batch._steps``), the step's thin wrappers inlined into it
 the hot loops (the integrator's stages, the phase loop's event checks) and compiled-once calls for
 the evaluations once a phase or an event (``dynamics._eval``, ``tracking._controlled_at``, ...),
 one specialisation per kernel (no read-only arrays or literal constants as arguments), LAPACK
-without numba's ``np.linalg`` wrapper (``lapack``), and the garbage collector paced down while
-numba compiles (:class:`_PacedCollector`).
+without numba's ``np.linalg`` wrapper (``lapack``), and the garbage collector off while
+numba compiles (:class:`_CollectorOff`).
 """
 
 from __future__ import annotations
@@ -68,34 +68,35 @@ def _install_package_stamp() -> None:
 _install_package_stamp()
 
 
-class _PacedCollector(event.Listener if event is not None else object):
-    """While numba compiles, Python's garbage collector visits its older generations 10x less often.
+class _CollectorOff(event.Listener if event is not None else object):
+    """While numba compiles, Python's garbage collector is off; it is back on when the outermost
+    compile ends.
 
     numba's IR inlining deep-copies the inlined functions' IR (millions of short-lived objects), and
     at the default thresholds the collector keeps traversing them, and every live object of a
     process with the pipeline's modules loaded, in about twenty full collections: some 6 s of a
-    first run's compile, against about 1.5 s at these thresholds (for some 10 % more memory at the
-    peak). The thresholds are restored when the outermost compile ends."""
+    first run's compile. Measured on a first ``deadbeat gait`` (three pairs, whole processes): 22.2 s
+    with the older generations visited 10x less often, 20.8 s with the collector off, for about
+    90 MB more memory at the peak (the cycles numba leaves are collected once it is back on)."""
 
     def __init__(self) -> None:
         self.depth = 0
-        self.saved: tuple[int, ...] | None = None
+        self.was_enabled = True
 
     def on_start(self, _event: object) -> None:
         if self.depth == 0:
-            self.saved = g0, g1, g2 = gc.get_threshold()
-            gc.set_threshold(g0, max(g1, 100), max(g2, 100))
+            self.was_enabled = gc.isenabled()
+            gc.disable()
         self.depth += 1
 
     def on_end(self, _event: object) -> None:
         self.depth -= 1
-        if self.depth == 0 and self.saved is not None:
-            gc.set_threshold(*self.saved)
-            self.saved = None
+        if self.depth == 0 and self.was_enabled:
+            gc.enable()
 
 
 if event is not None:  # (without numba's event API the collector keeps its pace)
-    event.register("numba:compile", _PacedCollector())
+    event.register("numba:compile", _CollectorOff())
 
 #: every kernel: cached, and numpy's float semantics (no ZeroDivisionError checks, which block
 #: LLVM's optimisation of the branches in the inner loop)
