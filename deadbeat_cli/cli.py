@@ -84,6 +84,16 @@ def _load(config: Path | None, overrides: dict[str, Any] | None = None) -> Confi
     return resolve(replace(cfg, **overrides) if overrides else cfg)
 
 
+def _with_kind(cfg: Config, kind: str | None) -> Config:
+    """``--controller KIND``: ``controller.kind``; a peer law (hlip, capture-point) with the paper
+    controller's parts switched off (``config.PEER_OFF``), which it does not have."""
+    from .config import PEER_KINDS, PEER_OFF
+
+    if kind is None:
+        return cfg
+    return replace(cfg, **{"controller.kind": kind, **(PEER_OFF if kind in PEER_KINDS else {})})
+
+
 def _run(body: Callable[[], dict[str, Any]], as_json: bool,
          table: Callable[[dict[str, Any]], None] | None = None) -> None:
     """Run a stage; map user errors to one line and their exit code, print the summary."""
@@ -326,14 +336,15 @@ def scenario(
                                    "fixed-gain | secant | none."),
     controller_kind: str = typer.Option(None, "--controller", help="Override controller.kind: fit "
                                         "(the data-driven controller) | exact (root finding on the "
-                                        "simulator, slow)."),
+                                        "simulator, slow) | hlip | capture-point (the field's "
+                                        "foot-placement laws; the fit's other parts off)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:
     """Closed-loop scenario on the plant (Figures 4-6): steps.csv, plots, GIF."""
     from .stages import scenario_stage
 
     def body() -> dict[str, Any]:
-        cfg = _load(config, {"controller.refinement": refinement, "controller.kind": controller_kind})
+        cfg = _with_kind(_load(config, {"controller.refinement": refinement}), controller_kind)
         _lock_out(out)
         with err.status(Text(f"scenario {name}: closed loop on the plant")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,

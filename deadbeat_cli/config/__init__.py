@@ -334,7 +334,9 @@ class Rescue:
 class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
-    kind: Literal["fit", "exact"] = "fit"  # exact: root finding on the simulator, no fit
+    #: fit: the paper's controller on the fitted map; exact: root finding on the simulator, no fit;
+    #: hlip | capture-point: the field's foot-placement laws (control/peers.py), no fit
+    kind: Literal["fit", "exact", "hlip", "capture-point"] = "fit"
     #: learn from the robot's own steps: an online GP correction of the fitted map over the last
     #: ``adapt_window`` steps, prior std ``adapt_sigma`` and noise ``adapt_noise`` (rad/s)
     #: (learn/online.py)
@@ -405,6 +407,13 @@ class ScenarioConfig:
 
 
 CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
+#: controller.kind's peers (control/peers.py): foot-placement laws without the paper controller's parts
+PEER_KINDS = ("hlip", "capture-point")
+#: the paper controller's parts, each off: what a peer controller decides with
+PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
+                            "controller.two_step": False, "controller.sections": None,
+                            "controller.rescue.sections": None, "controller.choose": "one-sided",
+                            "controller.outside_fit": "extrapolate"}
 DISTURBANCE_NAMES = ("push", "sensor", "mismatch", "terrain", "terrain_blind")
 
 
@@ -423,7 +432,8 @@ class RobustnessConfig:
     """
 
     #: the default leaves out ``robust`` (issue 22), which is asked for by name
-    controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal", "robust"], ...] = \
+    controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal", "robust", "hlip",
+                               "capture-point"], ...] = \
         CONTROLLER_NAMES
     #: each disturbance's magnitudes; null leaves its rows out of the study
     push: tuple[float, ...] | None = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})
@@ -736,6 +746,13 @@ def _check_combinations(cfg: Config) -> Config:
     if cfg.simulation.simulator == "mujoco" and cfg.control.tracking != "computed-torque":
         raise ConfigError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
                           "tracking cannot be reproduced with finite torques)")
+    if cfg.controller.kind in PEER_KINDS:
+        data = config_to_dict(cfg)
+        for key, off in PEER_OFF.items():
+            value = _at(data, key)
+            if (list(value) if isinstance(value, tuple) else value) != off:
+                raise ConfigError(f"{key}: {value!r}: controller.kind: {cfg.controller.kind} has no such "
+                                  f"part (a foot-placement law, control/peers.py); allowed: {off!r}")
     plant = (cfg.simulation.simulator, cfg.control.tracking)
     for name, times in (("controller.sections", cfg.controller.sections),
                         ("controller.rescue.sections", cfg.controller.rescue.sections)):
@@ -744,6 +761,13 @@ def _check_combinations(cfg: Config) -> Config:
                               "simulation.simulator: fast under control.tracking: ideal only (here "
                               f"{plant[0]} under {plant[1]}); set {name}: null for this plant")
     return cfg
+
+
+def _at(data: dict[str, Any], key: str) -> Any:
+    """The value at a dotted ``key`` of a config's mapping."""
+    for part in key.split("."):
+        data = data[part]
+    return data
 
 
 def _plant_over_model(model: Any, plant: Any) -> dict[str, Any]:

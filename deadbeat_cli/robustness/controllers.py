@@ -17,7 +17,10 @@ registry:
 - ``robust`` (issue 22): ``deadbeat`` deciding on a Kalman-filtered speed, choosing the safest of
   the controls that reach the target and planning two steps where one cannot reach it, each part
   switched by ``robustness.robust_filter``, ``robust_choose`` and ``robust_two_step``
-  (``scenarios.controllers.make_controller``).
+  (``scenarios.controllers.make_controller``);
+- ``hlip`` and ``capture-point`` (issue 32): the field's foot-placement laws, H-LIP stepping with
+  its deadbeat gain and the capture point with the gait's offset, on the LIP of the gait step
+  (``control/peers.py``); the fit gives only their bounds.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Config, replace
+from ..config import PEER_OFF, Config, replace
 from ..control.deadbeat import ControlBounds, Decision
 from ..control.footholds import ask
 from ..model.kinematics import Biped
@@ -147,6 +150,19 @@ def nominal(s: Setting) -> Controller:
     return controller
 
 
+def hlip(s: Setting) -> Controller:
+    return make_controller(s.model, peer_config(s.cfg, "hlip"), None, gait_speed=s.reference)
+
+
+def capture_point(s: Setting) -> Controller:
+    return make_controller(s.model, peer_config(s.cfg, "capture-point"), None, gait_speed=s.reference)
+
+
+def peer_config(cfg: Config, kind: str) -> Config:
+    """The config a peer law (``control/peers.py``) decides with: the paper controller's parts off."""
+    return replace(cfg, **{"controller.kind": kind, **PEER_OFF})
+
+
 def once_per_step(cfg: Config, kind: str) -> Config:
     """The paper's controllers decide once per step: no sections, whatever ``controller.sections``."""
     return replace(cfg, **{"controller.kind": kind, "controller.sections": None,
@@ -181,11 +197,15 @@ def carries_state(name: str, cfg: Config) -> bool:
         c = robust_config(cfg).controller
         return c.adapt or c.filter == "kalman" or bool(c.sections) or bool(c.rescue.sections)
     c = cfg.controller
-    return name not in ("nominal", "linear") and (c.adapt or c.filter == "kalman")
+    return name not in ("nominal", "linear", *PEER_NAMES) and (c.adapt or c.filter == "kalman")
+
+
+#: the peers' names here (``controller.kind``'s peer kinds)
+PEER_NAMES = ("hlip", "capture-point")
 
 
 #: name -> factory; the order is the tables' and plots' order
 CONTROLLERS: dict[str, Callable[[Setting], Controller]] = {
     "deadbeat": deadbeat, "partial": partial, "exact": exact, "linear": linear, "nominal": nominal,
-    "robust": robust,
+    "robust": robust, "hlip": hlip, "capture-point": capture_point,
 }

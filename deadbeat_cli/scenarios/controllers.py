@@ -26,11 +26,12 @@ import yaml
 from scipy.linalg import solve_triangular
 from scipy.spatial.distance import cdist
 
-from ..config import Config
+from ..config import PEER_KINDS, Config
 from ..control import filter as kalman
 from ..control.deadbeat import Decision, bounds_from_box, decide
 from ..control.footholds import ask, at_height
 from ..control.maxmargin import decide_max_margin
+from ..control.peers import LAWS, PeerController, pendulum_of
 from ..control.twostep import two_step
 from ..errors import ConfigError, DataFileError, UserError
 from ..io.modelfile import load_step_map
@@ -39,6 +40,7 @@ from ..learn.local_variance import local_variance
 from ..learn.online import AdaptiveStepMap
 from ..learn.viability import ClassifierMargin
 from ..sim.build import build
+from ..sim.step import mid_stance_state, step_from_speed
 from .exact import exact_decide, sim_map
 from .sections import WithSections
 
@@ -97,7 +99,7 @@ def check_heights(cfg: Config, box_dims: int, source: str) -> None:
                         "controller.choose: one-sided (both learn or choose on flat ground only)")
 
 
-def make_controller(model, cfg: Config, viability=None, margins=None):
+def make_controller(model, cfg: Config, viability=None, margins=None, gait_speed: float | None = None):
     """The config's deadbeat controller over a fitted map: (s, ref, fixed alpha) -> Decision.
 
     ``viability`` is the model file's valid-region classifier (None: search the whole box);
@@ -117,7 +119,7 @@ def make_controller(model, cfg: Config, viability=None, margins=None):
         raise ConfigError("controller.choose: max-margin needs a margin model or a valid-region "
                           "classifier in the model file; refit with deadbeat fit (fit.classifier: svm) "
                           "or use one-sided")
-    inner = _base_controller(model, cfg, viability, margins)
+    inner = _base_controller(model, cfg, viability, margins, gait_speed)
     if c.outside_fit == "exact" and c.kind == "fit":
         exact = _exact_controller(cfg, bounds_from_box(model.box.low, model.box.high))
         inner = OutsideFitController(inner, exact, (float(model.box.low[0]), float(model.box.high[0])))
@@ -145,11 +147,13 @@ def _policy_at(model, attribute: str, times, field: str, what: str):
     return policy
 
 
-def _base_controller(model, cfg: Config, viability, margins):
+def _base_controller(model, cfg: Config, viability, margins, gait_speed: float | None = None):
     bounds = bounds_from_box(model.box.low, model.box.high)
     c = cfg.controller
     if c.kind == "exact":
         return _exact_controller(cfg, bounds)
+    if c.kind in PEER_KINDS:
+        return peer_controller(cfg, bounds, gait_speed)
     if c.adapt:
         return AdaptiveController(AdaptiveStepMap(model, window=c.adapt_window, sigma=c.adapt_sigma,
                                                   noise=c.adapt_noise), cfg, bounds, viability, margins)
@@ -169,6 +173,24 @@ def _exact_controller(cfg: Config, bounds):
                             step_map=F if height == 0.0 else lambda s, a, p: F(s, a, p, height))
 
     return exact
+
+
+def peer_controller(cfg: Config, bounds, gait_speed: float | None) -> PeerController:
+    """``controller.kind``'s foot-placement law (``control/peers.py``) on the LIP of the gait step
+    from ``gait_speed`` at the nominal controls, stepped once on the model's simulator."""
+    if gait_speed is None or not math.isfinite(gait_speed):
+        raise ConfigError(f"controller.kind: {cfg.controller.kind} needs the gait's mid-stance speed "
+                          "(run deadbeat gait first, or set scenarios.reference_speed)")
+    bp, st = build(cfg)
+    n = cfg.nominal
+    step = step_from_speed(bp, st, gait_speed, n.foot_placement, n.push_off)
+    try:
+        pend = pendulum_of(bp, step, mid_stance_state(st, gait_speed))
+    except ValueError as exc:
+        raise ConfigError(f"controller.kind: {cfg.controller.kind}: {exc} from the mid-stance speed "
+                          f"{gait_speed:g} rad/s at the nominal controls") from None
+    kind = cfg.controller.kind
+    return PeerController(kind, pend, LAWS[kind](pend), bp, cfg.control, bounds, n.push_off)
 
 
 class AdaptiveController:

@@ -7,11 +7,12 @@ from typing import Any
 
 import numpy as np
 
-from ..config import MAX_SPEED, Config
+from ..config import MAX_SPEED, PEER_KINDS, Config
 from ..errors import UserError
 from ..robot import resolve
 from ..scenarios.controllers import load_model_for, make_controller
 from ..sim.build import simulated_plant
+from .scenario import reference_speed
 
 
 def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
@@ -29,7 +30,9 @@ def control_stage(cfg: Config, out: str | Path, *, speed: float, ref: float,
             raise UserError(f"--foot-placement: {foot_placement!r} is out of range; allowed: "
                             f"{lo:g} <= foot placement <= {hi:g} rad (the training box)")
     in_box = bool(model.box.contains(np.array([[speed, model.box.low[1], model.box.low[2]]]))[0])
-    controller = make_controller(model, cfg, payload.get("valid_classifier"))
+    gait_speed = reference_speed(cfg, Path(out) / "gait.h5", explicit=False)[0] \
+        if cfg.controller.kind in PEER_KINDS else None  # the peers' laws are about the gait
+    controller = make_controller(model, cfg, payload.get("valid_classifier"), gait_speed=gait_speed)
     controller(speed, ref, foot_placement)  # warm-up: first-call overheads are not the decision
     d = controller(speed, ref, foot_placement)
     summary: dict[str, Any] = {

@@ -39,7 +39,7 @@ from ..sim.plant import Plant
 from .common import Progress, quiet
 
 
-def _reference_speed(cfg: Config, gait_path: Path, explicit: bool) -> tuple[float, str]:
+def reference_speed(cfg: Config, gait_path: Path, explicit: bool) -> tuple[float, str]:
     """The gait's own mid-stance speed from gait.h5 (same tracking), else the config's.
 
     A gait file named explicitly must exist and be one; the default one is optional.
@@ -104,8 +104,8 @@ def resolve_stones(cfg: Config, out: str | Path) -> Config:
     model, payload = load_model_for(cfg, out / "model.joblib")
     if fitted_config(payload).get("model") != config_to_dict(cfg)["model"]:
         return cfg  # a fit of another robot says nothing about this one's valid region
-    ref, _ = _reference_speed(cfg, out / "gait.h5", explicit=False)
-    span = auto_stones(make_controller(model, cfg, payload.get("valid_classifier")), ref,
+    ref, _ = reference_speed(cfg, out / "gait.h5", explicit=False)
+    span = auto_stones(make_controller(model, cfg, payload.get("valid_classifier"), gait_speed=ref), ref,
                        model.box.low[1], model.box.high[1])
     return replace(cfg, **{"scenarios.stone_foot_placement": [float(x) for x in span]})
 
@@ -268,13 +268,13 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     note = carried_over(cfg, payload)
     if note:
         progress(note)
-    ref, ref_source = _reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
+    ref, ref_source = reference_speed(cfg, Path(gait_path) if gait_path else out / "gait.h5",
                                        explicit=gait_path is not None)
     bp = build_plant(cfg)
     model_bp, settings = build(cfg)
     setup = ScenarioSetup(
         cfg=cfg, plant=simulated_plant(cfg),  # what is simulated; the controller knows only the fit
-        new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier")),
+        new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier"), gait_speed=ref),
         reference=ref, box=model.box, model_biped=model_bp, riser=settings.riser,
         stones_file=stones_file, plots=plots, progress=progress)
     runs = SCENARIOS[name](setup)

@@ -112,7 +112,7 @@ def test_run_without_a_gait_solves_for_the_push_off(paper_cfg, tmp_path, monkeyp
     from deadbeat_cli.config import replace
     from deadbeat_cli.learn import sampling
     from deadbeat_cli.robot import resolve
-    from deadbeat_cli.stages.scenario import _reference_speed
+    from deadbeat_cli.stages.scenario import reference_speed
 
     cfg = resolve(replace(paper_cfg, **{"control.tracking": "computed-torque",
                                         "control.reference_start": "rest"}))
@@ -127,7 +127,7 @@ def test_run_without_a_gait_solves_for_the_push_off(paper_cfg, tmp_path, monkeyp
     with h5py.File(tmp_path / "gait.h5") as f:
         assert f.attrs["solved_for"] == "push_off"
         assert f["metrics"].attrs["push_off"] == pytest.approx(0.142, abs=0.001)  # README
-    assert _reference_speed(cfg, tmp_path / "gait.h5", explicit=True) == (cfg.nominal.mid_stance_speed,
+    assert reference_speed(cfg, tmp_path / "gait.h5", explicit=True) == (cfg.nominal.mid_stance_speed,
                                                                          str(tmp_path / "gait.h5"))
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import warnings
 
 import pytest
@@ -83,6 +84,27 @@ def test_cli_writes_every_file_and_the_summary(tiny, small_model, tmp_path) -> N
     # (start grid -2.5, -2.13, ..., -0.3: -1.03 is the start nearest the gait's -1.115)
     assert b["deadbeat"]["basin"]["one_step"][0] <= -1.4 and b["deadbeat"]["basin"]["one_step"][1] >= -0.67
     assert b["nominal"]["basin"]["one_step"] == [None, None]  # 0.75 of the error is left after a step
+
+
+def test_the_peers_walk_in_the_study(tiny, small_model, tmp_path) -> None:
+    """hlip and capture-point (control/peers.py) beside nominal: every cell walked, a Markov chain
+    for each (they remember nothing between steps), and both recover the gait's neighbourhood
+    within the basin's steps where the open loop does not."""
+    from deadbeat_cli.config import replace
+
+    cfg = replace(load_config(tiny), **{"robustness.controllers": ["hlip", "capture-point", "nominal"],
+                                       "robustness.sensor": [0.1], "robustness.basin_steps": 6})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = S.robustness_stage(cfg, tmp_path, model_path=small_model / "model.joblib", plots=False)
+    assert list(s["controllers"]) == ["hlip", "capture-point", "nominal"]
+    for c in ("hlip", "capture-point"):
+        for d in ("push", "sensor", "mismatch"):
+            (row,) = s["controllers"][c][d]
+            assert row["walks"] == 3 and row["markov"] == (d != "mismatch")
+        lo, hi = s["controllers"][c]["basin"]["n_step"]
+        assert lo is not None and lo <= -1.4 and hi >= -1.04  # the grid: ..., -1.4, -1.03, -0.67
+    assert not any(math.isfinite(x) for x in s["controllers"]["nominal"]["basin"]["n_step"])
 
 
 def test_an_interrupted_study_resumes_its_finished_tasks(tiny, small_model, tmp_path, monkeypatch) -> None:
