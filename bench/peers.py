@@ -54,10 +54,22 @@ def main() -> None:
     rms = [[d, f"{m:g}", *(f"{s['controllers'][c][d][i]['rms_error_pct']:.2f}" for c in ctrls)]
            for d, mags in s["magnitudes"].items() for i, m in enumerate(mags)]
     print_table(["disturbance", "m", *ctrls], rms, title="RMS next-speed error (% of the gait speed)")
+
+    def cell(r: dict) -> str:
+        if r["energy_per_step"] is None:
+            return "-"
+        peak = "-" if r.get("peak_torque") is None else f"{r['peak_torque']:.0f}"
+        return f"{r['energy_per_step']:.0f} / {r['cost_of_transport']:.3f} / {peak}"
+
+    effort = [[d, f"{m:g}", *(cell(s["controllers"][c][d][i]) for c in ctrls)]
+              for d, mags in s["magnitudes"].items() for i, m in enumerate(mags)]
+    print_table(["disturbance", "m", *ctrls], effort,
+                title="energy per step (J) / cost of transport / peak joint torque (N m)")
     update_results(RESULTS, f"peers_{cfg.simulation.simulator}", {
         "machine": finish(meta), "config": str(args.config), "plant": s["plant"], "walks": args.walks,
         "max_steps": args.max_steps, "seed": args.seed, "seconds": seconds,
-        "mean_steps_to_failure": robustness_rows(s), "rms_error_pct": rms})
+        "mean_steps_to_failure": robustness_rows(s), "rms_error_pct": rms,
+        "energy_cot_peak_torque": effort})
     shutil.copy(work / "robustness" / "report.md", work / "report.md")
 
 

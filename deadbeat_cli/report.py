@@ -246,6 +246,11 @@ def robustness_markdown(summary: dict[str, Any], *, plots: bool = True) -> str:
     lines.append("Energy per step: the four joints' positive work plus the push-off impulse's work, "
                  "over the steps that did not fall; cost of transport: that energy over weight times "
                  "distance walked.")
+    table("## Peak joint torque (N m, the largest |torque| of any joint in any step that did not fall)",
+          lambda r: "-" if r.get("peak_torque") is None else f"{r['peak_torque']:.0f}")
+    lines.append("")
+    lines.append("Under ideal tracking the impulsive reset at the foot-strike has no torque to count: "
+                 "the figure is the continuous computed torque's (eq. 7).")
     lines += ["", "## Recovery basins (start speeds brought within 1 % of the gait speed)", "",
               "| controller | in one step (rad/s) | in N steps (rad/s) |", "|---|---|---|"]
     for c in ctrls:

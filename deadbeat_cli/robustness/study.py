@@ -174,7 +174,8 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                 r = walk(plant_for(plant, plant_bp, s.st, s.bp, d.scales), ctrl, ref, ref, d)
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
-                                     "distance": float(r.step_length.sum())})
+                                     "distance": float(r.step_length.sum()),
+                                     "peak_torque": _finite(r.peak_torque)})
         else:
             step = markov_step(plant, ctrl, ref, rc, task.disturbance, m, study.step_time)
             rng = np.random.default_rng([rc.seed, 1000 + disturbance_code(task.disturbance),
@@ -254,6 +255,7 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
     energy = sum(w["energy"] for w in r["walks"])
     distance = sum(w["distance"] for w in r["walks"])
     good_steps = sum(len(w["errors"]) for w in r["walks"])
+    peaks = [w["peak_torque"] for w in r["walks"] if w.get("peak_torque") is not None]
     weight = study.total_mass * study.cfg.model.g
     return {
         "magnitude": magnitude, "walks": c["walks"], "falls": c["falls"], "censored": c["censored"],
@@ -267,6 +269,7 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
         "max_abs_error": _finite(float(np.max(np.abs(errs)))) if errs.size else None,
         "energy_per_step": _finite(energy / good_steps) if good_steps else None,
         "cost_of_transport": _finite(energy / (weight * distance)) if distance > 0 else None,
+        "peak_torque": max(peaks) if peaks else None,
         "failures": reasons, "basin": basin_one_step,
     }
 

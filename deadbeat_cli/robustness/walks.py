@@ -164,7 +164,8 @@ class Walk:
     (``failure``: sim.step.Failure code, or CONTROLLER_FAILED), and per step that succeeded: the
     next-speed error (rad/s), the inputs (the plant's true speed and the decided controls), step
     time and length, and the energy spent (J: the joints' positive work plus the push-off's work;
-    NaN unless the plant computes work, ``CompiledPlant.of(..., work=True)``)."""
+    NaN unless the plant computes work, ``CompiledPlant.of(..., work=True)``) and the peak |torque|
+    over its joints and steps (N m; NaN if none succeeded)."""
 
     steps: int
     failed: bool
@@ -174,6 +175,7 @@ class Walk:
     step_time: np.ndarray
     step_length: np.ndarray
     energy: np.ndarray
+    peak_torque: float = math.nan
 
 
 def walk(plant: Plant, controller: Controller, start: float, reference: float,
@@ -184,7 +186,7 @@ def walk(plant: Plant, controller: Controller, start: float, reference: float,
     if hasattr(controller, "reset"):
         controller.reset()
     errors, rows, times, lengths, energy = [], [], [], [], []
-    steps, failure = 0, 0
+    steps, failure, peak = 0, 0, math.nan
     for st in closed_loop(plant, controller, start, [reference] * len(draws.noise),
                           noise=draws.noise, pushes=draws.pushes, heights=draws.heights,
                           lookahead=draws.lookahead):
@@ -198,8 +200,9 @@ def walk(plant: Plant, controller: Controller, start: float, reference: float,
         lengths.append(r.step_length)
         energy.append(r.positive_work + r.push_off_work)
         errors.append(r.next_speed - reference)
+        peak = float(np.fmax(peak, np.nanmax(np.abs(r.peak_torque), initial=math.nan)))
     return Walk(steps, failure != 0, failure, np.array(errors), np.array(rows).reshape(-1, 3),
-                np.array(times), np.array(lengths), np.array(energy))
+                np.array(times), np.array(lengths), np.array(energy), peak)
 
 
 def markov_step(plant: Plant, controller: Controller, reference: float, rc: RobustnessConfig,

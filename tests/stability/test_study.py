@@ -102,6 +102,8 @@ def test_the_peers_walk_in_the_study(tiny, small_model, tmp_path) -> None:
         for d in ("push", "sensor", "mismatch"):
             (row,) = s["controllers"][c][d]
             assert row["walks"] == 3 and row["markov"] == (d != "mismatch")
+            # the paper gait's peak is 778 N m (model notes); a pushed walk asks for more, not 10x
+            assert 500 < row["peak_torque"] < 5000
         lo, hi = s["controllers"][c]["basin"]["n_step"]
         assert lo is not None and lo <= -1.4 and hi >= -1.04  # the grid: ..., -1.4, -1.03, -0.67
     assert not any(math.isfinite(x) for x in s["controllers"]["nominal"]["basin"]["n_step"])
