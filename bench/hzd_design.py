@@ -1,0 +1,121 @@
+"""The HZD gait of the paper's robot (issue 32): designed, then walked on the ideal and the
+computed-torque plants, and its event-based update from perturbed speeds.
+
+    python bench/hzd_design.py             # design (a few minutes) -> configs/hzd-gait.yaml, then walks
+    python bench/hzd_design.py --walk-only # walk the shipped configs/hzd-gait.yaml
+
+The design: ``learn.hzd_design.design_gait`` at the paper gait's forward speed (1.2862 m/s on this
+tool's ideal plant, 0.7325 m per 0.5695 s) within 933 N m per joint. The walks: 100 steps of the
+closed-form restricted map (ideal plant) and of the full dynamics under input-output linearisation
+(computed-torque plant, ``sim.hzd.io_linearised_step``), then recoveries from post-impact phase rates
+20 % off the orbit with and without the event-based update. Writes ``hzd`` of bench/results.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import yaml
+from common import RESULTS, ROOT, finish, print_table, start, update_results
+
+from deadbeat_cli.config import load_config
+from deadbeat_cli.control.hzd import (
+    event_update,
+    orbit,
+    phase_rate,
+    restricted_map,
+    step_constraints,
+)
+from deadbeat_cli.io.atomic import write_text_atomic
+from deadbeat_cli.learn.hzd_design import HZDDesign, design_gait, gait_figures, load_gait
+from deadbeat_cli.sim.build import build
+from deadbeat_cli.sim.hzd import io_linearised_step, on_constraints
+
+GAIT_FILE = ROOT / "configs" / "hzd-gait.yaml"
+PAPER_SPEED = 0.7325450581720951 / 0.5695361462090087  # the paper gait on this tool's ideal plant
+
+
+def recover(bp, vc, rate, x0, steps, update):
+    th, thd = on_constraints(vc, x0)
+    xs = [x0]
+    for _ in range(steps):
+        x = phase_rate(vc, th, thd)
+        u = event_update(bp, vc, th, thd, rate) if update else 0.0
+        out = restricted_map(bp, step_constraints(bp, vc, th, thd, u), x)
+        if out is None:
+            break
+        th, thd = out
+        xs.append(phase_rate(vc, th, thd))
+    return xs
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--walk-only", action="store_true")
+    ap.add_argument("--steps", type=int, default=100)
+    args = ap.parse_args()
+    meta = start("hzd_design.py")
+    bp, _ = build(load_config(ROOT / "configs" / "paper.yaml"))
+    record: dict = {}
+    if not args.walk_only:
+        t0 = time.perf_counter()
+        d = HZDDesign(speed=PAPER_SPEED)
+        res = design_gait(bp, d)
+        record["design_seconds"] = time.perf_counter() - t0
+        record["optimiser"] = {"success": res.success, "message": res.message, "iterations": res.iterations}
+        figs = gait_figures(bp, res.constraints)
+        text = ("# The HZD gait of the paper's robot (bench/hzd_design.py; learn/hzd_design.py):\n"
+                "# Bezier coefficients of [th0, th2, th3, th4] in the stance leg's absolute angle,\n"
+                "# designed at the paper gait's forward speed within 933 N m per joint.\n"
+                + yaml.safe_dump({"design": {"speed": d.speed, "budget": d.budget, "clearance": d.clearance,
+                                             "min_normal": d.min_normal, "friction": d.friction},
+                                  **res.to_dict(), "figures": figs}, sort_keys=False))
+        write_text_atomic(GAIT_FILE, text)
+    vc = load_gait(GAIT_FILE, bp)
+    figs = gait_figures(bp, vc)
+    record["figures"] = figs
+    o = orbit(bp, vc, 81)
+    rate = float(o.theta_dot[0])
+    print_table(["figure", "value"], [[k, f"{v:.6g}"] for k, v in figs.items()], title="the HZD orbit")
+    t0 = time.perf_counter()
+    xs = recover(bp, vc, rate, rate, args.steps, update=False)
+    ideal = {"steps": len(xs) - 1, "max_rate_error_pct": float(100 * np.max(np.abs(np.array(xs) / rate - 1))),
+             "seconds": time.perf_counter() - t0}
+    th, thd = on_constraints(vc, rate)
+    t0 = time.perf_counter()
+    peak, err, n = 0.0, 0.0, 0
+    rates = []
+    for _ in range(args.steps):
+        r = io_linearised_step(bp, vc, th, thd)
+        if r.status != "ok":
+            break
+        n += 1
+        peak, err = max(peak, r.peak_torque), max(err, r.max_output_error)
+        th, thd = r.th, r.thd
+        rates.append(phase_rate(vc, th, thd))
+    ct = {"steps": n, "peak_torque": peak, "max_output_error": err,
+          "max_rate_error_pct": float(100 * np.max(np.abs(np.array(rates) / rate - 1))),
+          "seconds": time.perf_counter() - t0}
+    record["undisturbed"] = {"ideal": ideal, "computed_torque": ct}
+    print_table(["plant", "steps", "max |rate error| %", "peak torque", "max |y| (rad)", "s"],
+                [["ideal (zero dynamics)", ideal["steps"], f"{ideal['max_rate_error_pct']:.2g}", "-", "-",
+                  f"{ideal['seconds']:.1f}"],
+                 ["computed torque (IO linearisation)", ct["steps"], f"{ct['max_rate_error_pct']:.2g}",
+                  f"{ct['peak_torque']:.0f}", f"{ct['max_output_error']:.1e}", f"{ct['seconds']:.1f}"]],
+                title=f"{args.steps} undisturbed steps")
+    rows = []
+    for x0 in (0.8 * rate, 1.2 * rate):
+        for upd in (True, False):
+            xs = recover(bp, vc, rate, x0, 5, upd)
+            rows.append([f"{x0:.4f}", "event-based" if upd else "none",
+                         " ".join(f"{100 * (x / rate - 1):+.2f}" for x in xs[1:])])
+    record["recovery"] = rows
+    print_table(["post-impact rate", "update", "next rates' error, % of the orbit's"], rows,
+                title="recovery on the ideal plant")
+    update_results(RESULTS, "hzd", {"machine": finish(meta), **record})
+
+
+if __name__ == "__main__":
+    main()
