@@ -1,23 +1,24 @@
 """The HZD gait of the paper's robot (issue 32): designed, then walked on the ideal and the
-computed-torque plants, and its event-based update from perturbed speeds.
+computed-torque plants and in MuJoCo, and its event-based update from perturbed speeds.
 
-    python bench/hzd_design.py             # design (a few minutes) -> configs/hzd-gait.yaml, then walks
-    python bench/hzd_design.py --walk-only # walk the shipped configs/hzd-gait.yaml
+    python bench/hzd_design.py             # design (2 min) -> configs/gaits/hzd-paper.json, then walks
+    python bench/hzd_design.py --walk-only # walk the shipped configs/gaits/hzd-paper.json
 
 The design: ``learn.hzd_design.design_gait`` at the paper gait's forward speed (1.2862 m/s on this
 tool's ideal plant, 0.7325 m per 0.5695 s) within 933 N m per joint. The walks: 100 steps of the
 closed-form restricted map (ideal plant) and of the full dynamics under input-output linearisation
-(computed-torque plant, ``sim.hzd.io_linearised_step``), then recoveries from post-impact phase rates
+(computed-torque plant, ``sim.hzd.io_linearised_step``) and in MuJoCo (``sim.mujoco.hzd``),
+then recoveries from post-impact phase rates
 20 % off the orbit with and without the event-based update. Writes ``hzd`` of bench/results.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
-import yaml
 from common import RESULTS, ROOT, finish, print_table, start, update_results
 
 from deadbeat_cli.config import load_config
@@ -33,7 +34,7 @@ from deadbeat_cli.learn.hzd_design import HZDDesign, design_gait, gait_figures, 
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.hzd import io_linearised_step, on_constraints
 
-GAIT_FILE = ROOT / "configs" / "hzd-gait.yaml"
+GAIT_FILE = ROOT / "configs" / "gaits" / "hzd-paper.json"
 PAPER_SPEED = 0.7325450581720951 / 0.5695361462090087  # the paper gait on this tool's ideal plant
 
 
@@ -66,12 +67,13 @@ def main() -> None:
         record["design_seconds"] = time.perf_counter() - t0
         record["optimiser"] = {"success": res.success, "message": res.message, "iterations": res.iterations}
         figs = gait_figures(bp, res.constraints)
-        text = ("# The HZD gait of the paper's robot (bench/hzd_design.py; learn/hzd_design.py):\n"
-                "# Bezier coefficients of [th0, th2, th3, th4] in the stance leg's absolute angle,\n"
-                "# designed at the paper gait's forward speed within 933 N m per joint.\n"
-                + yaml.safe_dump({"design": {"speed": d.speed, "budget": d.budget, "clearance": d.clearance,
-                                             "min_normal": d.min_normal, "friction": d.friction},
-                                  **res.to_dict(), "figures": figs}, sort_keys=False))
+        text = json.dumps({"note": "The HZD gait of the paper's robot (bench/hzd_design.py, "
+                           "learn/hzd_design.py): Bezier coefficients of [th0, th2, th3, th4] in the "
+                           "stance leg's absolute angle, designed at the paper gait's forward speed "
+                           "within 933 N m per joint. Not a config: read by learn.hzd_design.load_gait.",
+                           "design": {"speed": d.speed, "budget": d.budget, "clearance": d.clearance,
+                                      "min_normal": d.min_normal, "friction": d.friction},
+                           **res.to_dict(), "figures": figs}, indent=1) + "\n"
         write_text_atomic(GAIT_FILE, text)
     vc = load_gait(GAIT_FILE, bp)
     figs = gait_figures(bp, vc)
@@ -98,12 +100,27 @@ def main() -> None:
     ct = {"steps": n, "peak_torque": peak, "max_output_error": err,
           "max_rate_error_pct": float(100 * np.max(np.abs(np.array(rates) / rate - 1))),
           "seconds": time.perf_counter() - t0}
-    record["undisturbed"] = {"ideal": ideal, "computed_torque": ct}
+    from deadbeat_cli.sim.mujoco.hzd import walk_mujoco
+
+    mj_cfg = load_config(ROOT / "configs" / "robust-mujoco.yaml")
+    t0 = time.perf_counter()
+    mj = walk_mujoco(bp, mj_cfg.mujoco, vc, rate, args.steps)
+    ok = [r for r in mj if r.status == "ok"]
+    mids = np.array([r.mid_stance_speed for r in ok[1:]])
+    speed = sum(r.step_length for r in ok[1:]) / sum(r.step_time for r in ok[1:])
+    mujo = {"steps": len(ok), "failure": None if len(ok) == len(mj) else mj[-1].status,
+            "speed": speed, "speed_vs_orbit_pct": 100 * (speed / figs["speed"] - 1),
+            "mid_stance_speed": float(np.mean(mids)), "peak_torque": max(r.peak_torque for r in mj),
+            "max_output_error": max(r.max_output_error for r in mj), "seconds": time.perf_counter() - t0}
+    record["undisturbed"] = {"ideal": ideal, "computed_torque": ct, "mujoco": mujo}
     print_table(["plant", "steps", "max |rate error| %", "peak torque", "max |y| (rad)", "s"],
                 [["ideal (zero dynamics)", ideal["steps"], f"{ideal['max_rate_error_pct']:.2g}", "-", "-",
                   f"{ideal['seconds']:.1f}"],
                  ["computed torque (IO linearisation)", ct["steps"], f"{ct['max_rate_error_pct']:.2g}",
-                  f"{ct['peak_torque']:.0f}", f"{ct['max_output_error']:.1e}", f"{ct['seconds']:.1f}"]],
+                  f"{ct['peak_torque']:.0f}", f"{ct['max_output_error']:.1e}", f"{ct['seconds']:.1f}"],
+                 ["MuJoCo (IO linearisation, mujoco: of robust-mujoco.yaml)", mujo["steps"],
+                  f"speed {mujo['speed_vs_orbit_pct']:+.2f}", f"{mujo['peak_torque']:.0f}",
+                  f"{mujo['max_output_error']:.1e}", f"{mujo['seconds']:.1f}"]],
                 title=f"{args.steps} undisturbed steps")
     rows = []
     for x0 in (0.8 * rate, 1.2 * rate):

@@ -20,6 +20,7 @@ eigenvalue ``delta^2``.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -343,3 +344,51 @@ def event_update(bp: Biped, design: VirtualConstraints, th_plus: np.ndarray, thd
     if not (math.isfinite(p0) and math.isfinite(slope)) or slope == 0:
         return 0.0
     return float(np.clip((target - p0) / slope, -limit, limit))
+
+
+def event_deadbeat_gains(f_s: float, f_u: float, f_v: float) -> tuple[float, float]:
+    """Deadbeat gains of the update on the mid-stance map linearised about the orbit,
+    ``e' = F_s e + F_u u + F_v u_prev``: an update decided at mid-stance moves the next step's
+    final posture, so it acts mostly one step later (``F_v``, the step length at the strike after
+    next) and a little on the next mid-stance (``F_u``, through the first half of that step). On
+    the state ``x = [e, u_prev]``, ``A = [[F_s, F_v], [0, 0]]``, ``B = [F_u, 1]``; Ackermann's
+    formula for both eigenvalues at zero, ``K = -[0 1] [B AB]^-1 A^2``: back on the orbit in two
+    steps at first order."""
+    A = np.array([[f_s, f_v], [0.0, 0.0]])
+    B = np.array([f_u, 1.0])
+    K = -np.array([0.0, 1.0]) @ np.linalg.solve(np.column_stack([B, A @ B]), A @ A)
+    return float(K[0]), float(K[1])
+
+
+@dataclass
+class EventUpdate:
+    """The ``hzd`` controller: the event-based update decided at mid-stance from the measured speed
+    (Hamed and Grizzle 2014, ``alpha = alpha* + K (x - x*)``), aimed at the HZD orbit's own
+    mid-stance speed ``speed`` whatever the reference asked (its gait is its own). The decision is
+    the final swing-thigh angle of the step after the next foot-strike (``foot_placement``), the
+    push-off zero. ``u = k_speed (s - s*) + k_previous u_prev``, held within ``limit`` rad, with
+    the gains of :func:`event_deadbeat_gains`."""
+
+    speed: float
+    final_swing_thigh: float
+    k_speed: float
+    k_previous: float
+    limit: float = 0.2
+    previous: float = 0.0
+
+    def reset(self) -> None:
+        self.previous = 0.0
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
+        from .deadbeat import Decision
+
+        t0 = time.perf_counter()
+        want = self.k_speed * (speed - self.speed) + self.k_previous * self.previous
+        u = float(np.clip(want, -self.limit, self.limit))
+        self.previous = u
+        a = self.final_swing_thigh + u
+        return Decision(foot_placement=a, push_off=0.0, mode="hzd", iterations=0,
+                        predicted_next_speed=self.speed,
+                        analytic_foot_placement=self.final_swing_thigh + want,
+                        analytic_push_off=0.0, converged=True, saturated=u != want,
+                        hit_iteration_cap=False, microseconds=(time.perf_counter() - t0) * 1e6)

@@ -191,7 +191,7 @@ def gait_figures(bp: Biped, vc: VirtualConstraints, nodes: int = 81) -> dict[str
 
 
 def load_gait(path, bp: Biped) -> VirtualConstraints:
-    """The constraints of a gait file written by ``bench/hzd_design.py`` (``configs/hzd-gait.yaml``)."""
+    """The constraints of a gait file written by ``bench/hzd_design.py`` (``configs/gaits/``)."""
     import yaml
 
     from ..errors import DataFileError

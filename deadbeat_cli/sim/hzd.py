@@ -21,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..control.hzd import OUTPUTS, VirtualConstraints, bezier, impact_direction
+from ..control.hzd import OUTPUTS, VirtualConstraints, bezier, mid_stance_phase, step_constraints
 from ..model.dynamics import B_THETA, stance_dynamics
 from ..model.impact import foot_strike, swap_legs
-from ..model.kinematics import Biped, step_length, swing_foot_height
+from ..model.kinematics import Biped, center_of_mass, point, step_length, swing_foot_height
+from .step import Failure, StepResult
 
 _SEL = np.eye(5)[list(OUTPUTS)]  # th -> th_c
 
@@ -120,6 +121,28 @@ def _output_jacobian(vc: VirtualConstraints, th: np.ndarray) -> np.ndarray:
     return _SEL - np.outer(h1, dtheta)
 
 
+def io_torque(bp: Biped, vc: VirtualConstraints, th: np.ndarray, thd: np.ndarray, kp: float,
+              kd: float, torque_limit: float | None = None, eps: float = 1e-6
+              ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Input-output linearisation on ``y = th_c - h(theta)`` with the pinned model (eq. 2):
+    ``u = (L_g L_f y)^-1 (-L_f^2 y - K_P y - K_D y_dot)`` (Westervelt et al. 2007, eq. 5.37), then
+    saturated at ``torque_limit``; returns (u (4,), thdd, the stance foot's vertical force)."""
+    Mth, hth, Mxy, hxy = stance_dynamics(bp, th, thd)
+    J = _output_jacobian(vc, th)
+    y = vc.outputs(th)
+    yd = J @ thd
+    ahead, behind = _output_jacobian(vc, th + eps * thd), _output_jacobian(vc, th - eps * thd)
+    Jdot_thd = (ahead - behind) @ thd / (2 * eps)
+    Minv = np.linalg.inv(Mth)
+    LgLf = J @ Minv @ B_THETA
+    Lf2 = Jdot_thd - J @ Minv @ hth
+    u = np.linalg.solve(LgLf, -Lf2 - kp * y - kd * yd)
+    if torque_limit is not None:
+        u = np.clip(u, -torque_limit, torque_limit)
+    thdd = Minv @ (B_THETA @ u - hth)
+    return u, thdd, float((Mxy @ thdd + hxy)[1])
+
+
 def io_linearised_step(bp: Biped, vc: VirtualConstraints, th: np.ndarray, thd: np.ndarray,
                        kp: float = 400.0, kd: float = 40.0, t_max: float = 3.0,
                        torque_limit: float | None = None) -> HZDStep:
@@ -129,23 +152,9 @@ def io_linearised_step(bp: Biped, vc: VirtualConstraints, th: np.ndarray, thd: n
 
     torques: list[float] = []
     flight = [False]
-    eps = 1e-6
 
     def control(th, thd):
-        Mth, hth, Mxy, hxy = stance_dynamics(bp, th, thd)
-        J = _output_jacobian(vc, th)
-        y = vc.outputs(th)
-        yd = J @ thd
-        ahead, behind = _output_jacobian(vc, th + eps * thd), _output_jacobian(vc, th - eps * thd)
-        Jdot_thd = (ahead - behind) @ thd / (2 * eps)
-        Minv = np.linalg.inv(Mth)
-        LgLf = J @ Minv @ B_THETA
-        Lf2 = Jdot_thd - J @ Minv @ hth
-        u = np.linalg.solve(LgLf, -Lf2 - kp * y - kd * yd)
-        if torque_limit is not None:
-            u = np.clip(u, -torque_limit, torque_limit)
-        thdd = Minv @ (B_THETA @ u - hth)
-        return u, thdd, (Mxy @ thdd + hxy)[1]
+        return io_torque(bp, vc, th, thd, kp, kd, torque_limit)
 
     def rhs(t, x):
         th, thd = unpack(x)
@@ -172,5 +181,197 @@ def post_impact_rate(bp: Biped, vc: VirtualConstraints, thd_plus: np.ndarray) ->
     return float(thd_plus[0] + thd_plus[1] + vc._phi(th[3], 1) * thd_plus[3])
 
 
-__all__ = ["HZDStep", "zero_dynamics_step", "io_linearised_step", "on_constraints",
-           "post_impact_rate", "impact_direction"]
+
+
+# ---------------------------------------------------------------------------------------------
+# the ideal plant on the constraints, mid-stance to mid-stance, as the closed loops step it
+
+#: the sweep's step in the phase variable (rad): about 70 nodes a step
+SWEEP_STEP = 0.01
+
+
+@dataclass(frozen=True)
+class _Sweep:
+    status: Failure
+    theta: float
+    sigma: float
+    time: float
+    peak: np.ndarray  # (4,) peak |torque| per joint
+    positive_work: float
+
+
+@dataclass(frozen=True)
+class _Node:
+    """What a node of the sweep needs that does not depend on the rate: the eq. 2 terms at rest
+    and at unit phase rate (the velocity terms are quadratic in it), the gravity moment term."""
+
+    th: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    Mth: np.ndarray
+    h_rest: np.ndarray
+    h_unit: np.ndarray
+    Mxy: np.ndarray
+    f_rest: np.ndarray
+    f_unit: np.ndarray
+    inertia: float
+    moment: float
+    height: float
+    hip: float
+
+    def rated(self, sigma: float) -> tuple[np.ndarray, float, np.ndarray]:
+        """(torques (4,), vertical ground force, rates) at angular momentum ``sigma``."""
+        rate = sigma / self.inertia
+        r2 = rate * rate
+        h = self.h_rest + r2 * (self.h_unit - self.h_rest)
+        tdd = -(h[0] + self.Mth[0] @ self.ddq * r2) / self.inertia
+        thdd = self.ddq * r2 + self.dq * tdd
+        fy = self.Mxy[1] @ thdd + self.f_rest[1] + r2 * (self.f_unit[1] - self.f_rest[1])
+        return (self.Mth @ thdd + h)[1:], float(fy), self.dq * rate
+
+
+def _node(bp: Biped, vc: VirtualConstraints, theta: float) -> _Node:
+    th, dq, ddq = vc.q(theta), vc.dq(theta), vc.ddq(theta)
+    Mth, h0, Mxy, f0 = stance_dynamics(bp, th, np.zeros(5))
+    _, h1, _, f1 = stance_dynamics(bp, th, dq)
+    inertia = float(Mth[0] @ dq)
+    q = np.concatenate([[0.0, 0.0], th])
+    moment = bp.masses.sum() * bp.params.g * center_of_mass(bp, q)[0] * inertia
+    return _Node(th, dq, ddq, Mth, h0, h1, Mxy, f0, f1, inertia, float(moment),
+                 swing_foot_height(bp, th), float(point(bp, q, "hip")[1]))
+
+
+def _push_moment(bp: Biped, th: np.ndarray, impulse: float, height: float) -> float:
+    """The angular impulse about the stance foot of a horizontal ``impulse`` on the torso
+    ``height`` above the hip (``sim.fast.pushes``: ``-y_p P``)."""
+    q = np.concatenate([[0.0, 0.0], th])
+    y_p = point(bp, q, "hip")[1] + height * math.cos(th[0])
+    return -y_p * impulse
+
+
+def sweep(bp: Biped, vc: VirtualConstraints, theta: float, sigma: float, *, to_strike: bool,
+          end: float | None = None, push: np.ndarray | None = None, t0: float = 0.0) -> _Sweep:
+    """The ideal plant on ``vc`` from (theta, sigma) to the strike (the swing foot through the
+    ground past mid-swing) or to ``end``: ``zeta = sigma^2 / 2`` falls by the gravity moment's
+    integral (trapezoid rule), a push at step time ``push[2]`` changes sigma by its moment (ideal
+    tracking keeps the constraints: ``sim.fast.pushes``), and the guards of ``sim.step`` are
+    checked at every node: the rate's sign (fell backward), the hip's height, the vertical ground
+    force (flight), the swing foot under the ground before the strike (stubbing)."""
+    stop = end if end is not None else vc.theta_minus + 0.25 * vc.span  # past theta-
+    n = max(8, int(math.ceil(abs(stop - theta) / SWEEP_STEP)))
+    grid = np.linspace(theta, stop, n + 1)
+    peak, work, t = np.zeros(4), 0.0, t0
+    pending = push is not None and push[0] != 0.0
+    if sigma >= 0:
+        return _Sweep(Failure.FELL_BACKWARD, theta, sigma, t, peak, work)
+    na = _node(bp, vc, theta)
+    torque, fy, thd = na.rated(sigma)
+    for a, b in zip(grid[:-1], grid[1:], strict=True):
+        if na.hip <= 0:
+            return _Sweep(Failure.HIP_BELOW_GROUND, a, sigma, t, peak, work)
+        if fy <= 0:
+            return _Sweep(Failure.FLIGHT, a, sigma, t, peak, work)
+        peak = np.maximum(peak, np.abs(torque))
+        nb = _node(bp, vc, b)
+        zeta, zeta_b = 0.5 * sigma ** 2, 0.5 * sigma ** 2 - 0.5 * (na.moment + nb.moment) * (b - a)
+        if zeta_b <= 0:
+            return _Sweep(Failure.FELL_BACKWARD, b, 0.0, t, peak, work)
+        sigma_b = -math.sqrt(2 * zeta_b)
+        tq_b, fy_b, thd_b = nb.rated(sigma_b)
+        dt = abs(b - a) * 0.5 * (abs(na.inertia / sigma) + abs(nb.inertia / sigma_b))
+        work += dt * 0.5 * (max(float(torque @ thd[1:]), 0.0) + max(float(tq_b @ thd_b[1:]), 0.0))
+        s = vc.s(b)
+        if to_strike and nb.height <= 0 and s > 0.5:  # the strike between a and b
+            f = na.height / (na.height - nb.height)
+            z = zeta + f * (zeta_b - zeta)
+            return _Sweep(Failure.OK, a + f * (b - a), -math.sqrt(2 * z), t + f * dt, peak, work)
+        if nb.height < -1e-9 and 0.05 < s <= 0.5:
+            return _Sweep(Failure.STUBBING, b, sigma_b, t + dt, peak, work)
+        t += dt
+        na, sigma, torque, fy, thd = nb, sigma_b, tq_b, fy_b, thd_b
+        if pending and t >= push[2]:
+            pending = False
+            sigma = sigma + _push_moment(bp, na.th, push[0], push[1])
+            if sigma >= 0:
+                return _Sweep(Failure.FELL_BACKWARD, b, sigma, t, peak, work)
+            torque, fy, thd = na.rated(sigma)
+    if to_strike:
+        return _Sweep(Failure.TIMEOUT, stop, sigma, t, peak, work)
+    return _Sweep(Failure.OK, stop, sigma, t, peak, work)
+
+
+@dataclass(eq=False)
+class ZeroDynamicsPlant:
+    """The ideal plant held on HZD constraints, stepped mid-stance to mid-stance as the closed
+    loops step a plant (``sim.plant.Plant``: ``mid_stance``, ``step``). The robot simulated is
+    ``bp``; the constraints ``design`` (from the model). ``foot_placement`` is the final
+    swing-thigh angle the step after the next foot-strike aims at (the event-based update,
+    ``control.hzd.step_constraints``); the push-off is zero (an HZD gait has none). The plant
+    remembers the current step's constraints between calls (they came from the last foot-strike);
+    :meth:`mid_stance` starts a walk on the designed ones."""
+
+    bp: Biped
+    design: VirtualConstraints
+    _vc: VirtualConstraints | None = None
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The state at mid-stance on the designed constraints with ``th1_dot = speed``."""
+        self._vc = self.design
+        tm = mid_stance_phase(self.design)
+        dq = self.design.dq(tm)
+        return self.design.q(tm), dq * (speed / dq[1])
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, **_: object) -> StepResult:
+        vc = self._vc if self._vc is not None else self.design
+        update = float(foot_placement) - float(self.design.alpha[1, -1])
+        theta = vc.phase(th)
+        sigma = float(stance_dynamics(self.bp, th, np.zeros(5))[0][0] @ thd)
+        a = sweep(self.bp, vc, theta, sigma, to_strike=True, push=push)
+        if a.status != Failure.OK:
+            return StepResult(a.status, np.full(5, np.nan), np.full(5, np.nan), failure_time=a.time)
+        th_m = vc.q(a.theta)
+        rate = a.sigma / float(stance_dynamics(self.bp, th_m, np.zeros(5))[0][0] @ vc.dq(a.theta))
+        length = step_length(self.bp, th_m)
+        imp = foot_strike(self.bp, th_m, vc.dq(a.theta) * rate, 0.0)
+        th_p, thd_p = swap_legs(th_m, imp.qd_plus[2:])
+        nxt = step_constraints(self.bp, self.design, th_p, thd_p, update)
+        sigma_p = float(stance_dynamics(self.bp, th_p, np.zeros(5))[0][0] @ thd_p)
+        end = mid_stance_phase(nxt)
+        b = sweep(self.bp, nxt, nxt.theta_plus, sigma_p, to_strike=False, end=end, push=push,
+                  t0=a.time)
+        if b.status != Failure.OK:
+            return StepResult(b.status, np.full(5, np.nan), np.full(5, np.nan), failure_time=b.time)
+        self._vc = nxt
+        th_e = nxt.q(end)
+        dq = nxt.dq(end)
+        rate_e = b.sigma / float(stance_dynamics(self.bp, th_e, np.zeros(5))[0][0] @ dq)
+        return StepResult(Failure.OK, th_e, dq * rate_e, step_time=b.time, swing_time=a.time,
+                          phase_b_time=b.time - a.time, step_length=length,
+                          peak_torque=np.maximum(a.peak, b.peak),
+                          joint_work=math.nan, positive_work=a.positive_work + b.positive_work,
+                          push_off_work=0.0)
+
+
+def event_gains(plant: ZeroDynamicsPlant, speed: float, h: float = 1e-3) -> tuple[float, float, float]:
+    """``(F_s, F_u, F_v)``: the mid-stance map's slopes about the orbit (mid-stance speed
+    ``speed``) in the speed, this step's update and the previous step's, by central differences
+    on ``plant`` (two steps for ``F_v``: ``s2 = F(s1(v), 0)``, ``F_v = ds2/dv - F_s ds1/dv``)."""
+    a = float(plant.design.alpha[1, -1])
+
+    def walk(s: float, updates: tuple[float, ...]) -> list[float]:
+        th, thd = plant.mid_stance(s)
+        out = []
+        for u in updates:
+            r = plant.step(th, thd, a + u, 0.0)
+            if not r.ok:
+                raise ValueError(f"hzd: a step next to the orbit fails ({r.status})")
+            th, thd = r.th, r.thd
+            out.append(r.next_speed)
+        return out
+
+    f_s = (walk(speed * (1 + h), (0.0,))[0] - walk(speed * (1 - h), (0.0,))[0]) / (2 * speed * h)
+    up, down = walk(speed, (h, 0.0)), walk(speed, (-h, 0.0))
+    f_u = (up[0] - down[0]) / (2 * h)
+    f_v = (up[1] - down[1]) / (2 * h) - f_s * f_u
+    return f_s, f_u, f_v

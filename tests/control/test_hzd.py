@@ -1,4 +1,4 @@
-"""Hybrid zero dynamics (issue 32): the shipped gait (configs/hzd-gait.yaml) against the HZD
+"""Hybrid zero dynamics (issue 32): the shipped gait (configs/gaits/hzd-paper.json) against the HZD
 conditions of its source, its closed-form orbit against time integration of the zero dynamics and
 of the full dynamics under input-output linearisation, and the event-based update."""
 
@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from deadbeat_cli.config import load_config
 from deadbeat_cli.control.hzd import (
     bezier,
     event_update,
@@ -32,7 +33,7 @@ PAPER_SPEED = 0.7325450581720951 / 0.5695361462090087  # m/s: the paper gait on 
 @pytest.fixture(scope="module")
 def gait(biped):
     bp, _ = biped
-    vc = load_gait(ROOT / "configs" / "hzd-gait.yaml", bp)
+    vc = load_gait(ROOT / "configs" / "gaits" / "hzd-paper.json", bp)
     o = orbit(bp, vc, 81)
     return bp, vc, o, float(o.theta_dot[0])
 
@@ -165,3 +166,113 @@ def test_the_event_based_update_recovers_where_the_orbit_alone_is_slow(gait, off
     assert abs(walk(True)) < 0.005
     assert abs(walk(False)) > 0.03
     assert math.isfinite(o.zd.eigenvalue)
+
+
+# ------------------------------------------------------------------ the plant the closed loops step
+@pytest.fixture(scope="module")
+def zd_plant(gait):
+    from deadbeat_cli.sim.hzd import ZeroDynamicsPlant
+
+    bp, vc, o, _ = gait
+    return ZeroDynamicsPlant(bp, vc), vc.alpha[1, -1]
+
+
+def test_the_loop_plant_walks_the_orbit(gait, zd_plant):
+    """Mid-stance to mid-stance on the sweep (0.01 rad nodes): the closed form's mid-stance speed
+    and step time within 2e-4, 100 steps without drifting."""
+    _, _, o, _ = gait
+    plant, a5 = zd_plant
+    th, thd = plant.mid_stance(o.mid_stance_speed)
+    first = None
+    for _ in range(100):
+        r = plant.step(th, thd, a5, 0.0)
+        assert r.ok
+        first = first or r
+        th, thd = r.th, r.thd
+    assert first.next_speed == pytest.approx(o.mid_stance_speed, rel=2e-4)
+    assert first.step_time == pytest.approx(o.step_time, rel=2e-4)
+    assert r.next_speed == pytest.approx(first.next_speed, rel=2e-4)
+    assert r.peak_torque.max() <= 933.0
+
+
+def test_a_push_changes_the_angular_momentum_by_its_moment(gait):
+    """The ideal plant's push (``sim.fast.pushes``: impulsive torques keep the constraints) changes
+    sigma by the impulse's moment about the stance foot: against ``P dx_p/dth0`` by finite
+    differences of the push point (a turn of th0 turns the whole body about the foot)."""
+    from deadbeat_cli.model.kinematics import point
+    from deadbeat_cli.sim.hzd import _push_moment
+
+    bp, vc, _, _ = gait
+    th = vc.q(0.1)
+
+    def x_p(t0: float) -> float:
+        q = np.concatenate([[0.0, 0.0], th + np.array([t0, 0, 0, 0, 0])])
+        return float(point(bp, q, "hip")[0] - 0.5 * math.sin(th[0] + t0))
+
+    h = 1e-6
+    assert _push_moment(bp, th, 8.0, 0.5) == pytest.approx(8.0 * (x_p(h) - x_p(-h)) / (2 * h), rel=1e-7)
+
+
+@settings(max_examples=30, deadline=None)
+@given(fs=st.floats(0.1, 0.95), fu=st.floats(0.05, 1.0), fv=st.floats(-3, 3))
+def test_the_event_gains_are_deadbeat_on_the_linear_map(fs, fu, fv):
+    """Ackermann's gain on ``[e, u_prev]``: ``A + B K`` nilpotent, and the closed form
+    ``K = -[F_s^2, F_s F_v] / (F_s F_u + F_v)``."""
+    from hypothesis import assume
+
+    from deadbeat_cli.control.hzd import event_deadbeat_gains
+
+    assume(abs(fs * fu + fv) > 0.05)
+    k = np.array(event_deadbeat_gains(fs, fu, fv))
+    A, B = np.array([[fs, fv], [0.0, 0.0]]), np.array([[fu], [1.0]])
+    closed = A + B @ k[None, :]
+    assert np.max(np.abs(closed @ closed)) < 1e-9 * (1 + np.max(np.abs(closed)) ** 2)
+    np.testing.assert_allclose(k, -np.array([fs * fs, fs * fv]) / (fs * fu + fv), rtol=1e-9)
+
+
+def test_hzd_with_its_update_recovers_from_speeds_and_pushes(gait, zd_plant):
+    """The ``hzd`` controller (``control.hzd.EventUpdate``) in the closed loop of the scenarios:
+    from mid-stance speeds 20 % off the orbit back within 3 % in two steps and 0.5 % in four
+    (without the update 2 % is still left after four); an 8 N s push 0.2 s into the step walked
+    off within 0.5 % five steps later."""
+    from deadbeat_cli.control.hzd import EventUpdate, event_deadbeat_gains
+    from deadbeat_cli.scenarios.loop import closed_loop
+    from deadbeat_cli.sim.hzd import event_gains
+
+    _, _, o, _ = gait
+    plant, a5 = zd_plant
+    s = plant.step(*plant.mid_stance(o.mid_stance_speed), a5, 0.0).next_speed
+    for _ in range(20):
+        s = plant.step(*plant.mid_stance(s), a5, 0.0).next_speed
+    ks, kp = event_deadbeat_gains(*event_gains(plant, s))
+    ctrl = EventUpdate(s, a5, ks, kp)
+    for off in (0.8, 1.2):
+        ctrl.reset()
+        err = [w.result.next_speed / s - 1 for w in closed_loop(plant, ctrl, off * s, [s] * 4)]
+        assert abs(err[1]) < 0.03 and abs(err[3]) < 0.005
+        none = [w.result.next_speed / s - 1 for w in
+                closed_loop(plant, EventUpdate(s, a5, 0.0, 0.0), off * s, [s] * 4)]
+        assert abs(none[3]) > 0.02
+    ctrl.reset()
+    pushes = np.zeros((6, 3))
+    pushes[0] = [8.0, 0.5, 0.2]
+    walk = list(closed_loop(plant, ctrl, s, [s] * 6, pushes=pushes))
+    assert all(w.ok for w in walk) and abs(walk[0].result.next_speed / s - 1) > 0.05
+    assert abs(walk[-1].result.next_speed / s - 1) < 0.005
+
+
+def test_mujoco_walks_the_hzd_orbit(gait):
+    """MuJoCo (an independent engine, soft contacts, the impact through its contact solver) on the
+    constraints under IO linearisation: the closed form's step time and length within 1 %, the
+    outputs within 0.01 rad (the pinned model is not MuJoCo's), torques within 933 N m."""
+    from deadbeat_cli.sim.mujoco.hzd import walk_mujoco
+
+    bp, vc, o, rate = gait
+    cfg = load_config(ROOT / "configs" / "robust-mujoco.yaml")
+    steps = walk_mujoco(bp, cfg.mujoco, vc, rate, 3)
+    assert [r.status for r in steps] == ["ok"] * 3
+    for r in steps[1:]:
+        assert r.step_time == pytest.approx(o.step_time, rel=0.01)
+        assert r.step_length == pytest.approx(o.step_length, rel=0.01)
+        assert r.mid_stance_speed == pytest.approx(o.mid_stance_speed, rel=0.03)
+        assert r.max_output_error < 0.01 and r.peak_torque <= 933.0
