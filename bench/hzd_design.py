@@ -1,15 +1,17 @@
 """The HZD gait of the paper's robot (issue 32): designed, then walked on the ideal and the
 computed-torque plants and in MuJoCo, and its event-based update from perturbed speeds.
 
-    python bench/hzd_design.py             # design (2 min) -> configs/gaits/hzd-paper.json, then walks
-    python bench/hzd_design.py --walk-only # walk the shipped configs/gaits/hzd-paper.json
+    python bench/hzd_design.py             # design (2 min) -> deadbeat_cli/configs/hzd-paper.json, then walks
+    python bench/hzd_design.py --walk-only # walk the shipped deadbeat_cli/configs/hzd-paper.json
 
 The design: ``learn.hzd_design.design_gait`` at the paper gait's forward speed (1.2862 m/s on this
-tool's ideal plant, 0.7325 m per 0.5695 s) within 933 N m per joint. The walks: 100 steps of the
-closed-form restricted map (ideal plant) and of the full dynamics under input-output linearisation
-(computed-torque plant, ``sim.hzd.io_linearised_step``) and in MuJoCo (``sim.mujoco.hzd``),
-then recoveries from post-impact phase rates
-20 % off the orbit with and without the event-based update. Writes ``hzd`` of bench/results.json.
+tool's ideal plant, 0.7325 m per 0.5695 s) within 933 N m per joint, first with the stance foot's
+vertical force at least 0.2 of the weight from the paper's postures, then at least 0.5 from there
+(the shipped gait: the first walks off the flight edge under an 8 N s push every 17 steps). The
+walks: 100 steps of the closed-form restricted map (ideal plant) and of the full dynamics under
+input-output linearisation (computed-torque plant, ``sim.hzd.io_linearised_step``) and in MuJoCo
+(``sim.mujoco.hzd``), then recoveries from post-impact phase rates 20 % off the orbit with and
+without the event-based update. Writes ``hzd`` of bench/results.json.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import time
 import numpy as np
 from common import RESULTS, ROOT, finish, print_table, start, update_results
 
-from deadbeat_cli.config import load_config
+from deadbeat_cli.config import config_to_dict, load_config
 from deadbeat_cli.control.hzd import (
     event_update,
     orbit,
@@ -30,11 +32,11 @@ from deadbeat_cli.control.hzd import (
     step_constraints,
 )
 from deadbeat_cli.io.atomic import write_text_atomic
-from deadbeat_cli.learn.hzd_design import HZDDesign, design_gait, gait_figures, load_gait
+from deadbeat_cli.learn.hzd_design import HZD_GAIT, HZDDesign, design_gait, gait_figures, load_gait
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.hzd import io_linearised_step, on_constraints
 
-GAIT_FILE = ROOT / "configs" / "gaits" / "hzd-paper.json"
+GAIT_FILE = HZD_GAIT
 PAPER_SPEED = 0.7325450581720951 / 0.5695361462090087  # the paper gait on this tool's ideal plant
 
 
@@ -56,24 +58,35 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--walk-only", action="store_true")
     ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--min-normal", default="0.2,0.5",
+                    help="the designs' smallest vertical force (fractions of the weight), each started "
+                         "from the last: 0.2 from the paper's postures, then 0.5 (the shipped gait)")
     args = ap.parse_args()
     meta = start("hzd_design.py")
-    bp, _ = build(load_config(ROOT / "configs" / "paper.yaml"))
+    paper = load_config(ROOT / "configs" / "paper.yaml")
+    bp, _ = build(paper)
     record: dict = {}
     if not args.walk_only:
         t0 = time.perf_counter()
-        d = HZDDesign(speed=PAPER_SPEED)
-        res = design_gait(bp, d)
+        start_from, runs = None, []
+        for normal in (float(x) for x in args.min_normal.split(",")):
+            d = HZDDesign(speed=PAPER_SPEED, min_normal=normal)
+            res = design_gait(bp, d, start=start_from)
+            start_from = (res.constraints.alpha[:, 2:], res.constraints.theta_minus)
+            runs.append({"min_normal": normal, "success": res.success, "message": res.message,
+                         "iterations": res.iterations, **gait_figures(bp, res.constraints)})
         record["design_seconds"] = time.perf_counter() - t0
-        record["optimiser"] = {"success": res.success, "message": res.message, "iterations": res.iterations}
+        record["optimiser"] = runs
         figs = gait_figures(bp, res.constraints)
         text = json.dumps({"note": "The HZD gait of the paper's robot (bench/hzd_design.py, "
                            "learn/hzd_design.py): Bezier coefficients of [th0, th2, th3, th4] in the "
                            "stance leg's absolute angle, designed at the paper gait's forward speed "
-                           "within 933 N m per joint. Not a config: read by learn.hzd_design.load_gait.",
+                           "within 933 N m per joint. Not a config: read by learn.hzd_design.load_gait "
+                           "(the hzd controller), for the robot of its model: section.",
                            "design": {"speed": d.speed, "budget": d.budget, "clearance": d.clearance,
                                       "min_normal": d.min_normal, "friction": d.friction},
-                           **res.to_dict(), "figures": figs}, indent=1) + "\n"
+                           **res.to_dict(), "figures": figs,
+                           "model": config_to_dict(paper)["model"]}, indent=1) + "\n"
         write_text_atomic(GAIT_FILE, text)
     vc = load_gait(GAIT_FILE, bp)
     figs = gait_figures(bp, vc)

@@ -22,32 +22,23 @@ from common import RESULTS, ROOT, finish, print_table, start, update_results
 from joblib import Parallel, delayed
 
 from deadbeat_cli.config import load_config
-from deadbeat_cli.control.hzd import EventUpdate, event_deadbeat_gains
-from deadbeat_cli.learn.hzd_design import load_gait
+from deadbeat_cli.control.hzd import EventUpdate, event_deadbeat_gains, orbit
+from deadbeat_cli.learn.hzd_design import HZD_GAIT, load_gait
 from deadbeat_cli.robustness.markov import counted_mfpt
 from deadbeat_cli.robustness.walks import DISTURBANCES, mismatched, walk, walk_rng
 from deadbeat_cli.sim.build import build
-from deadbeat_cli.sim.hzd import ZeroDynamicsPlant, event_gains
+from deadbeat_cli.sim.hzd import ZeroDynamicsPlant, event_gains, orbit_speed
 
 CELLS = (("push", 0, 8.0), ("push", 1, 16.0), ("sensor", 0, 0.2), ("mismatch", 0, 0.3))
 
 
-def orbit_speed(plant: ZeroDynamicsPlant, guess: float) -> tuple[float, float]:
-    """The plant's own fixed point (its sweep's discretisation) and step time."""
-    s, r = guess, None
-    for _ in range(40):
-        r = plant.step(*plant.mid_stance(s), float(plant.design.alpha[1, -1]), 0.0)
-        s = r.next_speed
-    return s, r.step_time
-
-
-def cell(d: str, index: int, m: float, walks: int, max_steps: int, seed: int) -> dict:
+def cell(d: str, index: int, m: float, walks: int, max_steps: int, seed: int, gait: str) -> dict:
     cfg = load_config(ROOT / "configs" / "robust.yaml")
     rc = cfg.robustness
     bp, _ = build(cfg)
-    design = load_gait(ROOT / "configs" / "gaits" / "hzd-paper.json", bp)
+    design = load_gait(gait, bp)
     model_plant = ZeroDynamicsPlant(bp, design)
-    s_star, step_time = orbit_speed(model_plant, -2.1355)
+    s_star, step_time = orbit_speed(model_plant, orbit(bp, design).mid_stance_speed)
     ks, kp = event_deadbeat_gains(*event_gains(model_plant, s_star))
     ctrl = EventUpdate(s_star, float(design.alpha[1, -1]), ks, kp)
     steps, failed, errors, reasons, energy, distance, peaks = [], [], [], {}, 0.0, 0.0, []
@@ -79,10 +70,11 @@ def main() -> None:
     ap.add_argument("--max-steps", type=int, default=500)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--gait", default=str(HZD_GAIT), help="HZD gait file (default: the shipped one)")
     args = ap.parse_args()
     meta = start("hzd_study.py")
     t0 = time.perf_counter()
-    out = Parallel(n_jobs=args.jobs)(delayed(cell)(d, i, m, args.walks, args.max_steps, args.seed)
+    out = Parallel(n_jobs=args.jobs)(delayed(cell)(d, i, m, args.walks, args.max_steps, args.seed, args.gait)
                                      for d, i, m in CELLS)
     seconds = time.perf_counter() - t0
 

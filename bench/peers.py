@@ -8,7 +8,7 @@ Needs ``deadbeat run`` on the same config in OUT first (its model file and gait)
 robustness`` (``robustness_stage``) on the config with the issue's four cells (push 8 and 16 N s,
 sensor 0.2 rad/s, mismatch 0.3), ``--walks`` x ``--max-steps`` (20 x 500) and ``--seed``; the
 study's files go to OUT/peers/. Prints the mean steps to failure and the RMS error tables and
-writes the key ``peers_<simulator>`` of bench/results.json.
+writes the key ``peers_<simulator>_<tracking>`` of bench/results.json.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def main() -> None:
               for d, mags in s["magnitudes"].items() for i, m in enumerate(mags)]
     print_table(["disturbance", "m", *ctrls], effort,
                 title="energy per step (J) / cost of transport / peak joint torque (N m)")
-    update_results(RESULTS, f"peers_{cfg.simulation.simulator}", {
+    update_results(RESULTS, f"peers_{cfg.simulation.simulator}_{cfg.control.tracking}", {
         "machine": finish(meta), "config": str(args.config), "plant": s["plant"], "walks": args.walks,
         "max_steps": args.max_steps, "seed": args.seed, "seconds": seconds,
         "mean_steps_to_failure": robustness_rows(s), "rms_error_pct": rms,

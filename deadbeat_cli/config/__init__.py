@@ -433,7 +433,7 @@ class RobustnessConfig:
 
     #: the default leaves out ``robust`` (issue 22), which is asked for by name
     controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal", "robust", "hlip",
-                               "capture-point"], ...] = \
+                               "capture-point", "hzd"], ...] = \
         CONTROLLER_NAMES
     #: each disturbance's magnitudes; null leaves its rows out of the study
     push: tuple[float, ...] | None = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})

@@ -190,8 +190,13 @@ def gait_figures(bp: Biped, vc: VirtualConstraints, nodes: int = 81) -> dict[str
 
 
 
-def load_gait(path, bp: Biped) -> VirtualConstraints:
-    """The constraints of a gait file written by ``bench/hzd_design.py`` (``configs/gaits/``)."""
+#: the HZD gait of the paper's robot, shipped with the package (``bench/hzd_design.py`` writes it)
+HZD_GAIT = Path(__file__).resolve().parents[1] / "configs" / "hzd-paper.json"
+
+
+def load_gait(path: str | Path, bp: Biped, model: dict | None = None) -> VirtualConstraints:
+    """The constraints of a gait file written by ``bench/hzd_design.py`` (:data:`HZD_GAIT`); with
+    ``model`` (a config's ``model:`` mapping), a DataFileError unless the gait was designed for it."""
     import yaml
 
     from ..errors import DataFileError
@@ -204,4 +209,7 @@ def load_gait(path, bp: Biped) -> VirtualConstraints:
         raise DataFileError(f"{path}: not an HZD gait file ({exc})") from None
     if alpha.shape != (4, DEGREE + 1):
         raise DataFileError(f"{path}: alpha: expected 4 rows of {DEGREE + 1} Bezier coefficients")
+    if model is not None and data.get("model") != model:
+        raise DataFileError(f"{path}: the HZD gait was designed for another robot than this config's "
+                            "model:; design one for it with bench/hzd_design.py")
     return VirtualConstraints(alpha, *theta, bp.params.l1, bp.params.l2)

@@ -20,7 +20,10 @@ registry:
   (``scenarios.controllers.make_controller``);
 - ``hlip`` and ``capture-point`` (issue 32): the field's foot-placement laws, H-LIP stepping with
   its deadbeat gain and the capture point with the gait's offset, on the LIP of the gait step
-  (``control/peers.py``); the fit gives only their bounds.
+  (``control/peers.py``); the fit gives only their bounds;
+- ``hzd`` (issue 32): the package's HZD gait with its event-based update (``control/hzd.py``),
+  walking its own plant (the ideal plant held on its constraints, ``sim.hzd``) about its own
+  orbit (:class:`OwnPlant`).
 """
 
 from __future__ import annotations
@@ -158,6 +161,47 @@ def capture_point(s: Setting) -> Controller:
     return make_controller(s.model, peer_config(s.cfg, "capture-point"), None, gait_speed=s.reference)
 
 
+class OwnPlant:
+    """A controller that walks a plant of its own, aimed at its own orbit: ``plant_of(biped)`` is
+    that plant for the simulated robot (the model's, or a mismatched one), ``reference`` the
+    orbit's mid-stance speed and ``step_time`` its step's (the pushes' times are drawn in it); the
+    study walks it there instead of the config's plant and gait."""
+
+    def __init__(self, inner: Controller, plant_of: Callable, reference: float, step_time: float,
+                 plant_name: str):
+        self.inner, self.plant_of, self.plant_name = inner, plant_of, plant_name
+        self.reference, self.step_time = reference, step_time
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None, height: float = 0.0) -> Decision:
+        return self.inner(speed, ref, fixed, height)
+
+
+def hzd(s: Setting) -> Controller:
+    """The HZD gait of the package (``learn.hzd_design.HZD_GAIT``) with its event-based update
+    (``control.hzd.EventUpdate``), on the ideal plant held on its constraints (``sim.hzd``)."""
+    from ..config import config_to_dict
+    from ..control.hzd import EventUpdate, event_deadbeat_gains, orbit
+    from ..errors import ConfigError
+    from ..learn.hzd_design import HZD_GAIT, load_gait
+    from ..sim.hzd import ZeroDynamicsPlant, event_gains, orbit_speed
+
+    plant = (s.cfg.simulation.simulator, s.cfg.control.tracking)
+    if plant != ("fast", "ideal"):
+        raise ConfigError(f"robustness.controllers: hzd walks the ideal plant held on its virtual "
+                          f"constraints (sim.hzd); this config's plant is {plant[0]} under {plant[1]} "
+                          "tracking: drop hzd, or set simulation.simulator: fast and control.tracking: ideal")
+    design = load_gait(HZD_GAIT, s.bp, config_to_dict(s.cfg)["model"])
+    model_plant = ZeroDynamicsPlant(s.bp, design)
+    speed, step_time = orbit_speed(model_plant, orbit(s.bp, design).mid_stance_speed)
+    gains = event_deadbeat_gains(*event_gains(model_plant, speed))
+    update = EventUpdate(speed, float(design.alpha[1, -1]), *gains)
+    return OwnPlant(update, lambda bp: ZeroDynamicsPlant(bp, design), speed, step_time,
+                    "ideal, on the HZD constraints")
+
+
 def peer_config(cfg: Config, kind: str) -> Config:
     """The config a peer law (``control/peers.py``) decides with: the paper controller's parts off."""
     return replace(cfg, **{"controller.kind": kind, **PEER_OFF})
@@ -193,6 +237,8 @@ def carries_state(name: str, cfg: Config) -> bool:
     """Whether the controller ``name`` remembers earlier steps (it learns, or filters the speed) or
     acts within the step (the chain steps the plant without sections): its walk is then no Markov
     chain on the speed, and every walk needs a fresh one."""
+    if name == "hzd":  # its plant keeps the step's constraints, its update the previous one
+        return True
     if name == "robust":
         c = robust_config(cfg).controller
         return c.adapt or c.filter == "kalman" or bool(c.sections) or bool(c.rescue.sections)
@@ -207,5 +253,5 @@ PEER_NAMES = ("hlip", "capture-point")
 #: name -> factory; the order is the tables' and plots' order
 CONTROLLERS: dict[str, Callable[[Setting], Controller]] = {
     "deadbeat": deadbeat, "partial": partial, "exact": exact, "linear": linear, "nominal": nominal,
-    "robust": robust, "hlip": hlip, "capture-point": capture_point,
+    "robust": robust, "hlip": hlip, "capture-point": capture_point, "hzd": hzd,
 }

@@ -57,6 +57,7 @@ from .walks import (
     disturbance_code,
     magnitudes,
     markov_step,
+    mismatched,
     periodic_gait,
     plant_for,
     recovery,
@@ -156,7 +157,10 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
     """One task (in a worker); returns (i, a JSON-able result)."""
     s, plant, plant_bp = _setting(study)
     ctrl = _controller(study, task.controller)
-    rc, ref = study.cfg.robustness, study.reference
+    rc, ref = study.cfg.robustness, getattr(ctrl, "reference", study.reference)
+    own = getattr(ctrl, "plant_of", None)  # a controller that walks a plant of its own (hzd)
+    if own is not None:
+        plant = own(plant_bp)
     t0 = time.perf_counter()
     if task.kind == "basin":
         starts = np.linspace(*rc.basin_speed, rc.basin_points)
@@ -168,10 +172,12 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
             out = {"walks": []}
             for w in range(rc.walks):
                 d = DISTURBANCES[task.disturbance](rc, m, walk_rng(rc.seed, task.disturbance, task.index, w),
-                                                   rc.max_steps, study.step_time)
+                                                   rc.max_steps, getattr(ctrl, "step_time", study.step_time))
                 if w and hasattr(ctrl, "observe"):  # only an adapting controller carries state
                     ctrl = _controller(study, task.controller)
-                r = walk(plant_for(plant, plant_bp, s.st, s.bp, d.scales), ctrl, ref, ref, d)
+                walked = (plant if np.all(d.scales == 1.0) else own(mismatched(plant_bp, d.scales))) \
+                    if own is not None else plant_for(plant, plant_bp, s.st, s.bp, d.scales)
+                r = walk(walked, ctrl, ref, ref, d)
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
                                      "distance": float(r.step_length.sum()),
@@ -188,6 +194,7 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
             out = {"mfpt": mfpt_from(chain, ref), "sampled_steps": int(chain.counts.sum()),
                    "sampled_falls": falls}
     out["seconds"] = time.perf_counter() - t0
+    out["reference"] = ref
     return i, out
 
 
@@ -231,10 +238,11 @@ def failure_name(code: int) -> str:
 
 def _basin(study: Study, r: dict[str, Any]) -> dict[str, Any]:
     starts, nxt = np.array(r["starts"]), np.array(r["next_speeds"], dtype=float)
-    tol = RECOVERED * abs(study.reference)
-    one = np.abs(nxt[:, 0] - study.reference) <= tol
-    n_step = np.abs(nxt[:, -1] - study.reference) <= tol
-    return {"one_step": basin(starts, one, study.reference), "n_step": basin(starts, n_step, study.reference),
+    ref = r.get("reference", study.reference)  # a controller's own orbit (hzd), else the study's
+    tol = RECOVERED * abs(ref)
+    one = np.abs(nxt[:, 0] - ref) <= tol
+    n_step = np.abs(nxt[:, -1] - ref) <= tol
+    return {"one_step": basin(starts, one, ref), "n_step": basin(starts, n_step, ref),
             "steps": int(nxt.shape[1]), "within": RECOVERED}
 
 
@@ -265,7 +273,8 @@ def cell_summary(study: Study, magnitude: float, r: dict[str, Any], markov: dict
         "markov_sampled_falls": None if markov is None else markov["sampled_falls"],
         "markov_mfpt": None if m is None else _finite(m),
         "markov_within_ci": None if m is None or c["falls"] == 0 else bool(lo <= m <= hi),
-        "rms_error": _finite(rms), "rms_error_pct": _finite(100 * rms / abs(study.reference)),
+        "rms_error": _finite(rms),
+        "rms_error_pct": _finite(100 * rms / abs(r.get("reference", study.reference))),
         "max_abs_error": _finite(float(np.max(np.abs(errs)))) if errs.size else None,
         "energy_per_step": _finite(energy / good_steps) if good_steps else None,
         "cost_of_transport": _finite(energy / (weight * distance)) if distance > 0 else None,

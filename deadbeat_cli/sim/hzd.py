@@ -375,3 +375,25 @@ def event_gains(plant: ZeroDynamicsPlant, speed: float, h: float = 1e-3) -> tupl
     f_u = (up[0] - down[0]) / (2 * h)
     f_v = (up[1] - down[1]) / (2 * h) - f_s * f_u
     return f_s, f_u, f_v
+
+
+def orbit_speed(plant: ZeroDynamicsPlant, guess: float, tol: float = 1e-10) -> tuple[float, float]:
+    """The plant's own periodic mid-stance speed (its sweep's discretisation; secant iterations on
+    ``F(s) - s`` from ``guess``, e.g. the closed form's) and that step's time."""
+    a = float(plant.design.alpha[1, -1])
+
+    def F(s: float):
+        r = plant.step(*plant.mid_stance(s), a, 0.0)
+        if not r.ok:
+            raise ValueError(f"hzd: the step from the orbit's speed fails ({r.status})")
+        return r
+
+    x0, x1 = guess, F(guess).next_speed
+    g0, r1 = x1 - x0, F(x1)
+    for _ in range(20):
+        g1 = r1.next_speed - x1
+        if abs(g1) < tol or g1 == g0:
+            break
+        x0, x1, g0 = x1, x1 - g1 * (x1 - x0) / (g1 - g0), g1
+        r1 = F(x1)
+    return float(x1), float(r1.step_time)

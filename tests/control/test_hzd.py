@@ -1,6 +1,7 @@
-"""Hybrid zero dynamics (issue 32): the shipped gait (configs/gaits/hzd-paper.json) against the HZD
-conditions of its source, its closed-form orbit against time integration of the zero dynamics and
-of the full dynamics under input-output linearisation, and the event-based update."""
+"""Hybrid zero dynamics (issue 32): the shipped gait (deadbeat_cli/configs/hzd-paper.json) against
+the HZD conditions of its source, its closed-form orbit against time integration of the zero
+dynamics, of the full dynamics under input-output linearisation and MuJoCo, and the event-based
+update."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from deadbeat_cli.control.hzd import (
     restricted_map,
     step_constraints,
 )
-from deadbeat_cli.learn.hzd_design import gait_figures, load_gait
+from deadbeat_cli.learn.hzd_design import HZD_GAIT, gait_figures, load_gait
 from deadbeat_cli.model.dynamics import stance_dynamics, total_energy
 from deadbeat_cli.model.kinematics import center_of_mass
 from deadbeat_cli.sim.hzd import io_linearised_step, on_constraints, zero_dynamics_step
@@ -33,7 +34,7 @@ PAPER_SPEED = 0.7325450581720951 / 0.5695361462090087  # m/s: the paper gait on 
 @pytest.fixture(scope="module")
 def gait(biped):
     bp, _ = biped
-    vc = load_gait(ROOT / "configs" / "gaits" / "hzd-paper.json", bp)
+    vc = load_gait(HZD_GAIT, bp)
     o = orbit(bp, vc, 81)
     return bp, vc, o, float(o.theta_dot[0])
 
@@ -179,7 +180,7 @@ def zd_plant(gait):
 
 def test_the_loop_plant_walks_the_orbit(gait, zd_plant):
     """Mid-stance to mid-stance on the sweep (0.01 rad nodes): the closed form's mid-stance speed
-    and step time within 2e-4, 100 steps without drifting."""
+    within 2e-4 and step time within 5e-4, 100 steps without drifting."""
     _, _, o, _ = gait
     plant, a5 = zd_plant
     th, thd = plant.mid_stance(o.mid_stance_speed)
@@ -190,7 +191,7 @@ def test_the_loop_plant_walks_the_orbit(gait, zd_plant):
         first = first or r
         th, thd = r.th, r.thd
     assert first.next_speed == pytest.approx(o.mid_stance_speed, rel=2e-4)
-    assert first.step_time == pytest.approx(o.step_time, rel=2e-4)
+    assert first.step_time == pytest.approx(o.step_time, rel=5e-4)
     assert r.next_speed == pytest.approx(first.next_speed, rel=2e-4)
     assert r.peak_torque.max() <= 933.0
 

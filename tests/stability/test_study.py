@@ -109,6 +109,36 @@ def test_the_peers_walk_in_the_study(tiny, small_model, tmp_path) -> None:
     assert not any(math.isfinite(x) for x in s["controllers"]["nominal"]["basin"]["n_step"])
 
 
+def test_hzd_walks_its_own_plant_in_the_study(tiny, small_model, tmp_path) -> None:
+    """hzd beside nominal: its walks on the ideal plant held on its constraints, about its own
+    orbit (-2.135 rad/s at mid-stance, not the study's -1.115), no Markov chain (it carries its
+    last update); its event-based update recovers starts the open loop does not."""
+    from deadbeat_cli.config import replace
+
+    cfg = replace(load_config(tiny), **{"robustness.controllers": ["hzd", "nominal"],
+                                       "robustness.sensor": [0.1], "robustness.basin_steps": 4})
+    assert not [t for t in S.plan(cfg) if t.kind == "markov" and t.controller == "hzd"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = S.robustness_stage(cfg, tmp_path, model_path=small_model / "model.joblib", plots=False)
+    for d in ("push", "sensor", "mismatch"):
+        (row,) = s["controllers"]["hzd"][d]
+        assert row["walks"] == 3 and not row["markov"] and row["rms_error_pct"] < 30
+    lo, hi = s["controllers"]["hzd"]["basin"]["n_step"]
+    assert lo is not None and lo <= -2.5 + 1e-9 and hi >= -1.8
+
+
+def test_hzd_is_refused_off_the_ideal_plant(tmp_path, small_model) -> None:
+    body = ("fit: {restarts: 1}\nsimulation: {simulator: reference}\n"
+            "robustness: {controllers: [hzd], push: null, sensor: [0.1], mismatch: null, walks: 1,"
+            " max_steps: 2}\n")
+    (tmp_path / "c.yaml").write_text(body)
+    r = run_cli("robustness", "-c", str(tmp_path / "c.yaml"), "-o", str(tmp_path), "--model",
+                str(small_model / "model.joblib"), "--jobs", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "robustness.controllers: hzd walks the ideal plant" in r.stderr and "reference" in r.stderr
+
+
 def test_an_interrupted_study_resumes_its_finished_tasks(tiny, small_model, tmp_path, monkeypatch) -> None:
     model = small_model / "model.joblib"
     whole = _stage(tiny, tmp_path / "whole", model, plots=False)
