@@ -22,7 +22,7 @@ from common import RESULTS, ROOT, finish, print_table, start, update_results
 from joblib import Parallel, delayed
 
 from deadbeat_cli.config import load_config
-from deadbeat_cli.control.hzd import EventUpdate, event_deadbeat_gains, orbit
+from deadbeat_cli.control.hzd import EventUpdate, orbit
 from deadbeat_cli.learn.hzd_design import HZD_GAIT, load_gait
 from deadbeat_cli.robustness.markov import counted_mfpt
 from deadbeat_cli.robustness.walks import DISTURBANCES, mismatched, walk, walk_rng
@@ -39,8 +39,8 @@ def cell(d: str, index: int, m: float, walks: int, max_steps: int, seed: int, ga
     design = load_gait(gait, bp)
     model_plant = ZeroDynamicsPlant(bp, design)
     s_star, step_time = orbit_speed(model_plant, orbit(bp, design).mid_stance_speed)
-    ks, kp = event_deadbeat_gains(*event_gains(model_plant, s_star))
-    ctrl = EventUpdate(s_star, float(design.alpha[1, -1]), ks, kp)
+    ctrl = EventUpdate.from_slopes(s_star, float(design.alpha[1, -1]), *event_gains(model_plant, s_star))
+    ks, kp = ctrl.k_speed, ctrl.k_previous
     steps, failed, errors, reasons, energy, distance, peaks = [], [], [], {}, 0.0, 0.0, []
     for w in range(walks):
         draws = DISTURBANCES[d](rc, m, walk_rng(seed, d, index, w), max_steps, step_time)

@@ -337,7 +337,8 @@ def scenario(
     controller_kind: str = typer.Option(None, "--controller", help="Override controller.kind: fit "
                                         "(the data-driven controller) | exact (root finding on the "
                                         "simulator, slow) | hlip | capture-point (the field's "
-                                        "foot-placement laws; the fit's other parts off)."),
+                                        "foot-placement laws; the fit's other parts off) | hzd (an "
+                                        "HZD gait on its own plant: perturbation, tracking)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:
     """Closed-loop scenario on the plant (Figures 4-6): steps.csv, plots, GIF."""

@@ -335,8 +335,10 @@ class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
     #: fit: the paper's controller on the fitted map; exact: root finding on the simulator, no fit;
-    #: hlip | capture-point: the field's foot-placement laws (control/peers.py), no fit
-    kind: Literal["fit", "exact", "hlip", "capture-point"] = "fit"
+    #: hlip | capture-point: the field's foot-placement laws (control/peers.py), no fit; hzd: the
+    #: package's HZD gait with its event-based update on its own plant (control/hzd.py; deadbeat
+    #: scenario perturbation | tracking on the ideal plant)
+    kind: Literal["fit", "exact", "hlip", "capture-point", "hzd"] = "fit"
     #: learn from the robot's own steps: an online GP correction of the fitted map over the last
     #: ``adapt_window`` steps, prior std ``adapt_sigma`` and noise ``adapt_noise`` (rad/s)
     #: (learn/online.py)
@@ -408,7 +410,7 @@ class ScenarioConfig:
 
 CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
 #: controller.kind's peers (control/peers.py): foot-placement laws without the paper controller's parts
-PEER_KINDS = ("hlip", "capture-point")
+PEER_KINDS = ("hlip", "capture-point", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
                             "controller.two_step": False, "controller.sections": None,

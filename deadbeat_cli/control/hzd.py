@@ -363,18 +363,28 @@ def event_deadbeat_gains(f_s: float, f_u: float, f_v: float) -> tuple[float, flo
 @dataclass
 class EventUpdate:
     """The ``hzd`` controller: the event-based update decided at mid-stance from the measured speed
-    (Hamed and Grizzle 2014, ``alpha = alpha* + K (x - x*)``), aimed at the HZD orbit's own
-    mid-stance speed ``speed`` whatever the reference asked (its gait is its own). The decision is
-    the final swing-thigh angle of the step after the next foot-strike (``foot_placement``), the
-    push-off zero. ``u = k_speed (s - s*) + k_previous u_prev``, held within ``limit`` rad, with
-    the gains of :func:`event_deadbeat_gains`."""
+    (Hamed and Grizzle 2014, ``alpha = alpha* + K (x - x*)``), aimed at the reference ``r`` (on the
+    HZD orbit's own speeds: ``speed`` is its mid-stance speed). The decision is the final
+    swing-thigh angle of the step after the next foot-strike (``foot_placement``), the push-off
+    zero: ``u = u_r + k_speed (s - r) + k_previous (u_prev - u_r)`` within ``limit`` rad, the
+    gains of :func:`event_deadbeat_gains` about the update ``u_r = hold (r - s*)`` that makes ``r``
+    periodic on the linearised map (:meth:`from_slopes`)."""
 
     speed: float
     final_swing_thigh: float
     k_speed: float
     k_previous: float
+    hold: float = 0.0
     limit: float = 0.2
     previous: float = 0.0
+
+    @classmethod
+    def from_slopes(cls, speed: float, final_swing_thigh: float, f_s: float, f_u: float, f_v: float,
+                    limit: float = 0.2) -> EventUpdate:
+        """From the mid-stance map's slopes about the orbit (``sim.hzd.event_gains``): the deadbeat
+        gains, and ``hold = (1 - F_s) / (F_u + F_v)``, the fixed point's shift per update."""
+        ks, kp = event_deadbeat_gains(f_s, f_u, f_v)
+        return cls(speed, final_swing_thigh, ks, kp, (1.0 - f_s) / (f_u + f_v), limit)
 
     def reset(self) -> None:
         self.previous = 0.0
@@ -382,13 +392,17 @@ class EventUpdate:
     def __call__(self, speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
         from .deadbeat import Decision
 
+        if fixed is not None or height != 0.0:
+            raise ValueError("hzd: no foothold law (its foot placement is its final swing-thigh "
+                             "angle, not a landing point); walk it on flat ground without stones")
         t0 = time.perf_counter()
-        want = self.k_speed * (speed - self.speed) + self.k_previous * self.previous
+        hold = self.hold * (ref - self.speed)
+        want = hold + self.k_speed * (speed - ref) + self.k_previous * (self.previous - hold)
         u = float(np.clip(want, -self.limit, self.limit))
         self.previous = u
         a = self.final_swing_thigh + u
         return Decision(foot_placement=a, push_off=0.0, mode="hzd", iterations=0,
-                        predicted_next_speed=self.speed,
+                        predicted_next_speed=float("nan"),
                         analytic_foot_placement=self.final_swing_thigh + want,
                         analytic_push_off=0.0, converged=True, saturated=u != want,
                         hit_iteration_cap=False, microseconds=(time.perf_counter() - t0) * 1e6)

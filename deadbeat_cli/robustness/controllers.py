@@ -179,27 +179,36 @@ class OwnPlant:
         return self.inner(speed, ref, fixed, height)
 
 
-def hzd(s: Setting) -> Controller:
-    """The HZD gait of the package (``learn.hzd_design.HZD_GAIT``) with its event-based update
-    (``control.hzd.EventUpdate``), on the ideal plant held on its constraints (``sim.hzd``)."""
+def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
+    """The package's HZD gait (``learn.hzd_design.HZD_GAIT``) with its event-based update
+    (``control.hzd.EventUpdate``), walking the ideal plant held on its constraints (``sim.hzd``):
+    a ConfigError (one line) on any other plant, a DataFileError for another robot."""
     from ..config import config_to_dict
-    from ..control.hzd import EventUpdate, event_deadbeat_gains, orbit
+    from ..control.hzd import EventUpdate, orbit
     from ..errors import ConfigError
     from ..learn.hzd_design import HZD_GAIT, load_gait
     from ..sim.hzd import ZeroDynamicsPlant, event_gains, orbit_speed
 
-    plant = (s.cfg.simulation.simulator, s.cfg.control.tracking)
+    plant = (cfg.simulation.simulator, cfg.control.tracking)
     if plant != ("fast", "ideal"):
         raise ConfigError(f"robustness.controllers: hzd walks the ideal plant held on its virtual "
                           f"constraints (sim.hzd); this config's plant is {plant[0]} under {plant[1]} "
                           "tracking: drop hzd, or set simulation.simulator: fast and control.tracking: ideal")
-    design = load_gait(HZD_GAIT, s.bp, config_to_dict(s.cfg)["model"])
-    model_plant = ZeroDynamicsPlant(s.bp, design)
-    speed, step_time = orbit_speed(model_plant, orbit(s.bp, design).mid_stance_speed)
-    gains = event_deadbeat_gains(*event_gains(model_plant, speed))
-    update = EventUpdate(speed, float(design.alpha[1, -1]), *gains)
-    return OwnPlant(update, lambda bp: ZeroDynamicsPlant(bp, design), speed, step_time,
+    design = load_gait(HZD_GAIT, bp, config_to_dict(cfg)["model"])
+    model_plant = ZeroDynamicsPlant(bp, design)
+    speed, step_time = orbit_speed(model_plant, orbit(bp, design).mid_stance_speed)
+    update = EventUpdate.from_slopes(speed, float(design.alpha[1, -1]), *event_gains(model_plant, speed))
+    return OwnPlant(update, lambda b: ZeroDynamicsPlant(b, design), speed, step_time,
                     "ideal, on the HZD constraints")
+
+
+def hzd(s: Setting) -> Controller:
+    from ..errors import ConfigError
+
+    if s.cfg.robustness.terrain:
+        raise ConfigError("robustness.terrain: hzd has no foothold law; drop hzd from "
+                          "robustness.controllers or set robustness.terrain: null")
+    return hzd_walker(s.cfg, s.bp)
 
 
 def peer_config(cfg: Config, kind: str) -> Config:

@@ -152,6 +152,9 @@ def _base_controller(model, cfg: Config, viability, margins, gait_speed: float |
     c = cfg.controller
     if c.kind == "exact":
         return _exact_controller(cfg, bounds)
+    if c.kind == "hzd":
+        raise ConfigError("controller.kind: hzd walks a plant of its own: deadbeat scenario "
+                          "perturbation | tracking and deadbeat robustness take it, this command does not")
     if c.kind in PEER_KINDS:
         return peer_controller(cfg, bounds, gait_speed)
     if c.adapt:

@@ -16,6 +16,7 @@ no push-off), swap the legs, and fail as the other simulators do on a stance ver
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -322,7 +323,11 @@ class ZeroDynamicsPlant:
         return self.design.q(tm), dq * (speed / dq[1])
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
-             push: np.ndarray | None = None, **_: object) -> StepResult:
+             push: np.ndarray | None = None, dh: float = 0.0, sections: Sequence[float] = (),
+             b_sections: Sequence[float] = (), **_: object) -> StepResult:
+        if dh != 0.0 or sections or b_sections:
+            raise ValueError("the HZD plant walks flat ground and decides once per step (no footholds "
+                             "with heights, no sections)")
         vc = self._vc if self._vc is not None else self.design
         update = float(foot_placement) - float(self.design.alpha[1, -1])
         theta = vc.phase(th)

@@ -127,6 +127,13 @@ class ScenarioSetup:
     stones_file: str | Path | None
     plots: bool
     progress: Progress
+    #: the controls the figures mark as nominal (default: the config's)
+    nominal: tuple[float, float] | None = None
+
+    @property
+    def nominal_controls(self) -> tuple[float, float]:
+        n = self.cfg.nominal
+        return self.nominal if self.nominal is not None else (n.foot_placement, n.push_off)
 
     @property
     def step_length(self) -> float:
@@ -227,7 +234,7 @@ def _figure(name: str, runs: list[ScenarioResult], s: ScenarioSetup, path: Path)
     """The scenario's figure in the style of the paper's Figures 4-6."""
     from ..plots.scenarios import plot_perturbation, plot_stepping_stones, plot_tracking
 
-    a0, p0, lim = s.cfg.nominal.foot_placement, s.cfg.nominal.push_off, s.cfg.control.torque_limit
+    (a0, p0), lim = s.nominal_controls, s.cfg.control.torque_limit
     if name == "perturbation":
         return plot_perturbation([r for r in runs if r.records], s.reference, a0, p0, path, lim)
     if name == "tracking":
@@ -247,6 +254,31 @@ SCENARIOS: dict[str, Callable[[ScenarioSetup], list[ScenarioResult]]] = {
 }
 #: the scenarios on uneven ground: they need a fit with ``sample.height_range``
 TERRAIN_SCENARIOS = ("stairs", "rough")
+
+
+#: the scenarios ``controller.kind: hzd`` walks (it has no foothold law)
+HZD_SCENARIOS = ("perturbation", "tracking")
+
+
+def _hzd_setup(s: ScenarioSetup, name: str, plant_bp: Biped) -> ScenarioSetup:
+    """``controller.kind: hzd``: the HZD gait with its event-based update on its own plant (the
+    ideal plant held on its constraints, ``robustness.controllers.hzd_walker``), about its own
+    orbit; the config's perturbation speeds and tracking amplitude scaled from the gait's speed to
+    the orbit's (the same relative errors)."""
+    from ..robustness.controllers import hzd_walker
+
+    if name not in HZD_SCENARIOS:
+        raise UserError(f"scenario {name}: controller.kind: hzd has no foothold law; allowed with hzd: "
+                        f"{', '.join(HZD_SCENARIOS)}")
+    walker = hzd_walker(s.cfg, s.model_biped)
+    k = walker.reference / s.reference
+    sc = s.cfg.scenarios
+    cfg = replace(s.cfg, **{"scenarios.perturbation_speeds": [k * x for x in sc.perturbation_speeds],
+                            "scenarios.tracking_amplitude": abs(k) * sc.tracking_amplitude})
+    return dataclasses.replace(s, cfg=cfg, plant=walker.plant_of(plant_bp),
+                               new_controller=lambda: hzd_walker(cfg, s.model_biped),
+                               reference=walker.reference,
+                               nominal=(float(walker.inner.final_swing_thigh), 0.0))
 
 
 def pipeline_scenarios(cfg: Config) -> list[str]:
@@ -277,6 +309,9 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier"), gait_speed=ref),
         reference=ref, box=model.box, model_biped=model_bp, riser=settings.riser,
         stones_file=stones_file, plots=plots, progress=progress)
+    if cfg.controller.kind == "hzd":
+        setup = _hzd_setup(setup, name, bp)
+        ref, ref_source = setup.reference, "the HZD gait's orbit"
     runs = SCENARIOS[name](setup)
     records = [r for run in runs for r in run.records]
     cols = ["run", *(f.name for f in dataclasses.fields(StepRecord))]

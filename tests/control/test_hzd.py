@@ -236,7 +236,7 @@ def test_hzd_with_its_update_recovers_from_speeds_and_pushes(gait, zd_plant):
     from mid-stance speeds 20 % off the orbit back within 3 % in two steps and 0.5 % in four
     (without the update 2 % is still left after four); an 8 N s push 0.2 s into the step walked
     off within 0.5 % five steps later."""
-    from deadbeat_cli.control.hzd import EventUpdate, event_deadbeat_gains
+    from deadbeat_cli.control.hzd import EventUpdate
     from deadbeat_cli.scenarios.loop import closed_loop
     from deadbeat_cli.sim.hzd import event_gains
 
@@ -245,8 +245,7 @@ def test_hzd_with_its_update_recovers_from_speeds_and_pushes(gait, zd_plant):
     s = plant.step(*plant.mid_stance(o.mid_stance_speed), a5, 0.0).next_speed
     for _ in range(20):
         s = plant.step(*plant.mid_stance(s), a5, 0.0).next_speed
-    ks, kp = event_deadbeat_gains(*event_gains(plant, s))
-    ctrl = EventUpdate(s, a5, ks, kp)
+    ctrl = EventUpdate.from_slopes(s, a5, *event_gains(plant, s))
     for off in (0.8, 1.2):
         ctrl.reset()
         err = [w.result.next_speed / s - 1 for w in closed_loop(plant, ctrl, off * s, [s] * 4)]
@@ -277,3 +276,30 @@ def test_mujoco_walks_the_hzd_orbit(gait):
         assert r.step_length == pytest.approx(o.step_length, rel=0.01)
         assert r.mid_stance_speed == pytest.approx(o.mid_stance_speed, rel=0.03)
         assert r.max_output_error < 0.01 and r.peak_torque <= 933.0
+
+
+def test_the_cli_walks_hzd_in_its_scenarios(small_model, tmp_path):
+    """``deadbeat scenario perturbation --controller hzd``: its own orbit as the reference, the
+    config's perturbations scaled to it, back within 0.5 % by the fifth step; stepping stones
+    refused in one line (no foothold law)."""
+    import csv
+    import json
+    import shutil
+
+    from tests.conftest import PAPER_YAML, run_cli
+
+    out = tmp_path / "out"
+    shutil.copytree(small_model, out)
+    r = run_cli("scenario", "perturbation", "--config", str(PAPER_YAML), "--out", str(out),
+                "--controller", "hzd", "--no-plots", "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["reference_source"] == "the HZD gait's orbit" and s["reference"] < -2.0 and not s["failed"]
+    rows = list(csv.DictReader(open(out / "scenario-perturbation" / "steps.csv")))
+    assert {row["mode"] for row in rows} == {"hzd"}
+    for run in {row["run"] for row in rows}:
+        err = [abs(float(row["error"]) / float(row["reference"])) for row in rows if row["run"] == run]
+        assert err[0] > 0.05 and max(err[4:]) < 0.005
+    r = run_cli("scenario", "stepping-stones", "--config", str(PAPER_YAML), "--out", str(out),
+                "--controller", "hzd", "--no-plots")
+    assert r.returncode == 2 and "no foothold law" in r.stderr and "Traceback" not in r.stderr
