@@ -28,6 +28,7 @@ import numpy as np
 from ..model.dynamics import stance_dynamics
 from ..model.impact import foot_strike, swap_legs
 from ..model.kinematics import Biped, center_of_mass, step_length, swing_foot_height
+from .deadbeat import Decision
 
 #: the controlled coordinates' indices in th = [th0..th4] (the paper's th_c)
 OUTPUTS = (0, 2, 3, 4)
@@ -277,17 +278,6 @@ def landing_phase(bp: Biped, end: np.ndarray, guess: float, tol: float = 1e-12) 
     raise ValueError("no strike angle lands the swing foot for this final posture")
 
 
-@dataclass(frozen=True)
-class HZDGait:
-    """A designed HZD gait: its invariant constraints ``design`` and the event-based update's
-    ``gain`` (rad of final swing-thigh angle per rad/s of post-impact phase rate) about its orbit's
-    post-impact phase rate ``rate`` (Hamed and Grizzle, IEEE T-RO 2014: ``alpha = alpha* + K (x - x*)``)."""
-
-    design: VirtualConstraints
-    rate: float
-    gain: float = 0.0
-
-
 def step_constraints(bp: Biped, design: VirtualConstraints, th_plus: np.ndarray, thd_plus: np.ndarray,
                      update: float = 0.0) -> VirtualConstraints:
     """The constraints of the step starting at (th+, thd+): ``alpha_0``, ``alpha_1`` from that
@@ -390,8 +380,6 @@ class EventUpdate:
         self.previous = 0.0
 
     def __call__(self, speed: float, ref: float, fixed: float | None = None, height: float = 0.0):
-        from .deadbeat import Decision
-
         if fixed is not None or height != 0.0:
             raise ValueError("hzd: no foothold law (its foot placement is its final swing-thigh "
                              "angle, not a landing point); walk it on flat ground without stones")

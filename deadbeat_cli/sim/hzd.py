@@ -176,14 +176,6 @@ def on_constraints(vc: VirtualConstraints, theta_dot: float) -> tuple[np.ndarray
     return vc.q(vc.theta_plus), vc.dq(vc.theta_plus) * theta_dot
 
 
-def post_impact_rate(bp: Biped, vc: VirtualConstraints, thd_plus: np.ndarray) -> float:
-    """``theta_dot`` of a post-impact state (on the constraints: the rates along ``dq``)."""
-    th = vc.q(vc.theta_plus)
-    return float(thd_plus[0] + thd_plus[1] + vc._phi(th[3], 1) * thd_plus[3])
-
-
-
-
 # ---------------------------------------------------------------------------------------------
 # the ideal plant on the constraints, mid-stance to mid-stance, as the closed loops step it
 
