@@ -67,7 +67,7 @@ def main() -> None:
                 title="energy per step (J) / cost of transport / peak joint torque (N m)")
     update_results(RESULTS, f"peers_{cfg.simulation.simulator}_{cfg.control.tracking}", {
         "machine": finish(meta), "config": str(args.config), "plant": s["plant"], "walks": args.walks,
-        "max_steps": args.max_steps, "seed": args.seed, "seconds": seconds,
+        "max_steps": args.max_steps, "seed": args.seed, "seconds": seconds, "controllers": ctrls,
         "mean_steps_to_failure": robustness_rows(s), "rms_error_pct": rms,
         "energy_cot_peak_torque": effort})
     shutil.copy(work / "robustness" / "report.md", work / "report.md")
