@@ -117,7 +117,7 @@ def main() -> None:
 
     mj_cfg = load_config(ROOT / "configs" / "robust-mujoco.yaml")
     t0 = time.perf_counter()
-    mj = walk_mujoco(bp, mj_cfg.mujoco, vc, rate, args.steps)
+    mj = walk_mujoco(bp, mj_cfg.mujoco, vc, o.mid_stance_speed, args.steps)
     ok = [r for r in mj if r.status == "ok"]
     mids = np.array([r.mid_stance_speed for r in ok[1:]])
     speed = sum(r.step_length for r in ok[1:]) / sum(r.step_time for r in ok[1:])

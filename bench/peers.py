@@ -34,13 +34,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--controllers", default="robust,deadbeat,hlip,capture-point")
+    ap.add_argument("--label", default="", help="appended to the results key and the study folder "
+                    "(a second study on the same plant)")
     args = ap.parse_args()
     meta = start("peers.py")
     cfg = replace(load_config(args.config), **{
         "robustness.push": [8.0, 16.0], "robustness.sensor": [0.2], "robustness.mismatch": [0.3],
         "robustness.terrain": None, "robustness.walks": args.walks, "robustness.max_steps": args.max_steps,
         "robustness.seed": args.seed, "robustness.controllers": args.controllers.split(",")})
-    work = args.out / "peers"
+    work = args.out / ("peers" + (f"-{args.label}" if args.label else ""))
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     s = robustness_stage(cfg, work, model_path=args.out / "model.joblib",
@@ -65,7 +67,9 @@ def main() -> None:
               for d, mags in s["magnitudes"].items() for i, m in enumerate(mags)]
     print_table(["disturbance", "m", *ctrls], effort,
                 title="energy per step (J) / cost of transport / peak joint torque (N m)")
-    update_results(RESULTS, f"peers_{cfg.simulation.simulator}_{cfg.control.tracking}", {
+    key = f"peers_{cfg.simulation.simulator}_{cfg.control.tracking}"
+    key += f"_{args.label}" if args.label else ""
+    update_results(RESULTS, key, {
         "machine": finish(meta), "config": str(args.config), "plant": s["plant"], "walks": args.walks,
         "max_steps": args.max_steps, "seed": args.seed, "seconds": seconds, "controllers": ctrls,
         "mean_steps_to_failure": robustness_rows(s), "rms_error_pct": rms,

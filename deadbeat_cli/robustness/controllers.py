@@ -181,8 +181,10 @@ class OwnPlant:
 
 def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
     """The package's HZD gait (``learn.hzd_design.HZD_GAIT``) with its event-based update
-    (``control.hzd.EventUpdate``), walking the ideal plant held on its constraints (``sim.hzd``):
-    a ConfigError (one line) on any other plant, a DataFileError for another robot."""
+    (``control.hzd.EventUpdate``, its gains from the model's zero dynamics), walking the ideal
+    plant held on its constraints (``sim.hzd``) or MuJoCo under input-output linearisation
+    (``sim.mujoco.hzd``): a ConfigError (one line) on any other plant, a DataFileError for another
+    robot."""
     from ..config import config_to_dict
     from ..control.hzd import EventUpdate, orbit
     from ..errors import ConfigError
@@ -190,14 +192,20 @@ def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
     from ..sim.hzd import ZeroDynamicsPlant, event_gains, orbit_speed
 
     plant = (cfg.simulation.simulator, cfg.control.tracking)
-    if plant != ("fast", "ideal"):
+    if plant not in (("fast", "ideal"), ("mujoco", "computed-torque")):
         raise ConfigError(f"robustness.controllers: hzd walks the ideal plant held on its virtual "
-                          f"constraints (sim.hzd); this config's plant is {plant[0]} under {plant[1]} "
-                          "tracking: drop hzd, or set simulation.simulator: fast and control.tracking: ideal")
+                          f"constraints (sim.hzd) or MuJoCo; this config's plant is {plant[0]} under "
+                          f"{plant[1]} tracking: drop hzd, or set simulation.simulator: fast with "
+                          "control.tracking: ideal, or mujoco")
     design = load_gait(HZD_GAIT, bp, config_to_dict(cfg)["model"])
     model_plant = ZeroDynamicsPlant(bp, design)
     speed, step_time = orbit_speed(model_plant, orbit(bp, design).mid_stance_speed)
     update = EventUpdate.from_slopes(speed, float(design.alpha[1, -1]), *event_gains(model_plant, speed))
+    if plant[0] == "mujoco":
+        from ..sim.mujoco.hzd import MujocoHZDPlant
+
+        return OwnPlant(update, lambda b: MujocoHZDPlant(b, cfg.mujoco, design, model=bp), speed,
+                        step_time, "MuJoCo, on the HZD constraints (IO linearisation)")
     return OwnPlant(update, lambda b: ZeroDynamicsPlant(b, design), speed, step_time,
                     "ideal, on the HZD constraints")
 

@@ -267,9 +267,9 @@ def test_mujoco_walks_the_hzd_orbit(gait):
     outputs within 0.01 rad (the pinned model is not MuJoCo's), torques within 933 N m."""
     from deadbeat_cli.sim.mujoco.hzd import walk_mujoco
 
-    bp, vc, o, rate = gait
+    bp, vc, o, _ = gait
     cfg = load_config(ROOT / "configs" / "robust-mujoco.yaml")
-    steps = walk_mujoco(bp, cfg.mujoco, vc, rate, 3)
+    steps = walk_mujoco(bp, cfg.mujoco, vc, o.mid_stance_speed, 3)
     assert [r.status for r in steps] == ["ok"] * 3
     for r in steps[1:]:
         assert r.step_time == pytest.approx(o.step_time, rel=0.01)

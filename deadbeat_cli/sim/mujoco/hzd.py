@@ -6,40 +6,40 @@ MuJoCo's model, state layout, strike depth and contact settings are the compiled
 joints of the stance labelling and computes ``sim.hzd.io_torque`` on the pinned model; the strike
 is the swing sphere reaching the floor past mid-swing; the torques are off for
 ``mujoco.torque_off`` while the impact runs through the contact, then the next step's constraints
-start from the measured state (``control.hzd.step_constraints``: velocity matching, the event-based
-update ``update(post-impact rate)``). A step fails as ``flight`` when the stance sphere rises more
-than ``mujoco.lift_off`` above the floor, ``fell_backward`` when the phase rate turns, ``timeout``
-past ``t_max``.
+start from the measured state (``control.hzd.step_constraints``: velocity matching, with the
+event-based update decided at the mid-stance before). A step fails as ``flight`` when the stance
+sphere rises more than ``mujoco.lift_off`` above the floor, ``fell_backward`` when the phase rate
+turns, ``hip_below_ground``, ``timeout`` past ``t_max``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from ...config import MujocoConfig
-from ...control.hzd import VirtualConstraints, phase_rate, step_constraints
+from ...control.hzd import VirtualConstraints, mid_stance_phase, phase_rate, step_constraints
 from ...model.kinematics import Biped
-from ..hzd import io_torque, on_constraints
-from .loop import place
+from ..hzd import io_torque
+from ..step import Failure, StepResult
+from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
 from .plant import STRIKE_DEPTH
 
 
 @dataclass(frozen=True)
 class MujocoHZDStep:
-    """One step (strike to strike): status, time, step length, peak torque, the phase rate at the
-    strike that ends it, its mid-stance speed th1_dot, the largest output error (rad)."""
+    """One step (mid-stance to mid-stance): status, time, step length, peak torque, the mid-stance
+    speed th1_dot it ends with, the largest output error (rad)."""
 
     status: str
     step_time: float
     step_length: float
     peak_torque: float
-    strike_rate: float
     mid_stance_speed: float
     max_output_error: float
 
@@ -58,58 +58,114 @@ def _bottom(qpos: np.ndarray, leg: int, l1: float, l2: float, r: float) -> tuple
             qpos[1] - l1 * math.cos(a) - l2 * math.cos(b) - r)
 
 
-def walk_mujoco(bp: Biped, ms: MujocoConfig, design: VirtualConstraints, rate: float, steps: int, *,
-                kp: float = 400.0, kd: float = 40.0, t_max: float = 3.0,
-                update: Callable[[np.ndarray, np.ndarray], float] | None = None) -> list[MujocoHZDStep]:
-    """Walk ``steps`` steps from the start of ``design`` at post-impact phase rate ``rate``; stops
-    at the first failure. ``update(th+, thd+)``: the event-based update at each strike (None: 0)."""
-    model = mujoco.MjModel.from_xml_string(mjcf_from_biped(bp, ms))
-    data = mujoco.MjData(model)
-    p = bp.params
-    geo = np.array([p.l1, p.l2, p.c2, ms.foot_radius, p.c0])
-    th, thd = on_constraints(design, rate)
-    place(data.qpos, data.qvel, geo, th, thd, STRIKE_DEPTH)
-    mujoco.mj_forward(model, data)
-    dt, every = ms.timestep, ms.control_steps
-    off = int(round(ms.torque_off / dt))
-    vc, s, out = design, 0, []
-    t, tau, peak, err, mid, quiet = 0.0, np.zeros(4), 0.0, 0.0, math.nan, 0
-    x_stance = _bottom(data.qpos, s, p.l1, p.l2, ms.foot_radius)[0]
-    n = 0
-    while len(out) < steps:
-        if quiet == 0 and n % every == 0:
-            th, thd = _measure(data.qpos, data.qvel, s)
-            tau = io_torque(bp, vc, th, thd, kp, kd)[0]
-            peak, err = max(peak, float(np.max(np.abs(tau)))), max(err, float(np.max(np.abs(vc.outputs(th)))))
-        ctrl = np.zeros(4) if quiet else tau
-        o = 1 - s
-        data.ctrl[[2 * s, 2 * o, 2 * s + 1, 2 * o + 1]] = ctrl
-        before = data.qpos[2] + data.qpos[3 + 2 * s]
-        mujoco.mj_step(model, data)
-        n += 1
-        t += dt
-        th, thd = _measure(data.qpos, data.qvel, s)
-        if before > 0 >= th[0] + th[1]:
-            mid = float(thd[1])
-        if quiet:
-            quiet -= 1
-            if quiet == 0:  # the impact has run through the contact: the next step's constraints
-                u = update(th, thd) if update is not None else 0.0
-                vc = step_constraints(bp, design, th, thd, u)
-            continue
-        if _bottom(data.qpos, s, p.l1, p.l2, ms.foot_radius)[1] > ms.lift_off:
-            out.append(MujocoHZDStep("flight", t, math.nan, peak, math.nan, mid, err))
+class MujocoHZDPlant:
+    """The robot ``bp`` in MuJoCo on HZD constraints, stepped mid-stance to mid-stance as the closed
+    loops step a plant (``sim.plant.Plant``): ``foot_placement`` is the final swing-thigh angle the
+    step after the next foot-strike aims at (the event-based update), the push-off zero; ``push``
+    (impulse N s, height above the hip m, time after mid-stance s) a ``mujoco.push_pulse`` force
+    pulse on the torso as the compiled MuJoCo loop applies it. The controller computes on ``model``
+    (default ``bp``). MuJoCo's state carries over from one step to the next (the loop hands back
+    what the plant returned); :meth:`mid_stance` starts a walk."""
+
+    def __init__(self, bp: Biped, ms: MujocoConfig, design: VirtualConstraints, *,
+                 model: Biped | None = None, kp: float = 400.0, kd: float = 40.0, t_max: float = 3.0):
+        self.bp, self.ms, self.design, self.model = bp, ms, design, model or bp
+        self.kp, self.kd, self.t_max = kp, kd, t_max
+        self._mj = mujoco.MjModel.from_xml_string(mjcf_from_biped(bp, ms))
+        self._data = mujoco.MjData(self._mj)
+        p = bp.params
+        self._geo = np.array([p.l1, p.l2, p.c2, ms.foot_radius, p.c0])
+        self._vc, self._stance, self._x_stance = design, 0, 0.0
+        self.max_output_error = 0.0
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The state at mid-stance on the designed constraints with ``th1_dot = speed``, placed."""
+        tm = mid_stance_phase(self.design)
+        dq = self.design.dq(tm)
+        th, thd = self.design.q(tm), dq * (speed / dq[1])
+        mujoco.mj_resetData(self._mj, self._data)
+        place(self._data.qpos, self._data.qvel, self._geo, th, thd, STRIKE_DEPTH)
+        mujoco.mj_forward(self._mj, self._data)
+        self._vc, self._stance = self.design, 0
+        p = self.bp.params
+        self._x_stance = _bottom(self._data.qpos, 0, p.l1, p.l2, self.ms.foot_radius)[0]
+        return th, thd
+
+    def _fail(self, failure: Failure, t: float) -> StepResult:
+        return StepResult(failure, np.full(5, np.nan), np.full(5, np.nan), failure_time=t)
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, dh: float = 0.0, sections: Sequence[float] = (),
+             b_sections: Sequence[float] = (), **_: object) -> StepResult:
+        if dh != 0.0 or sections or b_sections:
+            raise ValueError("the HZD plant walks flat ground and decides once per step (no footholds "
+                             "with heights, no sections)")
+        m, d, ms, p = self._mj, self._data, self.ms, self.bp.params
+        update = float(foot_placement) - float(self.design.alpha[1, -1])
+        dt, every = ms.timestep, ms.control_steps
+        off = max(int(round(ms.torque_off / dt)), 1)
+        pushing = push is not None and push[0] != 0.0
+        s, vc = self._stance, self._vc
+        t, tau, peak, quiet, n, strike_t, length = 0.0, np.zeros(4), np.zeros(4), 0, 0, math.nan, math.nan
+        work = 0.0
+        while True:
+            if quiet == 0 and n % every == 0:
+                th, thd = _measure(d.qpos, d.qvel, s)
+                tau = io_torque(self.model, vc, th, thd, self.kp, self.kd)[0]
+                peak = np.maximum(peak, np.abs(tau))
+                self.max_output_error = max(self.max_output_error, float(np.max(np.abs(vc.outputs(th)))))
+            o = 1 - s
+            d.ctrl[[2 * s, 2 * o, 2 * s + 1, 2 * o + 1]] = 0.0 if quiet else tau
+            d.xfrc_applied[:] = 0.0
+            if pushing:
+                share = _push_share(t, dt, push[2], ms.push_pulse)
+                if share > 0:
+                    _torso_push(d.qpos, d.xfrc_applied, self._geo, share * push[0] / ms.push_pulse, push[1])
+            before = d.qpos[2] + d.qpos[3 + 2 * s]
+            mujoco.mj_step(m, d)
+            n += 1
+            t += dt
+            th, thd = _measure(d.qpos, d.qvel, s)
+            if not quiet:
+                work += dt * max(float(tau @ thd[1:]), 0.0)
+            if quiet:
+                quiet -= 1
+                if quiet == 0:  # the impact has run through the contact: this step's constraints
+                    vc = step_constraints(self.model, self.design, th, thd, update)
+                continue
+            if math.isfinite(strike_t) and before > 0 >= th[0] + th[1]:  # the next mid-stance
+                self._vc, self._stance = vc, s
+                return StepResult(Failure.OK, th, thd, step_time=t, swing_time=strike_t,
+                                  phase_b_time=t - strike_t, step_length=length, peak_torque=peak,
+                                  positive_work=work, push_off_work=0.0)
+            if _bottom(d.qpos, s, p.l1, p.l2, ms.foot_radius)[1] > ms.lift_off:
+                return self._fail(Failure.FLIGHT, t)
+            if phase_rate(vc, th, thd) >= 0:
+                return self._fail(Failure.FELL_BACKWARD, t)
+            if d.qpos[1] <= 0:
+                return self._fail(Failure.HIP_BELOW_GROUND, t)
+            if t > self.t_max:
+                return self._fail(Failure.TIMEOUT, t)
+            x_sw, h_sw = _bottom(d.qpos, o, p.l1, p.l2, ms.foot_radius)
+            if not math.isfinite(strike_t) and vc.s(vc.phase(th)) > 0.5 and h_sw <= -STRIKE_DEPTH:
+                length, self._x_stance = x_sw - self._x_stance, x_sw
+                strike_t, s, quiet = t, o, off
+
+
+def walk_mujoco(bp: Biped, ms: MujocoConfig, design: VirtualConstraints, speed: float, steps: int, *,
+                kp: float = 400.0, kd: float = 40.0) -> list[MujocoHZDStep]:
+    """``steps`` undisturbed steps from mid-stance at ``th1_dot = speed`` on the designed
+    constraints (no update); stops at the first failure."""
+    plant = MujocoHZDPlant(bp, ms, design, kp=kp, kd=kd)
+    th, thd = plant.mid_stance(speed)
+    a = float(design.alpha[1, -1])
+    out = []
+    for _ in range(steps):
+        plant.max_output_error = 0.0
+        r = plant.step(th, thd, a, 0.0)
+        out.append(MujocoHZDStep(r.status, r.step_time, r.step_length, float(np.nanmax(r.peak_torque)),
+                                 r.next_speed, plant.max_output_error))
+        if not r.ok:
             break
-        if phase_rate(vc, th, thd) >= 0:
-            out.append(MujocoHZDStep("fell_backward", t, math.nan, peak, math.nan, mid, err))
-            break
-        if t > t_max:
-            out.append(MujocoHZDStep("timeout", t, math.nan, peak, math.nan, mid, err))
-            break
-        x_sw, h_sw = _bottom(data.qpos, o, p.l1, p.l2, ms.foot_radius)
-        if vc.s(vc.phase(th)) > 0.5 and h_sw <= -STRIKE_DEPTH:
-            x_new = x_sw
-            out.append(MujocoHZDStep("ok", t, x_new - x_stance, peak, phase_rate(vc, th, thd), mid, err))
-            x_stance, s, quiet = x_new, o, max(off, 1)
-            t, peak, err, mid = 0.0, 0.0, 0.0, math.nan
+        th, thd = r.th, r.thd
     return out
