@@ -66,7 +66,10 @@ def main() -> None:
     paper = load_config(ROOT / "configs" / "paper.yaml")
     bp, _ = build(paper)
     record: dict = {}
-    if not args.walk_only:
+    if args.walk_only:  # the shipped gait's design record stands
+        previous = json.loads(RESULTS.read_text()).get("hzd", {}) if RESULTS.exists() else {}
+        record.update({k: previous[k] for k in ("design_seconds", "optimiser") if k in previous})
+    else:
         t0 = time.perf_counter()
         start_from, runs = None, []
         for normal in (float(x) for x in args.min_normal.split(",")):
