@@ -16,7 +16,6 @@ no push-off), swap the legs, and fail as the other simulators do on a stance ver
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -293,6 +292,16 @@ def sweep(bp: Biped, vc: VirtualConstraints, theta: float, sigma: float, *, to_s
     return _Sweep(Failure.OK, stop, sigma, t, peak, work)
 
 
+def hzd_update(design: VirtualConstraints, foot_placement: float, within: dict) -> float:
+    """The update an HZD plant's ``step`` is asked for (the final swing-thigh angle less the
+    design's); a ValueError for what no HZD plant does: footholds with heights (``dh``) and
+    decisions within the step (``sections``, ``b_sections``)."""
+    if within.get("dh", 0.0) != 0.0 or within.get("sections") or within.get("b_sections"):
+        raise ValueError("the HZD plant walks flat ground and decides once per step (no footholds "
+                         "with heights, no sections)")
+    return float(foot_placement) - float(design.alpha[1, -1])
+
+
 @dataclass(eq=False)
 class ZeroDynamicsPlant:
     """The ideal plant held on HZD constraints, stepped mid-stance to mid-stance as the closed
@@ -315,13 +324,9 @@ class ZeroDynamicsPlant:
         return self.design.q(tm), dq * (speed / dq[1])
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
-             push: np.ndarray | None = None, dh: float = 0.0, sections: Sequence[float] = (),
-             b_sections: Sequence[float] = (), **_: object) -> StepResult:
-        if dh != 0.0 or sections or b_sections:
-            raise ValueError("the HZD plant walks flat ground and decides once per step (no footholds "
-                             "with heights, no sections)")
+             push: np.ndarray | None = None, **within: object) -> StepResult:
+        update = hzd_update(self.design, foot_placement, within)
         vc = self._vc if self._vc is not None else self.design
-        update = float(foot_placement) - float(self.design.alpha[1, -1])
         theta = vc.phase(th)
         sigma = float(stance_dynamics(self.bp, th, np.zeros(5))[0][0] @ thd)
         a = sweep(self.bp, vc, theta, sigma, to_strike=True, push=push)

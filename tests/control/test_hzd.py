@@ -194,6 +194,9 @@ def test_the_loop_plant_walks_the_orbit(gait, zd_plant):
     assert first.step_time == pytest.approx(o.step_time, rel=5e-4)
     assert r.next_speed == pytest.approx(first.next_speed, rel=2e-4)
     assert r.peak_torque.max() <= 933.0
+    for within in ({"dh": 0.05}, {"sections": (0.05,)}):  # refused, not ignored
+        with pytest.raises(ValueError, match="flat ground"):
+            plant.step(th, thd, a5, 0.0, **within)
 
 
 def test_a_push_changes_the_angular_momentum_by_its_moment(gait):

@@ -15,7 +15,6 @@ turns, ``hip_below_ground``, ``timeout`` past ``t_max``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -24,7 +23,7 @@ import numpy as np
 from ...config import MujocoConfig
 from ...control.hzd import VirtualConstraints, mid_stance_phase, phase_rate, step_constraints
 from ...model.kinematics import Biped
-from ..hzd import io_torque
+from ..hzd import hzd_update, io_torque
 from ..step import Failure, StepResult
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
@@ -95,13 +94,9 @@ class MujocoHZDPlant:
         return StepResult(failure, np.full(5, np.nan), np.full(5, np.nan), failure_time=t)
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
-             push: np.ndarray | None = None, dh: float = 0.0, sections: Sequence[float] = (),
-             b_sections: Sequence[float] = (), **_: object) -> StepResult:
-        if dh != 0.0 or sections or b_sections:
-            raise ValueError("the HZD plant walks flat ground and decides once per step (no footholds "
-                             "with heights, no sections)")
+             push: np.ndarray | None = None, **within: object) -> StepResult:
+        update = hzd_update(self.design, foot_placement, within)
         m, d, ms, p = self._mj, self._data, self.ms, self.bp.params
-        update = float(foot_placement) - float(self.design.alpha[1, -1])
         dt, every = ms.timestep, ms.control_steps
         off = max(int(round(ms.torque_off / dt)), 1)
         pushing = push is not None and push[0] != 0.0
