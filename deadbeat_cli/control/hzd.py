@@ -113,6 +113,12 @@ class VirtualConstraints:
         return th[list(OUTPUTS)] - bezier(self.alpha, self.s(self.phase(th)))
 
 
+def foot_momentum(bp: Biped, th: np.ndarray, thd: np.ndarray) -> float:
+    """The angular momentum about the stance foot: the torso row of the pinned mass matrix (eq. 2)
+    times the rates, as in ``model.impact.ideal_tracking_reset``."""
+    return float(stance_dynamics(bp, th, np.zeros(5))[0][0] @ thd)
+
+
 def impact_direction(bp: Biped, th_minus: np.ndarray, dq_minus: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
     """The foot-strike (eq. 3, no push-off) and the leg swap from ``th-`` with rates ``dq-`` per unit
@@ -139,7 +145,7 @@ def invariant_start(bp: Biped, alpha_tail: np.ndarray, theta_minus: float) -> Vi
     h1 = M * (tail[:, -1] - tail[:, -2]) / span  # dh/dtheta at theta-
     dq_minus = np.array([h1[0], 1.0 - probe._phi(end[2], 1) * h1[2] - h1[0], h1[1], h1[2], h1[3]])
     _, w = impact_direction(bp, th_minus, dq_minus)
-    dtheta = w[0] + w[1] + probe._phi(th_plus[3], 1) * w[3]  # theta_dot+ per theta_dot-
+    dtheta = phase_rate(probe, th_plus, w)  # theta_dot+ per theta_dot-
     a1 = a0 + w[list(OUTPUTS)] / dtheta * span / M
     return VirtualConstraints(np.column_stack([a0, a1, tail]), float(theta_plus), float(theta_minus),
                               p.l1, p.l2)
@@ -190,7 +196,7 @@ def zero_dynamics(bp: Biped, vc: VirtualConstraints, nodes: int = 61) -> ZeroDyn
     drop = np.concatenate([[0.0], np.cumsum(0.5 * (force[1:] + force[:-1]) * np.diff(theta))])
     th_minus, dq_minus = vc.q(vc.theta_minus), vc.dq(vc.theta_minus)
     th_plus, w = impact_direction(bp, th_minus, dq_minus)
-    sigma_plus = stance_dynamics(bp, th_plus, w)[0][0] @ w  # per unit theta_dot-
+    sigma_plus = foot_momentum(bp, th_plus, w)  # per unit theta_dot-
     delta = sigma_plus / inertia[-1]
     return ZeroDynamics(theta, inertia, drop, float(delta))
 
@@ -254,7 +260,7 @@ def orbit(bp: Biped, vc: VirtualConstraints, nodes: int = 61) -> Orbit | None:
     # mid-stance (th0 + th1 = 0, the map's section): th1_dot = theta_dot dth1/dtheta there
     tm = mid_stance_phase(vc)
     zeta0 = float(np.interp(tm, zd.theta[::-1], zd.zeta(zm)[::-1]))
-    inertia0 = stance_dynamics(bp, vc.q(tm), np.zeros(5))[0][0] @ vc.dq(tm)
+    inertia0 = foot_momentum(bp, vc.q(tm), vc.dq(tm))
     mid = -math.sqrt(2 * zeta0) / inertia0 * vc.dq(tm)[1]
     return Orbit(zd, td, torque, force, height, float(dt.sum()), step_length(bp, vc.q(vc.theta_minus)),
                  float(mid))
@@ -292,7 +298,7 @@ def step_constraints(bp: Biped, design: VirtualConstraints, th_plus: np.ndarray,
     probe = VirtualConstraints(alpha, design.theta_plus, design.theta_minus, p.l1, p.l2)
     theta_plus = probe.phase(th_plus)
     theta_minus = landing_phase(bp, alpha[:, -1], design.theta_minus) if update else design.theta_minus
-    rate = float(thd_plus[0] + thd_plus[1] + probe._phi(th_plus[3], 1) * thd_plus[3])
+    rate = phase_rate(probe, th_plus, thd_plus)
     alpha[:, 0] = np.asarray(th_plus)[list(OUTPUTS)]
     alpha[:, 1] = alpha[:, 0] + np.asarray(thd_plus)[list(OUTPUTS)] / rate * (theta_minus - theta_plus) / M
     return VirtualConstraints(alpha, float(theta_plus), float(theta_minus), p.l1, p.l2)

@@ -21,7 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..control.hzd import OUTPUTS, VirtualConstraints, bezier, mid_stance_phase, step_constraints
+from ..control.hzd import (
+    OUTPUTS,
+    VirtualConstraints,
+    bezier,
+    foot_momentum,
+    mid_stance_phase,
+    phase_rate,
+    step_constraints,
+)
 from ..model.dynamics import B_THETA, stance_dynamics
 from ..model.impact import foot_strike, swap_legs
 from ..model.kinematics import Biped, center_of_mass, point, step_length, swing_foot_height
@@ -53,7 +61,7 @@ def _events(bp: Biped, vc: VirtualConstraints, unpack):
 
     def backward(t, x):
         th, thd = unpack(x)
-        return thd[0] + thd[1] + vc._phi(th[3], 1) * thd[3]  # the phase variable's rate
+        return phase_rate(vc, th, thd)
 
     backward.terminal, backward.direction = True, 1
 
@@ -328,17 +336,17 @@ class ZeroDynamicsPlant:
         update = hzd_update(self.design, foot_placement, within)
         vc = self._vc if self._vc is not None else self.design
         theta = vc.phase(th)
-        sigma = float(stance_dynamics(self.bp, th, np.zeros(5))[0][0] @ thd)
+        sigma = foot_momentum(self.bp, th, thd)
         a = sweep(self.bp, vc, theta, sigma, to_strike=True, push=push)
         if a.status != Failure.OK:
             return StepResult(a.status, np.full(5, np.nan), np.full(5, np.nan), failure_time=a.time)
         th_m = vc.q(a.theta)
-        rate = a.sigma / float(stance_dynamics(self.bp, th_m, np.zeros(5))[0][0] @ vc.dq(a.theta))
+        rate = a.sigma / foot_momentum(self.bp, th_m, vc.dq(a.theta))
         length = step_length(self.bp, th_m)
         imp = foot_strike(self.bp, th_m, vc.dq(a.theta) * rate, 0.0)
         th_p, thd_p = swap_legs(th_m, imp.qd_plus[2:])
         nxt = step_constraints(self.bp, self.design, th_p, thd_p, update)
-        sigma_p = float(stance_dynamics(self.bp, th_p, np.zeros(5))[0][0] @ thd_p)
+        sigma_p = foot_momentum(self.bp, th_p, thd_p)
         end = mid_stance_phase(nxt)
         b = sweep(self.bp, nxt, nxt.theta_plus, sigma_p, to_strike=False, end=end, push=push,
                   t0=a.time)
@@ -347,7 +355,7 @@ class ZeroDynamicsPlant:
         self._vc = nxt
         th_e = nxt.q(end)
         dq = nxt.dq(end)
-        rate_e = b.sigma / float(stance_dynamics(self.bp, th_e, np.zeros(5))[0][0] @ dq)
+        rate_e = b.sigma / foot_momentum(self.bp, th_e, dq)
         return StepResult(Failure.OK, th_e, dq * rate_e, step_time=b.time, swing_time=a.time,
                           phase_b_time=b.time - a.time, step_length=length,
                           peak_torque=np.maximum(a.peak, b.peak),
