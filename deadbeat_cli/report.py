@@ -193,6 +193,10 @@ def robustness_footnotes(summary: dict[str, Any]) -> list[str]:
     if any(r["falls"] == 0 for r in cells):
         notes.append("'> N': no walk fell; N is the lower end of the 95 % interval on the mean steps to "
                      "failure from the steps walked.")
+    for c, entry in summary["controllers"].items():
+        if "walked_on" in entry:
+            notes.append(f"{c} walked its own plant ({entry['walked_on']}), about its own orbit, not the "
+                         "config's plant and gait.")
     if any(_no_path(r) for r in cells):
         notes.append(f"{NO_PATH_MARK} The Markov-chain estimate (Byl & Tedrake 2009) is infinite: no "
                      "sampled path from the gait leads to a fall.")

@@ -195,6 +195,8 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                    "sampled_falls": falls}
     out["seconds"] = time.perf_counter() - t0
     out["reference"] = ref
+    if own is not None:
+        out["walked_on"] = ctrl.plant_name
     return i, out
 
 
@@ -287,8 +289,11 @@ def _summarise(study: Study, results: dict[str, dict[str, Any]]) -> dict[str, An
     rc = study.cfg.robustness
     out: dict[str, Any] = {}
     for c in rc.controllers:
-        b = _basin(study, results[Task("basin", c).key])
+        basin_task = results[Task("basin", c).key]
+        b = _basin(study, basin_task)
         entry: dict[str, Any] = {"basin": b}
+        if "walked_on" in basin_task:  # a controller with a plant of its own (hzd)
+            entry["walked_on"] = basin_task["walked_on"]
         for d in active_disturbances(study.cfg):
             rows = []
             for i, m in enumerate(magnitudes(study.cfg, d)):

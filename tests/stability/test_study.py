@@ -126,6 +126,11 @@ def test_hzd_walks_its_own_plant_in_the_study(tiny, small_model, tmp_path) -> No
         assert row["walks"] == 3 and not row["markov"] and row["rms_error_pct"] < 30
     lo, hi = s["controllers"]["hzd"]["basin"]["n_step"]
     assert lo is not None and lo <= -2.5 + 1e-9 and hi >= -1.8
+    assert s["controllers"]["hzd"]["walked_on"] == "ideal, on the HZD constraints"
+    assert "walked_on" not in s["controllers"]["nominal"]
+    from deadbeat_cli.report import robustness_footnotes
+
+    assert any(n.startswith("hzd walked its own plant (ideal") for n in robustness_footnotes(s))
 
 
 def test_hzd_is_refused_off_the_ideal_plant(tmp_path, small_model) -> None:
