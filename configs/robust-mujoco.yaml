@@ -2,7 +2,7 @@
 # control.phase_a / phase_b design walked by MuJoCo's soft contacts under computed-torque tracking
 # (MuJoCo cannot reproduce ideal tracking's impulsive resets), fitted on MuJoCo's own steps. The
 # decisions within the step (controller.sections and the phase-B recovery, controller.rescue.sections)
-# are off: their maps are sampled and taken on the compiled ideal-tracking plant only, so `robust`
+# are off: their maps are sampled and taken on the compiled plant only, so `robust`
 # here is the Kalman filter, the max-margin choice (scored by the valid-region classifier: MuJoCo's
 # failure margins are not readable), two-step plans and root finding outside the fit
 # (docs/robust-walking.md). Everything else is configs/robust.yaml's. Angles in rad, rates in rad/s,
@@ -108,7 +108,7 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   rescue:                   # after the foot-strike (not in the paper): at these times (s after the
                             #   strike) the rest of phase B may turn into a recovery from a backward
                             #   push, on each section's maps (deadbeat fit fits them)
-    sections: null          # (compiled ideal plant only: off here)
+    sections: null          # (compiled plant only: off here)
     torso: 0.248            # the recovery posture: leaning forward, the swing thigh far ahead,
     swing_thigh: 0.818      #   the stance knee bent, the swing calf folded (searched by
     stance_knee: -0.6       #   bench/rescue_design.py for the largest backward push survived

@@ -410,6 +410,8 @@ class ScenarioConfig:
 
 CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
 #: controller.kind's peers (control/peers.py): foot-placement laws without the paper controller's parts
+#: the simulators whose step stops at sections within it for a policy (``sim.plant.SECTION_BACKENDS``)
+SECTION_SIMULATORS = frozenset({"fast"})
 PEER_KINDS = ("hlip", "capture-point", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
@@ -755,13 +757,12 @@ def _check_combinations(cfg: Config) -> Config:
             if (list(value) if isinstance(value, tuple) else value) != off:
                 raise ConfigError(f"{key}: {value!r}: controller.kind: {cfg.controller.kind} has no such "
                                   f"part (a foot-placement law, control/peers.py); allowed: {off!r}")
-    plant = (cfg.simulation.simulator, cfg.control.tracking)
     for name, times in (("controller.sections", cfg.controller.sections),
                         ("controller.rescue.sections", cfg.controller.rescue.sections)):
-        if times and plant != ("fast", "ideal"):
+        if times and cfg.simulation.simulator not in SECTION_SIMULATORS:
             raise ConfigError(f"{name}: decisions within the step are sampled and taken on "
-                              "simulation.simulator: fast under control.tracking: ideal only (here "
-                              f"{plant[0]} under {plant[1]}); set {name}: null for this plant")
+                              f"simulation.simulator: {' or '.join(sorted(SECTION_SIMULATORS))} only (here "
+                              f"{cfg.simulation.simulator}); set {name}: null for this plant")
     return cfg
 
 

@@ -23,11 +23,13 @@ import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..control.footholds import ask
 from ..learn.sections import SectionMap, UndisturbedSection
+from ..model.chain import FIVE_LINK
 from ..parallel import map_ordered
 from ..sim.sections import SectionState
 from .section_kernel import REPLAN, replan
@@ -82,6 +84,9 @@ class SectionPolicy:
     #: evaluate the candidates nearest the plan first and stop at the first that passes (the same
     #: choice as over the whole grid, in a fraction of the time)
     lazy: bool = True
+    #: the plant the maps were sampled on (the controller's model), for the undisturbed state at a
+    #: section of a step that starts off the 1-D map's section (``_undisturbed_rate``)
+    model: Any = None
 
     def __post_init__(self) -> None:
         self.sections = tuple(sorted(self.maps))
@@ -103,8 +108,8 @@ class SectionPolicy:
         m = self.maps.get(s.time)
         if m is None or s.replanned:
             return None
-        _, rate0 = self.undisturbed[s.time](float(s.start_thd[1]), s.foot_placement)
-        if abs(float(s.thd[1]) - rate0) <= self.tolerance:
+        rate0 = self._undisturbed_rate(s)
+        if rate0 is not None and abs(float(s.thd[1]) - rate0) <= self.tolerance:
             return None
         z = np.array([s.foot_placement, s.th[1], s.thd[1]], dtype=float)
         out = self._out
@@ -113,6 +118,17 @@ class SectionPolicy:
                float(ref), float(lo), float(hi), float(self.speed_tolerance), self._margins, self.lazy, out)
         self._last = float(out[3])
         return (float(out[1]), float(out[2])) if out[0] == REPLAN else None
+
+    def _undisturbed_rate(self, s: SectionState) -> float | None:
+        """``th1dot`` at the section of the undisturbed step: from the 1-D map's mid-stance state
+        (``UndisturbedSection``) when the step starts there (the controlled joints at rest, as ideal
+        tracking leaves them), else integrated by the model plant from the actual start (computed
+        torque after a pushed step starts with tracking errors the 1-D fit does not see); None when
+        the model's undisturbed phase A ends first."""
+        if self.model is None or not np.any(np.asarray(s.start_thd)[list(FIVE_LINK.controlled)]):
+            return self.undisturbed[s.time](float(s.start_thd[1]), s.foot_placement)[1]
+        sec = self.model.undisturbed_section(s.start_th, s.start_thd, s.foot_placement, s.time)
+        return None if sec is None else float(sec[6])
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -123,6 +139,7 @@ class SectionPolicy:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self.__dict__.setdefault("lazy", True)
+        self.__dict__.setdefault("model", None)
         self.__post_init__()
 
 
@@ -156,7 +173,7 @@ def fit_section_policy(plant, sections: Sequence[float], box_low: np.ndarray, bo
     maps = {float(t): m for t, (m, _) in zip(sections, fitted, strict=True)}
     und = {float(t): u for t, (_, u) in zip(sections, fitted, strict=True)}
     return SectionPolicy(maps, und, (float(lo[1]), float(hi[1])), (float(lo[2]), float(hi[2])),
-                         tolerance=tolerance, speed_tolerance=speed_tolerance,
+                         model=plant, tolerance=tolerance, speed_tolerance=speed_tolerance,
                          valid_probability=tuple(valid_probability), min_remaining=min_remaining)
 
 

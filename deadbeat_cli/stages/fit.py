@@ -12,7 +12,7 @@ import yaml
 from threadpoolctl import threadpool_limits
 
 from .. import __version__
-from ..config import Config, config_to_yaml
+from ..config import SECTION_SIMULATORS, Config, config_to_yaml
 from ..control.reference import phase_b_target
 from ..errors import ConfigError, DataFileError
 from ..io.datasets import read_samples
@@ -241,11 +241,11 @@ def _fit_margin_model(cfg: Config, samples, box, progress: Progress):
 
 
 def _sampling_plant(cfg: Config, field: str, what: str) -> CompiledPlant:
-    """The compiled ideal-tracking plant the maps of ``field`` are sampled on; a ConfigError where
-    the config says another."""
-    if cfg.simulation.simulator != "fast" or cfg.control.tracking != "ideal":
-        raise ConfigError(f"{field}: the {what} are sampled on simulation.simulator: fast under "
-                          f"control.tracking: ideal; set both, or drop {field}")
+    """The config's plant the maps of ``field`` are sampled on (its own tracking); a ConfigError
+    where its simulator cannot stop at a section."""
+    if cfg.simulation.simulator not in SECTION_SIMULATORS:
+        raise ConfigError(f"{field}: the {what} are sampled on simulation.simulator: "
+                          f"{' or '.join(sorted(SECTION_SIMULATORS))}; set it, or drop {field}")
     return CompiledPlant.of(*build(cfg))
 
 

@@ -128,3 +128,29 @@ def test_compiled_map_equals_the_section_map(setup) -> None:
     x = np.array([[0.375, sec[1], sec[6], a, p]])
     assert m.classifier.probability(x)[0] >= policy.valid_probability[0]
     assert abs(m.predict(x)[0] - GAIT) < 2 * policy.speed_tolerance
+
+
+def test_under_computed_torque_an_undisturbed_step_after_a_pushed_one_keeps_the_plan(paper_cfg) -> None:
+    # a push late in a step leaves tracking errors at the next mid-stance (off the 1-D map's
+    # section, which UndisturbedSection is fitted on); the undisturbed state at the section is then
+    # the model's own integration from the actual start, and an unpushed step keeps its plan
+    from deadbeat_cli.config import replace
+
+    plant = CompiledPlant.of(*build(replace(paper_cfg, **{"control.tracking": "computed-torque"})))
+    policy = fit_section_policy(plant, (0.05,), LOW, HIGH, samples=400, seed=2)
+    th, thd = plant.mid_stance(GAIT)
+    pushed = plant.step(th, thd, 0.375, 0.18, push=np.array([-8.0, 0.5, 0.55]))
+    assert pushed.ok and np.abs(pushed.thd[[0, 2, 3, 4]]).max() > 1e-3  # off the 1-D section
+    s0 = float(pushed.thd[1])
+    _, rate_1d = policy.undisturbed[0.05](s0, 0.375)
+    asked = []
+
+    def pol(s):
+        asked.append((s.thd[1], policy(s, GAIT)))
+        return asked[-1][1]
+
+    plain = plant.step(pushed.th, pushed.thd, 0.375, 0.18)
+    r = plant.step(pushed.th, pushed.thd, 0.375, 0.18, sections=policy.sections, policy=pol)
+    assert plain.ok and [a for _, a in asked] == [None] and r.next_speed == plain.next_speed
+    # the 1-D fit alone would have called this step disturbed
+    assert abs(asked[0][0] - rate_1d) > policy.tolerance

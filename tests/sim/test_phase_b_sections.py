@@ -31,12 +31,8 @@ def robust_cfg():
 
 @pytest.fixture(scope="module", params=("ideal", "computed-torque"))
 def plant(request, robust_cfg):
-    # (the plant steps sections under either tracking; the config's own section maps, which are
-    # sampled under ideal tracking only, are dropped for the computed-torque one)
-    off = {} if request.param == "ideal" else {"controller.sections": None,
-                                               "controller.rescue.sections": None}
-    return CompiledPlant.of(*build(replace(robust_cfg, **{"control.tracking": request.param, **off})),
-                            work=True)
+    # (the plant steps sections under either tracking)
+    return CompiledPlant.of(*build(replace(robust_cfg, **{"control.tracking": request.param})), work=True)
 
 
 def _legs(cfg):

@@ -108,10 +108,10 @@ def test_a_disturbance_the_plant_cannot_take_is_refused_before_any_walk(fit_yaml
 
 def test_decisions_within_the_step_on_another_plant_are_refused_when_the_config_is_read() -> None:
     cfg = load_config("configs/robust.yaml")
-    for changes in ({"control.tracking": "computed-torque"},
-                    {"control.tracking": "computed-torque", "simulation.simulator": "mujoco"}):
-        with pytest.raises(ConfigError, match=r"controller\.sections"):
-            replace(cfg, **changes)
+    # the compiled plant stops at sections under either tracking; MuJoCo's loop does not
+    assert replace(cfg, **{"control.tracking": "computed-torque"}).controller.sections
+    with pytest.raises(ConfigError, match=r"controller\.sections"):
+        replace(cfg, **{"control.tracking": "computed-torque", "simulation.simulator": "mujoco"})
     ok = replace(cfg, **{"controller.sections": None, "controller.rescue.sections": None,
                          "control.tracking": "computed-torque", "simulation.simulator": "mujoco"})
     assert ok.simulation.simulator == "mujoco"

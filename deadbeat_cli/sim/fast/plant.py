@@ -297,6 +297,21 @@ class CompiledPlant:
         return _result(out, tr)
 
 
+    def undisturbed_section(self, th: np.ndarray, thd: np.ndarray, foot_placement: float,
+                            t_sec: float) -> np.ndarray | None:
+        """The state at section time ``t_sec`` (N_SEC row) of the undisturbed step from the full
+        mid-stance state (th, thd) under the mid-stance plan to ``foot_placement``; None where phase
+        A ends first. What a model predicts at a section when the step starts off the 1-D map's
+        section (computed torque after a pushed step), where ``learn.sections.UndisturbedSection``
+        does not apply."""
+        th = np.asarray(th, dtype=float)
+        thd = np.asarray(thd, dtype=float)
+        phh = np.empty((1, _N_PH))
+        _initial_vector(self.settings, th, thd, float(foot_placement), phh[0])
+        sec = np.empty(N_SEC)
+        _section_state(self.table, self.settings, th, thd, phh, np.zeros(1), 1, float(t_sec), NO_PUSH, sec)
+        return sec if sec[N_SEC - 1] == 1.0 else None
+
     def section_states(self, inputs: np.ndarray, t_sec: float,
                        pushes: np.ndarray | None = None) -> np.ndarray:
         """The state at section time ``t_sec`` of one step per row of ``inputs`` (N, 2: mid-stance
