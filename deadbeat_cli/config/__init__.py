@@ -254,6 +254,65 @@ class MujocoConfig:
 
 
 @dataclass(frozen=True)
+class HardwareConfig:
+    """A robot's sensors, clock and motors between the plant's true state and the controller
+    (issue 31; ``sim.mujoco.hardware``). The defaults are ideal, today's loop bit for bit: the
+    controller reads MuJoCo's exact joint angles and rates at ``mujoco.control_rate`` and its torques
+    act at once, unbounded (but for ``control.torque_limit``).
+
+    Sensing (any field above zero switches the estimator on): joint encoders quantised to
+    ``encoder_resolution`` after white noise ``encoder_noise``, their rates filtered differences
+    (first-order low-pass at ``rate_cutoff``); the torso's pitch and rate from an IMU with white
+    noise ``imu_noise`` / ``gyro_noise`` and a gyro bias drifting as a random walk of
+    ``gyro_bias_drift`` rad/s per sqrt(s). Timing: ``control_rate`` (Hz, zero-order hold; None:
+    ``mujoco.control_rate``) and ``latency`` (s from the measurement to the torque, whole control
+    periods). Actuation: ``torque_limit`` (N m at each hip and knee: saturation) and a first-order
+    motor lag ``motor_time_constant`` (s).
+    """
+
+    control_rate: float | None = _num(None, gt=0.0, le=100_000.0)
+    latency: float = _num(0.0, ge=0.0, le=0.1)
+    encoder_resolution: float = _num(0.0, ge=0.0, le=0.1)
+    encoder_noise: float = _num(0.0, ge=0.0, le=0.1)
+    rate_cutoff: float = _num(100.0, gt=0.0, le=10_000.0)
+    imu_noise: float = _num(0.0, ge=0.0, le=0.1)
+    gyro_noise: float = _num(0.0, ge=0.0, le=1.0)
+    gyro_bias_drift: float = _num(0.0, ge=0.0, le=1.0)
+    torque_limit: tuple[float, float] | None = _box(None, "N m", gt=0.0)
+    motor_time_constant: float = _num(0.0, ge=0.0, le=0.1)
+    seed: int = _num(0, ge=0, le=2**31 - 1)
+
+    @property
+    def senses(self) -> bool:
+        """Whether the controller reads sensors (an estimate) instead of the true state."""
+        return any(v > 0.0 for v in (self.encoder_resolution, self.encoder_noise, self.imu_noise,
+                                     self.gyro_noise, self.gyro_bias_drift))
+
+    @property
+    def ideal(self) -> bool:
+        """Today's loop: exact state, no delay, torques as commanded, the plant's own rate."""
+        return (not self.senses and self.control_rate is None and self.latency == 0.0
+                and self.torque_limit is None and self.motor_time_constant == 0.0)
+
+    def check(self, timestep: float, default_rate: float, path: str = "hardware") -> HardwareConfig:
+        """The settings the loop cannot honour at MuJoCo's ``timestep`` (``default_rate``: the
+        plant's own control rate): one line naming the field."""
+        if self.control_rate is not None:
+            if not (math.isfinite(self.control_rate) and self.control_rate > 0
+                    and whole_steps(1.0 / self.control_rate, timestep) >= 1):
+                raise ConfigError(f"{path}.control_rate: {self.control_rate:g}; allowed: a whole divisor "
+                                  f"of the timestep rate {1 / timestep:g} Hz (mujoco.timestep), or null")
+        rate = self.control_rate or default_rate
+        if not math.isfinite(whole_steps(self.latency * rate, 1.0)):
+            raise ConfigError(f"{path}.latency: {self.latency:g}; allowed: zero or a whole number of "
+                              f"control periods ({1 / rate:g} s)")
+        if self.torque_limit is not None and not all(math.isfinite(x) and x > 0 for x in self.torque_limit):
+            raise ConfigError(f"{path}.torque_limit: {list(self.torque_limit)}; allowed: [hip, knee] N m, "
+                              "each > 0, or null")
+        return self
+
+
+@dataclass(frozen=True)
 class GaitConfig:
     """Fixed point search (eq. 16) and the Poincare Jacobian."""
 
@@ -412,6 +471,8 @@ CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
 #: controller.kind's peers (control/peers.py): foot-placement laws without the paper controller's parts
 #: the simulators whose step stops at sections within it for a policy (``sim.plant.SECTION_BACKENDS``)
 SECTION_SIMULATORS = frozenset({"fast"})
+#: the simulators whose loop puts ``hardware:`` (sensors, latency, motors) between plant and controller
+HARDWARE_SIMULATORS = frozenset({"mujoco"})
 PEER_KINDS = ("hlip", "capture-point", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
@@ -486,6 +547,7 @@ class Config:
     scenarios: ScenarioConfig = ScenarioConfig()
     robustness: RobustnessConfig = RobustnessConfig()
     mujoco: MujocoConfig = MujocoConfig()
+    hardware: HardwareConfig = HardwareConfig()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -747,6 +809,14 @@ def _check_combinations(cfg: Config) -> Config:
         if cfg.simulation.simulator == "fast":
             raise ConfigError("control.torque_limit: the fast simulator does not saturate torques; "
                               "set simulation.simulator: reference (or mujoco)")
+    if not cfg.hardware.ideal:
+        cfg.hardware.check(cfg.mujoco.timestep, cfg.mujoco.control_rate)
+        if cfg.simulation.simulator not in HARDWARE_SIMULATORS:
+            field = next(f.name for f in dataclasses.fields(HardwareConfig)
+                         if getattr(cfg.hardware, f.name) != getattr(HardwareConfig(), f.name))
+            raise ConfigError(f"hardware.{field}: a robot's sensing and actuation is modelled on "
+                              f"simulation.simulator: {' or '.join(sorted(HARDWARE_SIMULATORS))} only "
+                              f"(here {cfg.simulation.simulator}); leave hardware: at its ideal defaults")
     if cfg.simulation.simulator == "mujoco" and cfg.control.tracking != "computed-torque":
         raise ConfigError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
                           "tracking cannot be reproduced with finite torques)")

@@ -72,14 +72,19 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     A controller with a ``section_policy`` (``scenarios.sections``: ``policy(state, reference)``, its
     ``sections`` and ``min_remaining``) decides again within each step: the plant calls it at its
     sections (the paper's "multiple step-to-step maps along the trajectory"), on flat ground.
+    On a plant with a robot's sensing (``hardware:``, ``StepResult.sensed``) the controller sees
+    the estimate of the mid-stance speed, not the true one, and each step starts the sensing and
+    actuation layer where the last one left it (``StepResult.carry``).
     """
     th, thd = plant.mid_stance(float(start_speed))
+    sensed = carry = None  # a robot's sensing (hardware:): its estimate and filters run on
     observe = getattr(controller, "observe", None)
     sp = getattr(controller, "section_policy", None)
     rp = getattr(controller, "rescue_policy", None)
     for i, ref in enumerate(references):
         s = float(thd[1])
-        seen = s if noise is None else s + float(noise[i])
+        measured = s if sensed is None else float(sensed[6])
+        seen = measured if noise is None else measured + float(noise[i])
         fixed = None if foot_placements is None else float(foot_placements[i])
         dh = 0.0 if heights is None else float(heights[i])
         d = ask(controller, seen, float(ref), fixed, dh if lookahead else 0.0)
@@ -92,6 +97,8 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
                           policy=lambda state, ref=float(ref): sp(state, ref))
         if rp is not None and dh == 0.0:
             within.update(b_sections=rp.sections, b_policy=rp)
+        if carry is not None:
+            within["carry"] = carry
         r = plant.step(th, thd, d.foot_placement, d.push_off,
                        push=None if pushes is None else pushes[i], dense=dense,
                        samples_per_phase=samples_per_phase, dh=dh, **within)
@@ -103,3 +110,4 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
         if not r.ok:
             return
         th, thd = r.th, r.thd
+        sensed, carry = r.sensed, r.carry

@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..config import AUTO, Config, MujocoConfig
+from ..config import AUTO, Config, HardwareConfig, MujocoConfig
 from ..control.computed_torque import (
     CONTROLLED,
     closed_loop_acceleration,
@@ -123,6 +123,8 @@ class StepSettings:
     simulator: str = "reference"
     #: the ``mujoco:`` section (MuJoCo's contact model and clocks), read by that backend only
     contact: MujocoConfig = MujocoConfig()
+    #: the ``hardware:`` section (sensors, latency, motors), read by the MuJoCo backend only
+    hardware: HardwareConfig = HardwareConfig()
     matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
     torque_limit: float = math.inf  # control.torque_limit (N m); the computed torques saturate
     #: the riser between the stance foot's tread and the next foothold's, m ahead of the stance
@@ -143,7 +145,7 @@ class StepSettings:
             impulse_scale=p.impulse_scale, simulator=s.simulator,
             matched=cfg.control.reference_start == "matched",
             torque_limit=math.inf if cfg.control.torque_limit is None else cfg.control.torque_limit,
-            contact=cfg.mujoco, riser=_riser(cfg, p),
+            contact=cfg.mujoco, hardware=cfg.hardware, riser=_riser(cfg, p),
         )
 
 
@@ -197,6 +199,12 @@ class StepResult:
     #: ``work=True`` settings only (``sim.fast.PushedSteps``); NaN otherwise
     positive_work: float = math.nan
     push_off_work: float = math.nan
+    #: with a robot's sensing (``hardware:``): the controller's estimate of the next mid-stance
+    #: state (th 5, thd 5), what it decides the next step on; None where it reads the true state
+    sensed: np.ndarray | None = None
+    #: the sensing and actuation layer's state at the step's end (its filters, delay line and
+    #: motors), which the next step starts from (``scenarios.loop``); None without one
+    carry: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:

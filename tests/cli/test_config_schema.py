@@ -229,9 +229,10 @@ def _value_at(path: str) -> Any:
 
 #: leaves whose validity also depends on another field, which the loader alone checks: a COM within
 #: its link, the simulator that a method, a torque limit or MuJoCo's tracking needs, MuJoCo's
-#: durations in whole timesteps
+#: durations in whole timesteps, any hardware setting other than ideal (MuJoCo only)
 CROSS_FIELD = re.compile(r"^model\.\w+\.(com|length)$|^simulation\.(method|simulator)$"
-                         r"|^control\.torque_limit$|^mujoco\.(timestep|control_rate|push_off_pulse|torque_off|impact_window)$")
+                         r"|^control\.torque_limit$|^mujoco\.(timestep|control_rate|push_off_pulse|torque_off|impact_window)$"
+                         r"|^hardware\.")
 #: scalar leaves (lists are bounds the loader also wants ordered: the table covers them)
 SCALAR_LEAVES = [p for p in _leaves(PAPER) if not CROSS_FIELD.match(p) and not isinstance(_value_at(p), list)]
 #: the values the property draws besides random numbers and short strings; every leaf x every one of

@@ -25,6 +25,7 @@ from ..fast._jit import _jit, _jit_inline
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector
 from .controller import _apply, _measure, computed_torque, mj_step
+from .hardware import _H_ON, _H_SENSE, _S_CMD, actuate, command, end_of_step, sense
 
 # ---- layout of the settings vector ---------------------------------------------------------------
 (_C_DT, _C_CS, _C_KP, _C_KD, _C_LIM, _C_TMAX, _C_MINSW, _C_LIFT, _C_SLIP, _C_GRACE, _C_OFF, _C_PULSE,
@@ -39,7 +40,9 @@ _G_L1, _G_L2, _G_C2, _G_R, _G_C0 = range(5)
  _O_POWORK, _O_PEAK, _O_PUSHED, _O_SLIP_A, _O_SLIP_B, _O_PEN, _O_LIFT) = (0, 1, 6, 11, 12, 13, 14, 15,
                                                                           17, 18, 19, 20, 21, 25, 26,
                                                                           27, 28, 29)
-N_OUT = 30
+#: with ``hardware:`` on, the controller's estimate of the next mid-stance state (th 5, thd 5)
+_O_SENSED = 30
+N_OUT = 40
 #: columns of a recorded row: step time, th (5), thd (5), torques on th1..th4 (4), stance foot x
 N_REC = 16
 #: a stance foot that slid more than ``mujoco.max_slip`` fails the step at the phase's end (so a
@@ -186,11 +189,13 @@ def _work(qpos, q0, s, tau, acc):
 
 @_jit
 def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in, thd_in, alpha,
-                push_frac, push, out, rec, nrec):
+                push_frac, push, out, rec, nrec, hv, hs, seed):
     """One step (eq. 9) from the mid-stance state ``(th_in, thd_in)``; fills ``out`` (N_OUT), the
     recorded rows ``rec`` (2, R, N_REC) and their counts ``nrec`` (2,). ``ma, da``: the addresses of
     MuJoCo's model and data, whose ``qpos, qvel, qacc, qacc_warmstart, ctrl, xfrc_applied`` are the
-    array arguments."""
+    array arguments. ``hv``, ``hs``: the hardware layer's settings and carried state
+    (``hardware``; off: the controller reads the true state, its torques act at once), ``seed``
+    its sensors' noise."""
     for i in range(N_OUT):
         out[i] = np.nan
     nrec[0] = 0
@@ -213,6 +218,9 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     push_h = push[1]
     push_t = push[2]
     pushed = False
+    hw = hv[_H_ON] != 0.0
+    if hw and hv[_H_SENSE] != 0.0:
+        np.random.seed(seed)
     place(qpos, qvel, geo, th_in, thd_in, -zstar)
     for i in range(7):
         qws[i] = 0.0
@@ -224,6 +232,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     th = np.empty(5)
     thd = np.empty(5)
     tau = np.zeros(4)
+    tap = np.zeros(4)  # the torques the motors apply (hardware on)
+    tw = tap if hw else tau  # the torques that act on the joints
+    eth = np.empty(5)  # the controller's estimate (hardware on)
+    ethd = np.empty(5)
     acc = np.zeros(6)  # net and positive joint work, peak |torque| of th1..th4
     q0 = np.empty(7)
     v0 = np.empty(7)
@@ -241,7 +253,11 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     for k in range(4):
         tgt[k] = cfg[_C_TA + k]
     tgt[1] = alpha
-    _phase_vector(th, tgt, cfg[_C_DA], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
+    if hw:
+        sense(hv, hs, qpos, qvel, 0.0, s, eth, ethd)
+        _phase_vector(eth, tgt, cfg[_C_DA], ethd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
+    else:
+        _phase_vector(th, tgt, cfg[_C_DA], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
     out[_O_FAIL] = _F_OK
     if thd[1] >= 0.0:  # a failure that already holds at the phase start (sim.step.START_GUARDS)
         out[_O_FAIL] = _F_FELL
@@ -257,13 +273,18 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     fail = -1
     while True:
         t = k * dt
+        _measure(qpos, qvel, s, th, thd)
         if k % cs == 0:
-            _measure(qpos, qvel, s, th, thd)
-            computed_torque(tab, ph, t, th, thd, kp, kd, lim, tau)
-            _apply(ctrl, s, tau)
-        else:
-            _measure(qpos, qvel, s, th, thd)
-        _record(rec[0], nrec[0], t, th, thd, tau, _foot(qpos, s, geo)[0])
+            if hw:
+                sense(hv, hs, qpos, qvel, t, s, eth, ethd)
+                computed_torque(tab, ph, t, eth, ethd, kp, kd, lim, tau)
+                command(hs, s, tau)
+            else:
+                computed_torque(tab, ph, t, th, thd, kp, kd, lim, tau)
+                _apply(ctrl, s, tau)
+        if hw:
+            actuate(hv, hs, ctrl, dt, s, tap)
+        _record(rec[0], nrec[0], t, th, thd, tw, _foot(qpos, s, geo)[0])
         nrec[0] += 1
         xfrc[_B_TORSO, 0] = 0.0
         xfrc[_B_TORSO, 4] = 0.0
@@ -283,10 +304,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                 qvel[i] = v0[i] + h * qacc[i]
                 qpos[i] = q0[i] + h * qvel[i]
                 qws[i] = qacc[i]
-            _work(qpos, q0, s, tau, acc)
+            _work(qpos, q0, s, tw, acc)
             ts = t + h
             break
-        _work(qpos, q0, s, tau, acc)
+        _work(qpos, q0, s, tw, acc)
         t1 = t + dt
         st = _foot(qpos, s, geo)
         pen = max(pen, -st[2])
@@ -343,7 +364,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         tgt[k] = cfg[_C_TB + k]
     for i in range(4):
         tau[i] = 0.0
-        ctrl[i] = 0.0
+        if hw:
+            hs[_S_CMD + i] = 0.0  # the motors' lag runs on through the torque-off window
+        else:
+            ctrl[i] = 0.0
     lifted = False
     j = 0
     _measure(qpos, qvel, s, th, thd)
@@ -352,13 +376,25 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         tau_b = j * dt
         t = ts + tau_b
         _measure(qpos, qvel, s, th, thd)
+        if hw and j < n_off and j % cs == 0:  # the sensors run on through the torque-off window
+            sense(hv, hs, qpos, qvel, t, s, eth, ethd)
         if j >= n_off:
-            if j == n_off:
-                _phase_vector(th, tgt, cfg[_C_DB], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-            if (j - n_off) % cs == 0:
-                computed_torque(tab, ph, (j - n_off) * dt, th, thd, kp, kd, lim, tau)
-                _apply(ctrl, s, tau)
-        _record(rec[1], nrec[1], t, th, thd, tau, _foot(qpos, s, geo)[0])
+            if hw:
+                if (j - n_off) % cs == 0:
+                    sense(hv, hs, qpos, qvel, t, s, eth, ethd)
+                    if j == n_off:
+                        _phase_vector(eth, tgt, cfg[_C_DB], ethd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
+                    computed_torque(tab, ph, (j - n_off) * dt, eth, ethd, kp, kd, lim, tau)
+                    command(hs, s, tau)
+            else:
+                if j == n_off:
+                    _phase_vector(th, tgt, cfg[_C_DB], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
+                if (j - n_off) % cs == 0:
+                    computed_torque(tab, ph, (j - n_off) * dt, th, thd, kp, kd, lim, tau)
+                    _apply(ctrl, s, tau)
+        if hw:
+            actuate(hv, hs, ctrl, dt, s, tap)
+        _record(rec[1], nrec[1], t, th, thd, tw, _foot(qpos, s, geo)[0])
         nrec[1] += 1
         for i in range(xfrc.shape[0]):
             for c in range(6):
@@ -384,7 +420,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             q0[i] = qpos[i]
             v0[i] = qvel[i]
         mj_step(ma, da)
-        _work(qpos, q0, s, tau, acc)
+        _work(qpos, q0, s, tw, acc)
         trn = _foot(qpos, o, geo)
         if j < n_pulse and pulse_f != 0.0:
             pwork += fx * (trn[0] - tr[0]) + fz * (trn[1] - tr[1])
@@ -410,6 +446,11 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             out[_O_FAIL] = _F_OK if slip_b <= max_slip else _slid(slide, 1, f_slip)
             out[_O_STEP_T] = ts + tb
             out[_O_B_T] = tb
+            if hw:  # what the controller knows at mid-stance: its estimate of the last tick
+                for i in range(5):
+                    out[_O_SENSED + i] = eth[i]
+                    out[_O_SENSED + 5 + i] = ethd[i]
+                end_of_step(hs, ts + tb)
             break
         fail = -1
         if trn[2] <= 0.0 and (lifted or tau_b1 > grace):

@@ -11,6 +11,7 @@ inside its timestep. Only ``control.tracking: computed-torque`` makes sense here
 from __future__ import annotations
 
 import math
+import zlib
 
 import mujoco
 import numpy as np
@@ -20,6 +21,8 @@ from ...model.kinematics import Biped
 from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs, heights
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
+from .hardware import control_steps, fresh_state, state_size
+from .hardware import settings_vector as hardware_vector
 from .loop import (
     _C_CS,
     _C_DA,
@@ -56,6 +59,7 @@ from .loop import (
     _O_POWORK,
     _O_PUSH,
     _O_PWORK,
+    _O_SENSED,
     _O_STEP_T,
     _O_SWING_T,
     _O_TH,
@@ -78,7 +82,7 @@ def _settings_vector(st: StepSettings, ms: MujocoConfig) -> np.ndarray:
                          "tracking cannot be reproduced with finite torques)")
     v = np.zeros(_C_N)
     v[_C_DT] = ms.timestep
-    v[_C_CS] = ms.control_steps
+    v[_C_CS] = control_steps(st.hardware, ms)
     v[_C_KP], v[_C_KD], v[_C_LIM] = st.kp, st.kd, st.torque_limit
     v[_C_TMAX], v[_C_MINSW] = st.max_phase_time, st.min_swing_time
     v[_C_LIFT], v[_C_SLIP], v[_C_GRACE] = ms.lift_off, ms.max_slip, ms.impact_window
@@ -124,6 +128,8 @@ class MujocoPlant:
         self._rec = np.zeros((2, cap, N_REC))
         self._nrec = np.zeros(2, dtype=np.int64)
         self._out = np.empty(N_OUT)
+        self._hv = hardware_vector(self.settings.hardware, self.mujoco)
+        self._hw = not self.settings.hardware.ideal
 
     def __getstate__(self) -> dict:
         return {"biped": self.biped, "settings": self.settings, "mujoco": self.mujoco,
@@ -134,16 +140,32 @@ class MujocoPlant:
         self._build()
 
     def _run(self, th: np.ndarray, thd: np.ndarray, alpha: float, push_off: float,
-             push: np.ndarray) -> np.ndarray:
+             push: np.ndarray, carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The step's output row and the hardware layer's state after it (a copy of ``carry``, or
+        a walk's first state)."""
         d = self.data
+        hs = fresh_state(self._hv) if carry is None else np.array(carry, dtype=float)
+        if len(hs) != state_size(self._hv):
+            raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has "
+                             f"{state_size(self._hv)} (a carry from another plant?)")
         step_kernel(self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl,
                     d.xfrc_applied, self._cfg, self._geo, self._tab, th, thd, float(alpha),
-                    float(push_off), push, self._out, self._rec, self._nrec)
-        return self._out.copy()
+                    float(push_off), push, self._out, self._rec, self._nrec, self._hv, hs,
+                    self._seed(th, thd))
+        return self._out.copy(), hs
 
-    def _result(self, row: np.ndarray, trajectory: Trajectory | None = None) -> StepResult:
+    def _seed(self, th: np.ndarray, thd: np.ndarray) -> int:
+        """The sensors' noise seed of a step: ``hardware.seed`` and the start state's bits, so a step
+        replayed from the same state meets the same noise and every other step other noise."""
+        if not self._hw:
+            return 0
+        return zlib.crc32(th.tobytes() + thd.tobytes(), self.settings.hardware.seed) & 0x7FFFFFFF
+
+    def _result(self, row: np.ndarray, trajectory: Trajectory | None = None,
+                carry: np.ndarray | None = None) -> StepResult:
         failure = Failure(int(row[_O_FAIL]))
         ok = failure == 0
+        hw = self._hw and ok
         nan5 = np.full(5, np.nan)
         return StepResult(
             failure=failure, th=row[_O_TH:_O_TH + 5].copy() if ok else nan5,
@@ -153,7 +175,8 @@ class MujocoPlant:
             push_off_impulse=row[_O_PUSH:_O_PUSH + 2].copy(), failure_time=float(row[_O_FAIL_T]),
             peak_torque=row[_O_PEAK:_O_PEAK + 4].copy(), joint_work=float(row[_O_WORK]),
             positive_work=float(row[_O_PWORK]), push_off_work=float(row[_O_POWORK]),
-            trajectory=trajectory)
+            trajectory=trajectory, sensed=row[_O_SENSED:_O_SENSED + 10].copy() if hw else None,
+            carry=carry if hw else None)
 
     def _trajectory(self, samples_per_phase: int) -> Trajectory:
         parts = []
@@ -170,12 +193,13 @@ class MujocoPlant:
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
-             samples_per_phase: int = 120, dh: float = 0.0) -> StepResult:
+             samples_per_phase: int = 120, dh: float = 0.0, carry: np.ndarray | None = None) -> StepResult:
         """One step (eq. 9) from the full mid-stance state ``(th, thd)`` (stance foot on the floor at
         x = 0, rolling); ``push_off`` is the fraction of M sqrt(g L) of the model (``sim.step``),
         ``push`` an external push (impulse N s forward, height above the hip m, time after
         mid-stance s) as a ``mujoco.push_pulse`` force pulse on the torso. ``dense``: the
-        trajectory at every timestep, thinned to ``samples_per_phase`` per phase."""
+        trajectory at every timestep, thinned to ``samples_per_phase`` per phase. ``carry``: the
+        previous step's ``StepResult.carry`` under ``hardware:`` (None: a walk's first step)."""
         th = np.ascontiguousarray(th, dtype=float)
         thd = np.ascontiguousarray(thd, dtype=float)
         for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
@@ -188,9 +212,9 @@ class MujocoPlant:
         pu = NO_PUSH if push is None else np.asarray(push, dtype=float).reshape(3)
         if not np.all(np.isfinite(pu)):
             raise ValueError("push must be 3 finite numbers")
-        row = self._run(th, thd, foot_placement, push_off, np.ascontiguousarray(pu))
+        row, hs = self._run(th, thd, foot_placement, push_off, np.ascontiguousarray(pu), carry)
         tr = self._trajectory(samples_per_phase) if dense and row[_O_FAIL] == 0 else None
-        return self._result(row, tr)
+        return self._result(row, tr, hs)
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """The 1-D map's mid-stance state (``sim.step.mid_stance_state``)."""
@@ -203,7 +227,7 @@ class MujocoPlant:
         out = np.empty((len(x), N_OUT))
         for i, (s, a, p) in enumerate(x[:, :3]):
             th, thd = self.mid_stance(s)
-            out[i] = self._run(th, thd, a, p, NO_PUSH)
+            out[i] = self._run(th, thd, a, p, NO_PUSH)[0]
         return out
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:

@@ -1,0 +1,224 @@
+"""A robot's senses and motors between MuJoCo's true state and the controller (``hardware:``, issue 31).
+
+The paper's controller "requires estimates of state ... including acceleration"; here it gets only
+what a robot's sensors give, compiled into MuJoCo's timestep loop (``loop.step_kernel``):
+
+- **sensors**, sampled at each control tick: joint encoders (white noise, then quantised to the
+  resolution), an IMU on the torso (pitch with white noise; a gyro with white noise and a bias
+  that drifts as a random walk);
+- **estimator**: joint rates are filtered differences of the encoder readings (a first-order
+  low-pass at ``rate_cutoff``: the rate quantum of a resolution ``r`` at rate ``f`` is ``r f``,
+  0.05 rad/s for 5e-5 rad at 1 kHz, so raw differences are noise); the torso's pitch and rate
+  are the IMU's; the stance leg's absolute angle ``th0 + th1`` and its rate follow from torso plus
+  joint (``_labels``). Without sensor noise or quantisation the estimate is the true state;
+- **delay line**: the controller at a tick reads the estimate of ``latency`` ago (whole ticks);
+- **motors**: the commanded torque is clipped at the joint's limit and reaches the joint through
+  a first-order lag (``motor_time_constant``), every timestep.
+
+All of it is one state vector (:func:`state_size`), carried from one step to the next
+(``StepResult.carry``): a walk's filters, delay line and motors run on across its mid-stances.
+The first step of a walk starts with the estimate converged on the true state. The layer works in
+MuJoCo's joint order ``[torso, hip0, knee0, hip1, knee1]`` (legs, not stance and swing), so a
+foot-strike changes nothing in it; :func:`swap_legs` relabels it for the next step, which starts
+with leg 0 in stance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...config import HardwareConfig, MujocoConfig
+from ..fast._jit import _jit, _jit_inline
+
+# ---- layout of the hardware settings vector
+(_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
+ _H_TAU) = range(12)
+N_H = 12
+# ---- layout of the carried state: valid, time of the last sample (s, in the step's clock), gyro
+# bias, the last readings (5), the estimate (angles 5, rates 5), the motors' applied and commanded
+# torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, then the line
+(_S_VALID, _S_TLAST, _S_BIAS) = range(3)
+_S_QPREV, _S_EQ, _S_EV, _S_APPLIED, _S_CMD = 3, 8, 13, 18, 22
+_S_HEAD = 26
+_S_RING = 27
+#: an estimate in the delay line: angles (5) and rates (5), joint order
+_RING_W = 10
+
+
+def settings_vector(hw: HardwareConfig, ms: MujocoConfig) -> np.ndarray:
+    """The loop's hardware settings from ``hardware:`` (at MuJoCo's timestep and clock)."""
+    v = np.zeros(N_H)
+    v[_H_ON] = 0.0 if hw.ideal else 1.0
+    v[_H_SENSE] = 1.0 if hw.senses else 0.0
+    rate = hw.control_rate or ms.control_rate
+    v[_H_ND] = round(hw.latency * rate)
+    v[_H_RES], v[_H_ENC] = hw.encoder_resolution, hw.encoder_noise
+    v[_H_IMU], v[_H_GYRO], v[_H_DRIFT] = hw.imu_noise, hw.gyro_noise, hw.gyro_bias_drift
+    v[_H_FC] = hw.rate_cutoff
+    v[_H_LIM_HIP], v[_H_LIM_KNEE] = hw.torque_limit if hw.torque_limit is not None else (math.inf, math.inf)
+    v[_H_TAU] = hw.motor_time_constant
+    return v
+
+
+def control_steps(hw: HardwareConfig, ms: MujocoConfig) -> int:
+    """Timesteps per control tick: ``hardware.control_rate``, else ``mujoco.control_rate``."""
+    return round(1.0 / ((hw.control_rate or ms.control_rate) * ms.timestep))
+
+
+def state_size(hv: np.ndarray) -> int:
+    return _S_RING + _RING_W * (int(hv[_H_ND]) + 1)
+
+
+def fresh_state(hv: np.ndarray) -> np.ndarray:
+    """A walk's first state: nothing sensed yet (the first tick initialises on the true state)."""
+    return np.zeros(state_size(hv))
+
+
+@_jit_inline
+def _labels(e, s, th, thd):
+    """An estimate in joint order (angles ``e[0:5]``, rates ``e[5:10]``) as the project's ``th, thd``
+    with leg ``s`` in stance (``controller._measure``'s relabelling)."""
+    o = 1 - s
+    idx = (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+    for i in range(5):
+        th[i] = e[idx[i]]
+        thd[i] = e[5 + idx[i]]
+
+
+@_jit
+def sense(hv, hs, qpos, qvel, t, s, th, thd):
+    """One control tick at time ``t``: sample the sensors on MuJoCo's state, update the estimate,
+    push it into the delay line and write the delayed estimate into ``th, thd`` (the project's
+    labels, leg ``s`` in stance)."""
+    nd = int(hv[_H_ND])
+    ring_n = nd + 1
+    noisy = hv[_H_SENSE] != 0.0
+    if hs[_S_VALID] == 0.0:  # a walk's first tick: converged on the true state
+        for c in range(5):
+            hs[_S_QPREV + c] = qpos[2 + c]
+            hs[_S_EQ + c] = qpos[2 + c]
+            hs[_S_EV + c] = qvel[2 + c]
+        for j in range(ring_n):
+            base = _S_RING + _RING_W * j
+            for c in range(5):
+                hs[base + c] = qpos[2 + c]
+                hs[base + 5 + c] = qvel[2 + c]
+        hs[_S_BIAS] = 0.0
+        hs[_S_HEAD] = 0.0
+        hs[_S_VALID] = 1.0
+        hs[_S_TLAST] = t
+    elif t > hs[_S_TLAST]:
+        if noisy:
+            ts = t - hs[_S_TLAST]
+            hs[_S_BIAS] += hv[_H_DRIFT] * math.sqrt(ts) * np.random.standard_normal()
+            hs[_S_EQ] = qpos[2] + hv[_H_IMU] * np.random.standard_normal()
+            hs[_S_EV] = qvel[2] + hs[_S_BIAS] + hv[_H_GYRO] * np.random.standard_normal()
+            beta = 1.0 - math.exp(-2.0 * math.pi * hv[_H_FC] * ts)
+            res = hv[_H_RES]
+            for c in range(1, 5):
+                q = qpos[2 + c] + hv[_H_ENC] * np.random.standard_normal()
+                if res > 0.0:
+                    q = res * math.floor(q / res + 0.5)
+                raw = (q - hs[_S_QPREV + c]) / ts
+                hs[_S_EV + c] += beta * (raw - hs[_S_EV + c])
+                hs[_S_EQ + c] = q
+                hs[_S_QPREV + c] = q
+        else:
+            for c in range(5):
+                hs[_S_EQ + c] = qpos[2 + c]
+                hs[_S_EV + c] = qvel[2 + c]
+        hs[_S_TLAST] = t
+        head = int(hs[_S_HEAD])
+        base = _S_RING + _RING_W * head
+        for c in range(5):
+            hs[base + c] = hs[_S_EQ + c]
+            hs[base + 5 + c] = hs[_S_EV + c]
+        hs[_S_HEAD] = float((head + 1) % ring_n)
+    # the estimate of nd ticks ago: the slot after the newest
+    old = (int(hs[_S_HEAD]) + ring_n - 1 - nd) % ring_n
+    _labels(hs[_S_RING + _RING_W * old:_S_RING + _RING_W * (old + 1)], s, th, thd)
+
+
+@_jit_inline
+def command(hs, s, tau):
+    """The controller's torques on ``th1..th4`` (leg ``s`` in stance) as the motors' commands."""
+    o = 1 - s
+    hs[_S_CMD + 2 * s] = tau[0]
+    hs[_S_CMD + 2 * o] = tau[1]
+    hs[_S_CMD + 2 * s + 1] = tau[2]
+    hs[_S_CMD + 2 * o + 1] = tau[3]
+
+
+@_jit_inline
+def actuate(hv, hs, ctrl, dt, s, tau):
+    """One timestep of the motors: each command clipped at its joint's limit, through the lag, to
+    MuJoCo's ``ctrl``; the applied torques on ``th1..th4`` into ``tau`` (leg ``s`` in stance)."""
+    tm = hv[_H_TAU]
+    a = 1.0 - math.exp(-dt / tm) if tm > 0.0 else 1.0
+    for i in range(4):
+        lim = hv[_H_LIM_HIP] if i % 2 == 0 else hv[_H_LIM_KNEE]
+        cmd = min(max(hs[_S_CMD + i], -lim), lim)
+        if tm > 0.0:
+            hs[_S_APPLIED + i] += a * (cmd - hs[_S_APPLIED + i])
+        else:
+            hs[_S_APPLIED + i] = cmd
+        ctrl[i] = hs[_S_APPLIED + i]
+    o = 1 - s
+    tau[0] = ctrl[2 * s]
+    tau[1] = ctrl[2 * o]
+    tau[2] = ctrl[2 * s + 1]
+    tau[3] = ctrl[2 * o + 1]
+
+
+@_jit
+def actuate_sequence(hv, commands, dt):
+    """The motors' applied torques (n, 4) for commanded ones (n, 4, actuator order), one row a
+    timestep, from rest (for tests: the saturation and the lag alone)."""
+    hs = np.zeros(_S_RING + _RING_W * (int(hv[_H_ND]) + 1))
+    out = np.empty_like(commands)
+    ctrl = np.empty(4)
+    tau = np.empty(4)
+    for k in range(commands.shape[0]):
+        for i in range(4):
+            hs[_S_CMD + i] = commands[k, i]
+        actuate(hv, hs, ctrl, dt, 0, tau)
+        out[k] = ctrl
+    return out
+
+
+@_jit
+def end_of_step(hs, t_end):
+    """The state for the next step, whose clock starts at this one's mid-stance ``t_end`` with the
+    other leg (this step's leg 1) in stance as leg 0."""
+    hs[_S_TLAST] -= t_end
+    swap_legs(hs)
+
+
+@_jit
+def swap_legs(hs):
+    """Exchange legs 0 and 1 in every joint-order block of the state."""
+    for base in (_S_QPREV, _S_EQ, _S_EV):
+        _swap5(hs, base)
+    for base in (_S_APPLIED, _S_CMD):
+        for k in range(2):
+            x = hs[base + k]
+            hs[base + k] = hs[base + 2 + k]
+            hs[base + 2 + k] = x
+    n = (hs.shape[0] - _S_RING) // _RING_W
+    for j in range(n):
+        _swap5(hs, _S_RING + _RING_W * j)
+        _swap5(hs, _S_RING + _RING_W * j + 5)
+
+
+@_jit_inline
+def _swap5(hs, base):
+    for k in range(2):
+        x = hs[base + 1 + k]
+        hs[base + 1 + k] = hs[base + 3 + k]
+        hs[base + 3 + k] = x
+
+
+__all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "sense", "command",
+           "actuate", "actuate_sequence", "end_of_step", "swap_legs"]

@@ -1,0 +1,131 @@
+"""The robot's sensing and actuation layer on MuJoCo (``hardware:``, sim/mujoco/hardware.py): encoders
+on their grid, the delay line's shift, the motors' limit and lag, and nothing at all when ideal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from deadbeat_cli.config import HardwareConfig, MujocoConfig, load_config, replace  # noqa: E402
+from deadbeat_cli.errors import ConfigError  # noqa: E402
+from deadbeat_cli.scenarios.loop import closed_loop  # noqa: E402
+from deadbeat_cli.sim.build import simulated_plant  # noqa: E402
+from deadbeat_cli.sim.mujoco import hardware as H  # noqa: E402
+
+CFG = load_config("configs/robust-mujoco.yaml")
+GAIT = (-1.0866, 0.375, 0.276114)
+
+
+def _plant(**hw):
+    return simulated_plant(replace(CFG, **{f"hardware.{k}": v for k, v in hw.items()}))
+
+
+def _step(plant, dense=False, **kw):
+    th, thd = plant.mid_stance(GAIT[0])
+    return plant.step(th, thd, GAIT[1], GAIT[2], dense=dense, samples_per_phase=100_000, **kw)
+
+
+def test_the_layer_at_ideal_values_is_the_loop_without_it_bit_for_bit() -> None:
+    plain = _step(_plant())
+    on = _step(_plant(control_rate=CFG.mujoco.control_rate))  # the layer on, every item ideal
+    assert plain.sensed is None and on.sensed is not None
+    assert np.array_equal(plain.th, on.th) and np.array_equal(plain.thd, on.thd)
+    assert plain.peak_torque.tolist() == on.peak_torque.tolist()
+    assert np.array_equal(on.sensed, np.concatenate([on.th, on.thd])) is False  # the last tick's
+    assert np.allclose(on.sensed[5:], on.thd, atol=0.02)
+
+
+def test_encoders_read_on_a_grid_of_their_resolution() -> None:
+    r = 1e-3
+    res = _step(_plant(encoder_resolution=r))
+    assert res.ok
+    joints = res.sensed[1:5]  # what the controller read of the four joints
+    assert np.allclose(joints / r, np.round(joints / r), rtol=0, atol=1e-9)
+    assert not np.allclose(res.th[1:5] / r, np.round(res.th[1:5] / r), rtol=0, atol=1e-6)
+
+
+def test_a_latency_of_d_shifts_the_estimate_by_d_ticks() -> None:
+    hw = HardwareConfig(latency=0.003, control_rate=1000.0)
+    hv = H.settings_vector(hw, MujocoConfig())
+    nd = int(hv[H._H_ND])
+    assert nd == 3
+    hs = H.fresh_state(hv)
+    qvel = np.zeros(7)
+    th, thd = np.empty(5), np.empty(5)
+    seen = []
+    for k in range(12):
+        qpos = np.zeros(7)
+        qpos[2:7] = 0.01 * k + np.arange(5) * 1e-4
+        H.sense(hv, hs, qpos, qvel, k * 1e-3, 0, th, thd)
+        seen.append(th[0])
+    sent = [0.01 * k for k in range(12)]
+    assert seen[:nd] == [sent[0]] * nd  # the line starts full of the first reading
+    assert np.allclose(seen[nd:], sent[:-nd], atol=1e-15)
+
+
+def test_the_applied_torque_never_exceeds_the_limit_in_a_dense_step() -> None:
+    lim = (350.0, 250.0)
+    res = _step(_plant(torque_limit=list(lim)), dense=True)
+    tr = res.trajectory
+    assert res.ok and len(tr.t) > 2000  # every timestep
+    hips, knees = np.abs(tr.torque[:, :2]), np.abs(tr.torque[:, 2:])
+    assert hips.max() <= lim[0] and knees.max() <= lim[1]
+    assert np.isclose(hips.max(), lim[0]) or np.isclose(knees.max(), lim[1])  # it saturated
+    assert res.peak_torque[:2].max() <= lim[0] and res.peak_torque[2:].max() <= lim[1]
+
+
+def test_the_motor_lag_is_first_order() -> None:
+    tau_m, dt = 0.004, 0.00025
+    hv = H.settings_vector(HardwareConfig(motor_time_constant=tau_m, torque_limit=(80.0, 80.0)),
+                           MujocoConfig())
+    cmd = np.tile([100.0, -50.0, 40.0, 0.0], (200, 1))
+    out = H.actuate_sequence(hv, cmd, dt)
+    t = dt * np.arange(1, 201)
+    lagged = 1.0 - np.exp(-t / tau_m)
+    assert np.allclose(out[:, 0], 80.0 * lagged) and np.allclose(out[:, 1], -50.0 * lagged)
+    assert np.allclose(out[:, 2], 40.0 * lagged) and np.all(out[:, 3] == 0.0)
+
+
+def test_a_walk_decides_on_the_estimate_and_carries_the_layer_from_step_to_step() -> None:
+    plant = _plant(control_rate=1000.0, encoder_resolution=5e-5, encoder_noise=2e-4, gyro_noise=5e-4,
+                   latency=0.002)
+    seen = []
+
+    def nominal(speed, ref, fixed=None):
+        from deadbeat_cli.control.deadbeat import Decision
+
+        seen.append(speed)
+        return Decision(GAIT[1], GAIT[2], "nominal", 0, math.nan, GAIT[1], GAIT[2], True, False, False, 0.0)
+
+    steps = list(closed_loop(plant, nominal, GAIT[0], [GAIT[0]] * 3))
+    assert all(s.ok for s in steps)
+    for k in (1, 2):
+        prev = steps[k - 1].result
+        assert seen[k] == prev.sensed[6] != steps[k].speed  # the estimate, not the true speed
+    # the second step from the same state, with and without the first step's filters
+    th, thd = steps[1].result.th, steps[1].result.thd
+    a = plant.step(th, thd, GAIT[1], GAIT[2], carry=steps[1].result.carry)
+    assert a.next_speed == steps[2].result.next_speed
+    b = plant.step(th, thd, GAIT[1], GAIT[2])
+    assert b.next_speed != a.next_speed
+
+
+@pytest.mark.parametrize("changes, field", [
+    ({"hardware.latency": 0.0013}, "hardware.latency"),
+    ({"hardware.control_rate": 3000.0}, "hardware.control_rate"),
+    ({"hardware.torque_limit": [100.0, -1.0]}, "hardware.torque_limit"),
+    ({"hardware.gyro_noise": -0.1}, "hardware.gyro_noise"),
+])
+def test_a_bad_hardware_setting_is_one_line_naming_the_field(changes, field) -> None:
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")) as e:
+        replace(CFG, **changes)
+    assert "\n" not in str(e.value)
+
+
+def test_hardware_on_a_plant_that_does_not_model_it_is_refused_when_the_config_is_read() -> None:
+    with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: .*simulation\.simulator: mujoco"):
+        replace(load_config("configs/robust.yaml"), **{"hardware.encoder_noise": 1e-4})
