@@ -32,8 +32,10 @@ control:                    # sections 3.2 and 4.1
 
 nominal:                    # section 4.1
   foot_placement: 0.375     # alpha_0 (rad)
-  push_off: 0.276114        # I_0 as a fraction of M sqrt(g L): makes -1.1148 rad/s periodic (paper 0.18)
-  mid_stance_speed: -1.0928 # the paper's periodic gait (eq. 16)
+  push_off: 0.2525          # I_0 as a fraction of M sqrt(g L): a gait near -0.97 rad/s here (robust.yaml's
+                            #   0.276 makes -1.09 periodic, where this floor and hardware turn the
+                            #   step to flight: docs/hardware.md)
+  mid_stance_speed: -0.97   # the gait search's start
 
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)
   simulator: mujoco         # fast (compiled, default) | reference (scipy, the ground truth) | mujoco
@@ -119,14 +121,14 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:
 
 scenarios:                  # sections 4.3-4.5
-  reference_speed: -1.092
-  perturbation_speeds: [-0.9, -1.3]
+  reference_speed: -0.97
+  perturbation_speeds: [-0.85, -1.05]
   perturbation_steps: 10
   tracking_steps: 25
-  tracking_amplitude: 0.08
+  tracking_amplitude: 0.05
   tracking_period: 10.0
   stones: 25
-  stone_foot_placement: [0.375, 0.575]
+  stone_foot_placement: [0.35, 0.45]
   seed: 0
 
 robustness:                 # deadbeat robustness (not in the paper): walks under disturbances
@@ -164,8 +166,9 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   encoder_resolution: 5.0e-5  # rad at the joint: 8,192 counts per motor turn before a 16-25:1
                             #   gear (Cassie's MuJoCo model, cassie-mujoco-sim; dairlib cassie_encoder.h)
   encoder_noise: 2.0e-4     # rad: Cassie's joint-encoder noise (same sources)
-  rate_cutoff: 100.0        # Hz: the joint-rate filter (filtered differences), chosen by
-                            #   measurement (docs/hardware.md)
+  rate_cutoff: 10.0         # Hz: the joints' observer bandwidth, chosen by measurement: RMS error of
+                            #   the estimated mid-stance speed over 12 steps 0.0040 / 0.0021 / 0.0040
+                            #   / 0.022 / 0.088 rad/s at 5 / 10 / 20 / 50 / 100 Hz (docs/hardware.md)
   imu_noise: 1.0e-3         # rad, torso pitch from the IMU's attitude estimate (assumed: no public
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)

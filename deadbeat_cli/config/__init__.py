@@ -261,8 +261,8 @@ class HardwareConfig:
     act at once, unbounded (but for ``control.torque_limit``).
 
     Sensing (any field above zero switches the estimator on): joint encoders quantised to
-    ``encoder_resolution`` after white noise ``encoder_noise``, their rates filtered differences
-    (first-order low-pass at ``rate_cutoff``); the torso's pitch and rate from an IMU with white
+    ``encoder_resolution`` after white noise ``encoder_noise``, angles and rates from an observer
+    of bandwidth ``rate_cutoff`` on the joint's model; the torso's pitch and rate from an IMU with white
     noise ``imu_noise`` / ``gyro_noise`` and a gyro bias drifting as a random walk of
     ``gyro_bias_drift`` rad/s per sqrt(s). Timing: ``control_rate`` (Hz, zero-order hold; None:
     ``mujoco.control_rate``) and ``latency`` (s from the measurement to the torque, whole control
@@ -274,7 +274,7 @@ class HardwareConfig:
     latency: float = _num(0.0, ge=0.0, le=0.1)
     encoder_resolution: float = _num(0.0, ge=0.0, le=0.1)
     encoder_noise: float = _num(0.0, ge=0.0, le=0.1)
-    rate_cutoff: float = _num(100.0, gt=0.0, le=10_000.0)
+    rate_cutoff: float = _num(10.0, gt=0.0, le=10_000.0)
     imu_noise: float = _num(0.0, ge=0.0, le=0.1)
     gyro_noise: float = _num(0.0, ge=0.0, le=1.0)
     gyro_bias_drift: float = _num(0.0, ge=0.0, le=1.0)

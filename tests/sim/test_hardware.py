@@ -43,7 +43,7 @@ def test_encoders_read_on_a_grid_of_their_resolution() -> None:
     r = 1e-3
     res = _step(_plant(encoder_resolution=r))
     assert res.ok
-    joints = res.sensed[1:5]  # what the controller read of the four joints
+    joints = res.carry[H._S_QPREV + 1:H._S_QPREV + 5]  # the encoders' last readings
     assert np.allclose(joints / r, np.round(joints / r), rtol=0, atol=1e-9)
     assert not np.allclose(res.th[1:5] / r, np.round(res.th[1:5] / r), rtol=0, atol=1e-6)
 

@@ -60,10 +60,11 @@ def _measure(qpos, qvel, s, th, thd):
 
 
 @_jit
-def computed_torque(tab, ph, t, th, thd, kp, kd, limit, tau):
+def computed_torque(tab, ph, t, th, thd, kp, kd, limit, tau, acc):
     """Eqs. 6-7 at the measured ``(th, thd)``: ``v = r'' + Kd (r' - thd_c) + Kp (r - th_c)`` about the
     phase's reference ``ph`` at phase time ``t``, then the torques on th1..th4 (N m, each clipped at
-    ``+-limit``) that give ``thdd_c = v`` on the pinned model ``tab`` (``sim.fast.tables``).
+    ``+-limit``) that give ``thdd_c = v`` on the pinned model ``tab`` (``sim.fast.tables``); the
+    accelerations they give on the model (``thdd_c = v`` and eq. 8's ``th1dd``) into ``acc``.
 
     ``_controlled`` writes the reference plus the closed-form tracking error of a reference started at
     rest; that error solves the PD law's error equation, so ``v`` is the same as about the bare
@@ -80,6 +81,8 @@ def computed_torque(tab, ph, t, th, thd, kp, kd, limit, tau):
     ad = np.empty(5)
     _accel(tab, th, thd, rdd, sa, ca, ad)  # eq. 8: th1dd with thdd_c = v
     _joint_torques(tab, rdd, sa, ca, ad, tau)
+    for j in range(5):  # the accelerations the controller expects (the estimator's model input)
+        acc[j] = rdd[j]
     if limit < math.inf:
         for i in range(4):
             tau[i] = min(max(tau[i], -limit), limit)

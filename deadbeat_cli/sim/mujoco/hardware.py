@@ -6,11 +6,14 @@ what a robot's sensors give, compiled into MuJoCo's timestep loop (``loop.step_k
 - **sensors**, sampled at each control tick: joint encoders (white noise, then quantised to the
   resolution), an IMU on the torso (pitch with white noise; a gyro with white noise and a bias
   that drifts as a random walk);
-- **estimator**: joint rates are filtered differences of the encoder readings (a first-order
-  low-pass at ``rate_cutoff``: the rate quantum of a resolution ``r`` at rate ``f`` is ``r f``,
-  0.05 rad/s for 5e-5 rad at 1 kHz, so raw differences are noise); the torso's pitch and rate
-  are the IMU's; the stance leg's absolute angle ``th0 + th1`` and its rate follow from torso plus
-  joint (``_labels``). Without sensor noise or quantisation the estimate is the true state;
+- **estimator**: each joint's angle and rate from a critically damped observer (an alpha-beta
+  filter of bandwidth ``rate_cutoff``) on the joint's model: predicted with the acceleration the
+  controller expects (eqs. 7-8: ``v`` on the controlled joints, eq. 8's ``th1dd``), corrected by
+  the encoder reading. Raw differences are noise: the rate quantum of a resolution ``r`` at rate
+  ``f`` is ``r f`` (0.05 rad/s for 5e-5 rad at 1 kHz), and 2e-4 rad of encoder noise differenced
+  at 1 kHz is 0.3 rad/s. The torso's pitch and rate are the IMU's; the stance leg's absolute
+  angle ``th0 + th1`` and its rate follow from torso plus joint (``_labels``).
+  Without sensor noise or quantisation the estimate is the true state;
 - **delay line**: the controller at a tick reads the estimate of ``latency`` ago (whole ticks);
 - **motors**: the commanded torque is clipped at the joint's limit and reaches the joint through
   a first-order lag (``motor_time_constant``), every timestep.
@@ -26,6 +29,7 @@ with leg 0 in stance.
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 
@@ -38,11 +42,15 @@ from ..fast._jit import _jit, _jit_inline
 N_H = 12
 # ---- layout of the carried state: valid, time of the last sample (s, in the step's clock), gyro
 # bias, the last readings (5), the estimate (angles 5, rates 5), the motors' applied and commanded
-# torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, then the line
+# torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, the count of
+# the walk's steps so far (the sensors' noise stream), the accelerations the controller expects
+# (joint order), then the line
 (_S_VALID, _S_TLAST, _S_BIAS) = range(3)
 _S_QPREV, _S_EQ, _S_EV, _S_APPLIED, _S_CMD = 3, 8, 13, 18, 22
 _S_HEAD = 26
-_S_RING = 27
+_S_COUNT = 27
+_S_ACC = 28
+_S_RING = 33
 #: an estimate in the delay line: angles (5) and rates (5), joint order
 _RING_W = 10
 
@@ -69,6 +77,14 @@ def control_steps(hw: HardwareConfig, ms: MujocoConfig) -> int:
 
 def state_size(hv: np.ndarray) -> int:
     return _S_RING + _RING_W * (int(hv[_H_ND]) + 1)
+
+
+def noise_seed(hw: HardwareConfig, hs: np.ndarray) -> int:
+    """The sensors' noise seed of a step: ``hardware.seed`` and the count of the walk's steps before
+    it. Every step of a walk meets new noise; every first step (a sampled row, the gait search's
+    evaluations) the same noise, so the sampled map stays smooth in its inputs (common random
+    numbers) instead of drawing new noise for each row."""
+    return zlib.crc32(int(hs[_S_COUNT]).to_bytes(8, "little"), hw.seed) & 0x7FFFFFFF
 
 
 def fresh_state(hv: np.ndarray) -> np.ndarray:
@@ -115,15 +131,19 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
             hs[_S_BIAS] += hv[_H_DRIFT] * math.sqrt(ts) * np.random.standard_normal()
             hs[_S_EQ] = qpos[2] + hv[_H_IMU] * np.random.standard_normal()
             hs[_S_EV] = qvel[2] + hs[_S_BIAS] + hv[_H_GYRO] * np.random.standard_normal()
-            beta = 1.0 - math.exp(-2.0 * math.pi * hv[_H_FC] * ts)
+            wt = 2.0 * math.pi * hv[_H_FC] * ts
+            gain_q = min(2.0 * wt, 1.0)  # a critically damped observer of bandwidth rate_cutoff
+            gain_v = wt * wt / ts
             res = hv[_H_RES]
             for c in range(1, 5):
                 q = qpos[2 + c] + hv[_H_ENC] * np.random.standard_normal()
                 if res > 0.0:
                     q = res * math.floor(q / res + 0.5)
-                raw = (q - hs[_S_QPREV + c]) / ts
-                hs[_S_EV + c] += beta * (raw - hs[_S_EV + c])
-                hs[_S_EQ + c] = q
+                a = hs[_S_ACC + c]  # predicted on the joint's model, corrected by the reading
+                qh = hs[_S_EQ + c] + ts * (hs[_S_EV + c] + 0.5 * a * ts)
+                vh = hs[_S_EV + c] + a * ts
+                hs[_S_EQ + c] = qh + gain_q * (q - qh)
+                hs[_S_EV + c] = vh + gain_v * (q - qh)
                 hs[_S_QPREV + c] = q
         else:
             for c in range(5):
@@ -142,9 +162,13 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
 
 
 @_jit_inline
-def command(hs, s, tau):
-    """The controller's torques on ``th1..th4`` (leg ``s`` in stance) as the motors' commands."""
+def command(hs, s, tau, acc):
+    """The controller's torques on ``th1..th4`` (leg ``s`` in stance) as the motors' commands, and
+    the accelerations they should give (``th`` labels) as the estimator's model input."""
     o = 1 - s
+    idx = (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+    for i in range(5):
+        hs[_S_ACC + idx[i]] = acc[i]
     hs[_S_CMD + 2 * s] = tau[0]
     hs[_S_CMD + 2 * o] = tau[1]
     hs[_S_CMD + 2 * s + 1] = tau[2]
@@ -157,10 +181,12 @@ def actuate(hv, hs, ctrl, dt, s, tau):
     MuJoCo's ``ctrl``; the applied torques on ``th1..th4`` into ``tau`` (leg ``s`` in stance)."""
     tm = hv[_H_TAU]
     a = 1.0 - math.exp(-dt / tm) if tm > 0.0 else 1.0
+    first = hs[_S_VALID] == 1.0  # a walk's first command: the motors already give it (walking on)
+    hs[_S_VALID] = 2.0
     for i in range(4):
         lim = hv[_H_LIM_HIP] if i % 2 == 0 else hv[_H_LIM_KNEE]
         cmd = min(max(hs[_S_CMD + i], -lim), lim)
-        if tm > 0.0:
+        if tm > 0.0 and not first:
             hs[_S_APPLIED + i] += a * (cmd - hs[_S_APPLIED + i])
         else:
             hs[_S_APPLIED + i] = cmd
@@ -193,13 +219,14 @@ def end_of_step(hs, t_end):
     """The state for the next step, whose clock starts at this one's mid-stance ``t_end`` with the
     other leg (this step's leg 1) in stance as leg 0."""
     hs[_S_TLAST] -= t_end
+    hs[_S_COUNT] += 1.0
     swap_legs(hs)
 
 
 @_jit
 def swap_legs(hs):
     """Exchange legs 0 and 1 in every joint-order block of the state."""
-    for base in (_S_QPREV, _S_EQ, _S_EV):
+    for base in (_S_QPREV, _S_EQ, _S_EV, _S_ACC):
         _swap5(hs, base)
     for base in (_S_APPLIED, _S_CMD):
         for k in range(2):
@@ -220,5 +247,6 @@ def _swap5(hs, base):
         hs[base + 3 + k] = x
 
 
-__all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "sense", "command",
+__all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "noise_seed", "sense",
+           "command",
            "actuate", "actuate_sequence", "end_of_step", "swap_legs"]

@@ -235,6 +235,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     tap = np.zeros(4)  # the torques the motors apply (hardware on)
     tw = tap if hw else tau  # the torques that act on the joints
     eth = np.empty(5)  # the controller's estimate (hardware on)
+    tacc = np.zeros(5)  # the accelerations the controller expects
     ethd = np.empty(5)
     acc = np.zeros(6)  # net and positive joint work, peak |torque| of th1..th4
     q0 = np.empty(7)
@@ -277,10 +278,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         if k % cs == 0:
             if hw:
                 sense(hv, hs, qpos, qvel, t, s, eth, ethd)
-                computed_torque(tab, ph, t, eth, ethd, kp, kd, lim, tau)
-                command(hs, s, tau)
+                computed_torque(tab, ph, t, eth, ethd, kp, kd, lim, tau, tacc)
+                command(hs, s, tau, tacc)
             else:
-                computed_torque(tab, ph, t, th, thd, kp, kd, lim, tau)
+                computed_torque(tab, ph, t, th, thd, kp, kd, lim, tau, tacc)
                 _apply(ctrl, s, tau)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)
@@ -384,13 +385,13 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                     sense(hv, hs, qpos, qvel, t, s, eth, ethd)
                     if j == n_off:
                         _phase_vector(eth, tgt, cfg[_C_DB], ethd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-                    computed_torque(tab, ph, (j - n_off) * dt, eth, ethd, kp, kd, lim, tau)
-                    command(hs, s, tau)
+                    computed_torque(tab, ph, (j - n_off) * dt, eth, ethd, kp, kd, lim, tau, tacc)
+                    command(hs, s, tau, tacc)
             else:
                 if j == n_off:
                     _phase_vector(th, tgt, cfg[_C_DB], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
                 if (j - n_off) % cs == 0:
-                    computed_torque(tab, ph, (j - n_off) * dt, th, thd, kp, kd, lim, tau)
+                    computed_torque(tab, ph, (j - n_off) * dt, th, thd, kp, kd, lim, tau, tacc)
                     _apply(ctrl, s, tau)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)

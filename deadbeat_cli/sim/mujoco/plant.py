@@ -11,7 +11,6 @@ inside its timestep. Only ``control.tracking: computed-torque`` makes sense here
 from __future__ import annotations
 
 import math
-import zlib
 
 import mujoco
 import numpy as np
@@ -21,7 +20,7 @@ from ...model.kinematics import Biped
 from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs, heights
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
-from .hardware import control_steps, fresh_state, state_size
+from .hardware import control_steps, fresh_state, noise_seed, state_size
 from .hardware import settings_vector as hardware_vector
 from .loop import (
     _C_CS,
@@ -151,15 +150,8 @@ class MujocoPlant:
         step_kernel(self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl,
                     d.xfrc_applied, self._cfg, self._geo, self._tab, th, thd, float(alpha),
                     float(push_off), push, self._out, self._rec, self._nrec, self._hv, hs,
-                    self._seed(th, thd))
+                    noise_seed(self.settings.hardware, hs) if self._hw else 0)
         return self._out.copy(), hs
-
-    def _seed(self, th: np.ndarray, thd: np.ndarray) -> int:
-        """The sensors' noise seed of a step: ``hardware.seed`` and the start state's bits, so a step
-        replayed from the same state meets the same noise and every other step other noise."""
-        if not self._hw:
-            return 0
-        return zlib.crc32(th.tobytes() + thd.tobytes(), self.settings.hardware.seed) & 0x7FFFFFFF
 
     def _result(self, row: np.ndarray, trajectory: Trajectory | None = None,
                 carry: np.ndarray | None = None) -> StepResult:
