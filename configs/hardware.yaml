@@ -49,7 +49,9 @@ simulation:                 # one step (section 2.3) and failure detection (sect
 gait:                       # eq. 16 and the Poincare Jacobian
   speed_bracket: [-1.5, -0.7]
   push_off_bracket: [0.0, 1.0]
-  jacobian_step: 1.0e-5
+  jacobian_step: 0.01      # rad/s: above the sensors' quantisation (at 1e-5 the difference quotient is
+                            #   0.31, at 1e-4 0.52, at 1e-2 0.73: quantised readings make the map
+                            #   steppy at small scales)
   xtol: 1.0e-12
   animation_steps: 4
 
@@ -128,7 +130,7 @@ scenarios:                  # sections 4.3-4.5
   tracking_amplitude: 0.05
   tracking_period: 10.0
   stones: 25
-  stone_foot_placement: [0.35, 0.45]
+  stone_foot_placement: [0.36, 0.42]
   seed: 0
 
 robustness:                 # deadbeat robustness (not in the paper): walks under disturbances

@@ -814,9 +814,10 @@ def _check_combinations(cfg: Config) -> Config:
         if cfg.simulation.simulator not in HARDWARE_SIMULATORS:
             field = next(f.name for f in dataclasses.fields(HardwareConfig)
                          if getattr(cfg.hardware, f.name) != getattr(HardwareConfig(), f.name))
-            raise ConfigError(f"hardware.{field}: a robot's sensing and actuation is modelled on "
-                              f"simulation.simulator: {' or '.join(sorted(HARDWARE_SIMULATORS))} only "
-                              f"(here {cfg.simulation.simulator}); leave hardware: at its ideal defaults")
+            raise ConfigError(f"hardware.{field}: allowed: its ideal default here (a robot's sensing and "
+                              f"actuation is modelled on simulation.simulator: "
+                              f"{' or '.join(sorted(HARDWARE_SIMULATORS))} only; here "
+                              f"{cfg.simulation.simulator})")
     if cfg.simulation.simulator == "mujoco" and cfg.control.tracking != "computed-torque":
         raise ConfigError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
                           "tracking cannot be reproduced with finite torques)")

@@ -127,5 +127,5 @@ def test_a_bad_hardware_setting_is_one_line_naming_the_field(changes, field) -> 
 
 
 def test_hardware_on_a_plant_that_does_not_model_it_is_refused_when_the_config_is_read() -> None:
-    with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: .*simulation\.simulator: mujoco"):
+    with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: allowed: .*simulator: mujoco"):
         replace(load_config("configs/robust.yaml"), **{"hardware.encoder_noise": 1e-4})

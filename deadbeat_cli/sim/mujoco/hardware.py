@@ -35,6 +35,7 @@ import numpy as np
 
 from ...config import HardwareConfig, MujocoConfig
 from ..fast._jit import _jit, _jit_inline
+from ..fast.impact import _foot_strike
 
 # ---- layout of the hardware settings vector
 (_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
@@ -161,6 +162,26 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
     _labels(hs[_S_RING + _RING_W * old:_S_RING + _RING_W * (old + 1)], s, th, thd)
 
 
+@_jit
+def impact(hv, hs, tab, s, push):
+    """The foot-strike as the estimator sees it (the swing foot's contact switch): its rates jump as
+    the model's impact with the push-off (eq. 3, ``sim.fast.impact``) says they do from its
+    estimate (leg ``s`` in stance until the strike), instead of the observer learning the jump over
+    its time constant; the readings correct what the soft contact does otherwise."""
+    if hv[_H_SENSE] == 0.0:
+        return
+    th = np.empty(5)
+    thd = np.empty(5)
+    _labels(hs[_S_EQ:_S_EV + 5], s, th, thd)
+    qd = np.empty(7)
+    _foot_strike(tab, th, thd, push, qd, np.empty(2), np.empty(2))
+    o = 1 - s
+    idx = (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+    for i in range(5):
+        hs[_S_EV + idx[i]] = qd[2 + i]
+        hs[_S_ACC + i] = 0.0  # no torques in the torque-off window: no model acceleration known
+
+
 @_jit_inline
 def command(hs, s, tau, acc):
     """The controller's torques on ``th1..th4`` (leg ``s`` in stance) as the motors' commands, and
@@ -248,5 +269,5 @@ def _swap5(hs, base):
 
 
 __all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "noise_seed", "sense",
-           "command",
+           "impact", "command",
            "actuate", "actuate_sequence", "end_of_step", "swap_legs"]

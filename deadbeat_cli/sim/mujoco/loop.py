@@ -25,7 +25,7 @@ from ..fast._jit import _jit, _jit_inline
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector
 from .controller import _apply, _measure, computed_torque, mj_step
-from .hardware import _H_ON, _H_SENSE, _S_CMD, actuate, command, end_of_step, sense
+from .hardware import _H_ON, _H_SENSE, _S_CMD, actuate, command, end_of_step, impact, sense
 
 # ---- layout of the settings vector ---------------------------------------------------------------
 (_C_DT, _C_CS, _C_KP, _C_KD, _C_LIM, _C_TMAX, _C_MINSW, _C_LIFT, _C_SLIP, _C_GRACE, _C_OFF, _C_PULSE,
@@ -350,6 +350,8 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     step_len = fb[0] - fa[0]
     out[_O_LEN] = step_len
     # ---- the strike: legs relabel, the pulse and the torque-off window start now
+    if hw:
+        impact(hv, hs, tab, s, push_frac * cfg[_C_ISCALE])
     s, o = o, s
     pulse_f = push_frac * cfg[_C_ISCALE] / (n_pulse * dt)
     out[_O_PUSH] = -push_frac * cfg[_C_ISCALE] * math.sin(fa[4])
