@@ -148,7 +148,10 @@ def _walked_on(summary: dict[str, Any]) -> str:
     """' on the MuJoCo, computed-torque plant': where the study's numbers were walked ('' for a
     summary written before the study named its plant)."""
     p = summary.get("plant")
-    return "" if not p else f" on the **{p['name']}** plant"
+    if not p:
+        return ""
+    hw = p.get("hardware", "ideal sensing and actuation")
+    return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" under hardware: {hw}")
 
 
 def update_robustness_section(out: str | Path) -> Path | None:

@@ -294,6 +294,23 @@ class HardwareConfig:
         return (not self.senses and self.control_rate is None and self.latency == 0.0
                 and self.torque_limit is None and self.motor_time_constant == 0.0)
 
+    def describe(self) -> str:
+        """The hardware model in a few words, as summaries name it."""
+        if self.ideal:
+            return "ideal sensing and actuation"
+        parts = [f"{self.control_rate:g} Hz" if self.control_rate else "the plant's control rate"]
+        if self.latency:
+            parts.append(f"{self.latency * 1e3:g} ms latency")
+        if self.senses:
+            parts.append(f"encoders {self.encoder_resolution:g} rad (noise {self.encoder_noise:g}), IMU "
+                         f"{self.imu_noise:g} rad, gyro {self.gyro_noise:g} rad/s (drift "
+                         f"{self.gyro_bias_drift:g}), observer {self.rate_cutoff:g} Hz")
+        if self.torque_limit is not None:
+            parts.append(f"torque limits {self.torque_limit[0]:g} / {self.torque_limit[1]:g} N m")
+        if self.motor_time_constant:
+            parts.append(f"motor lag {self.motor_time_constant * 1e3:g} ms")
+        return ", ".join(parts)
+
     def check(self, timestep: float, default_rate: float, path: str = "hardware") -> HardwareConfig:
         """The settings the loop cannot honour at MuJoCo's ``timestep`` (``default_rate``: the
         plant's own control rate): one line naming the field."""

@@ -335,7 +335,8 @@ def walked_on(cfg: Config) -> dict[str, str]:
     """The plant every number of the study was walked on, as summary.json and report.md name it."""
     sim, tracking = cfg.simulation.simulator, cfg.control.tracking
     return {"simulator": sim, "tracking": tracking, "name": plant_name(sim, tracking),
-            "robot": "plant:" if cfg.plant is not None else "model:"}
+            "robot": "plant:" if cfg.plant is not None else "model:",
+            "hardware": cfg.hardware.describe()}
 
 
 def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | None = None,

@@ -129,3 +129,11 @@ def test_a_bad_hardware_setting_is_one_line_naming_the_field(changes, field) -> 
 def test_hardware_on_a_plant_that_does_not_model_it_is_refused_when_the_config_is_read() -> None:
     with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: allowed: .*simulator: mujoco"):
         replace(load_config("configs/robust.yaml"), **{"hardware.encoder_noise": 1e-4})
+
+
+def test_the_study_names_the_hardware_it_walked_under() -> None:
+    from deadbeat_cli.robustness.study import walked_on
+
+    assert walked_on(CFG)["hardware"] == "ideal sensing and actuation"
+    named = walked_on(load_config("configs/hardware.yaml"))["hardware"]
+    assert "1000 Hz" in named and "1 ms latency" in named and "933" in named
