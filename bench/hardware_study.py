@@ -1,0 +1,149 @@
+"""What the controller needs from the hardware (issue 31): each ``hardware:`` item (and the floor's
+friction) varied alone from ideal to poor on MuJoCo, the whole pipeline refitted on each cell's own
+steps, then ``robust`` and ``deadbeat`` walked under 8 and 16 N s pushes.
+
+    python bench/hardware_study.py                      # every item, 10 walks x 200 steps
+    python bench/hardware_study.py --items latency,loop --walks 20 --max-steps 500
+
+Base: configs/robust-mujoco.yaml (the default contact, ideal hardware). Per cell: ``deadbeat run``
+(gait, 4,096 MuJoCo steps, fit, scenarios) into OUT/<item>-<level>/, then ``deadbeat robustness``
+on the four cells (controller x push), seed ``--seed``. Prints the counted MFPT table and the
+scenarios' max error per cell, writes the key ``hardware_study`` of bench/results.json and the
+figure docs/hardware-sensitivity.png. A cell that is finished (its summary.json) is not re-run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+from common import RESULTS, ROOT, finish, print_table, start, update_results
+
+from deadbeat_cli.config import load_config, replace
+from deadbeat_cli.errors import UserError
+from deadbeat_cli.pipeline import run_pipeline
+from deadbeat_cli.report import _mfpt_cell
+from deadbeat_cli.robustness.study import robustness_stage
+
+#: item -> (label, config key, levels (ideal first), level labels)
+ITEMS = {
+    "latency": ("latency (ms)", "hardware.latency", [0.0, 0.001, 0.002, 0.005, 0.01],
+                ["0", "1", "2", "5", "10"]),
+    "loop": ("control loop (Hz)", "hardware.control_rate", [None, 1000.0, 500.0, 250.0],
+             ["4000", "1000", "500", "250"]),
+    "encoder": ("encoder resolution (rad)", "hardware.encoder_resolution", [0.0, 1e-5, 1e-4, 1e-3],
+                ["ideal", "1e-5", "1e-4", "1e-3"]),
+    "gyro": ("gyro noise (rad/s)", "hardware.gyro_noise", [0.0, 5e-4, 5e-3], ["0", "5e-4", "5e-3"]),
+    "torque": ("torque limit (N m)", "hardware.torque_limit", [None, (933.0, 933.0), (780.0, 780.0),
+                                                              (600.0, 600.0)], ["none", "933", "780", "600"]),
+    "friction": ("floor friction", "mujoco.friction", [10.0, 2.0, 1.0, 0.6], ["10", "2", "1", "0.6"]),
+}
+CONTROLLERS = ("robust", "deadbeat")
+
+
+def _cell(base, key: str, value, out: Path, args) -> dict:
+    """One cell: the pipeline and the study on the base config with ``key = value``."""
+    done = out / "cell.json"
+    if done.is_file():
+        return json.loads(done.read_text())
+    cfg = replace(base, **{key: value})
+    t0 = time.perf_counter()
+    run = run_pipeline(cfg, out, jobs=args.jobs, log=lambda _m: None, plots=False)
+    fit_s = time.perf_counter() - t0
+    scen = {}
+    for name, r in run["stages"].get("scenarios", {}).get("scenarios", {}).items():
+        ok = isinstance(r, dict) and not r.get("failed") and r.get("max_rel_error") is not None
+        scen[name] = 100.0 * r["max_rel_error"] if ok else None
+    cfg = replace(cfg, **{"robustness.push": [8.0, 16.0], "robustness.sensor": None,
+                          "robustness.mismatch": None, "robustness.terrain": None,
+                          "robustness.walks": args.walks, "robustness.max_steps": args.max_steps,
+                          "robustness.seed": args.seed, "robustness.controllers": list(CONTROLLERS)})
+    try:
+        s = robustness_stage(cfg, out, jobs=args.jobs, plots=False)
+        mfpt = {c: [{"text": _mfpt_cell(r), "estimate": r["mean_steps_to_failure"], "falls": r["falls"]}
+                    for r in s["controllers"][c]["push"]] for c in CONTROLLERS}
+        falls = {c: [r["failures"] for r in s["controllers"][c]["push"]] for c in CONTROLLERS}
+    except UserError as e:  # no gait to walk on (the reference speed fails at once)
+        mfpt, falls = {c: [None, None] for c in CONTROLLERS}, {"error": str(e)}
+    cell = {"key": key, "value": value, "valid_steps": run["stages"].get("sample", {}).get("valid"),
+            "scenario_max_error_pct": scen, "counted_mfpt": mfpt, "failures": falls,
+            "seconds": time.perf_counter() - t0, "fit_seconds": fit_s}
+    done.write_text(json.dumps(cell, default=str))
+    return cell
+
+
+def _mfpt_text(m) -> str:
+    return "-" if m is None else m["text"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "robust-mujoco.yaml")
+    ap.add_argument("--out", type=Path, default=ROOT / "artifacts" / "hardware-study")
+    ap.add_argument("--items", default=",".join(ITEMS))
+    ap.add_argument("--walks", type=int, default=10)
+    ap.add_argument("--max-steps", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=3132)
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args()
+    meta = start("hardware_study.py")
+    base = load_config(args.config)
+    rows, cells, t0 = [], {}, time.perf_counter()
+    for item in args.items.split(","):
+        label, key, levels, names = ITEMS[item]
+        for value, name in zip(levels, names, strict=True):
+            c = _cell(base, key, value, args.out / f"{item}-{name}", args)
+            cells[f"{item}={name}"] = c
+            m = c["counted_mfpt"]
+            errs = c["scenario_max_error_pct"].values()
+            rows.append([label, name, c["valid_steps"],
+                         *(_mfpt_text(m[ctl][i]) for ctl in CONTROLLERS for i in range(2)),
+                         " / ".join("-" if v is None else f"{v:.2f}" for v in errs)])
+            print(f"  {item}={name}: {c['seconds']:.0f} s", flush=True)
+    print_table(["item", "level", "valid of 4096", "robust 8", "robust 16", "deadbeat 8", "deadbeat 16",
+                 "scenarios max error %"], rows,
+                title=f"counted MFPT (steps per fall) on MuJoCo, {args.walks} walks x {args.max_steps} "
+                      f"steps, seed {args.seed}, {time.perf_counter() - t0:.0f} s")
+    update_results(RESULTS, "hardware_study", {"machine": finish(meta), "walks": args.walks,
+                                               "max_steps": args.max_steps, "seed": args.seed, "cells": cells,
+                                               "table": rows})
+    _figure(cells, args)
+
+
+def _figure(cells: dict, args) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    items = [i for i in ITEMS if any(k.startswith(i + "=") for k in cells)]
+    fig, axes = plt.subplots(1, len(items), figsize=(3.0 * len(items), 3.2), sharey=True, squeeze=False)
+    cap = args.walks * args.max_steps
+    for ax, item in zip(axes[0], items, strict=True):
+        label, _, levels, names = ITEMS[item]
+        for ctl, style in zip(CONTROLLERS, ("o-", "s--"), strict=True):
+            for i, push in enumerate((8, 16)):
+                ys = []
+                for n in names:
+                    m = cells.get(f"{item}={n}", {}).get("counted_mfpt", {}).get(ctl, [None, None])[i]
+                    if m is None:  # no gait to walk: nothing walked
+                        ys.append(math.nan)
+                    else:  # no fall: the steps walked, a lower bound
+                        ys.append(cap if m["falls"] == 0 else m["estimate"])
+                ax.plot(range(len(names)), ys, style, label=f"{ctl}, {push} N s", alpha=0.8)
+        ax.set_xticks(range(len(names)), names, fontsize=8)
+        ax.set_xlabel(label, fontsize=9)
+        ax.set_yscale("log")
+    axes[0][0].set_ylabel("steps per fall (cap: no fall)")
+    axes[0][-1].legend(fontsize=7)
+    fig.tight_layout()
+    path = ROOT / "docs" / "hardware-sensitivity.png"
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
