@@ -137,3 +137,8 @@ def test_the_study_names_the_hardware_it_walked_under() -> None:
     assert walked_on(CFG)["hardware"] == "ideal sensing and actuation"
     named = walked_on(load_config("configs/hardware.yaml"))["hardware"]
     assert "1000 Hz" in named and "1 ms latency" in named and "933" in named
+
+
+def test_hzd_which_walks_its_own_loop_is_refused_with_hardware() -> None:
+    with pytest.raises(ConfigError, match=r"robustness\.controllers: hzd"):
+        replace(load_config("configs/hardware.yaml"), **{"robustness.controllers": ["robust", "hzd"]})

@@ -68,7 +68,8 @@ def test_a_mujoco_study_walks_mujoco(ct_model, tmp_path) -> None:
         s = S.robustness_stage(mj, tmp_path, model_path=folder / "model.joblib", plots=False)
     assert s["plant"] == {"simulator": "mujoco", "tracking": "computed-torque",
                           "name": "MuJoCo, computed-torque", "robot": "model:",
-                          "hardware": "ideal sensing and actuation", "fitted_on": "fast"}  # (this map was fitted on the compiled plant: carried over)
+                          "hardware": "ideal sensing and actuation",
+                          "fitted_on": "fast"}  # (this map was fitted on the compiled plant: carried over)
     assert "MuJoCo, computed-torque" in (tmp_path / "robustness" / "report.md").read_text()
     ref, step_time = s["reference_speed"], s["step_time"]
     bp, st = build(mj)
