@@ -150,6 +150,10 @@ class SimulationConfig:
     #: tread and the next foothold's, m ahead of the stance foot; auto: half the flat-ground step
     #: 2 L sin(alpha) at the nominal foot placement (docs/footholds.md)
     riser: float | Auto = _num(AUTO, gt=0, le=5)
+    #: Coulomb friction of the stance foot on the rigid plants (reference, fast): a ground force
+    #: outside the cone ``|F_x| <= friction F_y`` (or a foot-strike impulse outside it) is ``slip``;
+    #: None: the pinned foot of the paper, no cone (MuJoCo's floor: ``mujoco.friction``)
+    friction: float | None = _num(None, gt=0, le=100)
 
 
 #: the relative tolerance within which a duration counts as a whole number of MuJoCo timesteps
@@ -839,6 +843,10 @@ def _check_combinations(cfg: Config) -> Config:
                               f"actuation is modelled on simulation.simulator: "
                               f"{' or '.join(sorted(HARDWARE_SIMULATORS))} only; here "
                               f"{cfg.simulation.simulator})")
+    if cfg.simulation.simulator == "mujoco" and cfg.simulation.friction is not None:
+        raise ConfigError(f"simulation.friction: {cfg.simulation.friction:g}; allowed: null on "
+                          "simulation.simulator: mujoco (the rigid plants' cone; MuJoCo's floor is "
+                          "mujoco.friction)")
     if cfg.simulation.simulator == "mujoco" and cfg.control.tracking != "computed-torque":
         raise ConfigError("simulation.simulator: mujoco needs control.tracking: computed-torque (ideal "
                           "tracking cannot be reproduced with finite torques)")

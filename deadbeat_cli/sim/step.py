@@ -56,7 +56,8 @@ class Failure(IntEnum):
     HIP_BELOW_GROUND = 4
     FLIGHT = 5
     TIMEOUT = 6
-    #: the stance foot slid more than ``mujoco.max_slip`` (the MuJoCo plant; rigid contacts cannot)
+    #: the stance foot slid: on MuJoCo more than ``mujoco.max_slip``; on the rigid plants its ground
+    #: force (or the foot-strike's impulse) left the friction cone of ``simulation.friction``
     SLIP = 7
 
     @property
@@ -70,20 +71,21 @@ FAILURE_NAMES = {int(f): f.label for f in Failure}
 #: right after the foot-strike and leg swap): ``direction * g >= 0`` means the event's condition
 #: already holds (th1dot >= 0, hip height <= 0, vertical ground force <= 0). The swing-foot height is
 #: not among them: it is zero by construction right after the foot-strike.
-START_GUARDS = ("fell_backward", "hip_below_ground", "flight")
+START_GUARDS = ("fell_backward", "hip_below_ground", "flight", "slip")
 
 #: the guards of a stance phase (event functions of the state) and the sign change that fires each
 #: (scipy's ``direction``: -1 falling through zero, +1 rising): swing-foot height, th1dot, hip
 #: height, vertical ground force (eq. 1) and th0 + th1. Both backends evaluate these five.
 GUARD_DIRECTIONS = {"swing_foot_height": -1, "stance_rate": +1, "hip_height": -1,
-                    "ground_force": -1, "stance_thigh_angle": -1}
+                    "ground_force": -1, "stance_thigh_angle": -1, "friction_cone": -1}
 #: each phase's terminal events, outcome -> guard; the first is the phase's goal, any other ends
 #: the step as the failure of its name (a swing-foot touchdown in phase B is a stub)
 PHASE_EVENTS = {
     "A": {"touchdown": "swing_foot_height", "fell_backward": "stance_rate",
-          "hip_below_ground": "hip_height", "flight": "ground_force"},
+          "hip_below_ground": "hip_height", "flight": "ground_force", "slip": "friction_cone"},
     "B": {"mid_stance": "stance_thigh_angle", "stubbing": "swing_foot_height",
-          "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force"},
+          "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force",
+          "slip": "friction_cone"},
 }
 #: the two treads' guards at a foothold height ``dh != 0``: the swing foot entering the solid under
 #: the tread behind the riser, ``max(y_C2 - level_behind, x_C2 - riser)``, or ahead of it,
@@ -96,9 +98,10 @@ TERRAIN_GUARDS = ("tread_behind", "tread_ahead")
 GUARD_DIRECTIONS.update({g: -1 for g in TERRAIN_GUARDS})
 TERRAIN_EVENTS = {
     "A": {"touchdown": "tread_ahead", "stubbing": "tread_behind", "fell_backward": "stance_rate",
-          "hip_below_ground": "hip_height", "flight": "ground_force"},
+          "hip_below_ground": "hip_height", "flight": "ground_force", "slip": "friction_cone"},
     "B": {"mid_stance": "stance_thigh_angle", "stubbing": "tread_behind", "stubbing_ahead": "tread_ahead",
-          "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force"},
+          "fell_backward": "stance_rate", "hip_below_ground": "hip_height", "flight": "ground_force",
+          "slip": "friction_cone"},
 }
 
 
@@ -125,6 +128,8 @@ class StepSettings:
     contact: MujocoConfig = MujocoConfig()
     #: the ``hardware:`` section (sensors, latency, motors), read by the MuJoCo backend only
     hardware: HardwareConfig = HardwareConfig()
+    #: ``simulation.friction`` (inf: no friction cone, the pinned stance foot)
+    friction: float = math.inf
     matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
     torque_limit: float = math.inf  # control.torque_limit (N m); the computed torques saturate
     #: the riser between the stance foot's tread and the next foothold's, m ahead of the stance
@@ -146,6 +151,7 @@ class StepSettings:
             matched=cfg.control.reference_start == "matched",
             torque_limit=math.inf if cfg.control.torque_limit is None else cfg.control.torque_limit,
             contact=cfg.mujoco, hardware=cfg.hardware, riser=_riser(cfg, p),
+            friction=math.inf if s.friction is None else s.friction,
         )
 
 
@@ -344,6 +350,18 @@ def _ground_force_y(bp: Biped) -> Callable:
     return g
 
 
+def _friction_cone(bp: Biped, friction: float) -> Callable:
+    """``mu F_y - |F_x|`` of the stance foot's ground force (eq. 1): below zero it slides; a
+    constant 1 without a cone (``friction`` inf, the pinned foot)."""
+    def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
+        if friction == math.inf:
+            return 1.0
+        _, _, Mxy, hxy = stance_dynamics(bp, th, thd)
+        f = Mxy @ thdd + hxy
+        return float(friction * f[1] - abs(f[0]))
+    return g
+
+
 def _hip_height(bp: Biped) -> Callable:
     def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
         return float(point(bp, np.concatenate([[0.0, 0.0], th]), "hip")[1])
@@ -398,6 +416,7 @@ EVENT_FAILURE = {
     "fell_backward": Failure.FELL_BACKWARD,
     "hip_below_ground": Failure.HIP_BELOW_GROUND,
     "flight": Failure.FLIGHT,
+    "slip": Failure.SLIP,
     "stubbing": Failure.STUBBING,
     "stubbing_ahead": Failure.STUBBING,
     "timeout": Failure.TIMEOUT,
@@ -440,7 +459,7 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
 
     guards = {"swing_foot_height": _swing_height(bp), "stance_rate": _stance_rate,
               "hip_height": _hip_height(bp), "ground_force": _ground_force_y(bp),
-              "stance_thigh_angle": _stance_thigh_angle}
+              "stance_thigh_angle": _stance_thigh_angle, "friction_cone": _friction_cone(bp, st.friction)}
 
     def events(phase: str) -> dict[str, tuple[Callable, int]]:
         table = PHASE_EVENTS if dh == 0.0 else TERRAIN_EVENTS
@@ -465,6 +484,8 @@ def simulate_step(bp: Biped, st: StepSettings, th: np.ndarray, thd: np.ndarray,
     imp = foot_strike(bp, a.th, a.thd, push_off * st.impulse_scale)
     if imp.contact_impulse[1] <= 0.0:  # the ground would have to pull the new stance foot
         return _fail(Failure.FLIGHT, a.t, swing_time=a.t)
+    if abs(imp.contact_impulse[0]) > st.friction * imp.contact_impulse[1]:  # the landing foot slides
+        return _fail(Failure.SLIP, a.t, swing_time=a.t)
     th_b, thd_b = swap_legs(a.th, imp.qd_plus[2:])
     reset_work = 0.0
     if st.tracking == "ideal":

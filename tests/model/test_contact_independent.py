@@ -38,7 +38,16 @@ from deadbeat_cli.model.kinematics import Biped
 from deadbeat_cli.model.params import BipedParams
 from deadbeat_cli.sim import fast
 from deadbeat_cli.sim.fast.dynamics import _accel, _trig
-from deadbeat_cli.sim.fast.events import _EV_FORCE, _EV_HIP, _EV_MID, _EV_RATE, _EV_SWING, _events
+from deadbeat_cli.sim.fast.events import (
+    _EV_CONE,
+    _EV_FORCE,
+    _EV_HIP,
+    _EV_MID,
+    _EV_RATE,
+    _EV_SWING,
+    _N_EV,
+    _events,
+)
 from deadbeat_cli.sim.fast.impact import _foot_strike
 from deadbeat_cli.sim.step import _ground_force_y
 
@@ -158,7 +167,7 @@ def test_fast_simulator_events_match_pinocchio(p: BipedParams) -> None:
     bp = Biped.from_params(p)
     ref = Pin(p)
     tab = fast.model_table(bp)
-    sa, ca, ad, gv = np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    sa, ca, ad, gv = np.empty(5), np.empty(5), np.empty(5), np.empty(_N_EV)
     worst = {"force": 0.0, "swing": 0.0, "hip": 0.0}
     fys = []
     for th, thd, thdd in _stance_states(seed=12):
@@ -170,9 +179,34 @@ def test_fast_simulator_events_match_pinocchio(p: BipedParams) -> None:
         worst["swing"] = max(worst["swing"], abs(gv[_EV_SWING] - ref.frame_xy(ref.swing_foot)[1]))
         worst["hip"] = max(worst["hip"], abs(gv[_EV_HIP] - ref.joint_xy("hip")[1]))
         assert gv[_EV_RATE] == thd[1] and gv[_EV_MID] == th[0] + th[1]
+        assert gv[_EV_CONE] == 1.0  # no friction cone: the pinned foot
         fys.append(f_rnea[1])
     assert min(fys) < -50.0 and max(fys) > 500.0, fys
     assert max(worst.values()) < 1e-9, worst
+
+
+@pytest.mark.parametrize("p", PARAMS, ids=IDS)
+def test_friction_cone_guard_of_both_backends_is_pinocchios_ground_force(p: BipedParams) -> None:
+    """``mu F_y - |F_x|`` (``simulation.friction``): the compiled event and the reference backend's
+    guard against pinocchio's RNEA ground force, on states inside and outside the cone."""
+    from deadbeat_cli.sim.step import _friction_cone
+
+    mu = 0.8
+    bp = Biped.from_params(p)
+    ref = Pin(p)
+    tab = fast.model_table(bp, friction=mu)
+    reference = _friction_cone(bp, mu)
+    sa, ca, ad, gv = np.empty(5), np.empty(5), np.empty(5), np.empty(_N_EV)
+    worst, inside = 0.0, []
+    for th, thd, thdd in _stance_states(seed=13):
+        _trig(tab, th, thd, sa, ca, ad)
+        _events(tab, th, thd, thdd, sa, ca, ad, gv)
+        f = ref.ground_force_rnea(th, thd, thdd)
+        want = mu * f[1] - abs(f[0])
+        worst = max(worst, abs(gv[_EV_CONE] - want), abs(reference(th, thd, thdd) - want))
+        inside.append(want > 0)
+    assert 0 < sum(inside) < len(inside)
+    assert worst < 1e-9, worst
 
 
 @pytest.mark.parametrize("p", PARAMS, ids=IDS)

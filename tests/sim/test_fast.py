@@ -30,7 +30,7 @@ from deadbeat_cli.sim import fast
 from deadbeat_cli.sim.batch import evaluate_points
 from deadbeat_cli.sim.fast import evaluate_points_fast, fast_step_from_speed
 from deadbeat_cli.sim.fast.dynamics import _accel, _full_dynamics, _trig
-from deadbeat_cli.sim.fast.events import _events
+from deadbeat_cli.sim.fast.events import _N_EV, _events
 from deadbeat_cli.sim.fast.impact import _foot_strike
 from deadbeat_cli.sim.fast.tracking import _damped
 from deadbeat_cli.sim.step import Failure, StepSettings, step_from_speed
@@ -214,7 +214,7 @@ def test_torso_row_bias_and_ground_force_match_the_model(seed):
     assert abs(th1dd - reduced_acceleration(Mth, h, thdd[CONTROLLED])) < 1e-12 * (1 + abs(th1dd))  # eq. 8
     sa, ca, ad = _work()
     _trig(tab, th, thd, sa, ca, ad)
-    gv = np.empty(5)
+    gv = np.empty(_N_EV)
     _events(tab, th, thd, got, sa, ca, ad, gv)
     assert abs(gv[0] - swing_foot_height(BP, th)) < 1e-14
     assert abs(gv[1] - thd[1]) == 0.0

@@ -26,8 +26,8 @@ from .tables import _F_TIMEOUT, _P_HIGH, _P_LOW, _P_RISER, _R_HIP, _R_MC, _R_SCA
 
 # ---- events: the guards of sim.step, in the order _events fills them -------------------------
 _GUARDS = ("swing_foot_height", "stance_rate", "hip_height", "ground_force", "stance_thigh_angle",
-           "tread_behind", "tread_ahead")
-_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID, _EV_BEHIND, _EV_AHEAD = range(7)
+           "tread_behind", "tread_ahead", "friction_cone")
+_EV_SWING, _EV_RATE, _EV_HIP, _EV_FORCE, _EV_MID, _EV_BEHIND, _EV_AHEAD, _EV_CONE = range(8)
 _N_EV = len(_GUARDS)
 _EV_DIR = np.array([GUARD_DIRECTIONS[g] for g in _GUARDS], dtype=float)
 _EV_NONE = -1  # time-out (or the integrator gave up)
@@ -55,10 +55,12 @@ _START = np.array([_GUARDS.index(PHASE_EVENTS["A"][n]) for n in START_GUARDS], d
 
 @_jit_inline
 def _events(tab, th, thd, thdd, sa, ca, ad, gv):
-    """Event functions [y_C2 (2.3), th1dot, hip height, ground force y (eq. 1), th0 + th1]."""
+    """Event functions [y_C2 (2.3), th1dot, hip height, ground force y (eq. 1), th0 + th1] and the
+    friction cone's ``mu F_y - |F_x|`` (1 without a cone: ``tab[_R_SCAL, 2] <= 0``)."""
     ysw = 0.0
     yhip = 0.0
     fy = tab[_R_SCAL, 0] * tab[_R_SCAL, 1]
+    fx = 0.0
     add0 = thdd[0]
     add1 = thdd[0] + thdd[1]
     add2 = thdd[0] + thdd[2]
@@ -76,6 +78,9 @@ def _events(tab, th, thd, thdd, sa, ca, ad, gv):
         else:
             add = add2 + thdd[4]
         fy += tab[_R_MC, k] * (sa[k] * add + ca[k] * ad[k] * ad[k])
+        fx += tab[_R_MC, k] * (ca[k] * add - sa[k] * ad[k] * ad[k])
+    mu = tab[_R_SCAL, 2]
+    gv[_EV_CONE] = mu * fy - abs(fx) if mu > 0.0 else 1.0
     gv[_EV_SWING] = ysw
     gv[_EV_RATE] = thd[1]
     gv[_EV_HIP] = yhip

@@ -126,7 +126,7 @@ def fast_step_from_speed(bp: Biped, st: StepSettings, speed: float, foot_placeme
     _check_finite("push_off", push_off)
     _check_finite("dh", dh)
     x = np.array([[speed, foot_placement, push_off, dh]], dtype=float)
-    return _result(_batch(model_table(bp), settings_vector(st, **kw), x, _NO_PUSHES)[0])
+    return _result(_batch(model_table(bp, st.friction), settings_vector(st, **kw), x, _NO_PUSHES)[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,7 +144,7 @@ class CompiledPlant:
 
     @classmethod
     def of(cls, bp: Biped, st: StepSettings, **kw: float) -> CompiledPlant:
-        return cls(model_table(bp), settings_vector(st, **kw))
+        return cls(model_table(bp, st.friction), settings_vector(st, **kw))
 
     def _pushes(self, pushes: np.ndarray | None, n: int) -> np.ndarray:
         if pushes is None:

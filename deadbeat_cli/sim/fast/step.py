@@ -35,6 +35,7 @@ from .tables import (
     _F_FLIGHT,
     _F_OK,
     _F_SHORT,
+    _F_SLIP,
     _F_STUB,
     _N_PH,
     _O_B_T,
@@ -56,6 +57,7 @@ from .tables import (
     _P_HIGH,
     _P_LOW,
     _P_RISER,
+    _R_SCAL,
     _R_SW,
     _S_ATOL,
     _S_DA,
@@ -220,6 +222,12 @@ def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, th
     out[_O_MARGIN + 2] = imp2[1]
     if imp2[1] <= 0.0:
         out[_O_FAIL] = _F_FLIGHT
+        out[_O_FAIL_T] = ta
+        out[_O_SWING_T] = ta
+        return False
+    mu = tab[_R_SCAL, 2]
+    if mu > 0.0 and abs(imp2[0]) > mu * imp2[1]:  # the landing foot slides (its impulse off the cone)
+        out[_O_FAIL] = _F_SLIP
         out[_O_FAIL_T] = ta
         out[_O_SWING_T] = ta
         return False

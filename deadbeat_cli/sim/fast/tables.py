@@ -69,14 +69,15 @@ _ANGLES = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 0, 1, 0, 0], [1, 1, 0,
                    dtype=float)
 _CTRL = np.array([0, 2, 3, 4], dtype=np.int64)
 #: the failures decided outside the guards (at foot-strike), as in sim.step.simulate_step
-_F_OK, _F_STUB, _F_SHORT, _F_FLIGHT, _F_TIMEOUT = (
+_F_OK, _F_STUB, _F_SHORT, _F_FLIGHT, _F_TIMEOUT, _F_SLIP = (
     int(Failure.OK), int(Failure.STUBBING), int(Failure.SWING_TOO_SHORT), int(Failure.FLIGHT),
-    int(Failure.TIMEOUT))
+    int(Failure.TIMEOUT), int(Failure.SLIP))
 _SWAP = np.array([0, 2, 1, 4, 3], dtype=np.int64)
 
 
-def model_table(bp: Biped) -> np.ndarray:
-    """Constant tables of the 5-link chain as one (19, 5) array (see the module docstring)."""
+def model_table(bp: Biped, friction: float = math.inf) -> np.ndarray:
+    """Constant tables of the 5-link chain as one (19, 5) array (see the module docstring); the
+    stance foot's friction coefficient rides in the scalar row (0: no cone)."""
     A = np.asarray(ANGLE_MATRIX, dtype=float)  # kinematics reads it from model.chain.FIVE_LINK
     ch = FIVE_LINK
     if not (np.array_equal(A, _ANGLES) and ch.controlled == tuple(_CTRL)
@@ -89,7 +90,7 @@ def model_table(bp: Biped) -> np.ndarray:
     W = C.T @ (m[:, None] * C)
     rjr = R.T @ (bp.inertias[:, None] * R)
     p = bp.params
-    scal = np.array([m.sum(), p.g, 0.0, 0.0, 0.0])
+    scal = np.array([m.sum(), p.g, friction if math.isfinite(friction) else 0.0, 0.0, 0.0])
     tab = np.vstack([A, W, rjr, C.T @ m, bp.point_coeffs["swing_foot"], bp.point_coeffs["hip"], scal])
     return np.ascontiguousarray(tab, dtype=np.float64)
 
