@@ -13,7 +13,9 @@ agree within 1 % (with the mean and worst relative difference). Writes the key "
 bench/results.json for the paper's config, "mujoco_grid_<config stem>" for another (e.g.
 mujoco_grid_robust). ``--sweep``
 runs the grid once per contact setting of ``SWEEP`` (MuJoCo's ``solref`` and ``impratio``) with
-the gait-point step's next speed beside it, into "mujoco_contact_sweep".
+the gait-point step's next speed beside it, into "mujoco_contact_sweep". ``--friction MU`` puts the
+same Coulomb friction on both plants (the compiled plant's cone, MuJoCo's floor; key suffix
+``_friction<MU>``).
 """
 
 from __future__ import annotations
@@ -45,12 +47,16 @@ def _rows(cfg: Config, rows: np.ndarray) -> np.ndarray:
     return np.column_stack([v.failure, v.next_speed])
 
 
-def compare(jobs: int, base: Config | None = None) -> dict:
+def compare(jobs: int, base: Config | None = None, friction: float | None = None) -> dict:
+    """The grid on both plants; ``friction``: the same Coulomb friction on both (the compiled plant's
+    cone ``simulation.friction``, MuJoCo's floor ``mujoco.friction``)."""
     base = Config() if base is None else base
-    if base.controller.sections is not None:
-        base = replace(base, **{"controller.sections": None})
-    compiled = replace(base, **CT)
-    mj = replace(base, **CT, **{"simulation.simulator": "mujoco"})
+    if base.controller.sections is not None or base.controller.rescue.sections is not None:
+        base = replace(base, **{"controller.sections": None, "controller.rescue.sections": None})
+    cone = {} if friction is None else {"simulation.friction": friction}
+    floor = {} if friction is None else {"mujoco.friction": friction}
+    compiled = replace(base, **CT, **cone)
+    mj = replace(base, **CT, **floor, **{"simulation.simulator": "mujoco"})
     x = make_design(replace(compiled, **{"sample.design": "grid"}).sample)  # the box on its grid_step
     t = time.perf_counter()
     got = np.concatenate(Parallel(n_jobs=jobs)(delayed(_rows)(mj, c) for c in np.array_split(x, 16)))
@@ -95,6 +101,8 @@ def main() -> None:
                     help="config file for both plants (default: the paper's); key mujoco_grid_<stem>")
     ap.add_argument("--results", default=str(RESULTS))
     ap.add_argument("--sweep", action="store_true", help="one grid per contact setting of SWEEP")
+    ap.add_argument("--friction", type=float, default=None,
+                    help="the same friction on both plants (the compiled plant's cone, MuJoCo's floor)")
     args = ap.parse_args()
     if args.sweep:
         machine = start("mujoco_grid.py --sweep")
@@ -109,8 +117,9 @@ def main() -> None:
         update_results(args.results, "mujoco_contact_sweep", {"rows": rows, "machine": finish(machine)})
         return
     key = "mujoco_grid" if args.config is None else f"mujoco_grid_{args.config.stem}"
+    key += "" if args.friction is None else f"_friction{args.friction:g}"
     machine = start("mujoco_grid.py")
-    res = compare(args.jobs, None if args.config is None else load_config(args.config))
+    res = compare(args.jobs, None if args.config is None else load_config(args.config), args.friction)
     print_table(["rows", "names equal", "valid (compiled / MuJoCo / both)", "next speed within 1 %",
                  "mean / worst rel. diff"],
                 [[res["rows"], f"{res['names_equal']} ({100 * res['names_equal_fraction']:.1f} %)",
@@ -119,6 +128,7 @@ def main() -> None:
                   f"{100 * (res['mean_rel_diff'] or 0):.2f} % / {100 * (res['max_rel_diff'] or 0):.2f} %"]])
     print("compiled -> MuJoCo where the names differ:", res["disagreements"])
     extra = {} if args.config is None else {"config": str(args.config)}
+    extra.update({} if args.friction is None else {"friction": args.friction})
     update_results(args.results, key, {**res, **extra, "machine": finish(machine)})
 
 
