@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from ..config import Config, config_to_dict
+from ..config import Config, config_to_dict, replace
 from ..errors import UserError
 from ..io.atomic import atomic_path
 from ..io.jsonsafe import json_safe
@@ -68,7 +68,11 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
     out = Path(out)
     if speed is None:
         speed = default_speed(cfg)
-    ref = evaluate_candidate(cfg, reference_params(cfg), speed=speed, budget=math.inf)
+    # the baselines (torque budget, slowest walking speed) are the config's own reference's on the
+    # pinned foot: under a friction cone (simulation.friction) it may be what slips, and the design
+    # is what has to walk within the cone
+    pinned = cfg if cfg.simulation.friction is None else replace(cfg, **{"simulation.friction": None})
+    ref = evaluate_candidate(pinned, reference_params(cfg), speed=speed, budget=math.inf)
     if not math.isfinite(ref.max_torque):
         raise UserError(f"--speed: the config's own reference has no periodic gait at {speed:g} rad/s "
                         "(no push-off in gait.push_off_bracket makes it periodic); allowed: a speed "

@@ -59,3 +59,13 @@ def test_the_rigid_cone_on_mujoco_is_refused_naming_mujocos_own() -> None:
     mj = load_config("configs/robust-mujoco.yaml")
     with pytest.raises(ConfigError, match=r"simulation\.friction: 1; allowed: null .*mujoco\.friction"):
         replace(mj, **{"simulation.friction": 1.0})
+
+
+def test_design_under_a_cone_takes_its_baselines_on_the_pinned_foot(tmp_path) -> None:
+    # robust.yaml's own reference slips at friction 1.0; the search still runs (and says what it found)
+    from deadbeat_cli.errors import UserError
+    from deadbeat_cli.stages.design import design_stage
+
+    cfg = replace(ROBUST, **{"simulation.friction": 1.0})
+    with pytest.raises(UserError, match=r"design: no candidate of \d+ walks"):
+        design_stage(cfg, tmp_path, speed=-1.1148, budget=933.0, points=4, refine=0)
