@@ -1,10 +1,12 @@
-# deadbeat: configs/robust-mujoco.yaml's robot, swing, push-off and study on MuJoCo, sensed and
-# driven as a robot is (issue 31): the controller reads encoders and an IMU at 1 kHz through a
-# filter and a delay line, its motors saturate and lag, and the floor has rubber's grip
-# (mujoco.friction 1.0 instead of 10). The map, the classifier and the decisions are fitted on
-# MuJoCo's own steps under this hardware, so they learn where the foot slips (docs/hardware.md).
-# Everything else is robust-mujoco.yaml's. Angles in rad, rates in rad/s, lengths in m, masses in
-# kg, times in s, torques in N m.
+# deadbeat: the paper's robot on MuJoCo, sensed and driven as a robot is (issue 31): the controller
+# reads encoders and an IMU at 1 kHz through an observer and a delay line, its motors saturate and
+# lag, and the floor has rubber's grip (mujoco.friction 1.0 instead of 10). The swing (control.phase_a
+# / phase_b) is the one `deadbeat design` finds under the rigid plant's friction cone at 0.9
+# (configs/robust.yaml with simulation.friction: 0.9 and the stones below; robust.yaml's own swing
+# needs 1.06 and slips): docs/hardware.md. The map, the classifier and the decisions are fitted on
+# MuJoCo's own steps under this hardware, so they learn where the foot slips. Everything else is
+# robust-mujoco.yaml's. Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s,
+# torques in N m.
 
 model:                      # section 2, Figure 1b
   g: 9.81
@@ -19,23 +21,21 @@ control:                    # sections 3.2 and 4.1
   reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
   torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
   phase_a:                  # mid-stance -> foot-strike; the swing-thigh target is the foot placement
-    duration: 0.1976        # (paper 0.2)
-    torso: 0.0699           # leaning forward (paper 0.0)
-    stance_knee: -0.142     # stance knee bent (paper 0.0)
-    swing_knee: 0.009       # (paper 0.0)
+    duration: 0.2526
+    torso: 0.0736
+    stance_knee: -0.0216
+    swing_knee: -0.0168
   phase_b:                  # foot-strike -> mid-stance
-    duration: 0.2638        # (paper 0.2)
-    torso: 0.0167           # (paper 0.0)
-    swing_thigh: 0.3315     # the swing thigh already forward at mid-stance (paper 0.0)
-    stance_knee: 0.0534     # (paper 0.0)
-    swing_knee: -0.878      # swing knee bent further for clearance (paper -0.5)
+    duration: 0.2257
+    torso: 0.0775
+    swing_thigh: 0.0266
+    stance_knee: 0.0707
+    swing_knee: -0.6297
 
 nominal:                    # section 4.1
   foot_placement: 0.375     # alpha_0 (rad)
-  push_off: 0.2525          # I_0 as a fraction of M sqrt(g L): a gait near -0.97 rad/s here (robust.yaml's
-                            #   0.276 makes -1.09 periodic, where this floor and hardware turn the
-                            #   step to flight: docs/hardware.md)
-  mid_stance_speed: -0.97   # the gait search's start
+  push_off: 0.268225        # I_0 as a fraction of M sqrt(g L): -1.1148 rad/s periodic on the rigid plant
+  mid_stance_speed: -1.1148 # the gait search's start
 
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)
   simulator: mujoco         # fast (compiled, default) | reference (scipy, the ground truth) | mujoco
@@ -56,11 +56,10 @@ gait:                       # eq. 16 and the Poincare Jacobian
   animation_steps: 4
 
 sample:                     # section 4.2
-  design: sobol             # grid | random | lhs | sobol | points | adaptive (the grid's 452 valid
-                            # steps fit this wide valid region to 0.22 % max scenario error; 4,096 Sobol: 0.095 %)
+  design: sobol             # grid | random | lhs | sobol | points | adaptive
   speed: [-1.5, -0.7]
-  foot_placement: [0.2, 0.6]
-  push_off: [0.0, 1.0]
+  foot_placement: [0.25, 0.5]  # narrower than robust.yaml's [0.2, 0.6] and [0, 1]: on this floor the
+  push_off: [0.05, 0.65]    #   rest of that box slips or lifts (559 of its 4,096 steps were valid)
   grid_step: [0.1, 0.05, 0.1]   # 9 x 9 x 11 = 891 points
   n: 4096                   # for random, lhs, sobol
   seed: 0
@@ -123,11 +122,11 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:
 
 scenarios:                  # sections 4.3-4.5
-  reference_speed: -0.97
-  perturbation_speeds: [-0.85, -1.05]
+  reference_speed: -1.09
+  perturbation_speeds: [-0.9, -1.3]
   perturbation_steps: 10
   tracking_steps: 25
-  tracking_amplitude: 0.05
+  tracking_amplitude: 0.08
   tracking_period: 10.0
   stones: 25
   stone_foot_placement: [0.36, 0.42]
