@@ -285,6 +285,11 @@ class HardwareConfig:
     torque_limit: tuple[float, float] | None = _box(None, "N m", gt=0.0)
     motor_time_constant: float = _num(0.0, ge=0.0, le=0.1)
     seed: int = _num(0, ge=0, le=2**31 - 1)
+    #: a sampled row (the map, the gait search) starts where a walking step ends: one step with the
+    #: row's controls first, then the row's step from its end state with the speed set to the row's
+    #: (the joints' tracking errors and the layer's filters, delay line and motors as a walk leaves
+    #: them); false: from the 1-D map's mid-stance state with the layer fresh
+    warm_start: bool = True
 
     @property
     def senses(self) -> bool:

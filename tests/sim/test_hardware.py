@@ -142,3 +142,18 @@ def test_the_study_names_the_hardware_it_walked_under() -> None:
 def test_hzd_which_walks_its_own_loop_is_refused_with_hardware() -> None:
     with pytest.raises(ConfigError, match=r"robustness\.controllers: hzd"):
         replace(load_config("configs/hardware.yaml"), **{"robustness.controllers": ["robust", "hzd"]})
+
+
+def test_a_sampled_row_starts_where_a_walking_step_ends() -> None:
+    plant = _plant(control_rate=1000.0, latency=0.001, encoder_resolution=5e-5, encoder_noise=2e-4)
+    s, a, p = GAIT
+    th, thd = plant.mid_stance(s)
+    first = plant.step(th, thd, a, p)
+    start = first.thd.copy()
+    start[1] = s  # the walking step's end state at the row's speed, the layer carried
+    by_hand = plant.step(first.th, start, a, p, carry=first.carry)
+    row = plant.evaluate(np.array([[s, a, p]]))
+    assert row.next_speed[0] == by_hand.next_speed
+    fresh = _plant(control_rate=1000.0, latency=0.001, encoder_resolution=5e-5, encoder_noise=2e-4,
+                   warm_start=False)
+    assert fresh.evaluate(np.array([[s, a, p]])).next_speed[0] == plant.step(th, thd, a, p).next_speed

@@ -213,13 +213,24 @@ class MujocoPlant:
         return mid_stance_state(self.settings, speed)
 
     def rows(self, inputs: np.ndarray) -> np.ndarray:
-        """Raw output rows (N, ``loop.N_OUT``) of one step per (speed, foot placement, push-off) row."""
+        """Raw output rows (N, ``loop.N_OUT``) of one step per (speed, foot placement, push-off) row;
+        under ``hardware:`` with ``warm_start`` each from where a walking step with the row's
+        controls ends, its speed set to the row's (a row whose first step fails starts fresh)."""
         x = check_inputs(inputs)
         _flat_only(heights(x))
         out = np.empty((len(x), N_OUT))
+        warm = self._hw and self.settings.hardware.warm_start
         for i, (s, a, p) in enumerate(x[:, :3]):
             th, thd = self.mid_stance(s)
-            out[i] = self._run(th, thd, a, p, NO_PUSH)[0]
+            carry = None
+            if warm:  # hardware.warm_start: from where a walking step with these controls ends
+                first, hs = self._run(th, thd, a, p, NO_PUSH)
+                if first[_O_FAIL] == 0:
+                    th = first[_O_TH:_O_TH + 5].copy()
+                    thd = first[_O_THD:_O_THD + 5].copy()
+                    thd[1] = s
+                    carry = hs
+            out[i] = self._run(th, thd, a, p, NO_PUSH, carry)[0]
         return out
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
