@@ -62,8 +62,11 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     except ValueError:
         state = {}
     from .config import ModelConfig
+    from .sim.plant import plant_name
 
-    summary: dict[str, Any] = {"stages": {}, "out": str(out), "paper_robot": cfg.model == ModelConfig()}
+    summary: dict[str, Any] = {"stages": {}, "out": str(out), "paper_robot": cfg.model == ModelConfig(),
+                               "plant": {"name": plant_name(cfg.simulation.simulator, cfg.control.tracking),
+                                         "hardware": cfg.hardware.describe()}}
     t_all = time.perf_counter()
 
     def run(stage: str, outputs: list[Path], inputs: list[Path], fn: Callable[[], dict]) -> dict:

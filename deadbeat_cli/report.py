@@ -94,6 +94,9 @@ def write_report(out: str | Path, summary: dict[str, Any], *, plots: bool = True
     lines = ["# deadbeat: pipeline report", "",
              f"Total time {summary.get('seconds', 0):.0f} s. Stages: "
              + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), ""]
+    p = summary.get("plant")
+    if p:  # which plant every number below came from
+        lines += [f"Every number here was simulated on the **{p['name']}** plant, {p['hardware']}.", ""]
     if not plots:
         lines += ["Plots were not drawn (`--no-plots`): this report holds the numbers only.", ""]
     lines += ["## Reproduction" if summary.get("paper_robot", True) else

@@ -34,6 +34,7 @@ def test_all_artifacts_and_report(pipeline):
     report = (out / "report.md").read_text()
     assert "| mid-stance speed (rad/s) | -1.0928 |" in report and "![fit-parity.png]" in report
     assert "Peak joint torques over the gait's step (N m)" in report
+    assert "simulated on the **compiled, ideal** plant, ideal sensing and actuation." in report
     with open(out / "scenario-perturbation" / "steps.csv") as f:  # what the actuators gave
         rows = list(csv.DictReader(f))
     peaks = [float(r["peak_torque"]) for r in rows]
