@@ -137,7 +137,7 @@ def _figure(cells: dict, args) -> None:
         ax.set_xticks(range(len(names)), names, fontsize=8)
         ax.set_xlabel(label, fontsize=9)
         ax.set_yscale("log")
-    axes[0][0].set_ylabel("steps per fall (cap: no fall)")
+    axes[0][0].set_ylabel(f"steps per fall ({cap:,} walked)")
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     path = ROOT / "docs" / "hardware-sensitivity.png"
