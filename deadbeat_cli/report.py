@@ -154,7 +154,7 @@ def _walked_on(summary: dict[str, Any]) -> str:
     if not p:
         return ""
     hw = p.get("hardware", "ideal sensing and actuation")
-    return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" under hardware: {hw}")
+    return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" (hardware: {hw})")
 
 
 def update_robustness_section(out: str | Path) -> Path | None:
