@@ -353,9 +353,10 @@ def _ground_force_y(bp: Biped) -> Callable:
 def _friction_cone(bp: Biped, friction: float) -> Callable:
     """``mu F_y - |F_x|`` of the stance foot's ground force (eq. 1): below zero it slides; a
     constant 1 without a cone (``friction`` inf, the pinned foot)."""
+    if friction == math.inf:
+        return lambda th, thd, thdd: 1.0
+
     def g(th: np.ndarray, thd: np.ndarray, thdd: np.ndarray) -> float:
-        if friction == math.inf:
-            return 1.0
         _, _, Mxy, hxy = stance_dynamics(bp, th, thd)
         f = Mxy @ thdd + hxy
         return float(friction * f[1] - abs(f[0]))

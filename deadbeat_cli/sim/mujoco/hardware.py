@@ -36,6 +36,7 @@ import numpy as np
 from ...config import HardwareConfig, MujocoConfig
 from ..fast._jit import _jit, _jit_inline
 from ..fast.impact import _foot_strike
+from .controller import _apply
 
 # ---- layout of the hardware settings vector
 (_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
@@ -76,7 +77,9 @@ def control_steps(hw: HardwareConfig, ms: MujocoConfig) -> int:
     return round(1.0 / ((hw.control_rate or ms.control_rate) * ms.timestep))
 
 
-def state_size(hv: np.ndarray) -> int:
+@_jit
+def state_size(hv):
+    """Length of the carried state under the settings ``hv`` (its delay line grows with latency)."""
     return _S_RING + _RING_W * (int(hv[_H_ND]) + 1)
 
 
@@ -94,11 +97,18 @@ def fresh_state(hv: np.ndarray) -> np.ndarray:
 
 
 @_jit_inline
+def _joints(s):
+    """The joint-order index (``[torso, hip0, knee0, hip1, knee1]``) of each of the project's
+    ``th0..th4`` with leg ``s`` in stance (``controller._measure``'s relabelling)."""
+    o = 1 - s
+    return (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+
+
+@_jit_inline
 def _labels(e, s, th, thd):
     """An estimate in joint order (angles ``e[0:5]``, rates ``e[5:10]``) as the project's ``th, thd``
-    with leg ``s`` in stance (``controller._measure``'s relabelling)."""
-    o = 1 - s
-    idx = (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+    with leg ``s`` in stance."""
+    idx = _joints(s)
     for i in range(5):
         th[i] = e[idx[i]]
         thd[i] = e[5 + idx[i]]
@@ -175,8 +185,7 @@ def impact(hv, hs, tab, s, push):
     _labels(hs[_S_EQ:_S_EV + 5], s, th, thd)
     qd = np.empty(7)
     _foot_strike(tab, th, thd, push, qd, np.empty(2), np.empty(2))
-    o = 1 - s
-    idx = (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+    idx = _joints(s)
     for i in range(5):
         hs[_S_EV + idx[i]] = qd[2 + i]
         hs[_S_ACC + i] = 0.0  # no torques in the torque-off window: no model acceleration known
@@ -186,14 +195,10 @@ def impact(hv, hs, tab, s, push):
 def command(hs, s, tau, acc):
     """The controller's torques on ``th1..th4`` (leg ``s`` in stance) as the motors' commands, and
     the accelerations they should give (``th`` labels) as the estimator's model input."""
-    o = 1 - s
-    idx = (0, 1 + 2 * s, 1 + 2 * o, 2 + 2 * s, 2 + 2 * o)
+    idx = _joints(s)
     for i in range(5):
         hs[_S_ACC + idx[i]] = acc[i]
-    hs[_S_CMD + 2 * s] = tau[0]
-    hs[_S_CMD + 2 * o] = tau[1]
-    hs[_S_CMD + 2 * s + 1] = tau[2]
-    hs[_S_CMD + 2 * o + 1] = tau[3]
+    _apply(hs[_S_CMD:_S_CMD + 4], s, tau)  # the actuators' order, as the torques go to MuJoCo
 
 
 @_jit_inline
@@ -223,7 +228,7 @@ def actuate(hv, hs, ctrl, dt, s, tau):
 def actuate_sequence(hv, commands, dt):
     """The motors' applied torques (n, 4) for commanded ones (n, 4, actuator order), one row a
     timestep, from rest (for tests: the saturation and the lag alone)."""
-    hs = np.zeros(_S_RING + _RING_W * (int(hv[_H_ND]) + 1))
+    hs = np.zeros(state_size(hv))
     out = np.empty_like(commands)
     ctrl = np.empty(4)
     tau = np.empty(4)

@@ -235,8 +235,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     tap = np.zeros(4)  # the torques the motors apply (hardware on)
     tw = tap if hw else tau  # the torques that act on the joints
     eth = np.empty(5)  # the controller's estimate (hardware on)
-    tacc = np.zeros(5)  # the accelerations the controller expects
     ethd = np.empty(5)
+    mth = eth if hw else th  # what the controller reads: its estimate, or the true state
+    mthd = ethd if hw else thd
+    tacc = np.zeros(5)  # the accelerations the controller expects
     acc = np.zeros(6)  # net and positive joint work, peak |torque| of th1..th4
     q0 = np.empty(7)
     v0 = np.empty(7)
@@ -256,9 +258,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     tgt[1] = alpha
     if hw:
         sense(hv, hs, qpos, qvel, 0.0, s, eth, ethd)
-        _phase_vector(eth, tgt, cfg[_C_DA], ethd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-    else:
-        _phase_vector(th, tgt, cfg[_C_DA], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
+    _phase_vector(mth, tgt, cfg[_C_DA], mthd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
     out[_O_FAIL] = _F_OK
     if thd[1] >= 0.0:  # a failure that already holds at the phase start (sim.step.START_GUARDS)
         out[_O_FAIL] = _F_FELL
@@ -278,10 +278,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         if k % cs == 0:
             if hw:
                 sense(hv, hs, qpos, qvel, t, s, eth, ethd)
-                computed_torque(tab, ph, t, eth, ethd, kp, kd, lim, tau, tacc)
+            computed_torque(tab, ph, t, mth, mthd, kp, kd, lim, tau, tacc)
+            if hw:
                 command(hs, s, tau, tacc)
             else:
-                computed_torque(tab, ph, t, th, thd, kp, kd, lim, tau, tacc)
                 _apply(ctrl, s, tau)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)
@@ -381,20 +381,16 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         _measure(qpos, qvel, s, th, thd)
         if hw and j < n_off and j % cs == 0:  # the sensors run on through the torque-off window
             sense(hv, hs, qpos, qvel, t, s, eth, ethd)
-        if j >= n_off:
+        if j >= n_off and (j - n_off) % cs == 0:  # (the window's end is a tick)
             if hw:
-                if (j - n_off) % cs == 0:
-                    sense(hv, hs, qpos, qvel, t, s, eth, ethd)
-                    if j == n_off:
-                        _phase_vector(eth, tgt, cfg[_C_DB], ethd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-                    computed_torque(tab, ph, (j - n_off) * dt, eth, ethd, kp, kd, lim, tau, tacc)
-                    command(hs, s, tau, tacc)
+                sense(hv, hs, qpos, qvel, t, s, eth, ethd)
+            if j == n_off:
+                _phase_vector(mth, tgt, cfg[_C_DB], mthd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
+            computed_torque(tab, ph, (j - n_off) * dt, mth, mthd, kp, kd, lim, tau, tacc)
+            if hw:
+                command(hs, s, tau, tacc)
             else:
-                if j == n_off:
-                    _phase_vector(th, tgt, cfg[_C_DB], thd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-                if (j - n_off) % cs == 0:
-                    computed_torque(tab, ph, (j - n_off) * dt, th, thd, kp, kd, lim, tau, tacc)
-                    _apply(ctrl, s, tau)
+                _apply(ctrl, s, tau)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)
         _record(rec[1], nrec[1], t, th, thd, tw, _foot(qpos, s, geo)[0])
