@@ -187,6 +187,17 @@ def _work(qpos, q0, s, tau, acc):
             acc[2 + i] = abs(tau[i])
 
 
+@_jit_inline
+def _torques(hw, hs, ctrl, s, tab, ph, t, th, thd, kp, kd, lim, tau, tacc):
+    """A control tick's torques (eq. 7 at the controller's reading ``th, thd``, phase time ``t``): to
+    the motors' commands under ``hardware:``, else straight to MuJoCo's actuators."""
+    computed_torque(tab, ph, t, th, thd, kp, kd, lim, tau, tacc)
+    if hw:
+        command(hs, s, tau, tacc)
+    else:
+        _apply(ctrl, s, tau)
+
+
 @_jit
 def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in, thd_in, alpha,
                 push_frac, push, out, rec, nrec, hv, hs, seed):
@@ -278,11 +289,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         if k % cs == 0:
             if hw:
                 sense(hv, hs, qpos, qvel, t, s, eth, ethd)
-            computed_torque(tab, ph, t, mth, mthd, kp, kd, lim, tau, tacc)
-            if hw:
-                command(hs, s, tau, tacc)
-            else:
-                _apply(ctrl, s, tau)
+            _torques(hw, hs, ctrl, s, tab, ph, t, mth, mthd, kp, kd, lim, tau, tacc)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)
         _record(rec[0], nrec[0], t, th, thd, tw, _foot(qpos, s, geo)[0])
@@ -386,11 +393,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                 sense(hv, hs, qpos, qvel, t, s, eth, ethd)
             if j == n_off:
                 _phase_vector(mth, tgt, cfg[_C_DB], mthd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-            computed_torque(tab, ph, (j - n_off) * dt, mth, mthd, kp, kd, lim, tau, tacc)
-            if hw:
-                command(hs, s, tau, tacc)
-            else:
-                _apply(ctrl, s, tau)
+            _torques(hw, hs, ctrl, s, tab, ph, (j - n_off) * dt, mth, mthd, kp, kd, lim, tau, tacc)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)
         _record(rec[1], nrec[1], t, th, thd, tw, _foot(qpos, s, geo)[0])
