@@ -63,6 +63,7 @@ from .walks import (
     recovery,
     walk,
     walk_rng,
+    walk_stream,
 )
 
 #: a start is recovered when the next speed is within this fraction of the gait speed
@@ -177,7 +178,7 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                     ctrl = _controller(study, task.controller)
                 walked = (plant if np.all(d.scales == 1.0) else own(mismatched(plant_bp, d.scales))) \
                     if own is not None else plant_for(plant, plant_bp, s.st, s.bp, d.scales)
-                r = walk(walked, ctrl, ref, ref, d)
+                r = walk(walked, ctrl, ref, ref, d, walk_stream(rc.seed, task.disturbance, task.index, w))
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
                                      "distance": float(r.step_length.sum()),

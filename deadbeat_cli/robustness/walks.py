@@ -114,6 +114,14 @@ def walk_rng(seed: int, disturbance: str, magnitude_index: int, walk: int) -> np
     return np.random.default_rng([seed, disturbance_code(disturbance), magnitude_index, walk])
 
 
+def walk_stream(seed: int, disturbance: str, magnitude_index: int, walk: int) -> int:
+    """The hardware sensors' noise stream of one walk (``MujocoPlant.first_carry``): a nonzero
+    integer from the same (study seed, disturbance, magnitude, walk) as :func:`walk_rng`, so the
+    walks of a study meet independent sensor noise and every controller the same."""
+    key = [seed, disturbance_code(disturbance), magnitude_index, walk]
+    return 1 + int(np.random.SeedSequence(key).generate_state(1, np.uint32)[0])
+
+
 def mismatched(bp: Biped, scales: np.ndarray) -> Biped:
     """The biped with its segment masses and COM offsets scaled (a COM stays within its link)."""
     p = bp.params
@@ -179,17 +187,19 @@ class Walk:
 
 
 def walk(plant: Plant, controller: Controller, start: float, reference: float,
-         draws: Draws) -> Walk:
+         draws: Draws, stream: int = 0) -> Walk:
     """Walk from mid-stance speed ``start`` toward ``reference`` until a fall or ``len(draws.noise)``
     steps (``scenarios.loop``); the controller sees the speed plus that step's sensor noise. A
-    controller with a belief about the speed (``reset``: a filtering one) starts the walk afresh."""
+    controller with a belief about the speed (``reset``: a filtering one) starts the walk afresh.
+    On a plant with a robot's sensors (``hardware:``) they draw from noise stream ``stream``
+    (:func:`walk_stream`: one per walk, the same for every controller)."""
     if hasattr(controller, "reset"):
         controller.reset()
     errors, rows, times, lengths, energy = [], [], [], [], []
     steps, failure, peak = 0, 0, math.nan
     for st in closed_loop(plant, controller, start, [reference] * len(draws.noise),
                           noise=draws.noise, pushes=draws.pushes, heights=draws.heights,
-                          lookahead=draws.lookahead):
+                          lookahead=draws.lookahead, stream=stream):
         steps = st.index + 1
         r = st.result
         if r is None or not r.ok:
@@ -223,24 +233,29 @@ def markov_step(plant: Plant, controller: Controller, reference: float, rc: Robu
             x[:, 3] = h
         bad = ~np.all(np.isfinite(x), axis=1)
         x[bad, :3] = (-1.0, 0.3, 0.0)  # a placeholder step whose outcome is discarded
-        nxt = _next_speeds(plant, x, d.pushes)
+        sensors = getattr(plant, "first_carry", None)  # hardware: fresh sensor noise per start
+        streams = rng.integers(1, 2**53, len(speeds)) if sensors and sensors(1) is not None else None
+        nxt = _next_speeds(plant, x, d.pushes, streams)
         nxt[bad] = math.nan
         return nxt
 
     return step
 
 
-def _next_speeds(plant: Plant, x: np.ndarray, pushes: np.ndarray) -> np.ndarray:
+def _next_speeds(plant: Plant, x: np.ndarray, pushes: np.ndarray,
+                 streams: np.ndarray | None = None) -> np.ndarray:
     """The next mid-stance speed of one step from each row of ``x`` (speed, foot placement, push-off
     [, foothold height]) with that row's push, NaN where it fails: the compiled plant's batch, or
-    one ``Plant.step`` per row on another backend."""
+    one ``Plant.step`` per row on another backend (under ``hardware:`` each row's sensors on its
+    noise stream of ``streams``)."""
     if isinstance(plant, CompiledPlant):
         return plant.steps(x, pushes).next_speed
     nxt = np.full(len(x), math.nan)
     for i, row in enumerate(x):
+        carry = {} if streams is None else {"carry": plant.first_carry(int(streams[i]))}
         r = plant.step(*plant.mid_stance(float(row[0])), float(row[1]), float(row[2]),
                        push=None if not np.any(pushes[i]) else pushes[i],
-                       dh=float(row[3]) if len(row) > 3 else 0.0)
+                       dh=float(row[3]) if len(row) > 3 else 0.0, **carry)
         if r.ok:
             nxt[i] = r.next_speed
     return nxt

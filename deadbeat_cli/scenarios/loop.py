@@ -58,7 +58,8 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
                 references: Sequence[float], *, foot_placements: Sequence[float] | None = None,
                 noise: Sequence[float] | None = None, pushes: np.ndarray | None = None,
                 heights: Sequence[float] | None = None, lookahead: bool = True,
-                dense: bool = False, samples_per_phase: int = 60) -> Iterator[LoopStep]:
+                dense: bool = False, samples_per_phase: int = 60,
+                stream: int = 0) -> Iterator[LoopStep]:
     """Walk from the mid-stance state of speed ``start_speed``, one step per entry of ``references``
     (the target of the mid-stance after that step); stop after the first step that fails.
 
@@ -74,10 +75,13 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     sections (the paper's "multiple step-to-step maps along the trajectory"), on flat ground.
     On a plant with a robot's sensing (``hardware:``, ``StepResult.sensed``) the controller sees
     the estimate of the mid-stance speed, not the true one, and each step starts the sensing and
-    actuation layer where the last one left it (``StepResult.carry``).
+    actuation layer where the last one left it (``StepResult.carry``); its sensors draw from noise
+    stream ``stream`` (``MujocoPlant.first_carry``: walks of different streams meet different noise).
     """
     th, thd = plant.mid_stance(float(start_speed))
-    sensed = carry = None  # a robot's sensing (hardware:): its estimate and filters run on
+    sensed = None  # under hardware: the estimate the last step ended on
+    first = getattr(plant, "first_carry", None)
+    carry = first(stream) if first is not None and stream else None
     observe = getattr(controller, "observe", None)
     sp = getattr(controller, "section_policy", None)
     rp = getattr(controller, "rescue_policy", None)

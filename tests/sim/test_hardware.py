@@ -157,3 +157,24 @@ def test_a_sampled_row_starts_where_a_walking_step_ends() -> None:
     fresh = _plant(control_rate=1000.0, latency=0.001, encoder_resolution=5e-5, encoder_noise=2e-4,
                    warm_start=False)
     assert fresh.evaluate(np.array([[s, a, p]])).next_speed[0] == plant.step(th, thd, a, p).next_speed
+
+
+def test_walks_of_different_noise_streams_meet_different_sensor_noise() -> None:
+    from deadbeat_cli.control.deadbeat import Decision
+    from deadbeat_cli.robustness.walks import walk_stream
+
+    plant = _plant(control_rate=1000.0, encoder_resolution=5e-5, encoder_noise=2e-4, gyro_noise=5e-4)
+
+    def nominal(speed, ref, fixed=None):
+        return Decision(GAIT[1], GAIT[2], "nominal", 0, math.nan, GAIT[1], GAIT[2], True, False, False, 0.0)
+
+    def sensed(stream):
+        return [s.result.sensed[6] for s in closed_loop(plant, nominal, GAIT[0], [GAIT[0]] * 2, stream=stream)]
+
+    a, b = walk_stream(3131, "push", 0, 0), walk_stream(3131, "push", 0, 1)
+    assert a != b and 0 not in (a, b)
+    assert sensed(a) == sensed(a)  # a stream is reproducible
+    assert sensed(a)[0] != sensed(b)[0] and sensed(a)[1] != sensed(b)[1]
+    assert sensed(0) == [s.result.sensed[6] for s in closed_loop(plant, nominal, GAIT[0], [GAIT[0]] * 2)]
+    assert sensed(a)[0] != sensed(0)[0]
+    assert _plant().first_carry(a) is None  # nothing to carry without a robot's sensing

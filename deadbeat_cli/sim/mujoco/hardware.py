@@ -46,13 +46,14 @@ N_H = 12
 # bias, the last readings (5), the estimate (angles 5, rates 5), the motors' applied and commanded
 # torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, the count of
 # the walk's steps so far (the sensors' noise stream), the accelerations the controller expects
-# (joint order), then the line
+# (joint order), the walk's own noise stream, then the line
 (_S_VALID, _S_TLAST, _S_BIAS) = range(3)
 _S_QPREV, _S_EQ, _S_EV, _S_APPLIED, _S_CMD = 3, 8, 13, 18, 22
 _S_HEAD = 26
 _S_COUNT = 27
 _S_ACC = 28
-_S_RING = 33
+_S_WALK = 33
+_S_RING = 34
 #: an estimate in the delay line: angles (5) and rates (5), joint order
 _RING_W = 10
 
@@ -84,16 +85,25 @@ def state_size(hv):
 
 
 def noise_seed(hw: HardwareConfig, hs: np.ndarray) -> int:
-    """The sensors' noise seed of a step: ``hardware.seed`` and the count of the walk's steps before
-    it. Every step of a walk meets new noise; every first step (a sampled row, the gait search's
-    evaluations) the same noise, so the sampled map stays smooth in its inputs (common random
-    numbers) instead of drawing new noise for each row."""
-    return zlib.crc32(int(hs[_S_COUNT]).to_bytes(8, "little"), hw.seed) & 0x7FFFFFFF
+    """The sensors' noise seed of a step: ``hardware.seed``, the walk's noise stream
+    (:func:`fresh_state`) and the count of the walk's steps before it. Every step of a walk meets
+    new noise, and two walks of different streams different noise; every first step of stream 0
+    (a sampled row, the gait search's evaluations) the same noise, so the sampled map stays smooth
+    in its inputs (common random numbers) instead of drawing new noise for each row."""
+    key = int(hs[_S_COUNT]).to_bytes(8, "little")
+    if hs[_S_WALK]:
+        key += int(hs[_S_WALK]).to_bytes(8, "little")
+    return zlib.crc32(key, hw.seed) & 0x7FFFFFFF
 
 
-def fresh_state(hv: np.ndarray) -> np.ndarray:
-    """A walk's first state: nothing sensed yet (the first tick initialises on the true state)."""
-    return np.zeros(state_size(hv))
+def fresh_state(hv: np.ndarray, walk: int = 0) -> np.ndarray:
+    """A walk's first state: nothing sensed yet (the first tick initialises on the true state); its
+    sensors draw from noise stream ``walk`` (an integer in [0, 2**53))."""
+    if not 0 <= walk < 2**53:
+        raise ValueError(f"walk: the noise stream must be an integer in [0, 2**53), got {walk}")
+    hs = np.zeros(state_size(hv))
+    hs[_S_WALK] = float(walk)
+    return hs
 
 
 @_jit_inline

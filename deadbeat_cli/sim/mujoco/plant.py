@@ -153,6 +153,11 @@ class MujocoPlant:
                     noise_seed(self.settings.hardware, hs) if self._hw else 0)
         return self._out.copy(), hs
 
+    def first_carry(self, walk: int) -> np.ndarray | None:
+        """A walk's first ``carry`` with its sensors on noise stream ``walk`` (``hardware:``; None
+        on a plant without a robot's sensing, where there is nothing to carry)."""
+        return fresh_state(self._hv, walk) if self._hw else None
+
     def _result(self, row: np.ndarray, trajectory: Trajectory | None = None,
                 carry: np.ndarray | None = None) -> StepResult:
         failure = Failure(int(row[_O_FAIL]))
