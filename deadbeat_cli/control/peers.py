@@ -22,6 +22,12 @@ moves at ``v0 = J |s|``. The LIP carries that to the strike, ``x = E(T1) [p0, v0
 gait's step length scaled with the reference speed ``r`` as on the LIP's period-one orbits; ``u``
 is turned into a foot placement by the landing geometry (``control.footholds``) and the push-off
 stays nominal. What the robot does that a LIP does not is the disturbance both methods accept.
+
+Where the foot placement is not theirs to choose (stepping stones) neither law has a control left;
+there both take the push-off from the LIP with an impulsive transition (:func:`stone_push_off`:
+the simplest walking model's push-off and collision, Kuo, J. Biomech. Eng. 124, 2002, eq. 2, on
+the LIP's orbital energy ``v^2 - lambda^2 p^2``, Kajita et al., IROS 2001), the one law of the
+field that regulates speed with a push-off at a given step length.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ import numpy as np
 from ..config import ControlConfig
 from ..model.kinematics import Biped, center_of_mass, coeff_jacobian
 from .deadbeat import ControlBounds, Decision
-from .footholds import foot_placement_for
+from .footholds import foot_placement_for, step_length_for
 
 
 def lip_flow(lam: float, t: float) -> np.ndarray:
@@ -78,7 +84,8 @@ class Pendulum:
     """The LIP fitted to the robot's gait: ``height`` z0 (the centre of mass at mid-stance, m),
     ``step_time`` T_S and ``swing_time`` T1 (mid-stance to foot-strike, s) of the gait step,
     ``com_rate`` J (the centre of mass's forward velocity per rad/s of mid-stance speed, m), the
-    gait's mid-stance ``speed`` (|rad/s|) and ``step_length`` (m)."""
+    gait's mid-stance ``speed`` (|rad/s|) and ``step_length`` (m); ``offset`` p0, the centre of
+    mass ahead of the stance foot at mid-stance (m)."""
 
     height: float
     step_time: float
@@ -87,6 +94,7 @@ class Pendulum:
     speed: float
     step_length: float
     gravity: float = 9.81
+    offset: float = 0.0
 
     @property
     def lam(self) -> float:
@@ -102,9 +110,11 @@ def pendulum_of(bp: Biped, step, mid_stance: tuple[np.ndarray, np.ndarray]) -> P
     q = np.concatenate([[0.0, 0.0], th])
     com_jac = np.tensordot(bp.masses / bp.masses.sum(), coeff_jacobian(bp.com_coeffs, th), axes=1)
     speed = abs(float(thd[1]))
-    return Pendulum(height=float(center_of_mass(bp, q)[1]), step_time=float(step.step_time),
+    com = center_of_mass(bp, q)
+    return Pendulum(height=float(com[1]), step_time=float(step.step_time),
                     swing_time=float(step.swing_time), com_rate=abs(float(com_jac[0] @ thd)) / speed,
-                    speed=speed, step_length=float(step.step_length), gravity=bp.params.g)
+                    speed=speed, step_length=float(step.step_length), gravity=bp.params.g,
+                    offset=float(com[0]))
 
 
 def hlip_gain(pend: Pendulum) -> float:
@@ -129,12 +139,37 @@ def step_length_law(pend: Pendulum, gain: float, speed: float, ref: float) -> fl
     return pend.step_length * abs(ref) / pend.speed + gain * pend.com_rate * (abs(speed) - abs(ref))
 
 
+def impulsive_transition(v_minus: float, push: float, half_angle: float) -> float:
+    """The centre of mass's speed after a push-off impulse ``push`` (per unit mass, m/s, along the
+    trailing leg) and the plastic collision of the leading leg, legs ``2 half_angle`` apart: ``v+ =
+    v- cos 2a + P sin 2a`` (Kuo 2002, eq. 2)."""
+    return v_minus * math.cos(2 * half_angle) + push * math.sin(2 * half_angle)
+
+
+def stone_push_off(pend: Pendulum, speed: float, ref: float, step_length: float) -> float:
+    """The push-off impulse per unit mass (m/s) that brings the LIP from mid-stance speed ``speed``
+    over a step of ``step_length`` m to the mid-stance speed ``ref`` (both rad/s of the robot, as
+    ``J |s|`` m/s of the centre of mass at ``p0``). The strike comes with the centre of mass half
+    the step length ahead (shifted by the gait's own offset), on the orbital energy ``v^2 -
+    lambda^2 p^2`` of the old stance; the transition is :func:`impulsive_transition` with
+    ``tan a = (L/2) / z0``; the new stance's orbital energy carries ``v+`` back to mid-stance."""
+    lam2, p0 = pend.lam ** 2, pend.offset
+    gait_strike = float(lip_flow(pend.lam, pend.swing_time)[0] @ [p0, pend.com_rate * pend.speed])
+    p_minus = step_length / 2 + (gait_strike - pend.step_length / 2)
+    v_minus = math.sqrt((pend.com_rate * speed) ** 2 + lam2 * (p_minus ** 2 - p0 ** 2))
+    p_plus = p_minus - step_length
+    v_plus = math.sqrt((pend.com_rate * ref) ** 2 + lam2 * max(p_plus ** 2 - p0 ** 2, 0.0))
+    a = math.atan2(step_length / 2, pend.height)
+    return (v_plus - v_minus * math.cos(2 * a)) / math.sin(2 * a)
+
+
 @dataclass(frozen=True, eq=False)
 class PeerController:
     """A foot-placement law as a closed-loop controller: ``(s, r, fixed, h) -> Decision``. The step
     length is landed by ``control.footholds.foot_placement_for`` (on a foothold ``h`` m up) and
-    held in ``bounds``; a fixed foot placement (stepping stones) is taken as it is. The push-off
-    is the nominal one: neither law has a second control."""
+    held in ``bounds``; the push-off is the nominal one. A fixed foot placement (stepping stones)
+    is taken as it is, and the push-off is then :func:`stone_push_off`'s change from the gait's
+    step, in units of ``M sqrt(g L)`` (``impulse_scale``), held in ``bounds``."""
 
     name: str
     pendulum: Pendulum
@@ -148,8 +183,10 @@ class PeerController:
                  height: float = 0.0) -> Decision:
         t0 = time.perf_counter()
         lo, hi = self.bounds.foot_placement
+        push_off = self.push_off
         if fixed is not None:
             a = wanted = float(fixed)
+            push_off = self.stone_push_off(speed, ref, a, height)
         else:
             u = step_length_law(self.pendulum, self.gain, speed, ref)
             reach = 2 * self.bp.params.leg_length
@@ -158,8 +195,18 @@ class PeerController:
             except ValueError:
                 wanted = hi if u > 0 else lo
             a = min(max(wanted, lo), hi)
-        return Decision(foot_placement=a, push_off=self.push_off, mode=self.name, iterations=0,
+        return Decision(foot_placement=a, push_off=push_off, mode=self.name, iterations=0,
                         predicted_next_speed=float("nan"), analytic_foot_placement=wanted,
-                        analytic_push_off=self.push_off, converged=True, saturated=a != wanted,
+                        analytic_push_off=push_off, converged=True, saturated=a != wanted,
                         hit_iteration_cap=False, microseconds=(time.perf_counter() - t0) * 1e6)
+
+    def stone_push_off(self, speed: float, ref: float, foot_placement: float, height: float = 0.0) -> float:
+        """The push-off (fraction of ``M sqrt(g L)``) on a stone at ``foot_placement``: the nominal
+        one plus :func:`stone_push_off`'s change from the gait's step, held in ``bounds``."""
+        pend, p = self.pendulum, self.bp.params
+        length = step_length_for(self.bp, self.control, foot_placement, height)
+        change = (stone_push_off(pend, abs(speed), abs(ref), length)
+                  - stone_push_off(pend, pend.speed, pend.speed, pend.step_length))
+        lo, hi = self.bounds.push_off
+        return min(max(self.push_off + change * p.total_mass / p.impulse_scale, lo), hi)
 

@@ -3,6 +3,7 @@ closed form or the LIP's own solution, the LIP fitted to the gait, and the laws 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -24,13 +25,16 @@ from deadbeat_cli.control.peers import (
     hlip_deadbeat_gain,
     hlip_gain,
     hlip_matrices,
+    impulsive_transition,
     lip_flow,
     pendulum_of,
+    stone_push_off,
 )
 from deadbeat_cli.errors import ConfigError
 from deadbeat_cli.model.kinematics import center_of_mass
 from deadbeat_cli.scenarios.controllers import peer_controller
 from deadbeat_cli.scenarios.loop import closed_loop
+from deadbeat_cli.scenarios.runner import random_stones
 from deadbeat_cli.sim.build import simulated_plant
 from deadbeat_cli.sim.step import mid_stance_state, step_from_speed
 from tests.conftest import PAPER_YAML, ROOT, run_cli
@@ -180,6 +184,72 @@ def test_a_peer_walks_100_steps_and_recovers_on_the_ideal_plant(paper_cfg, law):
         assert walk[-1].ok
         assert abs(walk[-1].result.next_speed - GAIT) < 0.01 * abs(GAIT)
         assert abs(walk[0].result.next_speed - GAIT) > 0.005  # not deadbeat on the robot
+
+
+@settings(max_examples=60, deadline=None)
+@given(v=st.floats(0.1, 3.0), push=st.floats(0.0, 2.0), half=st.floats(0.05, 0.6))
+def test_the_impulsive_transition_is_the_point_masss_momentum(v, push, half):
+    """Kuo's ``v+ = v- cos 2a + P sin 2a`` from the vectors: the mass moving across the trailing leg,
+    the push-off impulse along it, then the leading leg's plastic collision removing the velocity
+    along that leg (what remains is across it)."""
+    s, c = math.sin(half), math.cos(half)
+    trailing, leading = np.array([s, c]), np.array([-s, c])  # foot -> mass, feet 2a apart
+    before = v * np.array([c, -s]) + push * trailing
+    after = before - (before @ leading) * leading
+    assert after @ leading == pytest.approx(0.0, abs=1e-12)
+    sign = math.copysign(1.0, after @ np.array([c, s]))
+    assert impulsive_transition(v, push, half) == pytest.approx(sign * np.linalg.norm(after), abs=1e-12)
+
+
+def _lip_to(lam: float, p: float, v: float, target: float) -> float:
+    """The LIP's velocity when its position first reaches ``target`` (integrated)."""
+    ev = lambda t, x: x[0] - target  # noqa: E731
+    ev.terminal = True
+    sol = solve_ivp(lambda t, x: [x[1], lam * lam * x[0]], (0.0, 5.0), [p, v], events=ev,
+                    rtol=1e-11, atol=1e-12)
+    assert sol.t_events[0].size == 1
+    return float(sol.y_events[0][0][1])
+
+
+@pytest.mark.parametrize("speed, ref, scale", [(GAIT, GAIT, 1.0), (-1.0, GAIT, 1.2), (-1.2, -1.05, 0.9)])
+def test_the_stone_push_off_brings_the_lip_to_the_reference(gait_pendulum, speed, ref, scale):
+    """Integrated: the LIP from mid-stance (``p0``, ``J |s|``) to the strike (the gait's strike
+    position, integrated over T1, moved by half the change of step length), the transition with
+    the law's push-off, the new stance from ``p- - L`` back to ``p0``: there at ``J |r|``."""
+    pend, _ = gait_pendulum
+    lam, J, p0 = pend.lam, pend.com_rate, pend.offset
+    sol = solve_ivp(lambda t, x: [x[1], lam * lam * x[0]], (0.0, pend.swing_time),
+                    [p0, J * pend.speed], rtol=1e-11, atol=1e-12)
+    L = scale * pend.step_length
+    strike = float(sol.y[0, -1]) + (L - pend.step_length) / 2
+    push = stone_push_off(pend, abs(speed), abs(ref), L)
+    v_minus = _lip_to(lam, p0, J * abs(speed), strike)
+    v_plus = impulsive_transition(v_minus, push, math.atan2(L / 2, pend.height))
+    assert _lip_to(lam, strike - L, v_plus, p0) == pytest.approx(J * abs(ref), rel=1e-7)
+
+
+@pytest.mark.parametrize("law", list(LAWS))
+def test_a_peer_walks_the_stepping_stones_on_its_push_off(biped, paper_cfg, gait_pendulum, law):
+    """On the gait's own foot placement at the gait speed the stone law asks the nominal push-off;
+    a longer stone more, a faster start less; the paper's 25 stones walked to the end (where the
+    nominal push-off fell at the sixth), each step's error bounded."""
+    bp, _ = biped
+    pend, _ = gait_pendulum
+    n = paper_cfg.nominal
+    c = PeerController(law, pend, LAWS[law](pend), bp, paper_cfg.control, BOUNDS, n.push_off)
+    assert c(GAIT, GAIT, n.foot_placement).push_off == pytest.approx(n.push_off, abs=1e-3)
+    assert c(GAIT, GAIT, 0.5).push_off > n.push_off > c(-1.3, GAIT, n.foot_placement).push_off
+    cfg = replace(paper_cfg, **{"controller.kind": law})
+    sc = cfg.scenarios
+    stones = random_stones(*sc.stone_foot_placement, sc.stones, sc.seed)
+    walk = list(closed_loop(simulated_plant(cfg), peer_controller(cfg, BOUNDS, GAIT), GAIT,
+                            [GAIT] * len(stones), foot_placements=stones))
+    assert len(walk) == len(stones) and all(w.ok for w in walk)
+    assert [w.decision.foot_placement for w in walk] == stones
+    assert max(abs(w.result.next_speed / GAIT - 1) for w in walk) < 0.3
+    nominal = list(closed_loop(simulated_plant(cfg), lambda s, r, f=None: dataclasses.replace(
+        c(s, r, f), push_off=n.push_off), GAIT, [GAIT] * len(stones), foot_placements=stones))
+    assert not nominal[-1].ok and len(nominal) < 10
 
 
 def test_a_peer_has_no_paper_parts(paper_cfg):

@@ -169,7 +169,8 @@ def test_walks_of_different_noise_streams_meet_different_sensor_noise() -> None:
         return Decision(GAIT[1], GAIT[2], "nominal", 0, math.nan, GAIT[1], GAIT[2], True, False, False, 0.0)
 
     def sensed(stream):
-        return [s.result.sensed[6] for s in closed_loop(plant, nominal, GAIT[0], [GAIT[0]] * 2, stream=stream)]
+        walked = closed_loop(plant, nominal, GAIT[0], [GAIT[0]] * 2, stream=stream)
+        return [s.result.sensed[6] for s in walked]
 
     a, b = walk_stream(3131, "push", 0, 0), walk_stream(3131, "push", 0, 1)
     assert a != b and 0 not in (a, b)
