@@ -11,7 +11,13 @@ the step, kept or recovered, reaches mid-stance within the torque budget (933 N 
 gait peak) and the next step, decided by root finding on the model (``controller.outside_fit:
 exact``'s rule), reaches a speed in [-1.7, -0.5] rad/s. The edge at each time is the largest
 backward push survived (bisection). The score is the probability that the study's 16 N s push
-(N(0, 16), uniform in time) falls on the phase-B times past the edge. Candidates: the posture
+(N(0, 16), uniform in time) falls on the phase-B times past the edge; with ``--next-pushes N``
+(the default) plus the probability that a step after a recovery falls under that push: the
+recovery is taken for about the pushes between the kept edge and the recovered one, and the step
+after it starts from the recovery's posture, where a forward push in phase A can lift the stance
+foot (``flight``: the robustness study on the computed-torque plant). That term is the fraction of
+``N`` fixed draws of the push (the same for every candidate) that fell the next step, decided by
+root finding, from where the recoveries at a push of -40 N s end. Candidates: the posture
 (torso [-0.2, 0.6], swing thigh [-0.3, 1.0], stance knee [-0.6, 0.06] (no hyper-extension beyond the
 gait's own), swing knee [-1.6, -0.5] rad), its duration, and optionally a leg back to phase B's
 target. Prints the edges kept and recovered and writes the key "rescue_design" of bench/results.json.
@@ -84,9 +90,33 @@ class Search:
             lo, hi = (mid, hi) if self.survives(mid, t, x) else (lo, mid)
         return lo
 
-    def score(self, x: np.ndarray | None) -> tuple[float, np.ndarray]:
+    def next_fails(self, x: np.ndarray, pushes: np.ndarray) -> float:
+        """The fraction of ``pushes`` (rows: impulse, height, time) that fell the step after the
+        recoveries from -40 N s at each of ``TIMES`` (1 where no recovery reached mid-stance)."""
+        falls = n = 0
+        for t in TIMES:
+            sec = round(SECTION * (math.floor((t - self.strike) / SECTION) + 1), 6)
+            r = self.plant.step(self.th, self.thd, ALPHA, self.push_off, push=np.array([-40.0, 0.5, t]),
+                                b_sections=(sec,), b_policy=lambda s: self.legs(x))
+            if not self._walks_on(r):
+                continue
+            d = self.exact(float(r.thd[1]), SPEED)
+            for push in pushes:
+                nxt = self.plant.step(r.th, r.thd, d.foot_placement, d.push_off, push=push)
+                falls += not nxt.ok
+                n += 1
+        return falls / n if n else 1.0
+
+    def score(self, x: np.ndarray | None, kept: float | None = None,
+              pushes: np.ndarray | None = None) -> tuple[float, np.ndarray, float]:
+        """(score, edges, next-step falls): the probability past the edge, plus the recoveries'
+        share (kept - recovered) times the next step's falls when ``pushes`` are given."""
         e = np.array([self.edge(t, x) for t in TIMES])
-        return float(norm.cdf(e / STD).mean()), e
+        past = float(norm.cdf(e / STD).mean())
+        if x is None or pushes is None or kept is None:
+            return past, e, 0.0
+        nf = self.next_fails(x, pushes)
+        return past + max(kept - past, 0.0) * nf, e, nf
 
 
 def main() -> None:
@@ -95,38 +125,50 @@ def main() -> None:
     ap.add_argument("--random", type=int, default=100)
     ap.add_argument("--local", type=int, default=80)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--next-pushes", type=int, default=40,
+                    help="draws of the study's push on the step after a recovery (0: not scored)")
     ap.add_argument("--results", default=str(RESULTS))
     args = ap.parse_args()
     machine = start("rescue_design.py")
     cfg = load_config(args.config)
     s = Search(cfg)
     rng = np.random.default_rng(args.seed)
-    kept, e_kept = s.score(None)
+    kept, e_kept, _ = s.score(None)
+    draws = np.random.default_rng(args.seed + 1000)
+    pushes = (np.column_stack([draws.normal(0.0, STD, args.next_pushes), np.full(args.next_pushes, 0.5),
+                               draws.uniform(0.0, 2 * s.strike, args.next_pushes)])
+              if args.next_pushes else None)
     r = cfg.controller.rescue
     configured = np.r_[r.posture, r.duration, r.back]
-    best = (*s.score(configured), configured)
+    best = (*s.score(configured, kept, pushes), configured)
+    print(f"configured: {best[0]:.2e} (next-step falls {best[2]:.3f}) {np.round(configured, 3).tolist()}",
+          flush=True)
     for i in range(args.random + args.local):
         if i < args.random:
             x = rng.uniform(LOW, HIGH)
         else:
-            x = np.clip(best[2] + rng.normal(0, [0.05, 0.05, 0.05, 0.05, 0.015, 0.015]), LOW, HIGH)
-        sc, e = s.score(x)
+            x = np.clip(best[3] + rng.normal(0, [0.05, 0.05, 0.05, 0.05, 0.015, 0.015]), LOW, HIGH)
+        sc, e, nf = s.score(x, kept, pushes)
         if sc < best[0]:
-            best = (sc, e, x)
-            print(f"{i}: {sc:.2e} {np.round(x, 3).tolist()}", flush=True)
-    sc, e, x = best
+            best = (sc, e, nf, x)
+            print(f"{i}: {sc:.2e} (next-step falls {nf:.3f}) {np.round(x, 3).tolist()}", flush=True)
+    sc, e, nf, x = best
     x = x.copy()
     if x[5] <= 0.05:  # as legs() reads it: no leg back
         x[5] = 0.0
     print_table(["push time (s)", "edge kept (N s)", "edge recovered (N s)"],
                 [[f"{t:.3f}", f"{a:.1f}", f"{b:.1f}"] for t, a, b in zip(TIMES, e_kept, e, strict=True)])
-    print(f"P(16 N s past the edge | phase-B time): kept {kept:.4f}, recovered {sc:.4f} "
-          f"({kept / max(sc, 1e-12):.1f}x fewer)")
+    past = float(norm.cdf(e / STD).mean())
+    print(f"P(16 N s past the edge | phase-B time): kept {kept:.4f}, recovered {past:.4f} "
+          f"({kept / max(past, 1e-12):.1f}x fewer); the next step after a recovery falls under "
+          f"{nf:.3f} of the pushes; score {sc:.4f}")
     print("posture [torso, swing thigh, stance knee, swing knee], duration, back: "
           f"{np.round(x, 3).tolist()}")
     update_results(args.results, "rescue_design", {
         "times": list(TIMES), "edge_kept": e_kept.tolist(), "edge_recovered": e.tolist(),
-        "p16_kept": kept, "p16_recovered": sc, "rescue": x.tolist(), "seed": args.seed,
+        "p16_kept": kept, "p16_recovered": past, "next_step_falls": nf, "score": sc,
+        "next_pushes": args.next_pushes, "plant": cfg.control.tracking, "rescue": x.tolist(),
+        "seed": args.seed,
         "machine": finish(machine)})
 
 

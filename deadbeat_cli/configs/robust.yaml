@@ -108,11 +108,11 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
                             #   push, on each section's maps (deadbeat fit fits them)
     sections: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14,
                0.15, 0.16, 0.17, 0.18, 0.19, 0.2, 0.21, 0.22, 0.23, 0.24, 0.25]
-    torso: 0.248            # the recovery posture: leaning forward, the swing thigh far ahead,
-    swing_thigh: 0.818      #   the stance knee bent, the swing calf folded (searched by
-    stance_knee: -0.6       #   bench/rescue_design.py for the largest backward push survived
-    swing_knee: -1.333      #   after the strike, the next step walking on, within 933 N m)
-    duration: 0.289
+    torso: 0.203            # the recovery posture: leaning forward, the swing thigh far ahead,
+    swing_thigh: 1.0        #   the stance knee bent, the swing calf folded (searched by
+    stance_knee: -0.497     #   bench/rescue_design.py on the computed-torque plant for the
+    swing_knee: -1.187      #   largest backward push survived after the strike and the next
+    duration: 0.3           #   step walking on under the study's pushes, within 933 N m)
     back: 0.0
     samples: 1000
 

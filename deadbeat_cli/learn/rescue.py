@@ -9,7 +9,10 @@ replace the rest of phase B's reference by a recovery (``controller.rescue``: le
 step reaches the next mid-stance at a speed the next step can walk on (faster than
 :data:`STALL` rad/s) if the plan is kept, and if the recovery is taken: logistic regressions on
 the quadratic monomials of the standardised state (Cox 1958), sampled on the compiled plant from
-mid-stance states of the 1-D map's box and pushes of both signs before the section.
+mid-stance states of the 1-D map's box and pushes of both signs before the section
+(:data:`PUSH_RANGE`: forward ones up to 40 N s, so that a step a forward push made fast is inside
+the sampled states; sampled up to 10 N s, the maps extrapolated a fall there and recovered steps
+that walked on kept, whose next step, from the recovery's posture, then lifted the stance foot).
 """
 
 from __future__ import annotations
@@ -21,10 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..sim.recovery import map_row
+
 #: a step that reaches mid-stance slower than this (|th1dot|, rad/s) counts as stalled
 STALL = 0.1
-#: the largest backward (and forward) push sampled (N s)
-PUSH_RANGE = (-80.0, 10.0)
+#: the largest backward and forward push sampled (N s; 2.5 sigma of the study's 16 N s forward)
+PUSH_RANGE = (-80.0, 40.0)
 
 
 @functools.cache
@@ -50,6 +55,12 @@ class Logistic:
     scale: np.ndarray
     weights: np.ndarray
     constant: float | None = None
+
+    def row(self) -> np.ndarray:
+        """This map as a row of ``sim.recovery``'s table."""
+        if self.constant is not None:
+            return map_row(None, None, None, self.constant)
+        return map_row(self.mean, self.scale, self.weights, None)
 
     def probability(self, state: np.ndarray) -> float:
         if self.constant is not None:

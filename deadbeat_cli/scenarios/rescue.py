@@ -5,7 +5,9 @@ takes the recovery (returns its legs, ``sim/fast/sections.py`` re-plans the rest
 actual state) where the section's maps (``learn.rescue``) say the kept plan will not reach a
 mid-stance the next step can walk on (P < 0.5) and the recovery is likelier to; otherwise it keeps
 the plan (returns None). An undisturbed step is always kept: its states are inside the kept plan's
-valid region. One recovery per step.
+valid region. One recovery per step. The rule is ``sim.recovery.recovery_choice`` on the maps'
+table (:meth:`RescuePolicy.table`), the same compiled function MuJoCo's timestep loop decides
+with inside the step (``sim.mujoco.loop``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 
 from ..learn.rescue import RescueMap, fit_rescue_map, sample_rescue, section_state
 from ..parallel import map_ordered
+from ..sim.recovery import recovery_choice
 from ..sim.sections import SectionState
 
 
@@ -46,19 +49,32 @@ class RescuePolicy:
     def sections(self) -> tuple[float, ...]:
         return tuple(sorted(self.maps))
 
+    def table(self) -> np.ndarray:
+        """The maps of :attr:`sections` as ``sim.recovery``'s table (sections, 2, MAP_WIDTH)."""
+        t = self.__dict__.get("_table")
+        if t is None:
+            t = np.array([[self.maps[k].keep.row(), self.maps[k].rescue.row()] for k in self.sections])
+            self.__dict__["_table"] = t
+        return t
+
+    def legs_array(self) -> np.ndarray:
+        """The legs as rows (posture (4), duration)."""
+        return np.array([[*posture, duration] for posture, duration in self.legs], dtype=float)
+
     def __call__(self, s: SectionState) -> Sequence[tuple[Sequence[float], float]] | None:
         t0 = time.perf_counter()
-        m = self.maps.get(s.time)
-        if m is None:
+        if s.time not in self.maps:
             return None
-        x = section_state(s.th, s.thd)
-        p_keep = m.keep.probability(x)
-        take = p_keep < 0.5
-        p_rescue = m.rescue.probability(x) if take else float("nan")
-        take = take and p_rescue > p_keep
+        out = np.empty(3)
+        recovery_choice(self.table(), self.sections.index(s.time), section_state(s.th, s.thd), out)
+        take = bool(out[0])
         if self.keep_log:
-            self.log.append(RescueDecision(s.time, p_keep, p_rescue, take, (time.perf_counter() - t0) * 1e6))
+            self.log.append(RescueDecision(s.time, float(out[1]), float(out[2]), take,
+                                           (time.perf_counter() - t0) * 1e6))
         return self.legs if take else None
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_table"}
 
 
 def rescue_legs(rescue, phase_b_target: Sequence[float]) -> tuple:

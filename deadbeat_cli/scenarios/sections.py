@@ -87,6 +87,10 @@ class SectionPolicy:
     #: the plant the maps were sampled on (the controller's model), for the undisturbed state at a
     #: section of a step that starts off the 1-D map's section (``_undisturbed_rate``)
     model: Any = None
+    #: rad/s: a step that starts with a controlled joint moving faster than this (computed torque
+    #: after a push leaves tracking errors) keeps its plan: the maps, sampled from the 1-D map's
+    #: mid-stance states (the controlled joints at rest), do not describe it
+    start_tolerance: float = 0.01
 
     def __post_init__(self) -> None:
         self.sections = tuple(sorted(self.maps))
@@ -107,6 +111,8 @@ class SectionPolicy:
         self._last = float("nan")
         m = self.maps.get(s.time)
         if m is None or s.replanned:
+            return None
+        if np.max(np.abs(np.asarray(s.start_thd)[list(FIVE_LINK.controlled)])) > self.start_tolerance:
             return None
         rate0 = self._undisturbed_rate(s)
         if rate0 is not None and abs(float(s.thd[1]) - rate0) <= self.tolerance:
@@ -140,6 +146,7 @@ class SectionPolicy:
         self.__dict__.update(state)
         self.__dict__.setdefault("lazy", True)
         self.__dict__.setdefault("model", None)
+        self.__dict__.setdefault("start_tolerance", 0.01)
         self.__post_init__()
 
 

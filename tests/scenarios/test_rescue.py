@@ -181,3 +181,29 @@ def test_policy_without_a_map_at_the_time_keeps_the_plan():
 
     s = SectionState(0, 0.05, np.zeros(5), np.zeros(5), math.nan, 0.2, False, np.zeros(5), np.zeros(5), "B")
     assert pol(s) is None and pol.sections == ()
+
+
+def test_fast_steps_after_forward_pushes_are_not_recovered_on_the_computed_torque_plant(robust_cfg):
+    """The maps are sampled over forward pushes too (``PUSH_RANGE``): steps that a forward push in
+    phase A makes fast, and that reach mid-stance kept, are kept by the policy. (Maps sampled from
+    pushes of at most 10 N s forward extrapolated to a fall there and recovered 19 of 75 such steps
+    of this grid, a recovery whose next step lifted the stance foot in the robustness study.)"""
+    cfg = replace(robust_cfg, **{"control.tracking": "computed-torque",
+                                 "controller.rescue.sections": [0.04, 0.08, 0.12, 0.16, 0.2, 0.24],
+                                 "controller.rescue.samples": 1000})
+    ct = CompiledPlant.of(*build(cfg))
+    policy = fit_rescue_policy(ct, cfg.controller.rescue, phase_b_target(cfg.control), BOX_LOW, BOX_HIGH,
+                               seed=0)
+    policy.keep_log = True
+    kept_ok = 0
+    for s in (-1.3, -1.13):
+        th, thd = ct.mid_stance(s)
+        for imp in (25.0, 30.0, 35.0):
+            for at in (0.05, 0.1, 0.15):
+                push = np.array([imp, 0.5, at])
+                if not ct.step(th, thd, 0.375, 0.27, push=push).ok:
+                    continue
+                kept_ok += 1
+                ct.step(th, thd, 0.375, 0.27, push=push, b_sections=policy.sections, b_policy=policy)
+    assert kept_ok >= 10
+    assert policy.log and not any(d.rescued for d in policy.log)

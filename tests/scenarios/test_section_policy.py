@@ -154,3 +154,27 @@ def test_under_computed_torque_an_undisturbed_step_after_a_pushed_one_keeps_the_
     assert plain.ok and [a for _, a in asked] == [None] and r.next_speed == plain.next_speed
     # the 1-D fit alone would have called this step disturbed
     assert abs(asked[0][0] - rate_1d) > policy.tolerance
+
+
+def test_a_step_that_starts_with_a_controlled_joint_moving_keeps_its_plan(setup) -> None:
+    """The maps are sampled from the 1-D map's mid-stance states (the controlled joints at rest);
+    a step that starts with one moving faster than ``start_tolerance`` (computed torque after a
+    push) keeps its plan even where the same push from rest is re-planned."""
+    from deadbeat_cli.model.chain import FIVE_LINK
+
+    plant, policy = setup
+    th, thd = plant.mid_stance(GAIT)
+    push = np.array([16.0, 0.5, 0.05])
+    j = FIVE_LINK.controlled[1]
+    for rate, replanned in ((0.5 * policy.start_tolerance, True), (5 * policy.start_tolerance, False)):
+        moving = thd.copy()
+        moving[j] = rate
+        chosen = []
+
+        def pol(s, chosen=chosen):
+            out = policy(s, GAIT)
+            chosen.append(out)
+            return out
+
+        plant.step(th, moving, 0.375, 0.18, push=push, sections=policy.sections, policy=pol)
+        assert (chosen[0] is not None) == replanned
