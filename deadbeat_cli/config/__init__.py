@@ -495,8 +495,11 @@ class ScenarioConfig:
 
 CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
 #: controller.kind's peers (control/peers.py): foot-placement laws without the paper controller's parts
-#: the simulators whose step stops at sections within it for a policy (``sim.plant.SECTION_BACKENDS``)
+#: the simulators whose step stops at sections within it for a policy: phase A's
+#: (``controller.sections``) and phase B's recovery (``controller.rescue.sections``; MuJoCo decides
+#: it inside its compiled loop, ``sim.mujoco.loop``)
 SECTION_SIMULATORS = frozenset({"fast"})
+RESCUE_SIMULATORS = frozenset({"fast", "mujoco"})
 #: the simulators whose loop puts ``hardware:`` (sensors, latency, motors) between plant and controller
 HARDWARE_SIMULATORS = frozenset({"mujoco"})
 PEER_KINDS = ("hlip", "capture-point", "hzd")
@@ -862,11 +865,12 @@ def _check_combinations(cfg: Config) -> Config:
             if (list(value) if isinstance(value, tuple) else value) != off:
                 raise ConfigError(f"{key}: {value!r}: controller.kind: {cfg.controller.kind} has no such "
                                   f"part (a foot-placement law, control/peers.py); allowed: {off!r}")
-    for name, times in (("controller.sections", cfg.controller.sections),
-                        ("controller.rescue.sections", cfg.controller.rescue.sections)):
-        if times and cfg.simulation.simulator not in SECTION_SIMULATORS:
+    for name, times, where in (("controller.sections", cfg.controller.sections, SECTION_SIMULATORS),
+                               ("controller.rescue.sections", cfg.controller.rescue.sections,
+                                RESCUE_SIMULATORS)):
+        if times and cfg.simulation.simulator not in where:
             raise ConfigError(f"{name}: decisions within the step are sampled and taken on "
-                              f"simulation.simulator: {' or '.join(sorted(SECTION_SIMULATORS))} only (here "
+                              f"simulation.simulator: {' or '.join(sorted(where))} only (here "
                               f"{cfg.simulation.simulator}); set {name}: null for this plant")
     return cfg
 

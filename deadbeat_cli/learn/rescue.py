@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim.recovery import map_row
+from ..sim.recovery import B_FORCE, B_RECORD, map_row
 
 #: a step that reaches mid-stance slower than this (|th1dot|, rad/s) counts as stalled
 STALL = 0.1
@@ -104,6 +104,37 @@ def section_state(th: np.ndarray, thd: np.ndarray) -> np.ndarray:
     return np.concatenate([np.asarray(th, dtype=float), np.asarray(thd, dtype=float)])
 
 
+class SeeSection:
+    """A phase-B policy that only looks: it records the state at its sections in ``seen`` and
+    keeps the plan (the maps' sampler; on MuJoCo the loop records, :meth:`compiled`)."""
+
+    def __init__(self) -> None:
+        self.seen: list[np.ndarray] = []
+
+    def __call__(self, state) -> None:
+        self.seen.append(section_state(state.th, state.thd))
+
+    def compiled(self, sections: tuple[float, ...]):
+        return B_RECORD, -1, np.zeros(0), np.zeros((0, 5))
+
+    def observed(self, times: np.ndarray, records: np.ndarray) -> None:
+        self.seen.extend(r[:10].copy() for r in records if r[10] == 1.0)
+
+
+class TakeRecovery:
+    """A phase-B policy that takes the recovery ``legs`` ((posture, duration), ...) at its first
+    section (the maps' sampler)."""
+
+    def __init__(self, legs: Sequence[tuple[np.ndarray, float]]) -> None:
+        self.legs = legs
+
+    def __call__(self, state):
+        return self.legs
+
+    def compiled(self, sections: tuple[float, ...]):
+        return B_FORCE, 0, np.zeros(0), np.array([[*posture, duration] for posture, duration in self.legs])
+
+
 def sample_rescue(plant, t_sec: float, n: int, box_low: np.ndarray, box_high: np.ndarray,
                   legs: Sequence[tuple[np.ndarray, float]], *, seed: int = 0
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -118,17 +149,13 @@ def sample_rescue(plant, t_sec: float, n: int, box_low: np.ndarray, box_high: np
     states, keep, rescue = [], [], []
     for (s, a, p), push in zip(rows, pushes, strict=True):
         th, thd = plant.mid_stance(float(s))
-        seen = []
-
-        def look(state, seen=seen):
-            seen.append(section_state(state.th, state.thd))
-
+        look = SeeSection()
         kept = plant.step(th, thd, float(a), float(p), push=push, b_sections=(t_sec,), b_policy=look)
-        if not seen:
+        if not look.seen:
             continue
         taken = plant.step(th, thd, float(a), float(p), push=push, b_sections=(t_sec,),
-                           b_policy=lambda state: legs)
-        states.append(seen[0])
+                           b_policy=TakeRecovery(legs))
+        states.append(look.seen[0])
         keep.append(kept.ok and kept.next_speed < -STALL)
         rescue.append(taken.ok and taken.next_speed < -STALL)
     return np.array(states).reshape(-1, 10), np.array(keep, bool), np.array(rescue, bool)
@@ -150,5 +177,5 @@ def fit_rescue_map(t_sec: float, states: np.ndarray, keep: np.ndarray, rescue: n
                      (acc[0], acc[1]))
 
 
-__all__ = ["STALL", "Logistic", "RescueMap", "fit_logistic", "fit_rescue_map", "sample_rescue",
-           "section_state"]
+__all__ = ["STALL", "Logistic", "RescueMap", "SeeSection", "TakeRecovery", "fit_logistic", "fit_rescue_map",
+           "sample_rescue", "section_state"]

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..learn.rescue import RescueMap, fit_rescue_map, sample_rescue, section_state
 from ..parallel import map_ordered
-from ..sim.recovery import recovery_choice
+from ..sim.recovery import B_DECIDE, recovery_choice
 from ..sim.sections import SectionState
 
 
@@ -72,6 +72,20 @@ class RescuePolicy:
             self.log.append(RescueDecision(s.time, float(out[1]), float(out[2]), take,
                                            (time.perf_counter() - t0) * 1e6))
         return self.legs if take else None
+
+    def compiled(self, sections: tuple[float, ...]):
+        """What a compiled loop decides with at ``sections`` (its own: ``sim.mujoco.plant``)."""
+        if tuple(sections) != self.sections:
+            raise ValueError(f"b_sections {sections!r} are not this policy's {self.sections!r}")
+        return B_DECIDE, -1, self.table(), self.legs_array()
+
+    def observed(self, times: np.ndarray, records: np.ndarray) -> None:
+        """A compiled step's decisions at the sections it reached, into the log (``keep_log``)."""
+        if self.keep_log:
+            for t, r in zip(times, records, strict=True):
+                if r[10] == 1.0:
+                    self.log.append(RescueDecision(float(t), float(r[11]), float(r[12]), bool(r[13]),
+                                                   float("nan")))
 
     def __getstate__(self) -> dict:
         return {k: v for k, v in self.__dict__.items() if k != "_table"}

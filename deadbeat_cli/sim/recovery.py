@@ -26,6 +26,12 @@ MAP_WIDTH = 2 + 2 * STATE + N_WEIGHTS
 _CONST, _VALUE, _MEAN, _SCALE, _W = 0, 1, 2, 2 + STATE, 2 + 2 * STATE
 #: the kept plan fails more often than not below this probability
 KEEP_BELOW = 0.5
+#: what a plant's compiled phase-B sections do: the maps decide, record the state only, take the
+#: recovery at one section (``sim.mujoco.loop``; the maps' sampler records and forces)
+B_DECIDE, B_RECORD, B_FORCE = 0, 1, 2
+#: a section's record in a compiled step: the state (10), reached (1.0), P(ok) kept and recovered,
+#: taken (1.0)
+RECORD_WIDTH = STATE + 4
 
 
 def map_row(mean: np.ndarray | None, scale: np.ndarray | None, weights: np.ndarray | None,
@@ -75,4 +81,5 @@ def recovery_choice(table, k, x, out):
             out[0] = 1.0
 
 
-__all__ = ["MAP_WIDTH", "KEEP_BELOW", "map_row", "probability", "recovery_choice"]
+__all__ = ["MAP_WIDTH", "KEEP_BELOW", "B_DECIDE", "B_RECORD", "B_FORCE", "RECORD_WIDTH", "map_row",
+           "probability", "recovery_choice"]

@@ -12,7 +12,7 @@ import yaml
 from threadpoolctl import threadpool_limits
 
 from .. import __version__
-from ..config import SECTION_SIMULATORS, Config, config_to_yaml
+from ..config import RESCUE_SIMULATORS, SECTION_SIMULATORS, Config, config_to_yaml
 from ..control.reference import phase_b_target
 from ..errors import ConfigError, DataFileError
 from ..io.datasets import read_samples
@@ -30,7 +30,7 @@ from ..learn.viability import (
 )
 from ..scenarios.rescue import fit_rescue_policy
 from ..scenarios.sections import fit_section_policy
-from ..sim.build import build
+from ..sim.build import build, simulated_plant
 from ..sim.fast import CompiledPlant
 from .common import Progress, file_sha256, quiet
 
@@ -240,22 +240,24 @@ def _fit_margin_model(cfg: Config, samples, box, progress: Progress):
     return mm, summary
 
 
-def _sampling_plant(cfg: Config, field: str, what: str) -> CompiledPlant:
-    """The config's plant the maps of ``field`` are sampled on (its own tracking); a ConfigError
-    where its simulator cannot stop at a section."""
-    if cfg.simulation.simulator not in SECTION_SIMULATORS:
+def _sampling_plant(cfg: Config, field: str, what: str, where: frozenset[str] = SECTION_SIMULATORS):
+    """The config's plant the maps of ``field`` are sampled on (its own tracking and simulator); a
+    ConfigError where its simulator cannot stop at a section (``where``)."""
+    if cfg.simulation.simulator not in where:
         raise ConfigError(f"{field}: the {what} are sampled on simulation.simulator: "
-                          f"{' or '.join(sorted(SECTION_SIMULATORS))}; set it, or drop {field}")
-    return CompiledPlant.of(*build(cfg))
+                          f"{' or '.join(sorted(where))}; set it, or drop {field}")
+    if cfg.simulation.simulator == "fast":
+        return CompiledPlant.of(*build(cfg))
+    return simulated_plant(cfg, metrics=False)
 
 
 def _fit_rescue_policy(cfg: Config, box, progress: Progress, jobs: int):
     """The recovery maps of ``controller.rescue.sections`` (``scenarios.rescue``), sampled on the
-    compiled plant over the fitted box; None when the config has none."""
+    config's plant (compiled or MuJoCo) over the fitted box; None when the config has none."""
     r = cfg.controller.rescue
     if not r.sections:
         return None
-    plant = _sampling_plant(cfg, "controller.rescue.sections", "recovery maps")
+    plant = _sampling_plant(cfg, "controller.rescue.sections", "recovery maps", RESCUE_SIMULATORS)
     progress(f"sampling and fitting the recovery maps at {len(r.sections)} phase-B sections "
              f"({r.samples} steps each)")
     return fit_rescue_policy(plant, r, phase_b_target(cfg.control), box.low, box.high, seed=cfg.fit.seed,

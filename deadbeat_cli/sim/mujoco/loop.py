@@ -13,6 +13,14 @@ Everything that starts at the strike (the pulse, the torque-off window, phase B'
 control clock) starts there, so the map is smooth in its inputs. An external push (``push``:
 impulse N s forward, height above the hip m, time after mid-stance s) is a horizontal force pulse
 on the torso, each timestep carrying its share of the pulse.
+
+At the phase-B sections of a recovery (``btimes``: s after the strike, decided at the first control
+tick at or after each) the loop reads the controller's state and decides there, compiled, on the
+recovery's maps (``sim.recovery.recovery_choice``, the compiled plant's rule); a recovery replaces
+the rest of phase B's reference by its legs (``btab``/``blegs``: ``tracking._replan_vector`` from
+the state the controller reads, its rates and the accelerations it expects). ``bmode`` selects what
+the sections do: 0 the maps decide, 1 only record the state at each (``bstate``), 2 take the
+recovery at section ``bmode[1]`` (the maps' sampler).
 """
 
 from __future__ import annotations
@@ -23,7 +31,8 @@ import numpy as np
 
 from ..fast._jit import _jit, _jit_inline
 from ..fast.tables import _N_PH
-from ..fast.tracking import _phase_vector
+from ..fast.tracking import _phase_vector, _replan_vector
+from ..recovery import B_DECIDE, B_FORCE, recovery_choice
 from .controller import _apply, _measure, computed_torque, mj_step
 from .hardware import _H_ON, _H_SENSE, _S_CMD, actuate, command, end_of_step, impact, sense
 
@@ -42,7 +51,10 @@ _G_L1, _G_L2, _G_C2, _G_R, _G_C0 = range(5)
                                                                           27, 28, 29)
 #: with ``hardware:`` on, the controller's estimate of the next mid-stance state (th 5, thd 5)
 _O_SENSED = 30
-N_OUT = 40
+#: the phase-B section whose recovery was taken (-1: none) and the maps' P(ok) kept and recovered there
+_O_RESCUE, _O_RESCUE_PK, _O_RESCUE_PR = 40, 41, 42
+N_OUT = 43
+
 #: columns of a recorded row: step time, th (5), thd (5), torques on th1..th4 (4), stance foot x
 N_REC = 16
 #: a stance foot that slid more than ``mujoco.max_slip`` fails the step at the phase's end (so a
@@ -187,6 +199,30 @@ def _work(qpos, q0, s, tau, acc):
             acc[2 + i] = abs(tau[i])
 
 
+@_jit
+def _section(th, thd, k, btab, bmode, bstate, x, dec):
+    """Phase-B section ``k`` with the controller's reading ``th, thd``: records it in ``bstate[k]``
+    and says whether the recovery is taken (``bmode``: the maps' rule, never, or at its section)."""
+    for i in range(5):
+        x[i] = th[i]
+        x[5 + i] = thd[i]
+    for i in range(10):
+        bstate[k, i] = x[i]
+    bstate[k, 10] = 1.0
+    mode = int(bmode[0])
+    dec[0] = 0.0
+    dec[1] = np.nan
+    dec[2] = np.nan
+    if mode == B_DECIDE:
+        recovery_choice(btab, k, x, dec)
+    elif mode == B_FORCE and k == int(bmode[1]):
+        dec[0] = 1.0
+    bstate[k, 11] = dec[1]
+    bstate[k, 12] = dec[2]
+    bstate[k, 13] = dec[0]
+    return dec[0] != 0.0
+
+
 @_jit_inline
 def _torques(hw, hs, ctrl, s, tab, ph, t, th, thd, kp, kd, lim, tau, tacc):
     """A control tick's torques (eq. 7 at the controller's reading ``th, thd``, phase time ``t``): to
@@ -200,13 +236,16 @@ def _torques(hw, hs, ctrl, s, tab, ph, t, th, thd, kp, kd, lim, tau, tacc):
 
 @_jit
 def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in, thd_in, alpha,
-                push_frac, push, out, rec, nrec, hv, hs, seed):
+                push_frac, push, out, rec, nrec, hv, hs, seed, btimes, btab, blegs, bmode, bstate):
     """One step (eq. 9) from the mid-stance state ``(th_in, thd_in)``; fills ``out`` (N_OUT), the
     recorded rows ``rec`` (2, R, N_REC) and their counts ``nrec`` (2,). ``ma, da``: the addresses of
     MuJoCo's model and data, whose ``qpos, qvel, qacc, qacc_warmstart, ctrl, xfrc_applied`` are the
     array arguments. ``hv``, ``hs``: the hardware layer's settings and carried state
     (``hardware``; off: the controller reads the true state, its torques act at once), ``seed``
-    its sensors' noise."""
+    its sensors' noise. ``btimes, btab, blegs, bmode, bstate``: the recovery's phase-B sections
+    (module docstring; no sections: ``btimes`` empty); ``bstate`` (sections, 11) gets the state
+    read at each section, 1.0 where it was reached, the maps' P(ok) kept and recovered there and
+    1.0 where the recovery was taken (``sim.recovery.RECORD_WIDTH``)."""
     for i in range(N_OUT):
         out[i] = np.nan
     nrec[0] = 0
@@ -271,6 +310,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         sense(hv, hs, qpos, qvel, 0.0, s, eth, ethd)
     _phase_vector(mth, tgt, cfg[_C_DA], mthd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
     out[_O_FAIL] = _F_OK
+    out[_O_RESCUE] = -1.0
+    nb = btimes.shape[0]
+    for i in range(nb):
+        bstate[i, 10] = 0.0
     if thd[1] >= 0.0:  # a failure that already holds at the phase start (sim.step.START_GUARDS)
         out[_O_FAIL] = _F_FELL
     elif qpos[1] <= 0.0:
@@ -380,6 +423,11 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
             ctrl[i] = 0.0
     lifted = False
     j = 0
+    kb = 0  # the next phase-B section
+    leg = -1  # the recovery's leg in force (-1: none taken)
+    t_leg = 0.0
+    xb = np.empty(10)
+    dec = np.empty(3)
     _measure(qpos, qvel, s, th, thd)
     sprev = th[0] + th[1]
     while True:
@@ -393,7 +441,23 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                 sense(hv, hs, qpos, qvel, t, s, eth, ethd)
             if j == n_off:
                 _phase_vector(mth, tgt, cfg[_C_DB], mthd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
-            _torques(hw, hs, ctrl, s, tab, ph, (j - n_off) * dt, mth, mthd, kp, kd, lim, tau, tacc)
+            tph = (j - n_off) * dt
+            if leg < 0:
+                while kb < nb and btimes[kb] <= tau_b + 1e-12:
+                    if _section(mth, mthd, kb, btab, bmode, bstate, xb, dec):
+                        leg = 0
+                        t_leg = tau_b
+                        out[_O_RESCUE] = kb
+                        out[_O_RESCUE_PK] = dec[1]
+                        out[_O_RESCUE_PR] = dec[2]
+                        _replan_vector(tph, mth, mthd, tacc, blegs[0, :4], blegs[0, 4], kp, kd, ph)
+                        break
+                    kb += 1
+            elif leg + 1 < blegs.shape[0] and tau_b - t_leg >= blegs[leg, 4] - 1e-12:
+                leg += 1  # the recovery's next leg (back to phase B's own target)
+                t_leg = tau_b
+                _replan_vector(tph, mth, mthd, tacc, blegs[leg, :4], blegs[leg, 4], kp, kd, ph)
+            _torques(hw, hs, ctrl, s, tab, ph, tph, mth, mthd, kp, kd, lim, tau, tacc)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)
         _record(rec[1], nrec[1], t, th, thd, tw, _foot(qpos, s, geo)[0])

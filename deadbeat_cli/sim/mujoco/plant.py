@@ -6,6 +6,11 @@ would run (references and eqs. 6-7 on the controller's model at the measured sta
 at ``mujoco.control_rate``), and the failures are read from MuJoCo's state with the project's names
 (``sim.step.Failure``) plus ``slip``. The timestep loop is compiled (``loop``), the strike resolved
 inside its timestep. Only ``control.tracking: computed-torque`` makes sense here.
+
+The recovery after the foot-strike (``b_sections``, ``b_policy``) is decided inside the compiled
+loop, so its policy must say what the loop is to do (:func:`_recovery`): ``compiled(sections)`` ->
+(mode, forced section, the maps' table, the legs), and after the step ``observed(times, records)``
+(``scenarios.rescue.RescuePolicy``; ``learn.rescue.SeeSection`` and ``TakeRecovery``, the sampler's).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from ...config import MujocoConfig
 from ...model.kinematics import Biped
 from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs, heights
+from ..recovery import MAP_WIDTH, RECORD_WIDTH
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
 from .hardware import control_steps, fresh_state, noise_seed, state_size
 from .hardware import settings_vector as hardware_vector
@@ -73,6 +79,30 @@ from .mjcf import mjcf_from_biped
 #: how far below the floor the strike's shortened timestep puts the swing sphere (m), so that its
 #: contact is active from the strike's first timestep whatever the rounding
 STRIKE_DEPTH = 1e-9
+#: no phase-B sections
+_NO_SECTIONS = (np.zeros(0), np.zeros((0, 2, MAP_WIDTH)), np.zeros((0, 5)), np.zeros(2))
+
+
+def _recovery(b_sections, b_policy) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The loop's phase-B arrays (times, table, legs, mode) for ``b_policy`` at ``b_sections``."""
+    if not b_sections:
+        return _NO_SECTIONS
+    compiled = getattr(b_policy, "compiled", None)
+    if compiled is None:
+        raise TypeError("b_policy: MuJoCo's loop decides inside the step; it takes a policy with "
+                        "compiled(sections) (scenarios.rescue.RescuePolicy, learn.rescue.SeeSection, "
+                        f"learn.rescue.TakeRecovery), not {type(b_policy).__name__}")
+    times = np.asarray(b_sections, dtype=float)
+    if np.any(np.diff(times) <= 0):
+        raise ValueError(f"b_sections must increase, got {b_sections!r}")
+    mode, forced, table, legs = compiled(tuple(float(t) for t in times))
+    table = np.ascontiguousarray(table, dtype=float).reshape(-1, 2, MAP_WIDTH)
+    if len(table) not in (0, len(times)):
+        raise ValueError(f"b_policy: {len(table)} maps for {len(times)} sections")
+    if len(table) == 0:
+        table = np.zeros((len(times), 2, MAP_WIDTH))
+    legs = np.ascontiguousarray(legs, dtype=float).reshape(-1, 5)
+    return times, table, legs, np.array([mode, forced], dtype=float)
 
 
 def _settings_vector(st: StepSettings, ms: MujocoConfig) -> np.ndarray:
@@ -139,19 +169,23 @@ class MujocoPlant:
         self._build()
 
     def _run(self, th: np.ndarray, thd: np.ndarray, alpha: float, push_off: float,
-             push: np.ndarray, carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """The step's output row and the hardware layer's state after it (a copy of ``carry``, or
-        a walk's first state)."""
+             push: np.ndarray, carry: np.ndarray | None = None,
+             recovery: tuple = _NO_SECTIONS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The step's output row, the hardware layer's state after it (a copy of ``carry``, or
+        a walk's first state) and the phase-B sections' records (``recovery``: :func:`_recovery`)."""
         d = self.data
         hs = fresh_state(self._hv) if carry is None else np.array(carry, dtype=float)
         if len(hs) != state_size(self._hv):
             raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has "
                              f"{state_size(self._hv)} (a carry from another plant?)")
+        times, table, legs, mode = recovery
+        records = np.zeros((len(times), RECORD_WIDTH))
         step_kernel(self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl,
                     d.xfrc_applied, self._cfg, self._geo, self._tab, th, thd, float(alpha),
                     float(push_off), push, self._out, self._rec, self._nrec, self._hv, hs,
-                    noise_seed(self.settings.hardware, hs) if self._hw else 0)
-        return self._out.copy(), hs
+                    noise_seed(self.settings.hardware, hs) if self._hw else 0, times, table, legs, mode,
+                    records)
+        return self._out.copy(), hs, records
 
     def first_carry(self, walk: int) -> np.ndarray | None:
         """A walk's first ``carry`` with its sensors on noise stream ``walk`` (``hardware:``; None
@@ -190,13 +224,16 @@ class MujocoPlant:
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
-             samples_per_phase: int = 120, dh: float = 0.0, carry: np.ndarray | None = None) -> StepResult:
+             samples_per_phase: int = 120, dh: float = 0.0, carry: np.ndarray | None = None,
+             b_sections: tuple[float, ...] | None = None, b_policy=None) -> StepResult:
         """One step (eq. 9) from the full mid-stance state ``(th, thd)`` (stance foot on the floor at
         x = 0, rolling); ``push_off`` is the fraction of M sqrt(g L) of the model (``sim.step``),
         ``push`` an external push (impulse N s forward, height above the hip m, time after
         mid-stance s) as a ``mujoco.push_pulse`` force pulse on the torso. ``dense``: the
         trajectory at every timestep, thinned to ``samples_per_phase`` per phase. ``carry``: the
-        previous step's ``StepResult.carry`` under ``hardware:`` (None: a walk's first step)."""
+        previous step's ``StepResult.carry`` under ``hardware:`` (None: a walk's first step).
+        ``b_sections``, ``b_policy``: the recovery's phase-B sections (s after the strike) and its
+        policy, decided inside the loop (module docstring)."""
         th = np.ascontiguousarray(th, dtype=float)
         thd = np.ascontiguousarray(thd, dtype=float)
         for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
@@ -209,7 +246,12 @@ class MujocoPlant:
         pu = NO_PUSH if push is None else np.asarray(push, dtype=float).reshape(3)
         if not np.all(np.isfinite(pu)):
             raise ValueError("push must be 3 finite numbers")
-        row, hs = self._run(th, thd, foot_placement, push_off, np.ascontiguousarray(pu), carry)
+        recovery = _recovery(b_sections, b_policy)
+        row, hs, records = self._run(th, thd, foot_placement, push_off, np.ascontiguousarray(pu), carry,
+                                     recovery)
+        observed = getattr(b_policy, "observed", None)
+        if b_sections and observed is not None:
+            observed(recovery[0], records)
         tr = self._trajectory(samples_per_phase) if dense and row[_O_FAIL] == 0 else None
         return self._result(row, tr, hs)
 
@@ -229,7 +271,7 @@ class MujocoPlant:
             th, thd = self.mid_stance(s)
             carry = None
             if warm:  # hardware.warm_start: from where a walking step with these controls ends
-                first, hs = self._run(th, thd, a, p, NO_PUSH)
+                first, hs, _ = self._run(th, thd, a, p, NO_PUSH)
                 if first[_O_FAIL] == 0:
                     th = first[_O_TH:_O_TH + 5].copy()
                     thd = first[_O_THD:_O_THD + 5].copy()
