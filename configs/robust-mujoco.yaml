@@ -1,13 +1,15 @@
 # deadbeat: configs/robust.yaml's robot, swing, push-off and study on MuJoCo (issue 30): the same
 # control.phase_a / phase_b design walked by MuJoCo's soft contacts under computed-torque tracking
 # (MuJoCo cannot reproduce ideal tracking's impulsive resets), fitted on MuJoCo's own steps. The
-# phase-B recovery (controller.rescue) is decided inside MuJoCo's compiled loop on maps sampled on
-# MuJoCo, at 12 sections every 20 ms (robust.yaml: 25 every 10 ms) of 400 steps each (1,000) to keep
-# their sampling near a minute; the phase-A sections (controller.sections) are off: MuJoCo's loop
-# does not stop within phase A. So `robust` here is the recovery, the Kalman filter, the max-margin
-# choice (scored by the valid-region classifier: MuJoCo's failure margins are not readable),
-# two-step plans and root finding outside the fit (docs/robust-walking.md). Everything else is
-# configs/robust.yaml's. Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s.
+# phase-A sections (controller.sections) are off: MuJoCo's loop does not stop within phase A. The
+# phase-B recovery (controller.rescue) runs inside MuJoCo's compiled loop on maps sampled on MuJoCo
+# (set controller.rescue.sections, e.g. every 20 ms from 0.02 to 0.24 s with samples: 400, about a
+# minute of sampling), but it is off here: measured on MuJoCo it cost steps (16 N s: 39-42 steps per
+# fall with it, 49 without; mismatch 0.3: 372 with it, no fall without), its recovered steps ending
+# with the stance foot lifting. So `robust` here is the Kalman filter, the max-margin choice (scored
+# by the valid-region classifier: MuJoCo's failure margins are not readable), two-step plans and
+# root finding outside the fit (docs/robust-walking.md). Everything else is configs/robust.yaml's.
+# Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s.
 
 model:                      # section 2, Figure 1b
   g: 9.81
@@ -109,14 +111,14 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   rescue:                   # after the foot-strike (not in the paper): at these times (s after the
                             #   strike) the rest of phase B may turn into a recovery from a backward
                             #   push, on each section's maps (deadbeat fit fits them)
-    sections: [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24]
+    sections: null          # off on MuJoCo (above); the maps and the rule run here when set
     torso: 0.203            # the recovery posture: robust.yaml's (bench/rescue_design.py on the
     swing_thigh: 1.0        #   computed-torque plant)
     stance_knee: -0.497
     swing_knee: -1.187
     duration: 0.3
     back: 0.0
-    samples: 400
+    samples: 400            # per section (robust.yaml: 1,000): MuJoCo steps cost 15-25 ms
 
 # plant:                    # the simulated robot, when it differs from model: (not in the paper);
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:

@@ -39,6 +39,7 @@ from ..learn.affine import with_height
 from ..learn.local_variance import local_variance
 from ..learn.online import AdaptiveStepMap
 from ..learn.viability import ClassifierMargin
+from ..model.chain import FIVE_LINK
 from ..sim.build import build
 from ..sim.step import mid_stance_state, step_from_speed
 from .exact import exact_decide, sim_map
@@ -121,8 +122,10 @@ def make_controller(model, cfg: Config, viability=None, margins=None, gait_speed
                           "or use one-sided")
     inner = _base_controller(model, cfg, viability, margins, gait_speed)
     if c.outside_fit == "exact" and c.kind == "fit":
-        exact = _exact_controller(cfg, bounds_from_box(model.box.low, model.box.high))
-        inner = OutsideFitController(inner, exact, (float(model.box.low[0]), float(model.box.high[0])))
+        bounds = bounds_from_box(model.box.low, model.box.high)
+        inner = OutsideFitController(inner, _exact_controller(cfg, bounds),
+                                     (float(model.box.low[0]), float(model.box.high[0])),
+                                     _FromState(cfg, bounds))
     if c.two_step:
         inner = TwoStepController(inner)
     if c.filter == "kalman":
@@ -176,6 +179,41 @@ def _exact_controller(cfg: Config, bounds):
                             step_map=F if height == 0.0 else lambda s, a, p: F(s, a, p, height))
 
     return exact
+
+
+#: rad and rad/s: a mid-stance state whose controlled joints are further than this from the 1-D
+#: map's section (``sim.step.mid_stance_state``: the gait's posture, the joints at rest) is off it
+OFF_SECTION = 0.01
+
+
+class _FromState:
+    """Root finding on the model's compiled plant from a whole mid-stance state: ``(th, thd, ref,
+    fixed, h) -> Decision``, and whether a state is off the 1-D map's section (:data:`OFF_SECTION`)."""
+
+    def __init__(self, cfg: Config, bounds):
+        from ..sim.fast import CompiledPlant  # noqa: PLC0415
+
+        self.bp, self.st = build(cfg)
+        self.plant = CompiledPlant.of(self.bp, self.st)
+        self.cfg, self.bounds = cfg, bounds
+
+    def off_section(self, th: np.ndarray, thd: np.ndarray) -> bool:
+        th0, _ = mid_stance_state(self.st, float(thd[1]))
+        c = list(FIVE_LINK.controlled)
+        return max(np.max(np.abs(th[c] - th0[c])), np.max(np.abs(thd[c]))) > OFF_SECTION
+
+    def __call__(self, th: np.ndarray, thd: np.ndarray, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
+        def F(s: float, a: float, p: float, h: float = height) -> float:
+            rates = thd.copy()
+            rates[1] = s
+            r = self.plant.step(th, rates, a, p, dh=h)
+            return r.next_speed if r.ok else math.nan
+
+        n = self.cfg.nominal
+        return exact_decide(self.bp, self.st, float(thd[1]), ref, nominal_foot_placement=n.foot_placement,
+                            nominal_push_off=n.push_off, bounds=self.bounds, fixed_foot_placement=fixed,
+                            rule=self.cfg.controller.one_sided_rule, step_map=F)
 
 
 def peer_controller(cfg: Config, bounds, gait_speed: float | None) -> PeerController:
@@ -333,19 +371,37 @@ class _Wrapper:
 
 
 class OutsideFitController(_Wrapper):
-    """``controller.outside_fit: exact``: the fit's decision at a speed inside its sampled speed
-    range, root finding on the model's simulator outside it (after a large push the walker may
-    reach mid-stance far slower than any sampled step, where the fit only extrapolates)."""
+    """``controller.outside_fit: exact``: the fit's decision where the fit holds, root finding on
+    the model outside it: at a speed outside the fit's sampled speed range (after a large push the
+    walker may reach mid-stance far slower than any sampled step, where the fit only
+    extrapolates) on the model's simulator, and from a mid-stance state off the 1-D map's section
+    (``from_state``: the posture a recovery ends in, or tracking errors a push leaves under
+    computed torque; the map was sampled on the section) on the model's compiled plant from that
+    state, when the closed loop says it (``sees_state``). The state holds for the decision's calls
+    at the speed of its first (a two-step plan's first legs), not for a plan's later steps."""
 
-    def __init__(self, inner, exact, speed_range: tuple[float, float]):
-        self.inner, self.exact = inner, exact
+    def __init__(self, inner, exact, speed_range: tuple[float, float], from_state=None):
+        self.inner, self.exact, self.from_state = inner, exact, from_state
         self.low, self.high = min(speed_range), max(speed_range)
+        self._state = None
+        self._speed = None
+
+    def sees_state(self, th: np.ndarray, thd: np.ndarray) -> None:
+        self._state, self._speed = (th, thd), None
 
     def __call__(self, speed: float, ref: float, fixed: float | None = None,
                  height: float = 0.0) -> Decision:
-        if self.low <= speed <= self.high:
-            return ask(self.inner, speed, ref, fixed, height)
-        return self.exact(speed, ref, fixed, height)
+        if not self.low <= speed <= self.high:
+            return self.exact(speed, ref, fixed, height)
+        if self._state is not None and self.from_state is not None:
+            if self._speed is None:
+                self._speed = speed
+            if speed == self._speed:
+                th, thd = self._state[0], self._state[1].copy()
+                thd[1] = speed
+                if self.from_state.off_section(th, thd):
+                    return self.from_state(th, thd, ref, fixed, height)
+        return ask(self.inner, speed, ref, fixed, height)
 
 
 class TwoStepController(_Wrapper):

@@ -73,6 +73,8 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     A controller with a ``section_policy`` (``scenarios.sections``: ``policy(state, reference)``, its
     ``sections`` and ``min_remaining``) decides again within each step: the plant calls it at its
     sections (the paper's "multiple step-to-step maps along the trajectory"), on flat ground.
+    A controller with ``sees_state(th, thd)`` is told the whole mid-stance state first (its speed
+    as measured), as a robot reads it.
     On a plant with a robot's sensing (``hardware:``, ``StepResult.sensed``) the controller sees
     the estimate of the mid-stance speed, not the true one, and each step starts the sensing and
     actuation layer where the last one left it (``StepResult.carry``); its sensors draw from noise
@@ -85,12 +87,18 @@ def closed_loop(plant: Plant, controller: Controller, start_speed: float,
     observe = getattr(controller, "observe", None)
     sp = getattr(controller, "section_policy", None)
     rp = getattr(controller, "rescue_policy", None)
+    sees = getattr(controller, "sees_state", None)
     for i, ref in enumerate(references):
         s = float(thd[1])
         measured = s if sensed is None else float(sensed[6])
         seen = measured if noise is None else measured + float(noise[i])
         fixed = None if foot_placements is None else float(foot_placements[i])
         dh = 0.0 if heights is None else float(heights[i])
+        if sees is not None:  # what the robot reads at mid-stance, its speed as measured
+            th_seen = np.array(th if sensed is None else sensed[:5], dtype=float)
+            thd_seen = np.array(thd if sensed is None else sensed[5:], dtype=float)
+            thd_seen[1] = seen
+            sees(th_seen, thd_seen)
         d = ask(controller, seen, float(ref), fixed, dh if lookahead else 0.0)
         if not (math.isfinite(d.foot_placement) and math.isfinite(d.push_off)):
             yield LoopStep(i, s, seen, float(ref), d, None, height=dh)

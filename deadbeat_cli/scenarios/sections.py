@@ -159,7 +159,7 @@ class WithSections:
         self.inner = inner
         self.section_policy = policy
         self.rescue_policy = rescue
-        for name in ("observe", "reset"):  # learning and filtering pass through
+        for name in ("observe", "reset", "sees_state"):  # learning, filtering, state pass through
             if hasattr(inner, name):
                 setattr(self, name, getattr(inner, name))
 

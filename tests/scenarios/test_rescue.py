@@ -207,3 +207,51 @@ def test_fast_steps_after_forward_pushes_are_not_recovered_on_the_computed_torqu
                 ct.step(th, thd, 0.375, 0.27, push=push, b_sections=policy.sections, b_policy=policy)
     assert kept_ok >= 10
     assert policy.log and not any(d.rescued for d in policy.log)
+
+
+def test_off_the_section_the_model_is_root_found_from_the_state(robust_cfg):
+    """After a recovery the next mid-stance holds the recovery's posture, off the 1-D map's section:
+    the decision is root found on the model's compiled plant from that state and one step from it
+    reaches the gait speed (to 1e-6); on the section, and for a two-step plan's later steps, the fit
+    decides; the closed loop hands the controller the state it reads."""
+    from deadbeat_cli.control.deadbeat import bounds_from_box
+    from deadbeat_cli.learn.rescue import TakeRecovery
+    from deadbeat_cli.scenarios.controllers import _FromState
+    from deadbeat_cli.scenarios.loop import closed_loop
+
+    cfg = replace(robust_cfg, **{"control.tracking": "computed-torque"})
+    ct = CompiledPlant.of(*build(cfg))
+    legs = rescue_legs(cfg.controller.rescue, phase_b_target(cfg.control))
+    th, thd = ct.mid_stance(GAIT)
+    r = ct.step(th, thd, 0.375, cfg.nominal.push_off, push=np.array([-40.0, 0.5, 0.42]), b_sections=(0.02,),
+                b_policy=TakeRecovery(legs))
+    assert r.ok
+    bounds = bounds_from_box(BOX_LOW, BOX_HIGH)
+    fs = _FromState(cfg, bounds)
+    assert fs.off_section(r.th, r.thd) and not fs.off_section(*ct.mid_stance(float(r.thd[1])))
+    calls = []
+
+    def fit(speed, ref, fixed=None, height=0.0):
+        calls.append(speed)
+        from deadbeat_cli.control.deadbeat import Decision
+        return Decision(0.375, cfg.nominal.push_off, "fit", 0, math.nan, 0.375, cfg.nominal.push_off,
+                        True, False, False, 0.0)
+
+    c = OutsideFitController(fit, None, (-1.5, -0.7), fs)
+    s = float(r.thd[1])
+    c.sees_state(r.th, r.thd)
+    d = c(s, GAIT)
+    assert calls == []
+    nxt = ct.step(r.th, r.thd, d.foot_placement, d.push_off)
+    assert nxt.ok and nxt.next_speed == pytest.approx(GAIT, abs=1e-6)
+    c(-1.0, GAIT)  # another speed (a plan's second step): the fit
+    assert calls == [-1.0]
+    c.sees_state(*ct.mid_stance(s))
+    c(s, GAIT)
+    assert calls == [-1.0, s]
+    seen = []
+    c2 = OutsideFitController(fit, None, (-1.5, -0.7), fs)
+    c2.sees_state = lambda th_, thd_: seen.append((th_.copy(), thd_.copy()))
+    list(closed_loop(ct, c2, GAIT, [GAIT], noise=[0.01]))
+    np.testing.assert_array_equal(seen[0][0], th)
+    assert seen[0][1][1] == GAIT + 0.01

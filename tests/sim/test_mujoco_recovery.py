@@ -113,6 +113,33 @@ def test_the_loop_decides_with_the_policys_rule_on_the_state_it_read(plant, legs
 
 
 def test_the_recovery_is_sampled_and_taken_on_mujoco_and_phase_a_sections_are_refused() -> None:
-    assert CFG.controller.rescue.sections
+    on = replace(CFG, **{"controller.rescue.sections": [0.02, 0.04]})
+    assert on.controller.rescue.sections == (0.02, 0.04)
     with pytest.raises(ConfigError, match=r"controller\.sections"):
         replace(CFG, **{"controller.sections": [0.05]})
+
+
+def test_the_recovery_maps_are_sampled_on_mujoco(plant, legs) -> None:
+    """``learn.rescue.sample_rescue`` on MuJoCo: the states MuJoCo's loop recorded at the section, and
+    both labels, as one MuJoCo step each looking and one taking the recovery give them."""
+    from deadbeat_cli.learn.rescue import PUSH_RANGE, STALL, sample_rescue
+
+    low, high = np.array([-1.3, 0.3, 0.2]), np.array([-0.9, 0.45, 0.35])
+    X, keep, rescue = sample_rescue(plant, 0.05, 12, low, high, legs, seed=4)
+    assert len(X) >= 6 and X.shape[1] == 10
+    rng = np.random.default_rng(4)
+    rows = rng.uniform(low, high, (12, 3))
+    pushes = np.column_stack([rng.uniform(*PUSH_RANGE, 12), np.full(12, 0.5), rng.uniform(0.0, 0.35, 12)])
+    k = 0
+    for (s, a, p), push in zip(rows, pushes, strict=True):
+        look = SeeSection()
+        kept = plant.step(*plant.mid_stance(s), a, p, push=push, b_sections=(0.05,), b_policy=look)
+        if not look.seen:
+            continue
+        taken = plant.step(*plant.mid_stance(s), a, p, push=push, b_sections=(0.05,),
+                           b_policy=TakeRecovery(legs))
+        np.testing.assert_array_equal(X[k], look.seen[0])
+        assert keep[k] == (kept.ok and kept.next_speed < -STALL)
+        assert rescue[k] == (taken.ok and taken.next_speed < -STALL)
+        k += 1
+    assert k == len(X)
