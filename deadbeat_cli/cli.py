@@ -336,8 +336,8 @@ def scenario(
                                    "fixed-gain | secant | none."),
     controller_kind: str = typer.Option(None, "--controller", help="Override controller.kind: fit "
                                         "(the data-driven controller) | exact (root finding on the "
-                                        "simulator, slow) | hlip | capture-point (the field's "
-                                        "foot-placement laws; the fit's other parts off) | hzd (an "
+                                        "simulator, slow) | hlip | capture-point | raibert (the "
+                                        "field's foot-placement laws; the fit's other parts off) | hzd (an "
                                         "HZD gait on its own plant: perturbation, tracking)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip plots and the animation."),
 ) -> None:

@@ -420,10 +420,10 @@ class ControllerConfig:
     """One-step deadbeat controller (paper 3.5-3.6, eqs. 12-15)."""
 
     #: fit: the paper's controller on the fitted map; exact: root finding on the simulator, no fit;
-    #: hlip | capture-point: the field's foot-placement laws (control/peers.py), no fit; hzd: the
+    #: hlip | capture-point | raibert: the field's foot-placement laws (control/peers.py), no fit; hzd: the
     #: package's HZD gait with its event-based update on its own plant (control/hzd.py; deadbeat
     #: scenario perturbation | tracking on the ideal plant)
-    kind: Literal["fit", "exact", "hlip", "capture-point", "hzd"] = "fit"
+    kind: Literal["fit", "exact", "hlip", "capture-point", "raibert", "hzd"] = "fit"
     #: learn from the robot's own steps: an online GP correction of the fitted map over the last
     #: ``adapt_window`` steps, prior std ``adapt_sigma`` and noise ``adapt_noise`` (rad/s)
     #: (learn/online.py)
@@ -502,7 +502,7 @@ SECTION_SIMULATORS = frozenset({"fast"})
 RESCUE_SIMULATORS = frozenset({"fast", "mujoco"})
 #: the simulators whose loop puts ``hardware:`` (sensors, latency, motors) between plant and controller
 HARDWARE_SIMULATORS = frozenset({"mujoco"})
-PEER_KINDS = ("hlip", "capture-point", "hzd")
+PEER_KINDS = ("hlip", "capture-point", "raibert", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
                             "controller.two_step": False, "controller.sections": None,
@@ -527,7 +527,7 @@ class RobustnessConfig:
 
     #: the default leaves out ``robust`` (issue 22), which is asked for by name
     controllers: tuple[Literal["deadbeat", "partial", "exact", "linear", "nominal", "robust", "hlip",
-                               "capture-point", "hzd"], ...] = \
+                               "capture-point", "raibert", "hzd"], ...] = \
         CONTROLLER_NAMES
     #: each disturbance's magnitudes; null leaves its rows out of the study
     push: tuple[float, ...] | None = field(default=(4.0, 8.0, 12.0, 16.0), metadata={"ge": 0, "le": 1000})

@@ -8,6 +8,11 @@ Both treat the robot as a linear inverted pendulum (LIP) of constant height ``z0
   ``T_S``, double-support ``T_D``), and the step length ``u = u* + K (x - x*)`` with the deadbeat
   gain ``K = [1, T_D + coth(lambda T_S) / lambda]`` (:func:`hlip_deadbeat_gain`) puts both
   eigenvalues of ``A + B K`` at zero.
+- **Raibert's neutral point** (Raibert, *Legged Robots That Balance*, MIT Press 1986, ch. 2): the
+  foot ``v T_S / 2`` ahead of the centre of mass at the strike, the speed-feedback term ``k (v -
+  v_d)`` at zero (:func:`raibert_gain`): on the LIP it steps as H-LIP with ``K = [1, T_S / 2]``,
+  whose nonzero eigenvalue is ``cosh(lambda T_S) - (lambda T_S / 2) sinh(lambda T_S)``
+  (:func:`neutral_point_eigenvalue`), so it converges over steps rather than in one.
 - **Capture point** (Pratt et al., Humanoids 2006; Koolen et al., IJRR 2012): the foot at the
   instantaneous capture point ``xi = p + v / omega`` predicted for the strike, minus the offset
   ``b = L* / (e^{omega T} - 1)`` that walks on with step length ``L*`` (:func:`capture_offset`;
@@ -18,7 +23,7 @@ On this robot a decision is made at mid-stance from the speed ``s`` alone, where
 gait's (``sim.step.mid_stance_state``): the centre of mass is ``p0`` ahead of the foot (fixed) and
 moves at ``v0 = J |s|``. The LIP carries that to the strike, ``x = E(T1) [p0, v0]``
 (:func:`lip_flow`, ``T1`` the gait's mid-stance-to-strike time), so both laws are
-``u = u*(r) + k J (|s| - |r|)`` with a law's own gain ``k`` (:func:`velocity_gain`), ``u*(r)`` the
+``u = u*(r) + k J (|s| - |r|)`` with a law's own gain ``k`` (:data:`LAWS`), ``u*(r)`` the
 gait's step length scaled with the reference speed ``r`` as on the LIP's period-one orbits; ``u``
 is turned into a foot placement by the landing geometry (``control.footholds``) and the push-off
 stays nominal. What the robot does that a LIP does not is the disturbance both methods accept.
@@ -128,8 +133,21 @@ def capture_gain(pend: Pendulum) -> float:
     return float(np.array([1.0, 1.0 / pend.lam]) @ lip_flow(pend.lam, pend.swing_time)[:, 1])
 
 
+def raibert_gain(pend: Pendulum) -> float:
+    """Raibert's neutral point, the foot ``v T_S / 2`` ahead at the strike: ``[1, T_S / 2] E(T1) [0, 1]``."""
+    return float(np.array([1.0, pend.step_time / 2]) @ lip_flow(pend.lam, pend.swing_time)[:, 1])
+
+
+def neutral_point_eigenvalue(lam: float, step_time: float) -> float:
+    """The LIP's step-to-step eigenvalue under the neutral point (the other is zero): the trace of
+    H-LIP's ``A + B K`` with ``K = [1, T_S / 2]``."""
+    x = lam * step_time
+    return math.cosh(x) - 0.5 * x * math.sinh(x)
+
+
 #: law name -> its gain (m of step length per m/s of mid-stance centre-of-mass velocity)
-LAWS: dict[str, Callable[[Pendulum], float]] = {"hlip": hlip_gain, "capture-point": capture_gain}
+LAWS: dict[str, Callable[[Pendulum], float]] = {"hlip": hlip_gain, "capture-point": capture_gain,
+                                                "raibert": raibert_gain}
 
 
 def step_length_law(pend: Pendulum, gain: float, speed: float, ref: float) -> float:

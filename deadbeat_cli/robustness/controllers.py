@@ -18,9 +18,9 @@ registry:
   the controls that reach the target and planning two steps where one cannot reach it, each part
   switched by ``robustness.robust_filter``, ``robust_choose`` and ``robust_two_step``
   (``scenarios.controllers.make_controller``);
-- ``hlip`` and ``capture-point`` (issue 32): the field's foot-placement laws, H-LIP stepping with
-  its deadbeat gain and the capture point with the gait's offset, on the LIP of the gait step
-  (``control/peers.py``); the fit gives only their bounds;
+- ``hlip``, ``capture-point`` and ``raibert`` (issue 32): the field's foot-placement laws, H-LIP
+  stepping with its deadbeat gain, the capture point with the gait's offset and Raibert's neutral
+  point, on the LIP of the gait step (``control/peers.py``); the fit gives only their bounds;
 - ``hzd`` (issue 32): the package's HZD gait with its event-based update (``control/hzd.py``),
   walking its own plant (the ideal plant held on its constraints, ``sim.hzd``) about its own
   orbit (:class:`OwnPlant`).
@@ -28,6 +28,7 @@ registry:
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -153,12 +154,9 @@ def nominal(s: Setting) -> Controller:
     return controller
 
 
-def hlip(s: Setting) -> Controller:
-    return make_controller(s.model, peer_config(s.cfg, "hlip"), None, gait_speed=s.reference)
-
-
-def capture_point(s: Setting) -> Controller:
-    return make_controller(s.model, peer_config(s.cfg, "capture-point"), None, gait_speed=s.reference)
+def peer(kind: str, s: Setting) -> Controller:
+    """A foot-placement law of ``control/peers.py`` (``controller.kind`` ``kind``)."""
+    return make_controller(s.model, peer_config(s.cfg, kind), None, gait_speed=s.reference)
 
 
 class OwnPlant:
@@ -264,11 +262,11 @@ def carries_state(name: str, cfg: Config) -> bool:
 
 
 #: the peers' names here (``controller.kind``'s peer kinds)
-PEER_NAMES = ("hlip", "capture-point")
+PEER_NAMES = ("hlip", "capture-point", "raibert")
 
 
 #: name -> factory; the order is the tables' and plots' order
 CONTROLLERS: dict[str, Callable[[Setting], Controller]] = {
     "deadbeat": deadbeat, "partial": partial, "exact": exact, "linear": linear, "nominal": nominal,
-    "robust": robust, "hlip": hlip, "capture-point": capture_point, "hzd": hzd,
+    "robust": robust, **{name: functools.partial(peer, name) for name in PEER_NAMES}, "hzd": hzd,
 }

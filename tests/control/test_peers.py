@@ -27,7 +27,9 @@ from deadbeat_cli.control.peers import (
     hlip_matrices,
     impulsive_transition,
     lip_flow,
+    neutral_point_eigenvalue,
     pendulum_of,
+    raibert_gain,
     stone_push_off,
 )
 from deadbeat_cli.errors import ConfigError
@@ -148,6 +150,32 @@ def test_the_gains_are_the_laws(gait_pendulum):
     expect = math.sinh(lam * t1) / lam + math.cosh(lam * t1) / (lam * math.tanh(lam * pend.step_time))
     assert hlip_gain(pend) == pytest.approx(expect, rel=1e-12)
     assert hlip_gain(pend) > capture_gain(pend)
+
+
+@settings(max_examples=40, deadline=None)
+@given(lam=lams, ts=times)
+def test_the_neutral_point_steps_the_lip_with_its_eigenvalue(lam, ts):
+    """Raibert's neutral point (the foot ``v T / 2`` ahead at the strike) is H-LIP's step with
+    ``K = [1, T / 2]``: integrated through a step, the deviation from the orbit shrinks by the
+    eigenvalue ``cosh(lam T) - (lam T / 2) sinh(lam T)`` (the other is zero)."""
+    A, B = hlip_matrices(lam, ts)
+    M = A + B @ np.array([[1.0, ts / 2]])
+    ev = np.sort(np.linalg.eigvals(M).real)
+    rho = neutral_point_eigenvalue(lam, ts)
+    np.testing.assert_allclose(sorted([0.0, rho]), ev, atol=1e-9 * max(1.0, abs(rho)))
+    # a strike state [p, v]: the foot at p + v T / 2 ahead, then the LIP flows for T
+    p, v = 0.1, 0.4
+    nxt = solve_ivp(lambda t, x: [x[1], lam * lam * x[0]], (0.0, ts), [p - (p + v * ts / 2), v],
+                    rtol=1e-11, atol=1e-12).y[:, -1]
+    np.testing.assert_allclose(nxt, M @ [p, v], rtol=1e-7, atol=1e-9)
+
+
+def test_raiberts_gain_is_the_neutral_point_carried_from_mid_stance(gait_pendulum):
+    pend, _ = gait_pendulum
+    lam, t1, T = pend.lam, pend.swing_time, pend.step_time
+    expect = math.sinh(lam * t1) / lam + 0.5 * T * math.cosh(lam * t1)
+    assert raibert_gain(pend) == pytest.approx(expect, rel=1e-12)
+    assert 0.0 < neutral_point_eigenvalue(lam, T) < 1.0  # converges, not in one step
 
 
 @pytest.mark.parametrize("law", list(LAWS))
