@@ -123,9 +123,9 @@ def make_controller(model, cfg: Config, viability=None, margins=None, gait_speed
     inner = _base_controller(model, cfg, viability, margins, gait_speed)
     if c.outside_fit == "exact" and c.kind == "fit":
         bounds = bounds_from_box(model.box.low, model.box.high)
+        from_state = _FromState(cfg, bounds) if cfg.simulation.simulator in FROM_STATE else None
         inner = OutsideFitController(inner, _exact_controller(cfg, bounds),
-                                     (float(model.box.low[0]), float(model.box.high[0])),
-                                     _FromState(cfg, bounds))
+                                     (float(model.box.low[0]), float(model.box.high[0])), from_state)
     if c.two_step:
         inner = TwoStepController(inner)
     if c.filter == "kalman":
@@ -184,6 +184,11 @@ def _exact_controller(cfg: Config, bounds):
 #: rad and rad/s: a mid-stance state whose controlled joints are further than this from the 1-D
 #: map's section (``sim.step.mid_stance_state``: the gait's posture, the joints at rest) is off it
 OFF_SECTION = 0.01
+#: the simulators on which a state off the section is decided on the model's compiled plant: where
+#: that plant is the one the fit was sampled on. On MuJoCo the fit (MuJoCo's own steps) decides
+#: there too: the compiled model is another plant, and deciding on it cost steps (hardware.yaml:
+#: 83 -> 47 steps per fall at 8 N s, 9,946 -> 29 under sensor noise; docs/robust-walking.md)
+FROM_STATE = frozenset({"fast"})
 
 
 class _FromState:
