@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim.recovery import B_FORCE, B_RECORD, map_row
+from ..sim.recovery import B_FORCE, B_RECORD, REC_REACHED, STATE, legs_rows, map_row
 
 #: a step that reaches mid-stance slower than this (|th1dot|, rad/s) counts as stalled
 STALL = 0.1
@@ -118,7 +118,7 @@ class SeeSection:
         return B_RECORD, -1, np.zeros(0), np.zeros((0, 5))
 
     def observed(self, times: np.ndarray, records: np.ndarray) -> None:
-        self.seen.extend(r[:10].copy() for r in records if r[10] == 1.0)
+        self.seen.extend(r[:STATE].copy() for r in records if r[REC_REACHED] == 1.0)
 
 
 class TakeRecovery:
@@ -132,7 +132,7 @@ class TakeRecovery:
         return self.legs
 
     def compiled(self, sections: tuple[float, ...]):
-        return B_FORCE, 0, np.zeros(0), np.array([[*posture, duration] for posture, duration in self.legs])
+        return B_FORCE, 0, np.zeros(0), legs_rows(self.legs)
 
 
 def sample_rescue(plant, t_sec: float, n: int, box_low: np.ndarray, box_high: np.ndarray,

@@ -221,6 +221,8 @@ def markov_step(plant: Plant, controller: Controller, reference: float, rc: Robu
     """``step(speeds, rng)`` for ``markov.estimate_chain``: one disturbed closed-loop step from each
     start speed (NaN where it falls); the disturbance is drawn fresh from ``rng`` for each start."""
     fn = DISTURBANCES[disturbance]
+    sensors = getattr(plant, "first_carry", None)  # hardware: fresh sensor noise per start
+    sensed = sensors is not None and sensors(1) is not None
 
     def step(speeds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         d = fn(rc, magnitude, rng, len(speeds), step_time)
@@ -233,8 +235,7 @@ def markov_step(plant: Plant, controller: Controller, reference: float, rc: Robu
             x[:, 3] = h
         bad = ~np.all(np.isfinite(x), axis=1)
         x[bad, :3] = (-1.0, 0.3, 0.0)  # a placeholder step whose outcome is discarded
-        sensors = getattr(plant, "first_carry", None)  # hardware: fresh sensor noise per start
-        streams = rng.integers(1, 2**53, len(speeds)) if sensors and sensors(1) is not None else None
+        streams = rng.integers(1, 2**53, len(speeds)) if sensed else None
         nxt = _next_speeds(plant, x, d.pushes, streams)
         nxt[bad] = math.nan
         return nxt

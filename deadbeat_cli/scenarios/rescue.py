@@ -21,7 +21,7 @@ import numpy as np
 
 from ..learn.rescue import RescueMap, fit_rescue_map, sample_rescue, section_state
 from ..parallel import map_ordered
-from ..sim.recovery import B_DECIDE, recovery_choice
+from ..sim.recovery import B_DECIDE, REC_KEEP, REC_REACHED, REC_RESCUE, REC_TAKEN, legs_rows, recovery_choice
 from ..sim.sections import SectionState
 
 
@@ -57,10 +57,6 @@ class RescuePolicy:
             self.__dict__["_table"] = t
         return t
 
-    def legs_array(self) -> np.ndarray:
-        """The legs as rows (posture (4), duration)."""
-        return np.array([[*posture, duration] for posture, duration in self.legs], dtype=float)
-
     def __call__(self, s: SectionState) -> Sequence[tuple[Sequence[float], float]] | None:
         t0 = time.perf_counter()
         if s.time not in self.maps:
@@ -77,15 +73,15 @@ class RescuePolicy:
         """What a compiled loop decides with at ``sections`` (its own: ``sim.mujoco.plant``)."""
         if tuple(sections) != self.sections:
             raise ValueError(f"b_sections {sections!r} are not this policy's {self.sections!r}")
-        return B_DECIDE, -1, self.table(), self.legs_array()
+        return B_DECIDE, -1, self.table(), legs_rows(self.legs)
 
     def observed(self, times: np.ndarray, records: np.ndarray) -> None:
         """A compiled step's decisions at the sections it reached, into the log (``keep_log``)."""
         if self.keep_log:
             for t, r in zip(times, records, strict=True):
-                if r[10] == 1.0:
-                    self.log.append(RescueDecision(float(t), float(r[11]), float(r[12]), bool(r[13]),
-                                                   float("nan")))
+                if r[REC_REACHED] == 1.0:
+                    self.log.append(RescueDecision(float(t), float(r[REC_KEEP]), float(r[REC_RESCUE]),
+                                                   bool(r[REC_TAKEN]), float("nan")))
 
     def __getstate__(self) -> dict:
         return {k: v for k, v in self.__dict__.items() if k != "_table"}

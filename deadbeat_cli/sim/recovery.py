@@ -29,8 +29,9 @@ KEEP_BELOW = 0.5
 #: what a plant's compiled phase-B sections do: the maps decide, record the state only, take the
 #: recovery at one section (``sim.mujoco.loop``; the maps' sampler records and forces)
 B_DECIDE, B_RECORD, B_FORCE = 0, 1, 2
-#: a section's record in a compiled step: the state (10), reached (1.0), P(ok) kept and recovered,
-#: taken (1.0)
+#: a section's record in a compiled step: the state (10), then reached (1.0), P(ok) kept and
+#: recovered, taken (1.0) at these columns
+REC_REACHED, REC_KEEP, REC_RESCUE, REC_TAKEN = STATE, STATE + 1, STATE + 2, STATE + 3
 RECORD_WIDTH = STATE + 4
 
 
@@ -45,6 +46,11 @@ def map_row(mean: np.ndarray | None, scale: np.ndarray | None, weights: np.ndarr
     row[_SCALE:_SCALE + STATE] = scale
     row[_W:] = weights
     return row
+
+
+def legs_rows(legs) -> np.ndarray:
+    """A recovery's legs ``((posture (4), duration), ...)`` as rows ``[posture, duration]`` (L, 5)."""
+    return np.array([[*posture, duration] for posture, duration in legs], dtype=float).reshape(-1, 5)
 
 
 @_jit_inline
@@ -81,5 +87,5 @@ def recovery_choice(table, k, x, out):
             out[0] = 1.0
 
 
-__all__ = ["MAP_WIDTH", "KEEP_BELOW", "B_DECIDE", "B_RECORD", "B_FORCE", "RECORD_WIDTH", "map_row",
-           "probability", "recovery_choice"]
+__all__ = ["MAP_WIDTH", "KEEP_BELOW", "B_DECIDE", "B_RECORD", "B_FORCE", "RECORD_WIDTH", "REC_REACHED",
+           "REC_KEEP", "REC_RESCUE", "REC_TAKEN", "legs_rows", "map_row", "probability", "recovery_choice"]

@@ -32,7 +32,7 @@ import numpy as np
 from ..fast._jit import _jit, _jit_inline
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector, _replan_vector
-from ..recovery import B_DECIDE, B_FORCE, recovery_choice
+from ..recovery import B_DECIDE, B_FORCE, REC_KEEP, REC_REACHED, REC_RESCUE, REC_TAKEN, recovery_choice
 from .controller import _apply, _measure, computed_torque, mj_step
 from .hardware import _H_ON, _H_SENSE, _S_CMD, actuate, command, end_of_step, impact, sense
 
@@ -51,10 +51,7 @@ _G_L1, _G_L2, _G_C2, _G_R, _G_C0 = range(5)
                                                                           27, 28, 29)
 #: with ``hardware:`` on, the controller's estimate of the next mid-stance state (th 5, thd 5)
 _O_SENSED = 30
-#: the phase-B section whose recovery was taken (-1: none) and the maps' P(ok) kept and recovered there
-_O_RESCUE, _O_RESCUE_PK, _O_RESCUE_PR = 40, 41, 42
-N_OUT = 43
-
+N_OUT = 40
 #: columns of a recorded row: step time, th (5), thd (5), torques on th1..th4 (4), stance foot x
 N_REC = 16
 #: a stance foot that slid more than ``mujoco.max_slip`` fails the step at the phase's end (so a
@@ -208,7 +205,7 @@ def _section(th, thd, k, btab, bmode, bstate, x, dec):
         x[5 + i] = thd[i]
     for i in range(10):
         bstate[k, i] = x[i]
-    bstate[k, 10] = 1.0
+    bstate[k, REC_REACHED] = 1.0
     mode = int(bmode[0])
     dec[0] = 0.0
     dec[1] = np.nan
@@ -217,9 +214,9 @@ def _section(th, thd, k, btab, bmode, bstate, x, dec):
         recovery_choice(btab, k, x, dec)
     elif mode == B_FORCE and k == int(bmode[1]):
         dec[0] = 1.0
-    bstate[k, 11] = dec[1]
-    bstate[k, 12] = dec[2]
-    bstate[k, 13] = dec[0]
+    bstate[k, REC_KEEP] = dec[1]
+    bstate[k, REC_RESCUE] = dec[2]
+    bstate[k, REC_TAKEN] = dec[0]
     return dec[0] != 0.0
 
 
@@ -243,7 +240,7 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     array arguments. ``hv``, ``hs``: the hardware layer's settings and carried state
     (``hardware``; off: the controller reads the true state, its torques act at once), ``seed``
     its sensors' noise. ``btimes, btab, blegs, bmode, bstate``: the recovery's phase-B sections
-    (module docstring; no sections: ``btimes`` empty); ``bstate`` (sections, 11) gets the state
+    (module docstring; no sections: ``btimes`` empty); ``bstate`` (sections, 14) gets the state
     read at each section, 1.0 where it was reached, the maps' P(ok) kept and recovered there and
     1.0 where the recovery was taken (``sim.recovery.RECORD_WIDTH``)."""
     for i in range(N_OUT):
@@ -310,10 +307,9 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         sense(hv, hs, qpos, qvel, 0.0, s, eth, ethd)
     _phase_vector(mth, tgt, cfg[_C_DA], mthd, kp, kd, ph, cfg[_C_MATCH] != 0.0)
     out[_O_FAIL] = _F_OK
-    out[_O_RESCUE] = -1.0
     nb = btimes.shape[0]
     for i in range(nb):
-        bstate[i, 10] = 0.0
+        bstate[i, REC_REACHED] = 0.0
     if thd[1] >= 0.0:  # a failure that already holds at the phase start (sim.step.START_GUARDS)
         out[_O_FAIL] = _F_FELL
     elif qpos[1] <= 0.0:
@@ -447,9 +443,6 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
                     if _section(mth, mthd, kb, btab, bmode, bstate, xb, dec):
                         leg = 0
                         t_leg = tau_b
-                        out[_O_RESCUE] = kb
-                        out[_O_RESCUE_PK] = dec[1]
-                        out[_O_RESCUE_PR] = dec[2]
                         _replan_vector(tph, mth, mthd, tacc, blegs[0, :4], blegs[0, 4], kp, kd, ph)
                         break
                     kb += 1
