@@ -74,6 +74,17 @@ def _lock_out(out: Path) -> None:
     stack.enter_context(folder_lock(out, shlex.join(["deadbeat", *sys.argv[1:]])))
 
 
+def _compile_helper(cfg: Config) -> None:
+    """On a first run (the compiled simulator's kernels not in numba's cache), compile them on a
+    second core while the body runs (``sim/fast/warmup.py``); stopped when the body ends."""
+    from .sim.fast.warmup import compiling_helper
+
+    stack = _body_stack.get()
+    if stack is None:
+        raise RuntimeError("_compile_helper belongs in a body run by _run")
+    stack.enter_context(compiling_helper(cfg.simulation.simulator))
+
+
 def _load(config: Path | None, overrides: dict[str, Any] | None = None) -> Config:
     """The config (default: the paper's, packaged) with the flags' overrides and its ``auto``
     fields derived from the robot."""
@@ -152,6 +163,7 @@ def gait(
                             "(walking forward is th1dot < 0)")
         cfg = _load(config, {"control.tracking": tracking})
         _lock_out(out)
+        _compile_helper(cfg)
         with err.status(Text("gait: solving eq. 16 and the Jacobian")):
             return gait_stage(cfg, out, speed=speed, plots=not no_plots,
                               progress=lambda m: err.log(m))
@@ -196,6 +208,7 @@ def fit(
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
         _lock_out(out)
+        _compile_helper(cfg)
         with err.status(Text("fit: affine least squares, then the Gaussian process")):
             return fit_stage(cfg, out, data=data, test_data=test_data, plots=not no_plots,
                              progress=lambda m: err.log(m), jobs=jobs)
@@ -258,6 +271,7 @@ def sample(
         cfg = _load(config, {"sample.design": "points" if points is not None and design is None
                              else design, "sample.n": n, "sample.seed": seed, "sample.budget": budget})
         _lock_out(out)
+        _compile_helper(cfg)
         if budget is not None and cfg.sample.design != "adaptive":
             raise UserError(f"--budget needs --design adaptive (the design is {cfg.sample.design!r})")
         if cfg.sample.design == "points" and points is None:
@@ -347,6 +361,7 @@ def scenario(
     def body() -> dict[str, Any]:
         cfg = _with_kind(_load(config, {"controller.refinement": refinement}), controller_kind)
         _lock_out(out)
+        _compile_helper(cfg)
         with err.status(Text(f"scenario {name}: closed loop on the plant")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
                                   stones_file=stones, plots=not no_plots,
@@ -401,6 +416,7 @@ def robustness(
                             "1 <= max-steps <= 1000000")
         cfg = _load(config, {"robustness.walks": walks, "robustness.max_steps": max_steps})
         _lock_out(out)
+        _compile_helper(cfg)
         return robustness_stage(cfg, out, model_path=model, jobs=jobs, backend=backend,
                                 scheduler=scheduler, force=force, plots=not no_plots, console=err)
 
@@ -442,6 +458,7 @@ def run(
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         cfg = _load(config)
         _lock_out(out)
+        _compile_helper(cfg)
         return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err,
                             plots=not no_plots)
 
@@ -492,6 +509,7 @@ def design(
             raise UserError(f"--clearance: {clearance!r} is out of range; allowed: 0 <= clearance < 0.5 m")
         cfg = _load(config)
         _lock_out(out)
+        _compile_helper(cfg)
         return design_stage(cfg, out, speed=speed, budget=budget_torque, points=points,
                             refine=refine, seed=seed, clearance=clearance, progress=lambda m: err.log(m))
 

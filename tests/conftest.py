@@ -13,6 +13,8 @@ from deadbeat_cli.config import Config, load_config
 from deadbeat_cli.sim.build import build
 
 ROOT = Path(__file__).resolve().parents[1]
+#: no compile helper beside the test workers (sim/fast/warmup.py; tests/sim/test_warmup.py turns it on)
+os.environ.setdefault("DEADBEAT_PRECOMPILE", "0")
 PAPER_YAML = ROOT / "configs" / "paper.yaml"
 
 
