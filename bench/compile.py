@@ -126,7 +126,8 @@ def _same_outputs(a: Path, b: Path) -> bool:
             continue
         with h5py.File(a / name) as fa, h5py.File(b / name) as fb:
             da, db = datasets(fa), datasets(fb)
-            if da.keys() != db.keys() or not all(np.array_equal(da[k], db[k]) for k in da):
+            same = (np.array_equal(da[k], db[k], equal_nan=da[k].dtype.kind == "f") for k in da)
+            if da.keys() != db.keys() or not all(same):
                 return False
     return True
 
