@@ -306,3 +306,35 @@ def test_the_cli_walks_hzd_in_its_scenarios(small_model, tmp_path):
     r = run_cli("scenario", "stepping-stones", "--config", str(PAPER_YAML), "--out", str(out),
                 "--controller", "hzd", "--no-plots")
     assert r.returncode == 2 and "no foothold law" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_compiled_io_linearisation_is_the_python_one(gait):
+    """MuJoCo's HZD controller (``sim.mujoco.controller.hzd_torque``: eq. 8 on the compiled
+    simulator's tables, one scalar equation for the phase's acceleration) against ``sim.hzd.io_torque``
+    (the pinned model of ``model.dynamics``, ``(L_g L_f y)^-1`` by matrices, ``J_dot`` by differences)
+    off the constraints: the same torques to 1e-8, the same outputs, and the torques give the
+    commanded output acceleration on the pinned model."""
+    from deadbeat_cli.model.dynamics import B_THETA
+    from deadbeat_cli.sim.fast.tables import model_table
+    from deadbeat_cli.sim.hzd import _output_jacobian, io_torque
+    from deadbeat_cli.sim.mujoco.controller import hzd_torque
+
+    bp, vc, o, rate = gait
+    tab, alpha = model_table(bp), np.ascontiguousarray(vc.alpha)
+    rng = np.random.default_rng(32)
+    for _ in range(100):
+        theta = vc.theta_plus + rng.uniform(0, 1) * vc.span
+        th = vc.q(theta) + rng.normal(0, 0.02, 5)
+        thd = vc.dq(theta) * rate + rng.normal(0, 0.2, 5)
+        tau, y = np.empty(4), np.empty(4)
+        r = hzd_torque(tab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, th, thd, 400.0, 40.0, tau, y)
+        u = io_torque(bp, vc, th, thd, 400.0, 40.0)[0]
+        np.testing.assert_allclose(tau, u, rtol=1e-8, atol=1e-8 * np.abs(u).max())
+        np.testing.assert_allclose(y, vc.outputs(th), atol=1e-12)
+        assert r == pytest.approx(phase_rate(vc, th, thd), abs=1e-12)
+        # y'' = -Kp y - Kd y' on the pinned model, J_dot thd by differences of the output Jacobian
+        M, h, _, _ = stance_dynamics(bp, th, thd)
+        thdd = np.linalg.solve(M, B_THETA @ tau - h)
+        J, eps = _output_jacobian(vc, th), 1e-6
+        jdot = (_output_jacobian(vc, th + eps * thd) - _output_jacobian(vc, th - eps * thd)) @ thd / (2 * eps)
+        np.testing.assert_allclose(J @ thdd + jdot, -400.0 * y - 40.0 * (J @ thd), rtol=1e-6, atol=1e-5)

@@ -98,4 +98,89 @@ def _apply(ctrl, s, tau):
     ctrl[2 * o + 1] = tau[3]
 
 
-__all__ = ["computed_torque", "mj_step", "LIBMUJOCO"]
+@_jit_inline
+def _bezier(alpha, s, order, out):
+    """``control.hzd.bezier``: each row of ``alpha`` (n, M+1) as a Bezier polynomial, its
+    ``order``-th derivative (0, 1 or 2) in s at ``s``, into ``out`` (n,)."""
+    deg = alpha.shape[1] - 1
+    m = deg - order
+    scale = 1.0
+    for j in range(order):
+        scale *= deg - j
+    for i in range(alpha.shape[0]):
+        acc = 0.0
+        binom = 1.0
+        for k in range(m + 1):
+            if order == 0:
+                c = alpha[i, k]
+            elif order == 1:
+                c = alpha[i, k + 1] - alpha[i, k]
+            else:
+                c = alpha[i, k + 2] - 2.0 * alpha[i, k + 1] + alpha[i, k]
+            acc += c * binom * s ** k * (1.0 - s) ** (m - k)
+            binom = binom * (m - k) / (k + 1)
+        out[i] = scale * acc
+
+
+@_jit_inline
+def _knee_offset(l1, l2, knee, order):
+    """``control.hzd.knee_offset``: the hip-to-foot line's angle beyond the thigh's, or its first or
+    second derivative in the knee angle."""
+    if order == 0:
+        return math.atan2(l2 * math.sin(knee), l1 + l2 * math.cos(knee))
+    n = l2 * (l1 * math.cos(knee) + l2)
+    d = l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(knee)
+    if order == 1:
+        return n / d
+    dn = -l1 * l2 * math.sin(knee)
+    return (dn * d - n * 2.0 * dn) / (d * d)
+
+
+@_jit
+def hzd_torque(tab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y):
+    """Input-output linearisation on the virtual constraints ``y = th_c - h(theta)`` (Westervelt et
+    al. 2007, eq. 5.37; ``sim.hzd.io_torque``) on the pinned model ``tab``: the torques on th1..th4
+    (into ``tau``) that give ``y'' = -kp y - kd y'``; the outputs into ``y``; returns the phase
+    variable's rate.
+
+    With ``theta = th0 + th1 + phi(th3)``, ``y'' = thdd_c - h' sigma - h'' theta'^2 - h' phi'' th3'^2``
+    (``sigma = th0'' + th1'' + phi' th3''``), so ``thdd_c = w + h' sigma`` with ``w = v + h''
+    theta'^2 + h' phi'' th3'^2``; eq. 8 makes ``th1''`` affine in ``thdd_c`` (``_accel``), which
+    leaves one scalar equation for ``sigma``; the torques are then eq. 2's (``_joint_torques``)."""
+    p0 = _knee_offset(l1, l2, th[3], 0)
+    p1 = _knee_offset(l1, l2, th[3], 1)
+    p2 = _knee_offset(l1, l2, th[3], 2)
+    s = (th[0] + th[1] + p0 - theta_plus) / span
+    h = np.empty(4)
+    h1 = np.empty(4)
+    h2 = np.empty(4)
+    _bezier(alpha, s, 0, h)
+    _bezier(alpha, s, 1, h1)
+    _bezier(alpha, s, 2, h2)
+    rate = thd[0] + thd[1] + p1 * thd[3]
+    w = np.empty(4)
+    for i in range(4):
+        j = 0 if i == 0 else i + 1
+        h1[i] /= span
+        h2[i] /= span * span
+        y[i] = th[j] - h[i]
+        yd = thd[j] - h1[i] * rate
+        w[i] = -kp * y[i] - kd * yd + h2[i] * rate * rate + h1[i] * p2 * thd[3] * thd[3]
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    q = np.zeros(5)
+    a0 = _accel(tab, th, thd, q, sa, ca, ad)
+    q[0], q[2], q[3], q[4] = h1[0], h1[1], h1[2], h1[3]
+    ah = _accel(tab, th, thd, q, sa, ca, ad)
+    q[0], q[2], q[3], q[4] = w[0], w[1], w[2], w[3]
+    aw = _accel(tab, th, thd, q, sa, ca, ad)
+    sigma = (w[0] + aw + p1 * w[2]) / (1.0 - h1[0] - (ah - a0) - p1 * h1[2])
+    q[0], q[2], q[3], q[4] = w[0] + h1[0] * sigma, w[1] + h1[1] * sigma, w[2] + h1[2] * sigma, \
+        w[3] + h1[3] * sigma
+    _accel(tab, th, thd, q, sa, ca, ad)
+    _joint_torques(tab, q, sa, ca, ad, tau)
+    return rate
+
+
+__all__ = ["computed_torque", "hzd_torque", "mj_step", "LIBMUJOCO"]

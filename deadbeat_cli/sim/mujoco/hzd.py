@@ -3,7 +3,8 @@ on MuJoCo's own steps, a timestep loop in Python (the HZD controller is not comp
 
 MuJoCo's model, state layout, strike depth and contact settings are the compiled plant's
 (``mjcf``, ``loop.place``, ``plant.STRIKE_DEPTH``). Per control tick the controller measures the
-joints of the stance labelling and computes ``sim.hzd.io_torque`` on the pinned model; the strike
+joints of the stance labelling and computes the IO linearisation on the pinned model (the compiled
+``controller.hzd_torque``, ``sim.hzd.io_torque``'s law); the strike
 is the swing sphere reaching the floor past mid-swing; the torques are off for
 ``mujoco.torque_off`` while the impact runs through the contact, then the next step's constraints
 start from the measured state (``control.hzd.step_constraints``: velocity matching, with the
@@ -23,8 +24,10 @@ import numpy as np
 from ...config import MujocoConfig
 from ...control.hzd import VirtualConstraints, mid_stance_phase, phase_rate, step_constraints
 from ...model.kinematics import Biped
-from ..hzd import hzd_update, io_torque
+from ..fast.tables import model_table
+from ..hzd import hzd_update
 from ..step import Failure, StepResult
+from .controller import hzd_torque
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
 from .plant import STRIKE_DEPTH
@@ -75,6 +78,7 @@ class MujocoHZDPlant:
         p = bp.params
         self._geo = np.array([p.l1, p.l2, p.c2, ms.foot_radius, p.c0])
         self._vc, self._stance, self._x_stance = design, 0, 0.0
+        self._tab = model_table(self.model)
         self.max_output_error = 0.0
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -102,13 +106,14 @@ class MujocoHZDPlant:
         pushing = push is not None and push[0] != 0.0
         s, vc = self._stance, self._vc
         t, tau, peak, quiet, n, strike_t, length = 0.0, np.zeros(4), np.zeros(4), 0, 0, math.nan, math.nan
-        work = 0.0
+        work, y, alpha = 0.0, np.zeros(4), np.ascontiguousarray(vc.alpha, dtype=float)
         while True:
             if quiet == 0 and n % every == 0:
                 th, thd = _measure(d.qpos, d.qvel, s)
-                tau = io_torque(self.model, vc, th, thd, self.kp, self.kd)[0]
+                hzd_torque(self._tab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, th, thd, self.kp,
+                           self.kd, tau, y)
                 peak = np.maximum(peak, np.abs(tau))
-                self.max_output_error = max(self.max_output_error, float(np.max(np.abs(vc.outputs(th)))))
+                self.max_output_error = max(self.max_output_error, float(np.max(np.abs(y))))
             o = 1 - s
             d.ctrl[[2 * s, 2 * o, 2 * s + 1, 2 * o + 1]] = 0.0 if quiet else tau
             d.xfrc_applied[:] = 0.0
@@ -127,6 +132,7 @@ class MujocoHZDPlant:
                 quiet -= 1
                 if quiet == 0:  # the impact has run through the contact: this step's constraints
                     vc = step_constraints(self.model, self.design, th, thd, update)
+                    alpha = np.ascontiguousarray(vc.alpha, dtype=float)
                 continue
             if math.isfinite(strike_t) and before > 0 >= th[0] + th[1]:  # the next mid-stance
                 self._vc, self._stance = vc, s
