@@ -21,6 +21,9 @@ from common import RESULTS, ROOT  # noqa: E402
 PLANTS = (("peers_fast_ideal", "ideal plant"),
           ("peers_fast_computed-torque", "compiled computed-torque plant"),
           ("peers_mujoco_computed-torque", "MuJoCo"))
+#: studies of further controllers on a plant's draws (``bench/peers.py --label``), drawn beside its
+#: own: the same walks, steps, seed and rows
+EXTRA = {"peers_mujoco_computed-torque": ("peers_mujoco_computed-torque_hzd500",)}
 COLOURS = {"robust": "#1f77b4", "deadbeat": "#9ecae1", "hlip": "#d62728", "capture-point": "#ff9896",
            "hzd": "#2ca02c"}
 
@@ -36,6 +39,27 @@ def parse(cell: str) -> tuple[float, float, float, bool]:
     return float(m[1]), float(m[2]), float(m[3]), False
 
 
+def merged(data: dict, key: str) -> dict:
+    """The record ``key`` with the controllers of its :data:`EXTRA` studies appended (each checked to
+    be on the same draws)."""
+    rec = dict(data[key])
+    rows = [list(r) for r in rec["mean_steps_to_failure"]]
+    ctrls = list(rec["controllers"])
+    for extra in EXTRA.get(key, ()):
+        if extra not in data:
+            continue
+        other = data[extra]
+        same = [(rec[k], other[k]) for k in ("walks", "max_steps", "seed")]
+        cells = [r[:2] for r in other["mean_steps_to_failure"]]
+        if any(a != b for a, b in same) or cells != [r[:2] for r in rows]:
+            raise SystemExit(f"{extra}: not on {key}'s draws (walks, max_steps, seed, rows): {same}")
+        ctrls += other["controllers"]
+        for r, o in zip(rows, other["mean_steps_to_failure"], strict=True):
+            r += o[2:]
+    rec.update(controllers=ctrls, mean_steps_to_failure=rows)
+    return rec
+
+
 def main() -> None:
     import json
 
@@ -43,7 +67,7 @@ def main() -> None:
     plants = [(k, t) for k, t in PLANTS if k in data]
     fig, axes = plt.subplots(1, len(plants), figsize=(5 * len(plants), 4.2), sharey=True)
     for ax, (key, title) in zip(np.atleast_1d(axes), plants, strict=True):
-        rec = data[key]
+        rec = merged(data, key)
         ctrls = rec["controllers"]
         rows = rec["mean_steps_to_failure"]
         width = 0.8 / len(ctrls)
