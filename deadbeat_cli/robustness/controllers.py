@@ -180,8 +180,9 @@ class OwnPlant:
 def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
     """The package's HZD gait (``learn.hzd_design.HZD_GAIT``) with its event-based update
     (``control.hzd.EventUpdate``, its gains from the model's zero dynamics), walking the ideal
-    plant held on its constraints (``sim.hzd``) or MuJoCo under input-output linearisation
-    (``sim.mujoco.hzd``): a ConfigError (one line) on any other plant, a DataFileError for another
+    plant held on its constraints (``sim.hzd.ZeroDynamicsPlant``), the computed-torque plant
+    (``sim.hzd.ComputedTorqueHZDPlant``) or MuJoCo (``sim.mujoco.hzd``) under input-output
+    linearisation: a ConfigError (one line) on any other plant, a DataFileError for another
     robot."""
     from ..config import config_to_dict
     from ..control.hzd import EventUpdate, orbit
@@ -190,11 +191,11 @@ def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
     from ..sim.hzd import ZeroDynamicsPlant, event_gains, orbit_speed
 
     plant = (cfg.simulation.simulator, cfg.control.tracking)
-    if plant not in (("fast", "ideal"), ("mujoco", "computed-torque")):
+    if plant not in (("fast", "ideal"), ("fast", "computed-torque"), ("mujoco", "computed-torque")):
         raise ConfigError(f"robustness.controllers: hzd walks the ideal plant held on its virtual "
-                          f"constraints (sim.hzd) or MuJoCo; this config's plant is {plant[0]} under "
-                          f"{plant[1]} tracking: drop hzd, or set simulation.simulator: fast with "
-                          "control.tracking: ideal, or mujoco")
+                          f"constraints, the computed-torque plant under input-output linearisation "
+                          f"(sim.hzd) or MuJoCo; this config's plant is {plant[0]} under {plant[1]} "
+                          "tracking: drop hzd, or set simulation.simulator: fast or mujoco")
     design = load_gait(HZD_GAIT, bp, config_to_dict(cfg)["model"])
     model_plant = ZeroDynamicsPlant(bp, design)
     speed, step_time = orbit_speed(model_plant, orbit(bp, design).mid_stance_speed)
@@ -204,6 +205,12 @@ def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
 
         return OwnPlant(update, lambda b: MujocoHZDPlant(b, cfg.mujoco, design, model=bp), speed,
                         step_time, "MuJoCo, on the HZD constraints (IO linearisation)")
+    if plant[1] == "computed-torque":
+        from ..sim.hzd import ComputedTorqueHZDPlant
+
+        speed, step_time = orbit_speed(ComputedTorqueHZDPlant(bp, design), speed)
+        return OwnPlant(update, lambda b: ComputedTorqueHZDPlant(b, design, model=bp), speed,
+                        step_time, "computed-torque (eq. 2), on the HZD constraints (IO linearisation)")
     return OwnPlant(update, lambda b: ZeroDynamicsPlant(b, design), speed, step_time,
                     "ideal, on the HZD constraints")
 

@@ -300,6 +300,14 @@ def sweep(bp: Biped, vc: VirtualConstraints, theta: float, sigma: float, *, to_s
     return _Sweep(Failure.OK, stop, sigma, t, peak, work)
 
 
+def on_design(design: VirtualConstraints, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """The state at mid-stance on ``design`` with ``th1_dot = speed``, where every HZD plant
+    starts a walk."""
+    tm = mid_stance_phase(design)
+    dq = design.dq(tm)
+    return design.q(tm), dq * (speed / dq[1])
+
+
 def hzd_update(design: VirtualConstraints, foot_placement: float, within: dict) -> float:
     """The update an HZD plant's ``step`` is asked for (the final swing-thigh angle less the
     design's); a ValueError for what no HZD plant does: footholds with heights (``dh``) and
@@ -327,9 +335,7 @@ class ZeroDynamicsPlant:
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """The state at mid-stance on the designed constraints with ``th1_dot = speed``."""
         self._vc = self.design
-        tm = mid_stance_phase(self.design)
-        dq = self.design.dq(tm)
-        return self.design.q(tm), dq * (speed / dq[1])
+        return on_design(self.design, speed)
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, **within: object) -> StepResult:
@@ -363,7 +369,142 @@ class ZeroDynamicsPlant:
                           push_off_work=0.0)
 
 
-def event_gains(plant: ZeroDynamicsPlant, speed: float, h: float = 1e-3) -> tuple[float, float, float]:
+@dataclass(frozen=True)
+class _Phase:
+    status: Failure
+    x: np.ndarray  # (10,) the state it ends in
+    time: float  # step time at its end
+    peak: np.ndarray  # (4,) peak |torque| per joint
+    positive_work: float
+
+
+@dataclass(eq=False)
+class ComputedTorqueHZDPlant:
+    """The computed-torque plant on HZD constraints: eq. 2 of the robot ``bp`` (stance foot
+    pinned, 10 states) under the input-output linearisation computed on ``model`` (default ``bp``;
+    ``sim.fast.hzd``), DOP853 (scipy) mid-stance to mid-stance as the closed loops step a plant;
+    the foot-strike is eq. 3 on ``bp`` (no push-off), then the next step's constraints start from
+    the post-impact state (``control.hzd.step_constraints``, the event-based update). A push
+    (impulse N s, height above the hip m, step time s) jumps the rates by ``M^-1 J^T P`` (finite
+    torques), which the law's PD terms then damp. Guards, checked at each phase's start too: the
+    stance foot's vertical force (flight), the phase variable's rate (fell backward), the hip's
+    height, the swing foot through the ground before mid-swing (stubbing), ``t_max``."""
+
+    bp: Biped
+    design: VirtualConstraints
+    model: Biped | None = None
+    kp: float = 400.0
+    kd: float = 40.0
+    t_max: float = 3.0
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    _vc: VirtualConstraints | None = None
+
+    def __post_init__(self) -> None:
+        from .fast.tables import model_table
+
+        self._tab = model_table(self.bp)
+        self._mtab = model_table(self.model or self.bp)
+
+    def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The state at mid-stance on the designed constraints with ``th1_dot = speed``."""
+        self._vc = self.design
+        return on_design(self.design, speed)
+
+    def _law(self, vc: VirtualConstraints):
+        from .fast.hzd import hzd_rhs
+
+        alpha = np.ascontiguousarray(vc.alpha, dtype=float)
+        xd, tau, y, g = np.empty(10), np.empty(4), np.empty(4), np.empty(5)
+
+        def rhs(t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            hzd_rhs(self._tab, self._mtab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, self.kp,
+                    self.kd, np.ascontiguousarray(x, dtype=float), xd, tau, y, g)
+            return xd, tau, g
+        return rhs
+
+    def _phase(self, vc: VirtualConstraints, x0: np.ndarray, t0: float, goal: str,
+               push: np.ndarray | None) -> _Phase:
+        """One phase from ``x0`` at step time ``t0`` to its goal: ``strike`` (the swing foot down
+        through the ground past mid-swing) or ``mid`` (``th0 + th1`` through zero, mid-stance)."""
+        from .fast.hzd import G_FORCE, G_HIP, G_MID, G_RATE, G_SWING
+
+        law = self._law(vc)
+
+        def past_mid_swing(x: np.ndarray) -> bool:
+            return vc.s(vc.phase(x[:5])) > 0.5
+
+        def guard(index: int, direction: float, when=None):
+            def ev(t: float, x: np.ndarray) -> float:
+                if when is not None and not when(x):
+                    return 1.0
+                return float(law(t, x)[2][index])
+            ev.terminal, ev.direction = True, direction
+            return ev
+
+        goal_ev = (guard(G_SWING, -1, past_mid_swing) if goal == "strike" else guard(G_MID, -1))
+        failures = [(guard(G_FORCE, -1), Failure.FLIGHT), (guard(G_RATE, 1), Failure.FELL_BACKWARD),
+                    (guard(G_HIP, -1), Failure.HIP_BELOW_GROUND)]
+        if goal == "strike":
+            failures.append((guard(G_SWING, -1, lambda x: 0.05 < vc.s(vc.phase(x[:5])) <= 0.5),
+                             Failure.STUBBING))
+        events = [goal_ev, *(e for e, _ in failures)]
+        x, t, peak, work = np.asarray(x0, dtype=float), t0, np.zeros(4), 0.0
+        pending = push is not None and push[0] != 0.0 and push[2] >= t0
+        while True:
+            _, tau, g = law(t, x)
+            start = [g[G_FORCE] <= 0, g[G_RATE] >= 0, g[G_HIP] <= 0]
+            for failed, code in zip(start, (Failure.FLIGHT, Failure.FELL_BACKWARD,
+                                            Failure.HIP_BELOW_GROUND), strict=True):
+                if failed:  # a failure that holds where the phase (or its part) starts
+                    return _Phase(code, x, t, peak, work)
+            end = min(push[2], t0 + self.t_max) if pending else t0 + self.t_max
+            sol = solve_ivp(lambda tt, xx: law(tt, xx)[0].copy(), (t, end), x, method="DOP853",
+                            rtol=self.rtol, atol=self.atol, events=events)
+            power = np.empty(len(sol.t))
+            for k in range(len(sol.t)):  # at the integrator's steps: peaks and positive work
+                _, tau, _ = law(sol.t[k], sol.y[:, k])
+                peak = np.maximum(peak, np.abs(tau))
+                power[k] = max(float(tau @ sol.y[6:, k]), 0.0)
+            work += float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(sol.t)))
+            x, t = sol.y[:, -1].copy(), float(sol.t[-1])
+            for i, te in enumerate(sol.t_events):
+                if len(te):
+                    x = sol.y_events[i][0].copy()
+                    status = Failure.OK if i == 0 else failures[i - 1][1]
+                    return _Phase(status, x, float(te[0]), peak, work)
+            if not pending:
+                return _Phase(Failure.TIMEOUT, x, t, peak, work)
+            from .fast.hzd import push_rates
+
+            th, thd = x[:5].copy(), x[5:].copy()
+            push_rates(self._tab, th, thd, float(push[0]), float(push[1]))
+            x, pending = np.concatenate([th, thd]), False
+
+    def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
+             push: np.ndarray | None = None, **within: object) -> StepResult:
+        update = hzd_update(self.design, foot_placement, within)
+        vc = self._vc if self._vc is not None else self.design
+        a = self._phase(vc, np.concatenate([th, thd]), 0.0, "strike", push)
+        if a.status != Failure.OK:
+            return StepResult(a.status, np.full(5, np.nan), np.full(5, np.nan), failure_time=a.time)
+        th_m, thd_m = a.x[:5], a.x[5:]
+        length = step_length(self.bp, th_m)
+        imp = foot_strike(self.bp, th_m, thd_m, 0.0)
+        th_p, thd_p = swap_legs(th_m, imp.qd_plus[2:])
+        nxt = step_constraints(self.model or self.bp, self.design, th_p, thd_p, update)
+        b = self._phase(nxt, np.concatenate([th_p, thd_p]), a.time, "mid", push)
+        if b.status != Failure.OK:
+            return StepResult(b.status, np.full(5, np.nan), np.full(5, np.nan), failure_time=b.time)
+        self._vc = nxt
+        return StepResult(Failure.OK, b.x[:5], b.x[5:], step_time=b.time, swing_time=a.time,
+                          phase_b_time=b.time - a.time, step_length=length,
+                          peak_torque=np.maximum(a.peak, b.peak), joint_work=math.nan,
+                          positive_work=a.positive_work + b.positive_work, push_off_work=0.0)
+
+
+def event_gains(plant: ZeroDynamicsPlant | ComputedTorqueHZDPlant, speed: float, h: float = 1e-3
+                ) -> tuple[float, float, float]:
     """``(F_s, F_u, F_v)``: the mid-stance map's slopes about the orbit (mid-stance speed
     ``speed``) in the speed, this step's update and the previous step's, by central differences
     on ``plant`` (two steps for ``F_v``: ``s2 = F(s1(v), 0)``, ``F_v = ds2/dv - F_s ds1/dv``)."""
@@ -387,7 +528,8 @@ def event_gains(plant: ZeroDynamicsPlant, speed: float, h: float = 1e-3) -> tupl
     return f_s, f_u, f_v
 
 
-def orbit_speed(plant: ZeroDynamicsPlant, guess: float, tol: float = 1e-10) -> tuple[float, float]:
+def orbit_speed(plant: ZeroDynamicsPlant | ComputedTorqueHZDPlant, guess: float, tol: float = 1e-10
+                ) -> tuple[float, float]:
     """The plant's own periodic mid-stance speed (its sweep's discretisation; secant iterations on
     ``F(s) - s`` from ``guess``, e.g. the closed form's) and that step's time."""
     a = float(plant.design.alpha[1, -1])

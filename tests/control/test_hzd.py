@@ -309,15 +309,15 @@ def test_the_cli_walks_hzd_in_its_scenarios(small_model, tmp_path):
 
 
 def test_the_compiled_io_linearisation_is_the_python_one(gait):
-    """MuJoCo's HZD controller (``sim.mujoco.controller.hzd_torque``: eq. 8 on the compiled
+    """The compiled HZD controller (``sim.fast.hzd.hzd_torque``: eq. 8 on the compiled
     simulator's tables, one scalar equation for the phase's acceleration) against ``sim.hzd.io_torque``
     (the pinned model of ``model.dynamics``, ``(L_g L_f y)^-1`` by matrices, ``J_dot`` by differences)
     off the constraints: the same torques to 1e-8, the same outputs, and the torques give the
     commanded output acceleration on the pinned model."""
     from deadbeat_cli.model.dynamics import B_THETA
+    from deadbeat_cli.sim.fast.hzd import hzd_torque
     from deadbeat_cli.sim.fast.tables import model_table
     from deadbeat_cli.sim.hzd import _output_jacobian, io_torque
-    from deadbeat_cli.sim.mujoco.controller import hzd_torque
 
     bp, vc, o, rate = gait
     tab, alpha = model_table(bp), np.ascontiguousarray(vc.alpha)
@@ -338,3 +338,89 @@ def test_the_compiled_io_linearisation_is_the_python_one(gait):
         J, eps = _output_jacobian(vc, th), 1e-6
         jdot = (_output_jacobian(vc, th + eps * thd) - _output_jacobian(vc, th - eps * thd)) @ thd / (2 * eps)
         np.testing.assert_allclose(J @ thdd + jdot, -400.0 * y - 40.0 * (J @ thd), rtol=1e-6, atol=1e-5)
+
+
+def test_the_compiled_hzd_plant_is_eq2_under_the_law(gait):
+    """``sim.fast.hzd.hzd_rhs`` on a robot other than the controller's model: the torques are the
+    law on the model (``sim.hzd.io_torque``), the accelerations eq. 2 of the robot (``model.dynamics``:
+    ``M thdd + h = B u``), the vertical ground force eq. 1's ``M_xy thdd + h_xy``."""
+    from deadbeat_cli.model.dynamics import B_THETA
+    from deadbeat_cli.robustness.walks import mismatched
+    from deadbeat_cli.sim.fast.hzd import G_FORCE, G_MID, G_RATE, hzd_rhs
+    from deadbeat_cli.sim.fast.tables import model_table
+    from deadbeat_cli.sim.hzd import io_torque
+
+    bp, vc, _, rate = gait
+    robot = mismatched(bp, np.array([1.2, 0.8, 1.1, 0.9, 1.15, 0.85]))
+    tab, mtab, alpha = model_table(robot), model_table(bp), np.ascontiguousarray(vc.alpha)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        theta = vc.theta_plus + rng.uniform(0, 1) * vc.span
+        th = vc.q(theta) + rng.normal(0, 0.02, 5)
+        thd = vc.dq(theta) * rate + rng.normal(0, 0.2, 5)
+        xd, tau, y, g = np.empty(10), np.empty(4), np.empty(4), np.empty(5)
+        hzd_rhs(tab, mtab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, 400.0, 40.0, np.r_[th, thd], xd,
+                tau, y, g)
+        u = io_torque(bp, vc, th, thd, 400.0, 40.0)[0]
+        np.testing.assert_allclose(tau, u, rtol=1e-8, atol=1e-8 * np.abs(u).max())
+        M, h, Mxy, hxy = stance_dynamics(robot, th, thd)
+        np.testing.assert_allclose(xd[:5], thd, rtol=0, atol=0)
+        np.testing.assert_allclose(M @ xd[5:] + h, B_THETA @ tau, atol=1e-8 * np.abs(tau).max())
+        assert g[G_FORCE] == pytest.approx((Mxy @ xd[5:] + hxy)[1], rel=1e-9)
+        assert g[G_RATE] == pytest.approx(phase_rate(vc, th, thd), abs=1e-12)
+        assert g[G_MID] == th[0] + th[1]
+
+
+def test_a_push_on_the_hzd_plant_changes_the_foot_momentum_by_its_moment(gait):
+    """``push_rates`` (finite torques: ``thd += M^-1 J^T P``): the angular momentum about the stance
+    foot changes by the impulse's moment (``sim.hzd._push_moment``, ``-y_p P``) and the kinetic
+    energy by ``P`` times the push point's mean horizontal speed (the impulse's work)."""
+    from deadbeat_cli.control.hzd import foot_momentum
+    from deadbeat_cli.model.dynamics import kinetic_energy
+    from deadbeat_cli.model.kinematics import point_jacobian
+    from deadbeat_cli.sim.fast.hzd import push_rates
+    from deadbeat_cli.sim.fast.tables import model_table
+    from deadbeat_cli.sim.hzd import _push_moment
+
+    bp, vc, _, rate = gait
+    tab = model_table(bp)
+    for theta_frac, impulse, height in [(0.3, 8.0, 0.3), (0.6, -16.0, 0.0), (0.9, 30.0, 0.5)]:
+        theta = vc.theta_plus + theta_frac * vc.span
+        th, thd = vc.q(theta), vc.dq(theta) * rate
+        after = thd.copy()
+        push_rates(tab, th, after, impulse, height)
+        dL = foot_momentum(bp, th, after) - foot_momentum(bp, th, thd)
+        assert dL == pytest.approx(_push_moment(bp, th, impulse, height), rel=1e-9)
+        q = np.r_[0.0, 0.0, th]
+        jac = point_jacobian(bp, q, "hip")[0, 2:] - np.eye(5)[0] * height * math.cos(th[0])
+        v0, v1 = jac @ thd, jac @ after  # the push point's horizontal speed before and after
+        dE = kinetic_energy(bp, q, np.r_[0.0, 0.0, after]) - kinetic_energy(bp, q, np.r_[0.0, 0.0, thd])
+        assert dE == pytest.approx(impulse * 0.5 * (v0 + v1), rel=1e-8)
+
+
+def test_the_computed_torque_hzd_plant_walks_the_orbit(gait, zd_plant):
+    """On the model itself from the orbit, eq. 2 under the law stays on the constraints and walks
+    the zero dynamics' step (the sweep's 0.01 rad nodes against DOP853: within 0.05 %); a failure
+    that holds where a phase starts is that failure; a push is damped back onto the constraints."""
+    from deadbeat_cli.sim.hzd import ComputedTorqueHZDPlant, orbit_speed
+
+    bp, vc, o, _ = gait
+    zd, a5 = zd_plant
+    speed, step_time = orbit_speed(zd, o.mid_stance_speed)
+    ct = ComputedTorqueHZDPlant(bp, vc)
+    th, thd = ct.mid_stance(speed)
+    r = ct.step(th, thd, a5, 0.0)
+    assert r.ok and r.next_speed == pytest.approx(speed, rel=5e-4)
+    assert r.step_time == pytest.approx(step_time, rel=5e-4) and np.max(r.peak_torque) <= 933.0
+    assert np.max(np.abs(vc.outputs(r.th))) < 1e-6
+    walk = [r]
+    for _ in range(20):
+        walk.append(ct.step(walk[-1].th, walk[-1].thd, a5, 0.0))
+    assert all(w.ok for w in walk) and walk[-1].next_speed == pytest.approx(speed, rel=2e-3)
+    pushed = ct.step(*ct.mid_stance(speed), a5, 0.0, push=np.array([8.0, 0.3, 0.1]))
+    assert pushed.ok and pushed.next_speed < speed  # faster, forward
+    nxt = ct.step(pushed.th, pushed.thd, a5, 0.0)
+    assert nxt.ok and np.max(np.abs(ct._vc.outputs(nxt.th))) < 1e-3
+    th, thd = ct.mid_stance(speed)
+    back = ct.step(th, -thd, a5, 0.0)  # moving backward at the start: fell backward at once
+    assert back.status == "fell_backward" and back.failure_time == 0.0

@@ -14,6 +14,24 @@ from .tables import _CTRL, _P_TP, _P_V1, _R_A, _R_HIP, _X_HEIGHT, _X_IMP
 from .tracking import _controlled_at
 
 
+@_jit_inline
+def _push_impulse(tab, th, thd, impulse, height, Mth, Q):
+    """M_theta (5, 5) at ``th`` and the generalised impulse ``Q = J^T P`` (5,) of a horizontal
+    impulse ``P`` on the torso at ``height`` above the hip, stance foot pinned (:func:`_push`)."""
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, thd, sa, ca, ad)
+    Mxy = np.empty((2, 5))
+    _full_dynamics(tab, th, Mth, Mxy)
+    for jj in range(5):
+        Q[jj] = 0.0
+    for k in range(5):
+        dx = tab[_R_HIP, k] * ca[k] - (height * ca[0] if k == 0 else 0.0)  # d x_p / d a_k
+        for jj in range(5):
+            Q[jj] += impulse * dx * tab[_R_A + k, jj]
+
+
 @_jit
 def _push(tab, ph, t, y, impulse, height, ideal):
     """A horizontal impulse ``P`` on the torso at ``height`` above the hip, stance foot pinned:
@@ -32,18 +50,9 @@ def _push(tab, ph, t, y, impulse, height, ideal):
     thdd = np.zeros(5)
     _controlled_at(t, ph, th, thd, thdd)
     th[1] = y[0]
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
-    _trig(tab, th, thd, sa, ca, ad)
     Mth = np.empty((5, 5))
-    Mxy = np.empty((2, 5))
-    _full_dynamics(tab, th, Mth, Mxy)
-    Q = np.zeros(5)
-    for k in range(5):
-        dx = tab[_R_HIP, k] * ca[k] - (height * ca[0] if k == 0 else 0.0)  # d x_p / d a_k
-        for jj in range(5):
-            Q[jj] += impulse * dx * tab[_R_A + k, jj]
+    Q = np.empty(5)
+    _push_impulse(tab, th, thd, impulse, height, Mth, Q)
     if ideal:
         y[1] += Q[0] / Mth[0, 1]
         return

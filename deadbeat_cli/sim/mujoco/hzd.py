@@ -1,10 +1,10 @@
 """The HZD gait in MuJoCo (issue 32): the virtual constraints tracked by input-output linearisation
-on MuJoCo's own steps, a timestep loop in Python (the HZD controller is not compiled).
+on MuJoCo's own steps, the law compiled and the timestep loop in Python.
 
 MuJoCo's model, state layout, strike depth and contact settings are the compiled plant's
 (``mjcf``, ``loop.place``, ``plant.STRIKE_DEPTH``). Per control tick the controller measures the
 joints of the stance labelling and computes the IO linearisation on the pinned model (the compiled
-``controller.hzd_torque``, ``sim.hzd.io_torque``'s law); the strike
+``sim.fast.hzd.hzd_torque``, ``sim.hzd.io_torque``'s law); the strike
 is the swing sphere reaching the floor past mid-swing; the torques are off for
 ``mujoco.torque_off`` while the impact runs through the contact, then the next step's constraints
 start from the measured state (``control.hzd.step_constraints``: velocity matching, with the
@@ -24,10 +24,10 @@ import numpy as np
 from ...config import MujocoConfig
 from ...control.hzd import VirtualConstraints, mid_stance_phase, phase_rate, step_constraints
 from ...model.kinematics import Biped
+from ..fast.hzd import hzd_torque
 from ..fast.tables import model_table
 from ..hzd import hzd_update
 from ..step import Failure, StepResult
-from .controller import hzd_torque
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
 from .plant import STRIKE_DEPTH
