@@ -23,7 +23,8 @@ PLANTS = (("peers_fast_ideal", "ideal plant"),
           ("peers_mujoco_computed-torque", "MuJoCo"))
 #: studies of further controllers on a plant's draws (``bench/peers.py --label``), drawn beside its
 #: own: the same walks, steps, seed and rows
-EXTRA = {"peers_mujoco_computed-torque": ("peers_mujoco_computed-torque_hzd500",)}
+EXTRA = {"peers_fast_computed-torque": ("peers_fast_computed-torque_hzd",),
+         "peers_mujoco_computed-torque": ("peers_mujoco_computed-torque_hzd500",)}
 COLOURS = {"robust": "#1f77b4", "deadbeat": "#9ecae1", "hlip": "#d62728", "capture-point": "#ff9896",
            "hzd": "#2ca02c"}
 
