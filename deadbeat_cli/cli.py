@@ -368,7 +368,8 @@ def scenario(
                                   progress=lambda m: err.log(m))
 
     def table(s: dict[str, Any]) -> None:
-        rows = [("reference (rad/s)", f"{s['reference']:.5f} ({s['reference_source']})"),
+        rows = [("plant", s["plant"]),
+                ("reference (rad/s)", f"{s['reference']:.5f} ({s['reference_source']})"),
                 ("steps", str(s["steps"])),
                 ("max relative error", f"{100 * s['max_rel_error']:.3f} %"),
                 ("mean / max iterations", f"{s['mean_iterations']:.2f} / {s['max_iterations']}"),

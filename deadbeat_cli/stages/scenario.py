@@ -35,7 +35,7 @@ from ..scenarios.runner import (
 )
 from ..scenarios.terrain import Course, foot_placements, rough, stairs
 from ..sim.build import build, build_plant, simulated_plant
-from ..sim.plant import Plant
+from ..sim.plant import Plant, plant_name
 from .common import Progress, quiet
 
 
@@ -260,11 +260,11 @@ TERRAIN_SCENARIOS = ("stairs", "rough")
 HZD_SCENARIOS = ("perturbation", "tracking")
 
 
-def _hzd_setup(s: ScenarioSetup, name: str, plant_bp: Biped) -> ScenarioSetup:
+def _hzd_setup(s: ScenarioSetup, name: str, plant_bp: Biped) -> tuple[ScenarioSetup, str]:
     """``controller.kind: hzd``: the HZD gait with its event-based update on its own plant (the
     ideal plant held on its constraints, ``robustness.controllers.hzd_walker``), about its own
     orbit; the config's perturbation speeds and tracking amplitude scaled from the gait's speed to
-    the orbit's (the same relative errors)."""
+    the orbit's (the same relative errors). Returns the setup and the plant's name."""
     from ..robustness.controllers import hzd_walker
 
     if name not in HZD_SCENARIOS:
@@ -278,7 +278,7 @@ def _hzd_setup(s: ScenarioSetup, name: str, plant_bp: Biped) -> ScenarioSetup:
     return dataclasses.replace(s, cfg=cfg, plant=walker.plant_of(plant_bp),
                                new_controller=lambda: hzd_walker(cfg, s.model_biped),
                                reference=walker.reference,
-                               nominal=(float(walker.inner.final_swing_thigh), 0.0))
+                               nominal=(float(walker.inner.final_swing_thigh), 0.0)), walker.plant_name
 
 
 def pipeline_scenarios(cfg: Config) -> list[str]:
@@ -309,8 +309,9 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
         new_controller=lambda: make_controller(model, cfg, payload.get("valid_classifier"), gait_speed=ref),
         reference=ref, box=model.box, model_biped=model_bp, riser=settings.riser,
         stones_file=stones_file, plots=plots, progress=progress)
+    walked_on = plant_name(cfg.simulation.simulator, cfg.control.tracking)
     if cfg.controller.kind == "hzd":
-        setup = _hzd_setup(setup, name, bp)
+        setup, walked_on = _hzd_setup(setup, name, bp)
         ref, ref_source = setup.reference, "the HZD gait's orbit"
     runs = SCENARIOS[name](setup)
     records = [r for run in runs for r in run.records]
@@ -332,7 +333,7 @@ def scenario_stage(cfg: Config, out: str | Path, name: str, *, model_path: str |
     errs = [abs(r.error) / abs(r.reference) for r in records if np.isfinite(r.error)]
     failed = [run for run in runs if run.failed]
     return {
-        "scenario": name, "reference": ref, "reference_source": ref_source,
+        "scenario": name, "plant": walked_on, "reference": ref, "reference_source": ref_source,
         "steps": len(records), "runs": [run.name for run in runs],
         "max_rel_error": max(errs) if errs else float("nan"),
         "mean_iterations": float(np.mean([r.iterations for r in records])) if records else 0.0,

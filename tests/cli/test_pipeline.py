@@ -77,7 +77,7 @@ def test_tracking_and_stepping_stones(pipeline, paper_cfg):
     for name in ("tracking", "stepping-stones"):
         r = sc[name]
         assert not r["failed"] and r["saturated_steps"] == 0 and r["steps"] == 25, name
-        assert r["max_rel_error"] < 0.01, name
+        assert r["max_rel_error"] < 0.01 and r["plant"] == "compiled, ideal", name
     with open(out / "scenario-stepping-stones" / "steps.csv") as f:
         alphas = [float(row["foot_placement"]) for row in csv.DictReader(f)]
     rng = np.random.default_rng(paper_cfg.scenarios.seed)

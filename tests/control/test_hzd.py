@@ -298,6 +298,7 @@ def test_the_cli_walks_hzd_in_its_scenarios(small_model, tmp_path):
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["reference_source"] == "the HZD gait's orbit" and s["reference"] < -2.0 and not s["failed"]
+    assert s["plant"] == "ideal, on the HZD constraints"
     rows = list(csv.DictReader(open(out / "scenario-perturbation" / "steps.csv")))
     assert {row["mode"] for row in rows} == {"hzd"}
     for run in {row["run"] for row in rows}:
