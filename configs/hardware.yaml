@@ -174,6 +174,10 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)
   gyro_bias_drift: 1.0e-4   # rad/s per sqrt(s), the gyro bias's random walk (assumed; a MEMS gyro)
+  pitch_filter: 1.0         # Hz: the torso's pitch from a complementary filter (the gyro integrated,
+                            #   the IMU's pitch below 1 Hz; Mahony et al. 2008), as attitude
+                            #   estimators do; the scenarios' map error RMS 0.31-0.34 % with the
+                            #   pitch as read, 0.22-0.25 % at 1 Hz (0.5 and 2 Hz alike; docs/hardware.md)
   torque_limit: [933.0, 933.0]  # N m at each hip and knee: 1.2x the paper gait's peak joint torque
                             #   (778 N m; the scale of a large research biped, not of 32 kg Cassie)
   motor_time_constant: 0.001  # s, first-order torque lag of a current-controlled motor (assumed)

@@ -268,7 +268,8 @@ class HardwareConfig:
     ``encoder_resolution`` after white noise ``encoder_noise``, angles and rates from an observer
     of bandwidth ``rate_cutoff`` on the joint's model; the torso's pitch and rate from an IMU with white
     noise ``imu_noise`` / ``gyro_noise`` and a gyro bias drifting as a random walk of
-    ``gyro_bias_drift`` rad/s per sqrt(s). Timing: ``control_rate`` (Hz, zero-order hold; None:
+    ``gyro_bias_drift`` rad/s per sqrt(s), the pitch either as read or from a complementary filter
+    of crossover ``pitch_filter`` (Hz). Timing: ``control_rate`` (Hz, zero-order hold; None:
     ``mujoco.control_rate``) and ``latency`` (s from the measurement to the torque, whole control
     periods). Actuation: ``torque_limit`` (N m at each hip and knee: saturation) and a first-order
     motor lag ``motor_time_constant`` (s).
@@ -282,6 +283,9 @@ class HardwareConfig:
     imu_noise: float = _num(0.0, ge=0.0, le=0.1)
     gyro_noise: float = _num(0.0, ge=0.0, le=1.0)
     gyro_bias_drift: float = _num(0.0, ge=0.0, le=1.0)
+    #: the torso's pitch from a complementary filter (Hz, its crossover): the gyro integrated, the
+    #: IMU's pitch trusted below the crossover; 0: the IMU's pitch as read
+    pitch_filter: float = _num(0.0, ge=0.0, le=1_000.0)
     torque_limit: tuple[float, float] | None = _box(None, "N m", gt=0.0)
     motor_time_constant: float = _num(0.0, ge=0.0, le=0.1)
     seed: int = _num(0, ge=0, le=2**31 - 1)
@@ -313,7 +317,8 @@ class HardwareConfig:
         if self.senses:
             parts.append(f"encoders {self.encoder_resolution:g} rad (noise {self.encoder_noise:g}), IMU "
                          f"{self.imu_noise:g} rad, gyro {self.gyro_noise:g} rad/s (drift "
-                         f"{self.gyro_bias_drift:g}), observer {self.rate_cutoff:g} Hz")
+                         f"{self.gyro_bias_drift:g}), observer {self.rate_cutoff:g} Hz"
+                         + (f", pitch filter {self.pitch_filter:g} Hz" if self.pitch_filter else ""))
         if self.torque_limit is not None:
             parts.append(f"torque limits {self.torque_limit[0]:g} / {self.torque_limit[1]:g} N m")
         if self.motor_time_constant:

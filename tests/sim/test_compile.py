@@ -74,3 +74,17 @@ def test_dense_samples_worked_out_at_the_kept_ones_only(paper_cfg) -> None:
     for k in range(2):
         assert np.array_equal(kept[k], every[k][picks[k]])
         assert np.array_equal(picks[k][[0, -1]], [0, counts[k] - 1])  # the phase's start and end
+
+
+def test_the_mujoco_kernels_are_stamped_with_the_code_they_inline() -> None:
+    """MuJoCo's loop inlines the hardware layer and the compiled simulator's kernels: its cache is
+    keyed on all their files (``sim/fast/_jit.py``), so an edit of ``hardware.py`` alone recompiles
+    it instead of leaving the loop's machine code stale."""
+    pytest.importorskip("mujoco")
+    from deadbeat_cli.sim.fast._jit import _PackageStamp
+    from deadbeat_cli.sim.mujoco.loop import step_kernel
+
+    locator = step_kernel._cache._impl._locator
+    assert isinstance(locator, _PackageStamp)
+    files = {name for name, *_ in locator.get_source_stamp()}
+    assert {"mujoco/loop.py", "mujoco/hardware.py", "mujoco/controller.py", "fast/dynamics.py"} <= files

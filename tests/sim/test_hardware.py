@@ -179,3 +179,42 @@ def test_walks_of_different_noise_streams_meet_different_sensor_noise() -> None:
     assert sensed(0) == [s.result.sensed[6] for s in closed_loop(plant, nominal, GAIT[0], [GAIT[0]] * 2)]
     assert sensed(a)[0] != sensed(0)[0]
     assert _plant().first_carry(a) is None  # nothing to carry without a robot's sensing
+
+
+def test_the_pitch_filter_is_complementary() -> None:
+    """``hardware.pitch_filter``: the torso's pitch from the gyro integrated and pulled towards the
+    IMU's pitch below the crossover ``f_c`` (one axis of Mahony et al. 2008). The IMU's white noise
+    passes as through a first-order low-pass (RMS ``sigma sqrt(pi f_c dt)`` at tick ``dt``, the
+    noise-equivalent bandwidth), a constant gyro bias ``b`` leaves ``b / (2 pi f_c)``, and a pitch
+    that moves is followed (the gyro carries it between readings); 0 reads the IMU as is."""
+    import numba
+
+    @numba.njit
+    def seed(k):
+        np.random.seed(k)
+
+    dt, fc, n, sigma = 1e-3, 1.0, 40_000, 1e-3
+
+    def errors(pitch_filter: float, imu: float, bias: float) -> np.ndarray:
+        hw = HardwareConfig(control_rate=1000.0, imu_noise=imu, gyro_noise=1e-12, pitch_filter=pitch_filter)
+        hv = H.settings_vector(hw, MujocoConfig())
+        hs = H.fresh_state(hv)
+        th, thd = np.empty(5), np.empty(5)
+        seed(7)
+        out = np.empty(n)
+        for k in range(n):
+            t = k * dt
+            qpos, qvel = np.zeros(7), np.zeros(7)
+            qpos[2], qvel[2] = 0.2 * math.sin(3.0 * t), 0.6 * math.cos(3.0 * t)
+            H.sense(hv, hs, qpos, qvel, t, 0, th, thd)
+            hs[H._S_BIAS] = bias
+            out[k] = th[0] - qpos[2]
+        return out[n // 4:]
+
+    raw = errors(0.0, sigma, 0.0)
+    assert np.sqrt(np.mean(raw ** 2)) == pytest.approx(sigma, rel=0.03)
+    filtered = errors(fc, sigma, 0.0)
+    assert np.sqrt(np.mean(filtered ** 2)) == pytest.approx(sigma * math.sqrt(math.pi * fc * dt), rel=0.15)
+    biased = errors(fc, 0.0, 0.01)
+    assert np.mean(biased) == pytest.approx(0.01 / (2 * math.pi * fc), rel=0.05)
+    assert np.max(np.abs(errors(fc, 0.0, 0.0))) < 1e-5  # the moving pitch followed

@@ -2,10 +2,11 @@
 stamp of their on-disk cache.
 
 numba keys a cached kernel on the stamp of its own source file only, so a kernel that inlines or
-calls one of another module (``step`` calls ``phase``, which inlines ``dynamics``...) would keep
-its stale machine code after an edit of that module. Here every kernel of this package is keyed on
-the stamps of all the package's files: an edit of any of them recompiles them all, as it did when
-the simulator was one file. (Without numba's file-backed locators, should a numba release drop
+calls one of another module (``step`` calls ``phase``, which inlines ``dynamics``...; MuJoCo's
+``loop.step_kernel`` inlines ``hardware.sense``) would keep its stale machine code after an edit of
+that module. Here every kernel of this package and of ``sim/mujoco`` is keyed on the stamps of all
+their files: an edit of any of them recompiles them all, as it did when the simulator was one
+file. (Without numba's file-backed locators, should a numba release drop
 them, the kernels are still cached, per file.)
 
 Compile time (a fresh clone's first run compiles every kernel; ``bench/compile.py`` measures it):
@@ -35,19 +36,23 @@ except ImportError:  # pragma: no cover (numba's event API, since 0.53)
     event = None
 
 _HERE = Path(__file__).resolve().parent
+#: the packages whose kernels share the stamp: this one and the MuJoCo loop's, which inlines and
+#: calls this one's kernels (``sim/mujoco``: the controller, the hardware layer, the loop)
+_STAMPED = (_HERE, _HERE.parent / "mujoco")
 
 
 class _PackageStamp:
-    """Mixin for numba's file-backed cache locators: the stamp of the whole package, for its files
-    only (other functions fall through to numba's own locators)."""
+    """Mixin for numba's file-backed cache locators: the stamp of the compiled packages'
+    (:data:`_STAMPED`) files together, for their kernels only (other functions fall through to
+    numba's own locators)."""
 
     def get_source_stamp(self):
-        return tuple(sorted((p.name, st.st_mtime, st.st_size)
-                            for p in _HERE.glob("*.py") for st in (os.stat(p),)))
+        return tuple(sorted((f"{d.name}/{p.name}", st.st_mtime, st.st_size)
+                            for d in _STAMPED for p in d.glob("*.py") for st in (os.stat(p),)))
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        if Path(py_file).resolve().parent != _HERE:
+        if Path(py_file).resolve().parent not in _STAMPED:
             return None
         return super().from_function(py_func, py_file)
 

@@ -11,7 +11,9 @@ what a robot's sensors give, compiled into MuJoCo's timestep loop (``loop.step_k
   controller expects (eqs. 7-8: ``v`` on the controlled joints, eq. 8's ``th1dd``), corrected by
   the encoder reading. Raw differences are noise: the rate quantum of a resolution ``r`` at rate
   ``f`` is ``r f`` (0.05 rad/s for 5e-5 rad at 1 kHz), and 2e-4 rad of encoder noise differenced
-  at 1 kHz is 0.3 rad/s. The torso's pitch and rate are the IMU's; the stance leg's absolute
+  at 1 kHz is 0.3 rad/s. The torso's rate is the gyro's, its pitch the IMU's as read or, with
+  ``pitch_filter``, a complementary filter's (Mahony et al., IEEE TAC 2008, in one axis: the gyro
+  integrated, corrected towards the IMU's pitch below the crossover); the stance leg's absolute
   angle ``th0 + th1`` and its rate follow from torso plus joint (``_labels``).
   Without sensor noise or quantisation the estimate is the true state;
 - **delay line**: the controller at a tick reads the estimate of ``latency`` ago (whole ticks);
@@ -40,8 +42,8 @@ from .controller import _apply
 
 # ---- layout of the hardware settings vector
 (_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
- _H_TAU) = range(12)
-N_H = 12
+ _H_TAU, _H_PITCH) = range(13)
+N_H = 13
 # ---- layout of the carried state: valid, time of the last sample (s, in the step's clock), gyro
 # bias, the last readings (5), the estimate (angles 5, rates 5), the motors' applied and commanded
 # torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, the count of
@@ -70,6 +72,7 @@ def settings_vector(hw: HardwareConfig, ms: MujocoConfig) -> np.ndarray:
     v[_H_FC] = hw.rate_cutoff
     v[_H_LIM_HIP], v[_H_LIM_KNEE] = hw.torque_limit if hw.torque_limit is not None else (math.inf, math.inf)
     v[_H_TAU] = hw.motor_time_constant
+    v[_H_PITCH] = hw.pitch_filter
     return v
 
 
@@ -150,8 +153,14 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
         if noisy:
             ts = t - hs[_S_TLAST]
             hs[_S_BIAS] += hv[_H_DRIFT] * math.sqrt(ts) * np.random.standard_normal()
-            hs[_S_EQ] = qpos[2] + hv[_H_IMU] * np.random.standard_normal()
-            hs[_S_EV] = qvel[2] + hs[_S_BIAS] + hv[_H_GYRO] * np.random.standard_normal()
+            pitch = qpos[2] + hv[_H_IMU] * np.random.standard_normal()
+            rate = qvel[2] + hs[_S_BIAS] + hv[_H_GYRO] * np.random.standard_normal()
+            if hv[_H_PITCH] > 0.0:  # complementary: the gyro integrated (trapezoid), the pitch
+                kc = min(2.0 * math.pi * hv[_H_PITCH] * ts, 1.0)  # trusted below the crossover
+                hs[_S_EQ] = (1.0 - kc) * (hs[_S_EQ] + 0.5 * ts * (hs[_S_EV] + rate)) + kc * pitch
+            else:
+                hs[_S_EQ] = pitch
+            hs[_S_EV] = rate
             wt = 2.0 * math.pi * hv[_H_FC] * ts
             gain_q = min(2.0 * wt, 1.0)  # a critically damped observer of bandwidth rate_cutoff
             gain_v = wt * wt / ts
