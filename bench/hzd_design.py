@@ -9,7 +9,8 @@ tool's ideal plant, 0.7325 m per 0.5695 s) within 933 N m per joint, first with 
 vertical force at least 0.2 of the weight from the paper's postures, then at least 0.5 from there
 (the shipped gait: the first walks off the flight edge under an 8 N s push every 17 steps). The
 walks: 100 steps of the closed-form restricted map (ideal plant) and of the full dynamics under
-input-output linearisation (computed-torque plant, ``sim.hzd.io_linearised_step``) and in MuJoCo
+input-output linearisation (computed-torque plant: ``sim.hzd.io_linearised_step``, the Python law,
+and ``sim.hzd.ComputedTorqueHZDPlant``, the study's, the compiled law) and in MuJoCo
 (``sim.mujoco.hzd``), then recoveries from post-impact phase rates 20 % off the orbit with and
 without the event-based update. Writes ``hzd`` of bench/results.json.
 """
@@ -116,6 +117,26 @@ def main() -> None:
     ct = {"steps": n, "peak_torque": peak, "max_output_error": err,
           "max_rate_error_pct": float(100 * np.max(np.abs(np.array(rates) / rate - 1))),
           "seconds": time.perf_counter() - t0}
+    # the study's computed-torque plant: eq. 2 under the compiled law, mid-stance to mid-stance
+    from deadbeat_cli.sim.hzd import ComputedTorqueHZDPlant, ZeroDynamicsPlant, orbit_speed
+
+    plant = ComputedTorqueHZDPlant(bp, vc)
+    own, _ = orbit_speed(ZeroDynamicsPlant(bp, vc), o.mid_stance_speed)
+    t0 = time.perf_counter()
+    th, thd = plant.mid_stance(own)
+    mids, peaks, outs, n = [], [], [], 0
+    for _ in range(args.steps):
+        r = plant.step(th, thd, float(vc.alpha[1, -1]), 0.0)
+        if not r.ok:
+            break
+        n += 1
+        th, thd = r.th, r.thd
+        mids.append(r.next_speed)
+        peaks.append(float(np.max(r.peak_torque)))
+        outs.append(float(np.max(np.abs(plant._vc.outputs(th)))))
+    ct_plant = {"steps": n, "peak_torque": max(peaks), "max_output_error_mid_stance": max(outs),
+                "max_speed_error_pct": float(100 * np.max(np.abs(np.array(mids) / own - 1))),
+                "seconds": time.perf_counter() - t0}
     from deadbeat_cli.sim.mujoco.hzd import walk_mujoco
 
     mj_cfg = load_config(ROOT / "configs" / "robust-mujoco.yaml")
@@ -128,12 +149,17 @@ def main() -> None:
             "speed": speed, "speed_vs_orbit_pct": 100 * (speed / figs["speed"] - 1),
             "mid_stance_speed": float(np.mean(mids)), "peak_torque": max(r.peak_torque for r in mj),
             "max_output_error": max(r.max_output_error for r in mj), "seconds": time.perf_counter() - t0}
-    record["undisturbed"] = {"ideal": ideal, "computed_torque": ct, "mujoco": mujo}
+    record["undisturbed"] = {"ideal": ideal, "computed_torque": ct, "computed_torque_plant": ct_plant,
+                             "mujoco": mujo}
     print_table(["plant", "steps", "max |rate error| %", "peak torque", "max |y| (rad)", "s"],
                 [["ideal (zero dynamics)", ideal["steps"], f"{ideal['max_rate_error_pct']:.2g}", "-", "-",
                   f"{ideal['seconds']:.1f}"],
                  ["computed torque (IO linearisation)", ct["steps"], f"{ct['max_rate_error_pct']:.2g}",
                   f"{ct['peak_torque']:.0f}", f"{ct['max_output_error']:.1e}", f"{ct['seconds']:.1f}"],
+                 ["computed torque, the study's plant (compiled law, mid-stance to mid-stance)",
+                  ct_plant["steps"], f"speed {ct_plant['max_speed_error_pct']:.2g}",
+                  f"{ct_plant['peak_torque']:.0f}", f"{ct_plant['max_output_error_mid_stance']:.1e}",
+                  f"{ct_plant['seconds']:.1f}"],
                  ["MuJoCo (IO linearisation, mujoco: of robust-mujoco.yaml)", mujo["steps"],
                   f"speed {mujo['speed_vs_orbit_pct']:+.2f}", f"{mujo['peak_torque']:.0f}",
                   f"{mujo['max_output_error']:.1e}", f"{mujo['seconds']:.1f}"]],
