@@ -119,6 +119,7 @@ def test_a_walk_decides_on_the_estimate_and_carries_the_layer_from_step_to_step(
     ({"hardware.control_rate": 3000.0}, "hardware.control_rate"),
     ({"hardware.torque_limit": [100.0, -1.0]}, "hardware.torque_limit"),
     ({"hardware.gyro_noise": -0.1}, "hardware.gyro_noise"),
+    ({"hardware.pitch_filter": -1.0}, "hardware.pitch_filter"),
 ])
 def test_a_bad_hardware_setting_is_one_line_naming_the_field(changes, field) -> None:
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")) as e:
