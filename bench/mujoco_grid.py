@@ -15,13 +15,15 @@ mujoco_grid_robust). ``--sweep``
 runs the grid once per contact setting of ``SWEEP`` (MuJoCo's ``solref`` and ``impratio``) with
 the gait-point step's next speed beside it, into "mujoco_contact_sweep". ``--friction MU`` puts the
 same Coulomb friction on both plants (the compiled plant's cone, MuJoCo's floor; key suffix
-``_friction<MU>``).
+``_friction<MU>``). A config for MuJoCo or with a ``hardware:`` layer (``configs/hardware.yaml``) is
+compared as its plants: the compiled plant from it, its hardware ideal on both.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import time
 from pathlib import Path
 
@@ -29,7 +31,7 @@ import numpy as np
 from common import RESULTS, finish, print_table, start, update_results
 from joblib import Parallel, delayed
 
-from deadbeat_cli.config import Config, load_config, replace
+from deadbeat_cli.config import Config, HardwareConfig, load_config, replace
 from deadbeat_cli.learn.designs import make_design
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.plant import make_plant
@@ -53,6 +55,10 @@ def compare(jobs: int, base: Config | None = None, friction: float | None = None
     base = Config() if base is None else base
     if base.controller.sections is not None or base.controller.rescue.sections is not None:
         base = replace(base, **{"controller.sections": None, "controller.rescue.sections": None})
+    if base.simulation.simulator != "fast" or not base.hardware.ideal:  # e.g. configs/hardware.yaml:
+        # the plants compared, not the sensors (the rigid plant has no hardware layer)
+        base = replace(dataclasses.replace(base, hardware=HardwareConfig()),
+                       **{"simulation.simulator": "fast"})
     cone = {} if friction is None else {"simulation.friction": friction}
     floor = {} if friction is None else {"mujoco.friction": friction}
     compiled = replace(base, **CT, **cone)
