@@ -22,11 +22,11 @@ import mujoco
 import numpy as np
 
 from ...config import MujocoConfig
-from ...control.hzd import VirtualConstraints, mid_stance_phase, phase_rate, step_constraints
+from ...control.hzd import VirtualConstraints, phase_rate, step_constraints
 from ...model.kinematics import Biped
 from ..fast.hzd import hzd_torque
 from ..fast.tables import model_table
-from ..hzd import hzd_update
+from ..hzd import hzd_update, on_design
 from ..step import Failure, StepResult
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
@@ -83,9 +83,7 @@ class MujocoHZDPlant:
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """The state at mid-stance on the designed constraints with ``th1_dot = speed``, placed."""
-        tm = mid_stance_phase(self.design)
-        dq = self.design.dq(tm)
-        th, thd = self.design.q(tm), dq * (speed / dq[1])
+        th, thd = on_design(self.design, speed)
         mujoco.mj_resetData(self._mj, self._data)
         place(self._data.qpos, self._data.qvel, self._geo, th, thd, STRIKE_DEPTH)
         mujoco.mj_forward(self._mj, self._data)
