@@ -33,7 +33,7 @@ from ..control.hzd import (
 from ..model.dynamics import B_THETA, stance_dynamics
 from ..model.impact import foot_strike, swap_legs
 from ..model.kinematics import Biped, center_of_mass, point, step_length, swing_foot_height
-from .step import Failure, StepResult
+from .step import EVENT_FAILURE, START_GUARDS, Failure, StepResult
 
 _SEL = np.eye(5)[list(OUTPUTS)]  # th -> th_c
 
@@ -403,8 +403,8 @@ class ComputedTorqueHZDPlant:
     def __post_init__(self) -> None:
         from .fast.tables import model_table
 
-        self._tab = model_table(self.bp)
-        self._mtab = model_table(self.model or self.bp)
+        self._model = self.model or self.bp
+        self._tab, self._mtab = model_table(self.bp), model_table(self._model)
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """The state at mid-stance on the designed constraints with ``th1_dot = speed``."""
@@ -427,9 +427,13 @@ class ComputedTorqueHZDPlant:
                push: np.ndarray | None) -> _Phase:
         """One phase from ``x0`` at step time ``t0`` to its goal: ``strike`` (the swing foot down
         through the ground past mid-swing) or ``mid`` (``th0 + th1`` through zero, mid-stance)."""
-        from .fast.hzd import G_FORCE, G_HIP, G_MID, G_RATE, G_SWING
+        from .fast.hzd import G_FORCE, G_HIP, G_MID, G_RATE, G_SWING, push_rates
 
         law = self._law(vc)
+        #: sim.step's guards this plant has: the value ``hzd_rhs`` writes, the sign change that fires
+        #: it; checked where a phase starts in ``START_GUARDS``' order, as every plant checks them
+        own = {"fell_backward": (G_RATE, 1), "hip_below_ground": (G_HIP, -1), "flight": (G_FORCE, -1)}
+        names = [n for n in START_GUARDS if n in own]
 
         def past_mid_swing(x: np.ndarray) -> bool:
             return vc.s(vc.phase(x[:5])) > 0.5
@@ -443,8 +447,7 @@ class ComputedTorqueHZDPlant:
             return ev
 
         goal_ev = (guard(G_SWING, -1, past_mid_swing) if goal == "strike" else guard(G_MID, -1))
-        failures = [(guard(G_FORCE, -1), Failure.FLIGHT), (guard(G_RATE, 1), Failure.FELL_BACKWARD),
-                    (guard(G_HIP, -1), Failure.HIP_BELOW_GROUND)]
+        failures = [(guard(*own[n]), EVENT_FAILURE[n]) for n in names]
         if goal == "strike":
             failures.append((guard(G_SWING, -1, lambda x: 0.05 < vc.s(vc.phase(x[:5])) <= 0.5),
                              Failure.STUBBING))
@@ -452,12 +455,11 @@ class ComputedTorqueHZDPlant:
         x, t, peak, work = np.asarray(x0, dtype=float), t0, np.zeros(4), 0.0
         pending = push is not None and push[0] != 0.0 and push[2] >= t0
         while True:
-            _, tau, g = law(t, x)
-            start = [g[G_FORCE] <= 0, g[G_RATE] >= 0, g[G_HIP] <= 0]
-            for failed, code in zip(start, (Failure.FLIGHT, Failure.FELL_BACKWARD,
-                                            Failure.HIP_BELOW_GROUND), strict=True):
-                if failed:  # a failure that holds where the phase (or its part) starts
-                    return _Phase(code, x, t, peak, work)
+            g = law(t, x)[2]
+            for n in names:  # a failure that holds where the phase (or its part) starts
+                index, direction = own[n]
+                if direction * g[index] >= 0.0:
+                    return _Phase(EVENT_FAILURE[n], x, t, peak, work)
             end = min(push[2], t0 + self.t_max) if pending else t0 + self.t_max
             sol = solve_ivp(lambda tt, xx: law(tt, xx)[0].copy(), (t, end), x, method="DOP853",
                             rtol=self.rtol, atol=self.atol, events=events)
@@ -475,8 +477,6 @@ class ComputedTorqueHZDPlant:
                     return _Phase(status, x, float(te[0]), peak, work)
             if not pending:
                 return _Phase(Failure.TIMEOUT, x, t, peak, work)
-            from .fast.hzd import push_rates
-
             th, thd = x[:5].copy(), x[5:].copy()
             push_rates(self._tab, th, thd, float(push[0]), float(push[1]))
             x, pending = np.concatenate([th, thd]), False
@@ -492,7 +492,7 @@ class ComputedTorqueHZDPlant:
         length = step_length(self.bp, th_m)
         imp = foot_strike(self.bp, th_m, thd_m, 0.0)
         th_p, thd_p = swap_legs(th_m, imp.qd_plus[2:])
-        nxt = step_constraints(self.model or self.bp, self.design, th_p, thd_p, update)
+        nxt = step_constraints(self._model, self.design, th_p, thd_p, update)
         b = self._phase(nxt, np.concatenate([th_p, thd_p]), a.time, "mid", push)
         if b.status != Failure.OK:
             return StepResult(b.status, np.full(5, np.nan), np.full(5, np.nan), failure_time=b.time)
