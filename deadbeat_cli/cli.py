@@ -59,29 +59,23 @@ def _check_out(out: Path) -> None:
         raise UserError(f"--out: {out} is a file; allowed: a folder (it is created if missing)")
 
 
-#: what the running ``_run`` body holds until it ends (the --out folder's writer lock)
+#: what the running ``_run`` body holds until it ends (the --out folder's writer lock, the compile helper)
 _body_stack: ContextVar[contextlib.ExitStack | None] = ContextVar("_body_stack", default=None)
 
 
-def _lock_out(out: Path) -> None:
-    """Check ``--out``, create it and hold its one-writer lock (io/lock.py) until the body ends;
-    another live deadbeat process writing there is a UserError (--force never bypasses it)."""
+def _start(out: Path, cfg: Config) -> None:
+    """What a body holds until it ends (``_run``'s stack): ``--out`` checked, created and locked
+    for one writer (io/lock.py; another live deadbeat process writing there is a UserError,
+    --force never bypasses it), and on a first run the compile helper on a second core
+    (``sim/fast/warmup.py``: the compiled simulator's kernels not in numba's cache)."""
+    from .sim.fast.warmup import compiling_helper
+
     _check_out(out)
     stack = _body_stack.get()
     if stack is None:
-        raise RuntimeError("_lock_out belongs in a body run by _run")
+        raise RuntimeError("_start belongs in a body run by _run")
     # a stale lock (its process killed) is taken over silently: a user error after it stays one line
     stack.enter_context(folder_lock(out, shlex.join(["deadbeat", *sys.argv[1:]])))
-
-
-def _compile_helper(cfg: Config) -> None:
-    """On a first run (the compiled simulator's kernels not in numba's cache), compile them on a
-    second core while the body runs (``sim/fast/warmup.py``); stopped when the body ends."""
-    from .sim.fast.warmup import compiling_helper
-
-    stack = _body_stack.get()
-    if stack is None:
-        raise RuntimeError("_compile_helper belongs in a body run by _run")
     stack.enter_context(compiling_helper(cfg.simulation.simulator))
 
 
@@ -111,7 +105,7 @@ def _run(body: Callable[[], dict[str, Any]], as_json: bool,
     stack = contextlib.ExitStack()
     token = _body_stack.set(stack)
     try:
-        with stack:  # the body's --out lock (_lock_out) is released as the body ends
+        with stack:  # the body's --out lock and compile helper (_start) end with it
             summary = body()
     except UserError as exc:
         msg = " ".join(str(exc).split("\n"))  # always one line
@@ -162,8 +156,7 @@ def gait(
             raise UserError(f"--speed: {speed!r} is out of range; allowed: -{MAX_SPEED:g} <= speed < 0 rad/s "
                             "(walking forward is th1dot < 0)")
         cfg = _load(config, {"control.tracking": tracking})
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         with err.status(Text("gait: solving eq. 16 and the Jacobian")):
             return gait_stage(cfg, out, speed=speed, plots=not no_plots,
                               progress=lambda m: err.log(m))
@@ -207,8 +200,7 @@ def fit(
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         cfg = _load(config, {"fit.kernel": kernel, "fit.seed": seed})
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         with err.status(Text("fit: affine least squares, then the Gaussian process")):
             return fit_stage(cfg, out, data=data, test_data=test_data, plots=not no_plots,
                              progress=lambda m: err.log(m), jobs=jobs)
@@ -270,8 +262,7 @@ def sample(
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         cfg = _load(config, {"sample.design": "points" if points is not None and design is None
                              else design, "sample.n": n, "sample.seed": seed, "sample.budget": budget})
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         if budget is not None and cfg.sample.design != "adaptive":
             raise UserError(f"--budget needs --design adaptive (the design is {cfg.sample.design!r})")
         if cfg.sample.design == "points" and points is None:
@@ -360,8 +351,7 @@ def scenario(
 
     def body() -> dict[str, Any]:
         cfg = _with_kind(_load(config, {"controller.refinement": refinement}), controller_kind)
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         with err.status(Text(f"scenario {name}: closed loop on the plant")):
             return scenario_stage(cfg, out, name, model_path=model, gait_path=gait_file,
                                   stones_file=stones, plots=not no_plots,
@@ -416,8 +406,7 @@ def robustness(
             raise UserError(f"--max-steps: {max_steps} is out of range; allowed: an integer, "
                             "1 <= max-steps <= 1000000")
         cfg = _load(config, {"robustness.walks": walks, "robustness.max_steps": max_steps})
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         return robustness_stage(cfg, out, model_path=model, jobs=jobs, backend=backend,
                                 scheduler=scheduler, force=force, plots=not no_plots, console=err)
 
@@ -458,8 +447,7 @@ def run(
         if jobs < 1:
             raise UserError(f"--jobs: {jobs} is out of range; allowed: an integer >= 1")
         cfg = _load(config)
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         return run_pipeline(cfg, out, jobs=jobs, force=force, log=lambda m: err.log(m), console=err,
                             plots=not no_plots)
 
@@ -509,8 +497,7 @@ def design(
         if not (math.isfinite(clearance) and 0.0 <= clearance < 0.5):
             raise UserError(f"--clearance: {clearance!r} is out of range; allowed: 0 <= clearance < 0.5 m")
         cfg = _load(config)
-        _lock_out(out)
-        _compile_helper(cfg)
+        _start(out, cfg)
         return design_stage(cfg, out, speed=speed, budget=budget_torque, points=points,
                             refine=refine, seed=seed, clearance=clearance, progress=lambda m: err.log(m))
 
