@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import FIVE_LINK
-from .dynamics import mass_matrix, stance_dynamics
-from .kinematics import Biped, point_jacobian, segment_angles
+from .dynamics import _theta_blocks, mass_matrix, stance_dynamics
+from .kinematics import Biped, coeff_jacobian, point_jacobian, segment_angles
 
 #: leg swap: th0, th1<->th2, th3<->th4
 SWAP = np.array(FIVE_LINK.leg_swap)
@@ -76,3 +76,35 @@ def impulsive_work(Mth: np.ndarray, before: np.ndarray, after: np.ndarray) -> fl
     (i = 1..4; the torso row has no actuator)."""
     impulse = Mth @ (after - before)
     return float(np.sum(impulse[1:] * 0.5 * (before[1:] + after[1:])))
+
+
+@dataclass(frozen=True)
+class PushResult:
+    """A horizontal push on the torso with the stance foot pinned (eq. 2's impulsive form)."""
+
+    thd_jump: np.ndarray  # (5,) jump of the rates
+    ground_impulse: np.ndarray  # (2,) impulse of the ground on the stance foot C1 (N s); y < 0 pulls
+
+
+def push_response(bp: Biped, th: np.ndarray, impulse: float, height: float, *,
+                  ideal: bool = False) -> PushResult:
+    """A horizontal impulse ``P`` on the torso at ``height`` above the hip, stance foot pinned.
+
+    ``M_theta dthd = J_p^T P + B_theta dtau``: under computed torque the torques are finite
+    (``dtau = 0``); under ideal tracking impulsive torques keep the controlled rates, so only
+    ``th1dot`` jumps (the torso row, the angular momentum about the foot, takes the push's
+    moment). The ground's impulse on the pinned foot is what the whole body's linear momentum
+    needs beyond the push, ``Lambda = M_xy_theta dthd - (P, 0)`` (eq. 1's first two rows): a
+    negative vertical component is a pull no ground gives, so there a robot's foot lifts.
+    """
+    th = np.asarray(th, dtype=float)
+    Mth, Mxy, _ = _theta_blocks(bp, th)
+    c = bp.point_coeffs
+    push_point = c["hip"] + height / bp.params.l0 * (c["torso_top"] - c["hip"])
+    Q = impulse * coeff_jacobian(push_point, th)[0, 0]
+    if ideal:
+        jump = np.zeros(5)
+        jump[1] = Q[0] / Mth[0, 1]
+    else:
+        jump = np.linalg.solve(Mth, Q)
+    return PushResult(jump, Mxy @ jump - np.array([impulse, 0.0]))

@@ -18,7 +18,11 @@ mass matrix, bias forces, Jacobians or COM tables:
   explicit constraint matrix and with a ``RigidConstraintModel`` (3-D point contact on the swing
   calf; its z row is void in the plane, so a tiny proximal damping ``mu`` is needed: the result is
   off by O(mu)). The push-off ``I_C1`` (direction from pinocchio's own foot and knee positions) is
-  a generalized impulse ``J1^T I_C1`` added first: ``v- <- v- + M^-1 J1^T I_C1``.
+  a generalized impulse ``J1^T I_C1`` added first: ``v- <- v- + M^-1 J1^T I_C1``;
+- a push on the torso (``model.impact.push_response``, the compiled ``sim.fast.pushes._push``):
+  under computed torque pinocchio's ``impulseDynamics`` with the stance foot as the constraint
+  after the push's generalized impulse; under ideal tracking pinocchio's centre-of-mass Jacobian
+  and the angular momentum about the foot (the push's moment, nothing else).
 
 Sign conventions: pinocchio's gravity is ``(0, -g, 0)``; a positive y force on the base is the ground
 pushing up (at rest it is ``+m g``); pinocchio's contact impulse satisfies ``M (v+ - v-) = J^T I``,
@@ -33,7 +37,7 @@ import pytest
 from test_pinocchio import PARAMS, T, build_pinocchio  # skips this module when pinocchio is missing
 
 from deadbeat_cli.model.dynamics import stance_dynamics
-from deadbeat_cli.model.impact import foot_strike
+from deadbeat_cli.model.impact import foot_strike, push_response
 from deadbeat_cli.model.kinematics import Biped
 from deadbeat_cli.model.params import BipedParams
 from deadbeat_cli.sim import fast
@@ -49,6 +53,7 @@ from deadbeat_cli.sim.fast.events import (
     _events,
 )
 from deadbeat_cli.sim.fast.impact import _foot_strike
+from deadbeat_cli.sim.fast.pushes import _push_impulse
 from deadbeat_cli.sim.step import _ground_force_y
 
 pin = pytest.importorskip("pinocchio")
@@ -335,4 +340,63 @@ def test_foot_strike_matches_pinocchio_impulse_dynamics(p: BipedParams, push_fra
     assert min(jumps) > 0.1 and min(impulses) > 1.0, (jumps, impulses)
     if push > 0.0:
         assert min(push_effect) > 0.05 * push_frac / 0.18, push_effect
+    assert max(worst.values()) < 1e-10, worst
+
+
+def _pushed_states(seed: int) -> list[np.ndarray]:
+    """Stance postures with the hip above the foot and the torso upright-ish, as in a step."""
+    rng = np.random.default_rng(seed)
+    return [np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.5, 0.5), rng.uniform(-0.6, 0.6),
+                      rng.uniform(-0.6, 0.1), rng.uniform(-1.2, 0.0)]) for _ in range(N_STATES)]
+
+
+@pytest.mark.parametrize("p", PARAMS, ids=IDS)
+def test_push_on_the_torso_matches_pinocchio(p: BipedParams) -> None:
+    """``push_response`` (and the compiled ``_push_impulse``' rate jump) = pinocchio: the rates'
+    jump and the pinned foot's ground impulse under computed torque (``impulseDynamics``), and
+    under ideal tracking the ground impulse from pinocchio's COM Jacobian and the angular momentum
+    about the foot changed by the push's moment alone."""
+    bp = Biped.from_params(p)
+    ref = Pin(p)
+    tab = fast.model_table(bp)
+    height, impulse = 0.4 * p.l0, 12.0
+    hip = ref.model.getJointId("hip")
+    push_pt = ref.model.addFrame(pin.Frame("push", hip, 0, pin.SE3(np.eye(3), np.array([0.0, height, 0.0])),
+                                           pin.FrameType.OP_FRAME))
+    ref.data = ref.model.createData()
+    worst = {"jump": 0.0, "ground": 0.0, "kernel": 0.0, "ideal ground": 0.0, "ideal moment": 0.0}
+    pulls, pushes_down = 0, 0
+    for th in _pushed_states(seed=5):
+        q = np.concatenate([[0.0, 0.0], th])
+        r = T @ q
+        ref.placements(r)
+        Jp = ref.jacobian_xy(r, push_pt)
+        Jc = ref.jacobian_xy(r, ref.stance_foot)
+        Mr = ref.mass_matrix(r)
+        v_pushed = np.linalg.solve(Mr, Jp[0] * impulse)
+        v_plus = pin.impulseDynamics(ref.model, ref.data, r, v_pushed, Jc, 0.0, 0.0).copy()
+        ground = ref.data.impulse_c.copy()
+        ct = push_response(bp, th, impulse, height)
+        jump = T_INV @ v_plus - np.concatenate([[0.0, 0.0], ct.thd_jump])
+        worst["jump"] = max(worst["jump"], np.abs(jump).max())
+        worst["ground"] = max(worst["ground"], np.abs(ct.ground_impulse - ground).max())
+        Mth, Q = np.empty((5, 5)), np.empty(5)
+        _push_impulse(tab, th, np.zeros(5), impulse, height, Mth, Q)
+        worst["kernel"] = max(worst["kernel"], np.abs(np.linalg.solve(Mth, Q) - ct.thd_jump).max())
+        pulls += ground[1] < -0.5
+        pushes_down += ground[1] > 0.5
+
+        ideal = push_response(bp, th, impulse, height, ideal=True)
+        dv = T @ np.concatenate([[0.0, 0.0], ideal.thd_jump])
+        Jcom = pin.jacobianCenterOfMass(ref.model, ref.data, r)[:2]
+        momentum = ref.mass * Jcom @ dv
+        worst["ideal ground"] = max(worst["ideal ground"],
+                                    np.abs(ideal.ground_impulse - (momentum - [impulse, 0.0])).max())
+        pin.computeCentroidalMomentum(ref.model, ref.data, r, dv)
+        com = ref.data.com[0][:2]
+        h_foot = ref.data.hg.angular[2] + com[0] * momentum[1] - com[1] * momentum[0]
+        y_push = ref.frame_xy(push_pt)[1]
+        worst["ideal moment"] = max(worst["ideal moment"], abs(h_foot - (-y_push * impulse)))
+    # both signs of the ground's vertical impulse occur: a push can press the foot or pull it
+    assert pulls and pushes_down, (pulls, pushes_down)
     assert max(worst.values()) < 1e-10, worst
