@@ -157,6 +157,12 @@ def _walked_on(summary: dict[str, Any]) -> str:
     return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" (hardware: {hw})")
 
 
+def _push_model(summary: dict[str, Any], disturbance: str) -> str:
+    """', as a force pulse of 1 ms on the torso': how the plant took a push ('' elsewhere)."""
+    push = (summary.get("plant") or {}).get("push")
+    return f", {push}" if disturbance == "push" and push else ""
+
+
 def update_robustness_section(out: str | Path) -> Path | None:
     """Put the robustness table into an existing ``OUT/report.md`` (replacing an earlier one)."""
     report = Path(out) / "report.md"
@@ -232,7 +238,7 @@ def robustness_markdown(summary: dict[str, Any], *, plots: bool = True) -> str:
              "disturbance sequence for every controller. Mean steps to failure (counted: steps walked "
              "/ falls, exact Poisson 95 % interval); '> N' when no walk fell, with the Markov-chain "
              "estimate (Byl & Tedrake 2009) where the disturbance allows one.", "",
-             "Magnitudes: " + "; ".join(f"{d} {u[d]}" for d in u
+             "Magnitudes: " + "; ".join(f"{d} {u[d]}" + _push_model(summary, d) for d in u
                                         if any(k.startswith(d) for k in summary["magnitudes"])) + ".",
              "",
              "## Mean steps to failure", "", head, sep]

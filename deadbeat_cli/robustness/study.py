@@ -335,9 +335,11 @@ def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]
 def walked_on(cfg: Config) -> dict[str, str]:
     """The plant every number of the study was walked on, as summary.json and report.md name it."""
     sim, tracking = cfg.simulation.simulator, cfg.control.tracking
+    push = (f"as a force pulse of {cfg.mujoco.push_pulse * 1e3:g} ms on the torso" if sim == "mujoco"
+            else "as an impulse on the torso, the stance foot pinned")  # docs/robust-walking.md
     return {"simulator": sim, "tracking": tracking, "name": plant_name(sim, tracking),
             "robot": "plant:" if cfg.plant is not None else "model:",
-            "hardware": cfg.hardware.describe()}
+            "hardware": cfg.hardware.describe(), "push": push}
 
 
 def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | None = None,

@@ -69,8 +69,11 @@ def test_a_mujoco_study_walks_mujoco(ct_model, tmp_path) -> None:
     assert s["plant"] == {"simulator": "mujoco", "tracking": "computed-torque",
                           "name": "MuJoCo, computed-torque", "robot": "model:",
                           "hardware": "ideal sensing and actuation",
+                          "push": "as a force pulse of 1 ms on the torso",
                           "fitted_on": "fast"}  # (this map was fitted on the compiled plant: carried over)
-    assert "MuJoCo, computed-torque" in (tmp_path / "robustness" / "report.md").read_text()
+    report = (tmp_path / "robustness" / "report.md").read_text()
+    assert "MuJoCo, computed-torque" in report
+    assert "push N s (standard deviation), as a force pulse of 1 ms on the torso" in report
     ref, step_time = s["reference_speed"], s["step_time"]
     bp, st = build(mj)
     # every walk of the study is MuJoCo's steps on the same draws (pushes as force pulses; the
