@@ -3,6 +3,7 @@ the robustness study's pushes, on MuJoCo at several pulse lengths and on the com
 
     python bench/push_lift.py                  # 2,000 pushes per plant, about 2 minutes on 2 cores
     python bench/push_lift.py --n 500 --pulses 0.001 0.005
+    python bench/push_lift.py --config configs/hardware.yaml --std 8 --figure '' --key push_lift_hardware
 
 The rigid plants pin the stance foot: a horizontal impulse ``P`` on the torso changes the rates
 by ``M_theta^-1 J_p^T P`` (computed torque) and the ground gives whatever impulse the body's
@@ -17,7 +18,7 @@ nominal foot placement and push-off, one push of N(0, ``--std``) N s at ``robust
 above the hip at a uniform time in the step (the study's draws, ``robustness.walks.push``). Counts
 each plant's failure names, MuJoCo's flights within 30 ms of the push, and the rigid pull at each
 push (from the compiled plant's undisturbed trajectory at the push time). Writes ``push_lift`` of
-bench/results.json and docs/push-lift.png.
+bench/results.json (``--key``) and docs/push-lift.png.
 """
 
 from __future__ import annotations
@@ -66,14 +67,15 @@ def one_plant(args: tuple) -> dict:
     plant = simulated_plant(cfg, metrics=False)
     speed = _gait_speed(cfg)
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
-    codes, times = [], []
+    codes, times, nxt = [], [], []
     t0 = time.perf_counter()
     for push in pushes:
         r = plant.step(*plant.mid_stance(speed), a, p, push=push)
         codes.append(int(r.failure))
         times.append(r.failure_time)
+        nxt.append(r.next_speed if r.ok else float("nan"))
     return {"simulator": simulator, "pulse": pulse, "gait_speed": speed, "codes": codes,
-            "failure_times": times, "seconds": time.perf_counter() - t0}
+            "failure_times": times, "next_speeds": nxt, "seconds": time.perf_counter() - t0}
 
 
 def rigid_pull(path, pushes: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -156,7 +158,8 @@ def main() -> None:
     ap.add_argument("--pulses", type=float, nargs="+", default=[0.001, 0.002, 0.005, 0.01])
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
-    ap.add_argument("--figure", default=str(ROOT / "docs" / "push-lift.png"))
+    ap.add_argument("--figure", default=str(ROOT / "docs" / "push-lift.png"), help="'' for none")
+    ap.add_argument("--key", default="push_lift", help="the key of bench/results.json written")
     a = ap.parse_args()
     meta = start("push_lift.py")
     cfg = load_config(a.config)
@@ -186,8 +189,19 @@ def main() -> None:
                                  "fall_per_step": fall, "names": dict(names), "lift_at_push": int(lift.sum()),
                                  "median_rigid_pull_at_lift": float(np.median(pulls)) if lift.any() else None,
                                  "seconds": r["seconds"]})
+    shortest = min((r for r in runs if r["simulator"] == "mujoco"), key=lambda r: r["pulse"])
+    for row, r, rec in zip(rows, runs, record["plants"], strict=True):
+        if r["simulator"] != "mujoco":
+            row.append("-")
+            continue
+        # how much spreading the push over a longer pulse moves the step (both survived)
+        d = np.abs(np.array(r["next_speeds"]) / np.array(shortest["next_speeds"]) - 1.0)
+        d = d[np.isfinite(d)]
+        rec["next_speed_vs_shortest"] = {"median": float(np.median(d)), "p95": float(np.percentile(d, 95))}
+        row.append(f"{100 * np.median(d):.2f} / {100 * np.percentile(d, 95):.2f} %")
     print_table(["plant", "gait speed", "falls per step", "1 / that", "flights at the push",
-                 "rigid pull there (N s)", "names"], rows,
+                 "rigid pull there (N s)", "names", "next speed vs the shortest pulse (median / p95)"],
+                rows,
                 title=f"One step from the gait, {a.n} pushes N(0, {a.std:g}) N s, nominal controls")
     bins = np.digitize(pull, PULL_BINS[1:-1])
     names = [f"({PULL_BINS[i]:g}, {PULL_BINS[i + 1]:g}]" for i in range(len(PULL_BINS) - 1)]
@@ -215,7 +229,7 @@ def main() -> None:
     if a.figure:
         figure(per, pushes, [r for r in runs if r["simulator"] == "mujoco"], weight, a.figure)
         print("wrote", a.figure)
-    update_results(RESULTS, "push_lift", {"machine": finish(meta), **record})
+    update_results(RESULTS, a.key, {"machine": finish(meta), **record})
 
 
 if __name__ == "__main__":
