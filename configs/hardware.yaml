@@ -143,8 +143,12 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   max_steps: auto                   # a walk that lasts this long is censored (auto: 100; 20 on MuJoCo)
   partial_gain: 0.5                 # partial asks for s* + k (s - s*)
   robust_filter: kalman             # robust: deadbeat with controller.sections and these parts
-  robust_choose: one-sided          #   switched on (max-margin measured worse here: docs/robust-walking.md); its filter's noises are
-  robust_two_step: true             #   controller.sensor_noise and process_noise
+  robust_choose: max-margin         #   switched on; its filter's noises are controller.sensor_noise and process_noise.
+                                    #   max-margin (the controls of the deadbeat family farthest inside the
+                                    #   classifier's valid region): on this friction-1 floor the one-sided choice
+                                    #   slows a fast step by foot placement alone, to the edge where the foot
+                                    #   slides (8 N s: 92 steps per fall one-sided, 145 max-margin; docs/hardware.md)
+  robust_two_step: true
   markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
   markov_bins: 84
   markov_samples: 6                 # per bin, then markov_budget more where the walker lives

@@ -6,9 +6,12 @@
 # (set controller.rescue.sections, e.g. every 20 ms from 0.02 to 0.24 s with samples: 400, about a
 # minute of sampling), but it is off here: measured on MuJoCo it cost steps (16 N s: 39-42 steps per
 # fall with it, 49 without; mismatch 0.3: 372 with it, no fall without), its recovered steps ending
-# with the stance foot lifting. So `robust` here is the Kalman filter, the max-margin choice (scored
-# by the valid-region classifier: MuJoCo's failure margins are not readable), two-step plans and
-# root finding outside the fit (docs/robust-walking.md). Everything else is configs/robust.yaml's.
+# with the stance foot lifting. So `robust` here is the Kalman filter, the one-sided choice (max-margin,
+# scored by the valid-region classifier since MuJoCo's failure margins are not readable, measured
+# worse: 39 steps per fall at 16 N s and 4,839 under mismatch 0.3, against 51 and 9,982), two-step
+# plans and root finding outside the fit (docs/robust-walking.md). Pushes are mujoco.push_pulse
+# (1 ms) force pulses: at 10 ms, what the rigid plants' impulse is to MuJoCo, `robust` falls every 130
+# steps at 16 N s instead of 51 (docs/robust-walking.md). Everything else is configs/robust.yaml's.
 # Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s.
 
 model:                      # section 2, Figure 1b
