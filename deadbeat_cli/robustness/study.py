@@ -43,7 +43,7 @@ from ..parallel import check_args, choose_mode, executor, progress_bar
 from ..scenarios.controllers import carried_over, check_heights, fitted_simulator, load_model_for
 from ..scenarios.loop import CONTROLLER_STATUS
 from ..sim.build import build, build_plant, simulated_plant
-from ..sim.plant import plant_name
+from ..sim.plant import PUSH_MODELS, plant_name
 from ..sim.step import FAILURE_NAMES
 from .controllers import carries_state, fit_config
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
@@ -335,11 +335,11 @@ def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]
 def walked_on(cfg: Config) -> dict[str, str]:
     """The plant every number of the study was walked on, as summary.json and report.md name it."""
     sim, tracking = cfg.simulation.simulator, cfg.control.tracking
-    push = (f"as a force pulse of {cfg.mujoco.push_pulse * 1e3:g} ms on the torso" if sim == "mujoco"
-            else "as an impulse on the torso, the stance foot pinned")  # docs/robust-walking.md
+    push = PUSH_MODELS.get(sim)
     return {"simulator": sim, "tracking": tracking, "name": plant_name(sim, tracking),
             "robot": "plant:" if cfg.plant is not None else "model:",
-            "hardware": cfg.hardware.describe(), "push": push}
+            "hardware": cfg.hardware.describe(),
+            "push": None if push is None else push(cfg.mujoco.push_pulse)}
 
 
 def robustness_stage(cfg: Config, out: str | Path, *, model_path: str | Path | None = None,

@@ -124,8 +124,14 @@ BACKENDS: dict[str, Callable[[Biped, StepSettings, bool, Biped], Plant]] = {
 OWN_BACKENDS = frozenset({"reference", "fast"})
 #: the backends whose step takes a foothold height ``dh != 0`` (MuJoCo's scene is a flat floor)
 TERRAIN_BACKENDS = OWN_BACKENDS
-#: the backends whose step takes a push within it (``push=``; MuJoCo's is a force pulse on the torso)
-PUSH_BACKENDS = frozenset({"fast", "mujoco"})
+#: the backends whose step takes a push within it (``push=``), and how, in a summary's words, from
+#: ``mujoco.push_pulse`` (s): the compiled plant jumps the rates, MuJoCo pushes over a pulse
+#: (docs/robust-walking.md: a short pulse lifts MuJoCo's foot where the pinned one pulls)
+PUSH_MODELS: dict[str, Callable[[float], str]] = {
+    "fast": lambda pulse: "as an impulse on the torso, the stance foot pinned",
+    "mujoco": lambda pulse: f"as a force pulse of {pulse * 1e3:g} ms on the torso",
+}
+PUSH_BACKENDS = frozenset(PUSH_MODELS)
 #: what each backend is, in the words a summary uses for the plant a number was walked on
 PLANT_NAMES = {"reference": "reference (scipy)", "fast": "compiled", "mujoco": "MuJoCo"}
 
@@ -150,4 +156,4 @@ def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Bip
 
 
 __all__ = ["Plant", "ReferencePlant", "BACKENDS", "OWN_BACKENDS", "TERRAIN_BACKENDS", "PUSH_BACKENDS",
-           "PLANT_NAMES", "make_plant", "plant_name"]
+           "PUSH_MODELS", "PLANT_NAMES", "make_plant", "plant_name"]

@@ -119,3 +119,16 @@ def test_decisions_within_the_step_on_another_plant_are_refused_when_the_config_
     ok = replace(cfg, **{"controller.sections": None, "controller.rescue.sections": None,
                          "control.tracking": "computed-torque", "simulation.simulator": "mujoco"})
     assert ok.simulation.simulator == "mujoco"
+
+
+@pytest.mark.parametrize(("simulator", "pulse", "said"), [
+    ("fast", 0.001, "as an impulse on the torso, the stance foot pinned"),
+    ("mujoco", 0.01, "as a force pulse of 10 ms on the torso"),
+    ("reference", 0.001, None),  # (its step takes no push: a push study there is refused)
+])
+def test_the_summary_says_how_the_plant_takes_a_push(fit_yaml, simulator, pulse, said) -> None:
+    """MuJoCo's steps per fall under a push depend on the pulse's length (docs/robust-walking.md),
+    so a summary names it; the rigid plants' push is an impulse on the pinned foot."""
+    cfg = replace(load_config(fit_yaml), **{"simulation.simulator": simulator, "mujoco.push_pulse": pulse,
+                                            "control.tracking": "computed-torque"})
+    assert S.walked_on(cfg)["push"] == said
