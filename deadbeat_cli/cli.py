@@ -504,7 +504,8 @@ def design(
     def table(s: dict[str, Any]) -> None:
         t = Table(title=f"swing references at {s['speed']:.5g} rad/s within {s['budget_torque']:g} N m: "
                         f"{s['evaluations']} evaluated ({s['feasible']} feasible), {s['seconds']:.0f} s")
-        cols = ("", "score", "fast edge", "push +/-", "clear.", "torque", "m/s", "push-off", "basin")
+        cols = ("", "score", "fast edge", "push +/-", "clear.", "mu", "torque", "m/s", "push-off",
+                "basin")
         for col in cols:
             t.add_column(col, justify="right")
         rows = [("ref", s["reference"])] + [(f"#{i + 1}", c) for i, c in enumerate(s["best"])]
@@ -512,13 +513,15 @@ def design(
             basin = c["basin"]
             t.add_row(name, f"{c['score']:.2f}", f"{c['fast_edge']:.3f}",
                       f"{c['push_forward']:.0f}/{c['push_backward']:.0f}", f"{1e3 * c['clearance']:.1f}",
-                      f"{c['max_torque']:.0f}", f"{c['walking_speed']:.3f}", f"{c['push_off']:.3f}",
+                      f"{c['friction_needed']:.2f}", f"{c['max_torque']:.0f}",
+                      f"{c['walking_speed']:.3f}", f"{c['push_off']:.3f}",
                       "-" if basin is None else f"{basin[1] - basin[0]:.2f}")
         err.print(t)
         chosen = ", ".join(f"{k} {v:.4g}" for k, v in s["chosen"]["params"].items())
         err.print("ref: the config's own reference; fast edge: rad/s from the gait to the first failing "
                   "faster start; push +/-: the smallest failing push (N s, forward/backward) over the "
-                  "step; clear.: swing-foot clearance (mm); torque: the gait's peak (N m); basin: "
+                  "step; clear.: swing-foot clearance (mm); mu: the smallest friction coefficient the "
+                  "gait step needs; torque: the gait's peak (N m); basin: "
                   "the one-step basin's width on the map (rad/s)", soft_wrap=True)
         err.print(f"chosen (#1): {chosen}", soft_wrap=True)
         err.print(f"files: {', '.join(s['files'])}")

@@ -39,10 +39,11 @@ from scipy.stats import qmc
 
 from ..config import Config, replace
 from ..errors import ConfigError
+from ..model.dynamics import B_THETA, stance_dynamics
 from ..model.kinematics import ANGLE_MATRIX, Biped
 from ..sim.build import build
 from ..sim.plant import make_plant
-from ..sim.step import FAILURE_NAMES
+from ..sim.step import FAILURE_NAMES, Trajectory
 
 #: the reference parameters searched and their ranges (rad, s); the foot placement stays nominal
 PARAMETERS: dict[str, tuple[float, float]] = {
@@ -98,6 +99,8 @@ class Candidate:
     push_backward_failure: str = ""
     clearance: float = math.nan  # m
     clearance_time: float = math.nan
+    #: the smallest friction coefficient the gait step needs (:func:`friction_needed`)
+    friction_needed: float = math.nan
     #: (push time s, smallest failing forward push, backward push N s) through the step
     push_profile: list[list[float]] | None = None
     stone_push_offs: list[float] | None = None  # the periodic push-off at each stone foot placement
@@ -151,6 +154,22 @@ def clearance(bp: Biped, t: np.ndarray, th: np.ndarray) -> tuple[float, float]:
     end = int(tops[-1]) + 1 if len(tops) else 1
     i = int(np.argmin(y[:end]))
     return float(y[i]), float(t[i])
+
+
+def friction_needed(bp: Biped, tr: Trajectory, impact_impulse: np.ndarray) -> float:
+    """The smallest friction coefficient a step needs: the largest ``|F_x| / F_y`` of the stance
+    foot's ground force (eq. 1's first two rows, ``F = M_xy thdd + h_xy`` with ``thdd`` from eq. 2
+    and the step's torques) over its dense samples, and of the foot-strike's impulse on the new
+    stance foot (eq. 3); inf where the foot is not pressed down. The rigid plants' friction cone
+    (``simulation.friction``) lets the step walk at a coefficient above it and fails it ``slip``
+    below."""
+    worst = 0.0
+    for th, thd, u in zip(tr.th, tr.thd, tr.torque, strict=True):
+        Mth, h, Mxy, hxy = stance_dynamics(bp, th, thd)
+        f = Mxy @ np.linalg.solve(Mth, B_THETA @ u - h) + hxy
+        worst = max(worst, abs(f[0]) / f[1] if f[1] > 0 else math.inf)
+    ix, iy = impact_impulse
+    return max(worst, abs(ix) / iy if iy > 0 else math.inf)
 
 
 def _push_off(plant: Any, speed: float, alpha: float, bracket: tuple[float, float]) -> float | None:
@@ -293,7 +312,8 @@ def evaluate_candidate(cfg: Config, params: dict[str, float], *, speed: float, b
     cand = Candidate(params=dict(params), push_off=p, mid_stance_speed=float(g.next_speed),
                      walking_speed=float(g.step_length / g.step_time), step_time=float(g.step_time),
                      swing_time=float(g.swing_time), peak_torque=[float(x) for x in g.peak_torque],
-                     clearance=cl, clearance_time=cl_t)
+                     clearance=cl, clearance_time=cl_t,
+                     friction_needed=friction_needed(bp, tr, g.impact_impulse) if g.ok else math.nan)
     reason = _constraint(cand, c, speed, budget, min_walking_speed, min_phase_slack, min_clearance)
     if not reason:
         cand = _replace(cand, stone_push_offs=_stones(plant, c, speed))

@@ -92,3 +92,26 @@ def test_robust_yaml_walks_the_papers_speed_within_the_budget():
                   speed_bracket=cfg.gait.speed_bracket)
     assert abs(g.mid_stance_speed - SPEED) <= 0.01 * abs(SPEED)
     assert np.nanmax(g.step.peak_torque) <= BUDGET
+
+
+@pytest.mark.parametrize("tracking", ["ideal", "computed-torque"])
+def test_friction_needed_is_the_cone_where_the_rigid_plant_starts_to_slip(tracking):
+    """``friction_needed`` (from the dense trajectory's torques and eq. 1) against the rigid plant's
+    own friction-cone guard (events in the integration): robust.yaml's gait step walks at 2 % above
+    it and slips 2 % below; the candidate reports it."""
+    from deadbeat_cli.learn.design import evaluate_candidate, friction_needed
+
+    cfg = replace(load_config(ROOT / "configs" / "robust.yaml"), **{"control.tracking": tracking})
+    bp, st = build(cfg)
+    plant = make_plant(bp, st, metrics=True)
+    a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
+    speed = find_gait(bp, st, a, p, speed_bracket=tuple(cfg.gait.speed_bracket)).mid_stance_speed
+    g = plant.step(*plant.mid_stance(speed), a, p, dense=True, samples_per_phase=400)
+    mu = friction_needed(bp, g.trajectory, g.impact_impulse)
+    assert 0.5 < mu < 2.0, mu  # a pinned foot's push-off asks for more than a floor's 0.6-1.0
+    for factor, walks in ((0.98, False), (1.02, True)):
+        bp2, st2 = build(replace(cfg, **{"simulation.friction": factor * mu}))
+        r = make_plant(bp2, st2).step(*plant.mid_stance(speed), a, p)
+        assert r.ok == walks and (walks or FAILURE_NAMES[int(r.failure)] == "slip"), (factor, r.failure)
+    cand = evaluate_candidate(cfg, reference_params(cfg), speed=speed, budget=np.inf)
+    assert cand.friction_needed == pytest.approx(mu, rel=1e-3)
