@@ -414,6 +414,10 @@ class Rescue:
     back: float = _num(0.0, ge=0, le=5)
     #: sampled steps per section for its maps (deadbeat fit)
     samples: int = _num(1500, ge=50, le=1_000_000)
+    #: sample the maps' steps on robots whose masses and COM offsets are scaled by U(1 - m, 1 + m)
+    #: (the robustness study's mismatch), so that they hold on a robot unlike the model; 0: the
+    #: model's own robot
+    mismatch: float = _num(0.0, ge=0, lt=1)
 
     @property
     def posture(self) -> tuple[float, float, float, float]:

@@ -136,25 +136,28 @@ class TakeRecovery:
 
 
 def sample_rescue(plant, t_sec: float, n: int, box_low: np.ndarray, box_high: np.ndarray,
-                  legs: Sequence[tuple[np.ndarray, float]], *, seed: int = 0
+                  legs: Sequence[tuple[np.ndarray, float]], *, seed: int = 0, robots: Sequence = ()
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``n`` steps from mid-stance states of the box (speed, foot placement, push-off uniform)
     with a push uniform in :data:`PUSH_RANGE` at a uniform time before the section: (states at
-    the section (m, 10), kept ok (m,), recovered ok (m,)) for the m that reach it."""
+    the section (m, 10), kept ok (m,), recovered ok (m,)) for the m that reach it; step ``i`` on
+    ``robots[i % len(robots)]`` when given (mismatched plants, ``controller.rescue.mismatch``), else
+    on ``plant``."""
     rng = np.random.default_rng(seed)
     lo, hi = np.asarray(box_low, float)[:3], np.asarray(box_high, float)[:3]
     rows = rng.uniform(lo, hi, (n, 3))
     pushes = np.column_stack([rng.uniform(*PUSH_RANGE, n), np.full(n, 0.5),
                               rng.uniform(0.0, 0.3 + t_sec, n)])
     states, keep, rescue = [], [], []
-    for (s, a, p), push in zip(rows, pushes, strict=True):
-        th, thd = plant.mid_stance(float(s))
+    for i, ((s, a, p), push) in enumerate(zip(rows, pushes, strict=True)):
+        plant_i = robots[i % len(robots)] if robots else plant
+        th, thd = plant_i.mid_stance(float(s))
         look = SeeSection()
-        kept = plant.step(th, thd, float(a), float(p), push=push, b_sections=(t_sec,), b_policy=look)
+        kept = plant_i.step(th, thd, float(a), float(p), push=push, b_sections=(t_sec,), b_policy=look)
         if not look.seen:
             continue
-        taken = plant.step(th, thd, float(a), float(p), push=push, b_sections=(t_sec,),
-                           b_policy=TakeRecovery(legs))
+        taken = plant_i.step(th, thd, float(a), float(p), push=push, b_sections=(t_sec,),
+                             b_policy=TakeRecovery(legs))
         states.append(look.seen[0])
         keep.append(kept.ok and kept.next_speed < -STALL)
         rescue.append(taken.ok and taken.next_speed < -STALL)

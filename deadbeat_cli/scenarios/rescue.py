@@ -97,20 +97,22 @@ def rescue_legs(rescue, phase_b_target: Sequence[float]) -> tuple:
 
 
 def fit_rescue_policy(plant, rescue, phase_b_target: Sequence[float], box_low: np.ndarray,
-                      box_high: np.ndarray, *, seed: int = 0, jobs: int = 1) -> RescuePolicy:
-    """Sample and fit the maps of each of ``rescue.sections`` on the compiled ``plant``, on ``jobs``
-    worker processes (each section seeded by its own index: the same maps on any number)."""
+                      box_high: np.ndarray, *, seed: int = 0, jobs: int = 1,
+                      robots: Sequence = ()) -> RescuePolicy:
+    """Sample and fit the maps of each of ``rescue.sections`` on the compiled ``plant`` (or over
+    ``robots``, mismatched plants: ``learn.rescue.sample_rescue``), on ``jobs`` worker processes
+    (each section seeded by its own index: the same maps on any number)."""
     legs = rescue_legs(rescue, phase_b_target)
     times = sorted(float(t) for t in rescue.sections)
     work = functools.partial(_fit_one_rescue, plant, rescue.samples, np.asarray(box_low, float),
-                             np.asarray(box_high, float), legs, seed)
+                             np.asarray(box_high, float), legs, seed, tuple(robots))
     return RescuePolicy(dict(zip(times, map_ordered(work, times, jobs), strict=True)), legs)
 
 
 def _fit_one_rescue(plant, samples: int, box_low: np.ndarray, box_high: np.ndarray, legs: tuple,
-                    seed: int, k: int, t: float) -> RescueMap:
+                    seed: int, robots: tuple, k: int, t: float) -> RescueMap:
     """The maps of section ``k`` at ``t`` (a task of ``map_ordered``)."""
-    X, keep, res = sample_rescue(plant, t, samples, box_low, box_high, legs, seed=seed + k)
+    X, keep, res = sample_rescue(plant, t, samples, box_low, box_high, legs, seed=seed + k, robots=robots)
     return fit_rescue_map(t, X, keep, res, seed=seed)
 
 

@@ -30,7 +30,7 @@ from ..learn.viability import (
 )
 from ..scenarios.rescue import fit_rescue_policy
 from ..scenarios.sections import fit_section_policy
-from ..sim.build import build, simulated_plant
+from ..sim.build import build, build_plant, simulated_plant
 from ..sim.fast import CompiledPlant
 from .common import Progress, file_sha256, quiet
 
@@ -261,7 +261,25 @@ def _fit_rescue_policy(cfg: Config, box, progress: Progress, jobs: int):
     progress(f"sampling and fitting the recovery maps at {len(r.sections)} phase-B sections "
              f"({r.samples} steps each)")
     return fit_rescue_policy(plant, r, phase_b_target(cfg.control), box.low, box.high, seed=cfg.fit.seed,
-                             jobs=jobs)
+                             jobs=jobs, robots=_mismatched_robots(cfg, plant, r.mismatch))
+
+
+#: mismatched robots the recovery maps are sampled over (``controller.rescue.mismatch``)
+MISMATCHED_ROBOTS = 16
+
+
+def _mismatched_robots(cfg: Config, plant, m: float) -> tuple:
+    """:data:`MISMATCHED_ROBOTS` plants of the config's backend whose masses and COM offsets are
+    scaled by U(1 - m, 1 + m), their controller's torques computed on the model, as the robustness
+    study's mismatched walks (``robustness.walks.plant_for``); none for ``m`` 0."""
+    if m <= 0.0:
+        return ()
+    from ..robustness.walks import plant_for
+
+    bp, st = build(cfg)
+    rng = np.random.default_rng([cfg.fit.seed, 7919])
+    return tuple(plant_for(plant, build_plant(cfg), st, bp, rng.uniform(1.0 - m, 1.0 + m, 6))
+                 for _ in range(MISMATCHED_ROBOTS))
 
 
 def _fit_section_policy(cfg: Config, box, progress: Progress, jobs: int):

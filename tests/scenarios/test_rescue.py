@@ -76,6 +76,41 @@ def test_samples_label_the_kept_and_the_recovered_step_as_the_plant_does(plant, 
     assert keep.any() and (~keep).any() and (rescue & ~keep).any()  # the recovery saves some
 
 
+def test_samples_over_mismatched_robots_step_each_on_its_robot(plant, robust_cfg):
+    """``controller.rescue.mismatch``: the fit stage's robots are the study's mismatched plants
+    (scales within U(1 - m, 1 + m)), and the sampler steps row ``i`` on robot ``i % len``: its rows
+    re-simulated one by one on that robot are the sampler's, and differ from the model's own."""
+    from deadbeat_cli.stages.fit import MISMATCHED_ROBOTS, _mismatched_robots
+
+    cfg = replace(robust_cfg, **{"controller.rescue.mismatch": 0.3})
+    assert _mismatched_robots(cfg, plant, 0.0) == ()
+    robots = _mismatched_robots(cfg, plant, 0.3)
+    assert len(robots) == MISMATCHED_ROBOTS
+    gait = cfg.nominal.foot_placement, cfg.nominal.push_off
+    own = plant.step(*plant.mid_stance(GAIT), *gait).next_speed
+    nxt = np.array([r.step(*r.mid_stance(GAIT), *gait).next_speed for r in robots])
+    assert np.all(np.abs(nxt - own) > 1e-4) and nxt.std() > 1e-3  # 16 robots, each its own
+    legs = [(np.array(cfg.controller.rescue.posture), cfg.controller.rescue.duration)]
+    t, n = 0.06, 24
+    X, keep, rescue = sample_rescue(plant, t, n, BOX_LOW, BOX_HIGH, legs, seed=5, robots=robots[:3])
+    X0 = sample_rescue(plant, t, n, BOX_LOW, BOX_HIGH, legs, seed=5)[0]
+    rng = np.random.default_rng(5)
+    rows = rng.uniform(BOX_LOW, BOX_HIGH, (n, 3))
+    pushes = np.column_stack([rng.uniform(*PUSH_RANGE, n), np.full(n, 0.5), rng.uniform(0.0, 0.3 + t, n)])
+    states, k_lab = [], []
+    for i, ((sp, a, p), push) in enumerate(zip(rows, pushes, strict=True)):
+        robot = robots[i % 3]
+        seen = []
+        kept = robot.step(*robot.mid_stance(sp), a, p, push=push, b_sections=(t,),
+                          b_policy=lambda st, seen=seen: seen.append(np.r_[st.th, st.thd]))
+        if seen:
+            states.append(seen[0])
+            k_lab.append(kept.ok and kept.next_speed < -STALL)
+    np.testing.assert_array_equal(X, np.array(states))
+    np.testing.assert_array_equal(keep, k_lab)
+    assert X.shape != X0.shape or np.abs(X - X0).max() > 1e-3
+
+
 def test_recovery_maps_keep_an_undisturbed_step_and_recover_a_pushed_one(plant, robust_cfg):
     """Fitted on a few hundred steps per section: an undisturbed walk from the box's speeds is never
     recovered (the scenarios' steps stay as they were), and the step felled by -45 N s at 0.40 s
