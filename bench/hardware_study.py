@@ -5,11 +5,13 @@ steps, then ``robust`` and ``deadbeat`` walked under 8 and 16 N s pushes.
     python bench/hardware_study.py                      # every item, 10 walks x 200 steps
     python bench/hardware_study.py --items latency,loop --walks 20 --max-steps 500
 
-Base: configs/robust-mujoco.yaml (the default contact, ideal hardware). Per cell: ``deadbeat run``
-(gait, 4,096 MuJoCo steps, fit, scenarios) into OUT/<item>-<level>/, then ``deadbeat robustness``
-on the four cells (controller x push), seed ``--seed``. Prints the counted MFPT table and the
-scenarios' max error per cell, writes the key ``hardware_study`` of bench/results.json and the
-figure docs/hardware-sensitivity.png. A cell that is finished (its summary.json) is not re-run.
+Base: configs/robust-mujoco.yaml (the default contact, ideal hardware) with 1 ms pushes and no
+recovery, as docs/hardware.md's table was measured (``--as-configured``: the config's own). Per
+cell: ``deadbeat run`` (gait, 4,096 MuJoCo steps, fit, scenarios) into OUT/<item>-<level>/, then
+``deadbeat robustness`` on the four cells (controller x push), seed ``--seed``. Prints the counted
+MFPT table and the scenarios' max error per cell, writes the key ``hardware_study`` of
+bench/results.json and the figure docs/hardware-sensitivity.png. A cell that is finished (its
+summary.json) is not re-run.
 """
 
 from __future__ import annotations
@@ -88,9 +90,14 @@ def main() -> None:
     ap.add_argument("--max-steps", type=int, default=200)
     ap.add_argument("--seed", type=int, default=3132)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--as-configured", action="store_true",
+                    help="walk the config's own pushes and recovery (default: 1 ms pushes and no "
+                         "recovery, the basis docs/hardware.md's table was measured on)")
     args = ap.parse_args()
     meta = start("hardware_study.py")
     base = load_config(args.config)
+    if not args.as_configured:  # robust-mujoco.yaml has since moved to 10 ms pushes and the recovery
+        base = replace(base, **{"mujoco.push_pulse": 0.001, "controller.rescue.sections": None})
     rows, cells, t0 = [], {}, time.perf_counter()
     for item in args.items.split(","):
         label, key, levels, names = ITEMS[item]

@@ -2,16 +2,17 @@
 # control.phase_a / phase_b design walked by MuJoCo's soft contacts under computed-torque tracking
 # (MuJoCo cannot reproduce ideal tracking's impulsive resets), fitted on MuJoCo's own steps. The
 # phase-A sections (controller.sections) are off: MuJoCo's loop does not stop within phase A. The
-# phase-B recovery (controller.rescue) runs inside MuJoCo's compiled loop on maps sampled on MuJoCo
-# (set controller.rescue.sections, e.g. every 20 ms from 0.02 to 0.24 s with samples: 400, about a
-# minute of sampling), but it is off here: measured on MuJoCo it cost steps (16 N s: 39-42 steps per
-# fall with it, 49 without; mismatch 0.3: 372 with it, no fall without), its recovered steps ending
-# with the stance foot lifting. So `robust` here is the Kalman filter, the one-sided choice (max-margin,
-# scored by the valid-region classifier since MuJoCo's failure margins are not readable, measured
-# worse: 39 steps per fall at 16 N s and 4,839 under mismatch 0.3, against 51 and 9,982), two-step
-# plans and root finding outside the fit (docs/robust-walking.md). Pushes are mujoco.push_pulse
-# (1 ms) force pulses: at 10 ms, what the rigid plants' impulse is to MuJoCo, `robust` falls every 130
-# steps at 16 N s instead of 51 (docs/robust-walking.md). Everything else is configs/robust.yaml's.
+# phase-B recovery (controller.rescue) runs inside MuJoCo's compiled loop on maps sampled on MuJoCo,
+# 1,000 steps per section over 16 robots with masses and COM offsets scaled by up to 30 %
+# (rescue.mismatch: sampled on the model's robot alone they took recoveries scaled robots cannot
+# make; about 4 minutes of sampling). A push is a 10 ms force pulse (mujoco.push_pulse): the rigid
+# plants' impulse is what MuJoCo does with a push of about that length; at 1 ms, a 16-50 kN blow, a
+# large push lifts the stance foot where the rigid plants' pinned foot pulls on the ground, and those
+# lifts alone cap this gait near 110 steps per fall under 16 N s (docs/robust-walking.md). So
+# `robust` here is the Kalman filter, the one-sided choice (max-margin, scored by the valid-region
+# classifier since MuJoCo's failure margins are not readable, measured worse at 1 ms: 39 steps per
+# fall at 16 N s and 4,839 under mismatch 0.3, against 51 and 9,982), two-step plans, root finding
+# outside the fit and the recovery. Everything else is configs/robust.yaml's.
 # Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s.
 
 model:                      # section 2, Figure 1b
@@ -114,14 +115,16 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   rescue:                   # after the foot-strike (not in the paper): at these times (s after the
                             #   strike) the rest of phase B may turn into a recovery from a backward
                             #   push, on each section's maps (deadbeat fit fits them)
-    sections: null          # off on MuJoCo (above); the maps and the rule run here when set
+    sections: [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24]  # every 20 ms
     torso: 0.203            # the recovery posture: robust.yaml's (bench/rescue_design.py on the
     swing_thigh: 1.0        #   computed-torque plant)
     stance_knee: -0.497
     swing_knee: -1.187
     duration: 0.3
     back: 0.0
-    samples: 400            # per section (robust.yaml: 1,000): MuJoCo steps cost 15-25 ms
+    samples: 1000           # per section, as robust.yaml (400 left the maps few states after a forward
+                            #   push in phase B: they recovered there and the next step lifted the foot)
+    mismatch: 0.3           # sampled over 16 robots scaled by U(0.7, 1.3) (above)
 
 # plant:                    # the simulated robot, when it differs from model: (not in the paper);
 #   torso: {com: 0.6}       # the keys of model:, any subset, the rest taken from model:
@@ -158,3 +161,6 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
   basin_points: 45
   basin_steps: 5                    # the N of the N-step basin
   seed: 0
+
+mujoco:                     # MuJoCo's settings (docs/mujoco.md); the rest at their defaults
+  push_pulse: 0.01          # s: a robustness push as a 10 ms force pulse (1 ms by default; above)
