@@ -277,8 +277,9 @@ def _mismatched_robots(cfg: Config, plant, m: float) -> tuple:
     from ..robustness.walks import plant_for
 
     bp, st = build(cfg)
+    robot = build_plant(cfg)
     rng = np.random.default_rng([cfg.fit.seed, 7919])
-    return tuple(plant_for(plant, build_plant(cfg), st, bp, rng.uniform(1.0 - m, 1.0 + m, 6))
+    return tuple(plant_for(plant, robot, st, bp, rng.uniform(1.0 - m, 1.0 + m, 6))
                  for _ in range(MISMATCHED_ROBOTS))
 
 
