@@ -109,7 +109,7 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   rescue:                   # after the foot-strike (not in the paper): at these times (s after the
                             #   strike) the rest of phase B may turn into a recovery from a backward
                             #   push, on each section's maps (deadbeat fit fits them)
-    sections: null          # (compiled plant only: off here)
+    sections: null          # off: on this floor it cost steps (docs/hardware.md, under pushes)
     torso: 0.248            # the recovery posture: leaning forward, the swing thigh far ahead,
     swing_thigh: 0.818      #   the stance knee bent, the swing calf folded (searched by
     stance_knee: -0.6       #   bench/rescue_design.py for the largest backward push survived
