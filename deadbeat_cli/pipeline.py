@@ -24,18 +24,33 @@ from .stages.common import file_sha256
 
 STATE_FILE = "run-state.json"
 
+#: the config sections that make the simulated plant (``sim.build.simulated_plant``): the robot
+#: it simulates, its tracking, its backend and, on MuJoCo, its contact and the hardware layer
+PLANT_SECTIONS = ("model", "plant", "control", "simulation", "mujoco", "hardware")
 #: config sections each stage reads
 STAGE_SECTIONS = {
-    "gait": ("model", "control", "nominal", "simulation", "gait"),
-    "sample": ("model", "control", "simulation", "sample"),
-    "fit": ("fit", "controller"),  # the classifier's scores are reported at the controller's margin
-    "scenarios": ("model", "plant", "control", "nominal", "simulation", "controller", "scenarios"),
+    "gait": (*PLANT_SECTIONS, "nominal", "gait"),
+    "sample": (*PLANT_SECTIONS, "sample"),
+    # the classifier's scores are reported at the controller's margin; the sections' and the
+    # recovery's maps are sampled on the plant, the recovery's under pushes
+    "fit": (*PLANT_SECTIONS, "fit", "controller"),
+    "scenarios": (*PLANT_SECTIONS, "nominal", "controller", "scenarios"),
 }
+#: fields of a stage's sections that it does not read: a robustness push's pulse length moves
+#: no undisturbed step
+STAGE_IGNORES = {"gait": {"mujoco": ("push_pulse",)}, "sample": {"mujoco": ("push_pulse",)},
+                 "scenarios": {"mujoco": ("push_pulse",)}}
 
 
 def stage_key(cfg: Config, stage: str, files: list[Path]) -> str:
+    """The hash that says a stage's outputs are up to date: the config sections it reads (less
+    :data:`STAGE_IGNORES`) and its input files' contents."""
     d = config_to_dict(cfg)
-    blob = yaml.safe_dump({k: d[k] for k in STAGE_SECTIONS[stage]}, sort_keys=True)
+    sections = {k: dict(d[k]) if isinstance(d[k], dict) else d[k] for k in STAGE_SECTIONS[stage]}
+    for section, fields in STAGE_IGNORES.get(stage, {}).items():
+        for f in fields:
+            sections[section].pop(f, None)
+    blob = yaml.safe_dump(sections, sort_keys=True)
     h = hashlib.sha256(blob.encode())
     for f in files:
         h.update(file_sha256(f).encode() if f.is_file() else b"missing")
