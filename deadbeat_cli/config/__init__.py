@@ -849,10 +849,6 @@ def _check_combinations(cfg: Config) -> Config:
                               "set simulation.simulator: reference (or mujoco)")
     if not cfg.hardware.ideal:
         cfg.hardware.check(cfg.mujoco.timestep, cfg.mujoco.control_rate)
-        if "hzd" in cfg.robustness.controllers or cfg.controller.kind == "hzd":
-            field = "controller.kind" if cfg.controller.kind == "hzd" else "robustness.controllers"
-            raise ConfigError(f"{field}: hzd is stepped by its own MuJoCo loop, which has no hardware: "
-                              "layer; allowed: the other controllers, or hardware: at its ideal defaults")
         if cfg.simulation.simulator not in HARDWARE_SIMULATORS:
             field = next(f.name for f in dataclasses.fields(HardwareConfig)
                          if getattr(cfg.hardware, f.name) != getattr(HardwareConfig(), f.name))

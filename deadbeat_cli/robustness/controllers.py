@@ -203,8 +203,11 @@ def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
     if plant[0] == "mujoco":
         from ..sim.mujoco.hzd import MujocoHZDPlant
 
-        return OwnPlant(update, lambda b: MujocoHZDPlant(b, cfg.mujoco, design, model=bp), speed,
-                        step_time, "MuJoCo, on the HZD constraints (IO linearisation)")
+        def on_mujoco(b: Biped) -> MujocoHZDPlant:  # the robot's senses and motors too (hardware:)
+            return MujocoHZDPlant(b, cfg.mujoco, design, model=bp, hardware=cfg.hardware)
+
+        return OwnPlant(update, on_mujoco, speed, step_time,
+                        "MuJoCo, on the HZD constraints (IO linearisation)")
     if plant[1] == "computed-torque":
         from ..sim.hzd import ComputedTorqueHZDPlant
 

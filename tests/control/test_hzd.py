@@ -314,7 +314,7 @@ def test_the_compiled_io_linearisation_is_the_python_one(gait):
     simulator's tables, one scalar equation for the phase's acceleration) against ``sim.hzd.io_torque``
     (the pinned model of ``model.dynamics``, ``(L_g L_f y)^-1`` by matrices, ``J_dot`` by differences)
     off the constraints: the same torques to 1e-8, the same outputs, and the torques give the
-    commanded output acceleration on the pinned model."""
+    commanded output acceleration on the pinned model, the accelerations it reports."""
     from deadbeat_cli.model.dynamics import B_THETA
     from deadbeat_cli.sim.fast.hzd import hzd_torque
     from deadbeat_cli.sim.fast.tables import model_table
@@ -327,8 +327,8 @@ def test_the_compiled_io_linearisation_is_the_python_one(gait):
         theta = vc.theta_plus + rng.uniform(0, 1) * vc.span
         th = vc.q(theta) + rng.normal(0, 0.02, 5)
         thd = vc.dq(theta) * rate + rng.normal(0, 0.2, 5)
-        tau, y = np.empty(4), np.empty(4)
-        r = hzd_torque(tab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, th, thd, 400.0, 40.0, tau, y)
+        tau, y, acc = np.empty(4), np.empty(4), np.empty(5)
+        r = hzd_torque(tab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, th, thd, 400.0, 40.0, tau, y, acc)
         u = io_torque(bp, vc, th, thd, 400.0, 40.0)[0]
         np.testing.assert_allclose(tau, u, rtol=1e-8, atol=1e-8 * np.abs(u).max())
         np.testing.assert_allclose(y, vc.outputs(th), atol=1e-12)
@@ -336,6 +336,7 @@ def test_the_compiled_io_linearisation_is_the_python_one(gait):
         # y'' = -Kp y - Kd y' on the pinned model, J_dot thd by differences of the output Jacobian
         M, h, _, _ = stance_dynamics(bp, th, thd)
         thdd = np.linalg.solve(M, B_THETA @ tau - h)
+        np.testing.assert_allclose(acc, thdd, rtol=1e-7, atol=1e-7 * np.abs(thdd).max())  # its model input
         J, eps = _output_jacobian(vc, th), 1e-6
         jdot = (_output_jacobian(vc, th + eps * thd) - _output_jacobian(vc, th - eps * thd)) @ thd / (2 * eps)
         np.testing.assert_allclose(J @ thdd + jdot, -400.0 * y - 40.0 * (J @ thd), rtol=1e-6, atol=1e-5)

@@ -140,9 +140,54 @@ def test_the_study_names_the_hardware_it_walked_under() -> None:
     assert "1000 Hz" in named and "1 ms latency" in named and "933" in named
 
 
-def test_hzd_which_walks_its_own_loop_is_refused_with_hardware() -> None:
-    with pytest.raises(ConfigError, match=r"robustness\.controllers: hzd"):
-        replace(load_config("configs/hardware.yaml"), **{"robustness.controllers": ["robust", "hzd"]})
+def _hzd_walk(steps: int = 3, push: tuple | None = None, **hw):
+    """``steps`` of the HZD gait on MuJoCo (its own loop, ``sim.mujoco.hzd``) under ``hardware:``
+    ``hw``, the layer carried from step to step as the closed loops carry it."""
+    from deadbeat_cli.control.hzd import orbit
+    from deadbeat_cli.learn.hzd_design import HZD_GAIT, load_gait
+    from deadbeat_cli.sim.build import build
+    from deadbeat_cli.sim.mujoco.hzd import MujocoHZDPlant
+
+    bp, _ = build(CFG)
+    vc = load_gait(HZD_GAIT, bp)
+    plant = MujocoHZDPlant(bp, CFG.mujoco, vc, hardware=HardwareConfig(**hw))
+    th, thd = plant.mid_stance(orbit(bp, vc, 81).mid_stance_speed)
+    out, carry = [], None
+    for i in range(steps):
+        r = plant.step(th, thd, float(vc.alpha[1, -1]), 0.0, carry=carry,
+                       push=np.array(push) if push is not None and i == 0 else None)
+        out.append(r)
+        assert r.ok, r.failure
+        th, thd, carry = r.th, r.thd, r.carry
+    return out
+
+
+def test_hzd_on_mujoco_under_the_layer_at_ideal_values_is_its_loop_without_it() -> None:
+    """The HZD law's own loop calls the compiled layer's functions (sense, command, actuate, the
+    strike's impact): at ideal values, the layer on changes nothing in the walk."""
+    plain = _hzd_walk()
+    on = _hzd_walk(control_rate=CFG.mujoco.control_rate)
+    assert plain[-1].sensed is None and on[-1].sensed is not None
+    for a, b in zip(plain, on, strict=True):
+        assert np.array_equal(a.th, b.th) and np.array_equal(a.thd, b.thd)
+        assert a.step_time == b.step_time and a.peak_torque.tolist() == b.peak_torque.tolist()
+    assert np.allclose(on[-1].sensed[5:], on[-1].thd, atol=0.05)  # the last tick's estimate
+
+
+def test_hzd_on_mujoco_reads_the_robots_senses_and_its_motors_saturate() -> None:
+    """Under configs/hardware.yaml's sensing (quantised noisy encoders, IMU, 1 ms latency, motor
+    lag, 1 kHz) the HZD walk differs from the true-state one and its mid-stance estimate is close to
+    the true state but not it; a torque limit below the law's peak saturates and is never exceeded."""
+    free = _hzd_walk()
+    robot = _hzd_walk(control_rate=1000.0, latency=0.001, encoder_resolution=5e-5, encoder_noise=2e-4,
+                      imu_noise=1e-3, gyro_noise=5e-4, pitch_filter=1.0, motor_time_constant=0.001)
+    assert robot[-1].next_speed != free[-1].next_speed
+    est = robot[-1].sensed
+    assert not np.array_equal(est, np.concatenate([robot[-1].th, robot[-1].thd]))
+    assert np.allclose(est[:5], robot[-1].th, atol=0.01) and abs(est[6] - robot[-1].thd[1]) < 0.05
+    limit = 0.9 * float(np.max(free[0].peak_torque))
+    limited = _hzd_walk(control_rate=1000.0, torque_limit=(limit, limit))
+    assert all(float(np.max(r.peak_torque)) == limit for r in limited)  # saturated, never beyond
 
 
 def test_a_sampled_row_starts_where_a_walking_step_ends() -> None:

@@ -65,11 +65,12 @@ def _knee_offset(l1, l2, knee, order):
 
 
 @_jit
-def hzd_torque(tab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y):
+def hzd_torque(tab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y, acc):
     """Input-output linearisation on the virtual constraints ``y = th_c - h(theta)`` (Westervelt et
     al. 2007, eq. 5.37; ``sim.hzd.io_torque``) on the pinned model ``tab``: the torques on th1..th4
-    (into ``tau``) that give ``y'' = -kp y - kd y'``; the outputs into ``y``; returns the phase
-    variable's rate.
+    (into ``tau``) that give ``y'' = -kp y - kd y'``; the outputs into ``y``; the accelerations
+    ``thdd`` they give on the model into ``acc`` (a robot's estimator predicts with them,
+    ``sim.mujoco.hardware``); returns the phase variable's rate.
 
     With ``theta = th0 + th1 + phi(th3)``, ``y'' = thdd_c - h' sigma - h'' theta'^2 - h' phi'' th3'^2``
     (``sigma = th0'' + th1'' + phi' th3''``), so ``thdd_c = w + h' sigma`` with ``w = v + h''
@@ -108,6 +109,8 @@ def hzd_torque(tab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y):
         w[3] + h1[3] * sigma
     _accel(tab, th, thd, q, sa, ca, ad)
     _joint_torques(tab, q, sa, ca, ad, tau)
+    for j in range(5):
+        acc[j] = q[j]
     return rate
 
 
@@ -120,7 +123,7 @@ def hzd_rhs(tab, mtab, alpha, theta_plus, span, l1, l2, kp, kd, x, xd, tau, y, g
     torso row at rest (``_accel``: ``h_0 = -M_01 th1dd``) and the actuated rows (``_joint_torques``)."""
     th = x[:5].copy()
     thd = x[5:].copy()
-    g[G_RATE] = hzd_torque(mtab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y)
+    g[G_RATE] = hzd_torque(mtab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y, np.empty(5))
     Mth = np.empty((5, 5))
     Mxy = np.empty((2, 5))
     _full_dynamics(tab, th, Mth, Mxy)

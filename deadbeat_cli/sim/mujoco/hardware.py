@@ -263,9 +263,30 @@ def actuate_sequence(hv, commands, dt):
 def end_of_step(hs, t_end):
     """The state for the next step, whose clock starts at this one's mid-stance ``t_end`` with the
     other leg (this step's leg 1) in stance as leg 0."""
+    next_clock(hs, t_end)
+    swap_legs(hs)
+
+
+@_jit
+def next_clock(hs, t_end):
+    """The next step's clock starts at this one's mid-stance ``t_end``; the walk's step count (its
+    noise) moves on. The legs keep their labels (a loop that carries MuJoCo's state over)."""
     hs[_S_TLAST] -= t_end
     hs[_S_COUNT] += 1.0
-    swap_legs(hs)
+
+
+@_jit
+def seed_noise(seed):
+    """Seed the compiled sensors' noise (numba's generator, apart from numpy's) for a loop that
+    calls :func:`sense` from Python."""
+    np.random.seed(seed)
+
+
+@_jit_inline
+def motors_off(hs):
+    """Command zero torque (the torque-off window after a foot-strike); the motors' lag runs on."""
+    for i in range(4):
+        hs[_S_CMD + i] = 0.0
 
 
 @_jit
@@ -293,5 +314,5 @@ def _swap5(hs, base):
 
 
 __all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "noise_seed", "sense",
-           "impact", "command",
-           "actuate", "actuate_sequence", "end_of_step", "swap_legs"]
+           "impact", "command", "actuate", "actuate_sequence", "end_of_step", "next_clock", "seed_noise",
+           "motors_off", "swap_legs"]

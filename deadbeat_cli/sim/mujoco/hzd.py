@@ -11,6 +11,12 @@ start from the measured state (``control.hzd.step_constraints``: velocity matchi
 event-based update decided at the mid-stance before). A step fails as ``flight`` when the stance
 sphere rises more than ``mujoco.lift_off`` above the floor, ``fell_backward`` when the phase rate
 turns, ``hip_below_ground``, ``timeout`` past ``t_max``.
+
+Under ``hardware:`` the law runs on the robot's senses and motors of ``sim.mujoco.hardware``, the
+compiled loop's own functions: at each tick of ``hardware.control_rate`` the sensors are read and
+the estimate (delayed by ``latency``) is what the law, the next step's constraints and the
+mid-stance decision see; the torques go through the motors' limits and lag every timestep; the
+estimator predicts with the accelerations the law expects and sees the foot-strike (eq. 3).
 """
 
 from __future__ import annotations
@@ -21,13 +27,27 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ...config import MujocoConfig
+from ...config import HardwareConfig, MujocoConfig
 from ...control.hzd import VirtualConstraints, phase_rate, step_constraints
 from ...model.kinematics import Biped
 from ..fast.hzd import hzd_torque
 from ..fast.tables import model_table
 from ..hzd import hzd_update, on_design
 from ..step import Failure, StepResult
+from .hardware import (
+    actuate,
+    command,
+    control_steps,
+    fresh_state,
+    impact,
+    motors_off,
+    next_clock,
+    noise_seed,
+    seed_noise,
+    sense,
+    settings_vector,
+    state_size,
+)
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
 from .plant import STRIKE_DEPTH
@@ -67,12 +87,18 @@ class MujocoHZDPlant:
     (impulse N s, height above the hip m, time after mid-stance s) a ``mujoco.push_pulse`` force
     pulse on the torso as the compiled MuJoCo loop applies it. The controller computes on ``model``
     (default ``bp``). MuJoCo's state carries over from one step to the next (the loop hands back
-    what the plant returned); :meth:`mid_stance` starts a walk."""
+    what the plant returned); :meth:`mid_stance` starts a walk. ``hardware``: the robot's sensing
+    and actuation (module docstring; the default is the true state and torques applied at once),
+    its state carried from step to step as ``StepResult.carry``."""
 
     def __init__(self, bp: Biped, ms: MujocoConfig, design: VirtualConstraints, *,
-                 model: Biped | None = None, kp: float = 400.0, kd: float = 40.0, t_max: float = 3.0):
+                 model: Biped | None = None, kp: float = 400.0, kd: float = 40.0, t_max: float = 3.0,
+                 hardware: HardwareConfig | None = None):
         self.bp, self.ms, self.design, self.model = bp, ms, design, model or bp
         self.kp, self.kd, self.t_max = kp, kd, t_max
+        self.hardware = hardware or HardwareConfig()
+        self._hw = not self.hardware.ideal
+        self._hv = settings_vector(self.hardware, ms)
         self._mj = mujoco.MjModel.from_xml_string(mjcf_from_biped(bp, ms))
         self._data = mujoco.MjData(self._mj)
         p = bp.params
@@ -92,28 +118,49 @@ class MujocoHZDPlant:
         self._x_stance = _bottom(self._data.qpos, 0, p.l1, p.l2, self.ms.foot_radius)[0]
         return th, thd
 
+    def first_carry(self, walk: int) -> np.ndarray | None:
+        """A walk's first ``carry`` with its sensors on noise stream ``walk`` (None without a
+        robot's sensing), as ``MujocoPlant.first_carry``."""
+        return fresh_state(self._hv, walk) if self._hw else None
+
     def _fail(self, failure: Failure, t: float) -> StepResult:
         return StepResult(failure, np.full(5, np.nan), np.full(5, np.nan), failure_time=t)
 
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
-             push: np.ndarray | None = None, **within: object) -> StepResult:
+             push: np.ndarray | None = None, carry: np.ndarray | None = None, **within: object) -> StepResult:
         update = hzd_update(self.design, foot_placement, within)
         m, d, ms, p = self._mj, self._data, self.ms, self.bp.params
-        dt, every = ms.timestep, ms.control_steps
+        dt, every = ms.timestep, control_steps(self.hardware, ms)
         off = max(int(round(ms.torque_off / dt)), 1)
         pushing = push is not None and push[0] != 0.0
         s, vc = self._stance, self._vc
         t, tau, peak, quiet, n, strike_t, length = 0.0, np.zeros(4), np.zeros(4), 0, 0, math.nan, math.nan
         work, y, alpha = 0.0, np.zeros(4), np.ascontiguousarray(vc.alpha, dtype=float)
+        hw, hv = self._hw, self._hv
+        hs = fresh_state(hv) if carry is None else np.array(carry, dtype=float)
+        if len(hs) != state_size(hv):
+            raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has {state_size(hv)}")
+        eth, ethd, acc, applied = np.empty(5), np.empty(5), np.zeros(5), np.zeros(4)
+        if hw:
+            seed_noise(noise_seed(self.hardware, hs))
         while True:
-            if quiet == 0 and n % every == 0:
-                th, thd = _measure(d.qpos, d.qvel, s)
+            tick = n % every == 0
+            if hw and tick:
+                sense(hv, hs, d.qpos, d.qvel, t, s, eth, ethd)
+            if quiet == 0 and tick:
+                th, thd = (eth, ethd) if hw else _measure(d.qpos, d.qvel, s)
                 hzd_torque(self._tab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, th, thd, self.kp,
-                           self.kd, tau, y)
-                peak = np.maximum(peak, np.abs(tau))
+                           self.kd, tau, y, acc)
+                if hw:
+                    command(hs, s, tau, acc)
                 self.max_output_error = max(self.max_output_error, float(np.max(np.abs(y))))
             o = 1 - s
-            d.ctrl[[2 * s, 2 * o, 2 * s + 1, 2 * o + 1]] = 0.0 if quiet else tau
+            if hw:
+                actuate(hv, hs, d.ctrl, dt, s, applied)
+            else:
+                applied[:] = 0.0 if quiet else tau
+                d.ctrl[[2 * s, 2 * o, 2 * s + 1, 2 * o + 1]] = applied
+            peak = np.maximum(peak, np.abs(applied))
             d.xfrc_applied[:] = 0.0
             if pushing:
                 share = _push_share(t, dt, push[2], ms.push_pulse)
@@ -124,19 +171,26 @@ class MujocoHZDPlant:
             n += 1
             t += dt
             th, thd = _measure(d.qpos, d.qvel, s)
-            if not quiet:
-                work += dt * max(float(tau @ thd[1:]), 0.0)
+            work += dt * max(float(applied @ thd[1:]), 0.0)
             if quiet:
                 quiet -= 1
                 if quiet == 0:  # the impact has run through the contact: this step's constraints
-                    vc = step_constraints(self.model, self.design, th, thd, update)
+                    if hw:  # from the estimate of the window's end
+                        sense(hv, hs, d.qpos, d.qvel, t, s, eth, ethd)
+                    seen, seen_d = (eth, ethd) if hw else (th, thd)
+                    vc = step_constraints(self.model, self.design, seen, seen_d, update)
                     alpha = np.ascontiguousarray(vc.alpha, dtype=float)
                 continue
             if math.isfinite(strike_t) and before > 0 >= th[0] + th[1]:  # the next mid-stance
                 self._vc, self._stance = vc, s
+                sensed = None
+                if hw:  # what the controller knows at mid-stance: its estimate of the last tick
+                    sensed = np.concatenate([eth, ethd])
+                    next_clock(hs, t)
                 return StepResult(Failure.OK, th, thd, step_time=t, swing_time=strike_t,
                                   phase_b_time=t - strike_t, step_length=length, peak_torque=peak,
-                                  positive_work=work, push_off_work=0.0)
+                                  positive_work=work, push_off_work=0.0, sensed=sensed,
+                                  carry=hs if hw else None)
             if _bottom(d.qpos, s, p.l1, p.l2, ms.foot_radius)[1] > ms.lift_off:
                 return self._fail(Failure.FLIGHT, t)
             if phase_rate(vc, th, thd) >= 0:
@@ -148,6 +202,9 @@ class MujocoHZDPlant:
             x_sw, h_sw = _bottom(d.qpos, o, p.l1, p.l2, ms.foot_radius)
             if not math.isfinite(strike_t) and vc.s(vc.phase(th)) > 0.5 and h_sw <= -STRIKE_DEPTH:
                 length, self._x_stance = x_sw - self._x_stance, x_sw
+                if hw:  # the estimator sees the strike (no push-off here); the motors go quiet
+                    impact(hv, hs, self._tab, s, 0.0)
+                    motors_off(hs)
                 strike_t, s, quiet = t, o, off
 
 

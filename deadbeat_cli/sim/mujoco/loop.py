@@ -34,7 +34,7 @@ from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector, _replan_vector
 from ..recovery import B_DECIDE, B_FORCE, REC_KEEP, REC_REACHED, REC_RESCUE, REC_TAKEN, recovery_choice
 from .controller import _apply, _measure, computed_torque, mj_step
-from .hardware import _H_ON, _H_SENSE, _S_CMD, actuate, command, end_of_step, impact, sense
+from .hardware import _H_ON, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
 
 # ---- layout of the settings vector ---------------------------------------------------------------
 (_C_DT, _C_CS, _C_KP, _C_KD, _C_LIM, _C_TMAX, _C_MINSW, _C_LIFT, _C_SLIP, _C_GRACE, _C_OFF, _C_PULSE,
@@ -413,10 +413,10 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         tgt[k] = cfg[_C_TB + k]
     for i in range(4):
         tau[i] = 0.0
-        if hw:
-            hs[_S_CMD + i] = 0.0  # the motors' lag runs on through the torque-off window
-        else:
+        if not hw:
             ctrl[i] = 0.0
+    if hw:
+        motors_off(hs)  # the motors' lag runs on through the torque-off window
     lifted = False
     j = 0
     kb = 0  # the next phase-B section
