@@ -272,7 +272,9 @@ class HardwareConfig:
     of crossover ``pitch_filter`` (Hz). Timing: ``control_rate`` (Hz, zero-order hold; None:
     ``mujoco.control_rate``) and ``latency`` (s from the measurement to the torque, whole control
     periods). Actuation: ``torque_limit`` (N m at each hip and knee: saturation) and a first-order
-    motor lag ``motor_time_constant`` (s).
+    motor lag ``motor_time_constant`` (s). ``predict``: the controller predicts its delayed
+    estimate forward to when its torque acts (a Smith predictor: Smith 1957, "Closer control of
+    loops with dead time").
     """
 
     control_rate: float | None = _num(None, gt=0.0, le=100_000.0)
@@ -294,6 +296,9 @@ class HardwareConfig:
     #: (the joints' tracking errors and the layer's filters, delay line and motors as a walk leaves
     #: them); false: from the 1-D map's mid-stance state with the layer fresh
     warm_start: bool = True
+    #: the estimate the controller reads, ``latency + motor_time_constant`` old, predicted forward
+    #: over that horizon with the accelerations the controller expects (the joints' model)
+    predict: bool = False
 
     @property
     def senses(self) -> bool:
@@ -323,6 +328,8 @@ class HardwareConfig:
             parts.append(f"torque limits {self.torque_limit[0]:g} / {self.torque_limit[1]:g} N m")
         if self.motor_time_constant:
             parts.append(f"motor lag {self.motor_time_constant * 1e3:g} ms")
+        if self.predict and (self.latency or self.motor_time_constant):
+            parts.append("the delay predicted")
         return ", ".join(parts)
 
     def check(self, timestep: float, default_rate: float, path: str = "hardware") -> HardwareConfig:

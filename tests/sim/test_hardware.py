@@ -67,6 +67,35 @@ def test_a_latency_of_d_shifts_the_estimate_by_d_ticks() -> None:
     assert np.allclose(seen[nd:], sent[:-nd], atol=1e-15)
 
 
+def test_the_predictor_carries_the_delayed_estimate_to_when_the_torque_acts() -> None:
+    """``hardware.predict``: under a motion of constant acceleration that the controller expects,
+    the estimate read through 3 ms of latency and a 2 ms motor lag, predicted over those 5 ms, is
+    the state 2 ms after the reading's tick (exact for a quadratic); without it, the state 3 ms
+    before."""
+    a, v0 = np.array([0.5, -2.0, 3.0, 1.0, -4.0]), np.array([0.1, -1.0, 0.4, 0.2, 0.3])
+
+    def true(t):
+        return 0.01 + v0 * t + 0.5 * a * t * t, v0 + a * t
+
+    for predict, shift in ((True, 0.002), (False, -0.003)):
+        hw = HardwareConfig(latency=0.003, control_rate=1000.0, motor_time_constant=0.002, predict=predict)
+        hv = H.settings_vector(hw, MujocoConfig())
+        hs = H.fresh_state(hv)
+        th, thd = np.empty(5), np.empty(5)
+        for k in range(10):
+            t = k * 1e-3
+            qpos, qvel = np.zeros(7), np.zeros(7)
+            qpos[2:7], qvel[2:7] = true(t)
+            hs[H._S_ACC:H._S_ACC + 5] = a  # the accelerations the controller's torques should give
+            H.sense(hv, hs, qpos, qvel, t, 0, th, thd)
+            if k >= 3:
+                q, qd = true(t + shift)
+                # th = [torso, hip_s, hip_o, knee_s, knee_o] of joint order [torso, hip0, knee0, hip1, knee1]
+                order = [0, 1, 3, 2, 4]
+                np.testing.assert_allclose(th, q[order], atol=1e-14)
+                np.testing.assert_allclose(thd, qd[order], atol=1e-14)
+
+
 def test_the_applied_torque_never_exceeds_the_limit_in_a_dense_step() -> None:
     lim = (350.0, 250.0)
     res = _step(_plant(torque_limit=list(lim)), dense=True)

@@ -16,7 +16,9 @@ what a robot's sensors give, compiled into MuJoCo's timestep loop (``loop.step_k
   integrated, corrected towards the IMU's pitch below the crossover); the stance leg's absolute
   angle ``th0 + th1`` and its rate follow from torso plus joint (``_labels``).
   Without sensor noise or quantisation the estimate is the true state;
-- **delay line**: the controller at a tick reads the estimate of ``latency`` ago (whole ticks);
+- **delay line**: the controller at a tick reads the estimate of ``latency`` ago (whole ticks),
+  with ``predict`` carried forward over the latency and the motors' time constant on the joints'
+  model (the accelerations the controller expects: a Smith predictor, Smith 1957);
 - **motors**: the commanded torque is clipped at the joint's limit and reaches the joint through
   a first-order lag (``motor_time_constant``), every timestep.
 
@@ -42,8 +44,8 @@ from .controller import _apply
 
 # ---- layout of the hardware settings vector
 (_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
- _H_TAU, _H_PITCH) = range(13)
-N_H = 13
+ _H_TAU, _H_PITCH, _H_PRED) = range(14)
+N_H = 14
 # ---- layout of the carried state: valid, time of the last sample (s, in the step's clock), gyro
 # bias, the last readings (5), the estimate (angles 5, rates 5), the motors' applied and commanded
 # torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, the count of
@@ -73,6 +75,7 @@ def settings_vector(hw: HardwareConfig, ms: MujocoConfig) -> np.ndarray:
     v[_H_LIM_HIP], v[_H_LIM_KNEE] = hw.torque_limit if hw.torque_limit is not None else (math.inf, math.inf)
     v[_H_TAU] = hw.motor_time_constant
     v[_H_PITCH] = hw.pitch_filter
+    v[_H_PRED] = v[_H_ND] / rate + hw.motor_time_constant if hw.predict else 0.0  # s
     return v
 
 
@@ -188,7 +191,15 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
         hs[_S_HEAD] = float((head + 1) % ring_n)
     # the estimate of nd ticks ago: the slot after the newest
     old = (int(hs[_S_HEAD]) + ring_n - 1 - nd) % ring_n
-    _labels(hs[_S_RING + _RING_W * old:_S_RING + _RING_W * (old + 1)], s, th, thd)
+    e = hs[_S_RING + _RING_W * old:_S_RING + _RING_W * (old + 1)]
+    d = hv[_H_PRED]
+    if d > 0.0:  # predicted to when the torque acts, on the joints' model (Smith 1957)
+        e = e.copy()
+        for c in range(5):
+            a = hs[_S_ACC + c]
+            e[c] += d * (e[5 + c] + 0.5 * a * d)
+            e[5 + c] += a * d
+    _labels(e, s, th, thd)
 
 
 @_jit
