@@ -162,6 +162,8 @@ mujoco:                     # MuJoCo's contact (docs/mujoco.md); the rest at its
   friction: 1.0             # rubber soles on dry concrete or lab flooring: about 0.6-1.0; legged
                             #   robot simulators commonly use 1 (the default 10 stands in for the
                             #   rigid plants' pinned stance foot)
+  push_pulse: 0.01          # s: a robustness push as a 10 ms force pulse, the rigid plants' impulse
+                            #   as MuJoCo takes it (docs/robust-walking.md; 1 ms by default)
 
 hardware:                   # sensors, clock and motors between MuJoCo and the controller
   control_rate: 1000.0      # Hz: ATRIAS (Hubicki et al., IEEE RAM 2018); Cassie's loop is 2 kHz
@@ -186,3 +188,6 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
                             #   (778 N m; the scale of a large research biped, not of 32 kg Cassie)
   motor_time_constant: 0.001  # s, first-order torque lag of a current-controlled motor (assumed)
   seed: 31
+  predict: true             # the controller's side: its estimate carried over the 2 ms of latency and
+                            #   motor lag (a Smith predictor); off, robust fell every 667 steps at
+                            #   8 N s here instead of 4,692 (docs/hardware.md)
