@@ -167,6 +167,7 @@ def test_the_study_names_the_hardware_it_walked_under() -> None:
     assert walked_on(CFG)["hardware"] == "ideal sensing and actuation"
     named = walked_on(load_config("configs/hardware.yaml"))["hardware"]
     assert "1000 Hz" in named and "1 ms latency" in named and "933" in named
+    assert "the delay predicted" in named  # hardware.predict, the controller's side of the layer
 
 
 def _hzd_walk(steps: int = 3, push: tuple | None = None, **hw):
