@@ -148,7 +148,7 @@ class MujocoHZDPlant:
             if hw and tick:
                 sense(hv, hs, d.qpos, d.qvel, t, s, eth, ethd)
             if quiet == 0 and tick:
-                th, thd = (eth, ethd) if hw else _measure(d.qpos, d.qvel, s)
+                th, thd = (eth.copy(), ethd.copy()) if hw else _measure(d.qpos, d.qvel, s)
                 hzd_torque(self._tab, alpha, vc.theta_plus, vc.span, vc.l1, vc.l2, th, thd, self.kp,
                            self.kd, tau, y, acc)
                 if hw:
@@ -177,7 +177,7 @@ class MujocoHZDPlant:
                 if quiet == 0:  # the impact has run through the contact: this step's constraints
                     if hw:  # from the estimate of the window's end
                         sense(hv, hs, d.qpos, d.qvel, t, s, eth, ethd)
-                    seen, seen_d = (eth, ethd) if hw else (th, thd)
+                    seen, seen_d = (eth.copy(), ethd.copy()) if hw else (th, thd)
                     vc = step_constraints(self.model, self.design, seen, seen_d, update)
                     alpha = np.ascontiguousarray(vc.alpha, dtype=float)
                 continue
