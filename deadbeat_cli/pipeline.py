@@ -38,8 +38,7 @@ STAGE_SECTIONS = {
 }
 #: fields of a stage's sections that it does not read: a robustness push's pulse length moves
 #: no undisturbed step
-STAGE_IGNORES = {"gait": {"mujoco": ("push_pulse",)}, "sample": {"mujoco": ("push_pulse",)},
-                 "scenarios": {"mujoco": ("push_pulse",)}}
+STAGE_IGNORES = {stage: {"mujoco": ("push_pulse",)} for stage in ("gait", "sample", "scenarios")}
 
 
 def stage_key(cfg: Config, stage: str, files: list[Path]) -> str:

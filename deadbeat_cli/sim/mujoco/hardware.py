@@ -112,6 +112,16 @@ def fresh_state(hv: np.ndarray, walk: int = 0) -> np.ndarray:
     return hs
 
 
+def carried_state(hv: np.ndarray, carry: np.ndarray | None) -> np.ndarray:
+    """A step's layer state: a copy of the last step's ``carry``, or a walk's first state (None);
+    a ValueError for a carry of another plant's layout."""
+    hs = fresh_state(hv) if carry is None else np.array(carry, dtype=float)
+    if len(hs) != state_size(hv):
+        raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has "
+                         f"{state_size(hv)} (a carry from another plant?)")
+    return hs
+
+
 @_jit_inline
 def _joints(s):
     """The joint-order index (``[torso, hip0, knee0, hip1, knee1]``) of each of the project's
@@ -324,6 +334,7 @@ def _swap5(hs, base):
         hs[base + 3 + k] = x
 
 
-__all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "noise_seed", "sense",
+__all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "carried_state",
+           "noise_seed", "sense",
            "impact", "command", "actuate", "actuate_sequence", "end_of_step", "next_clock", "seed_noise",
            "motors_off", "swap_legs"]

@@ -36,6 +36,7 @@ from ..hzd import hzd_update, on_design
 from ..step import Failure, StepResult
 from .hardware import (
     actuate,
+    carried_state,
     command,
     control_steps,
     fresh_state,
@@ -46,7 +47,6 @@ from .hardware import (
     seed_noise,
     sense,
     settings_vector,
-    state_size,
 )
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
@@ -137,9 +137,7 @@ class MujocoHZDPlant:
         t, tau, peak, quiet, n, strike_t, length = 0.0, np.zeros(4), np.zeros(4), 0, 0, math.nan, math.nan
         work, y, alpha = 0.0, np.zeros(4), np.ascontiguousarray(vc.alpha, dtype=float)
         hw, hv = self._hw, self._hv
-        hs = fresh_state(hv) if carry is None else np.array(carry, dtype=float)
-        if len(hs) != state_size(hv):
-            raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has {state_size(hv)}")
+        hs = carried_state(hv, carry)
         eth, ethd, acc, applied = np.empty(5), np.empty(5), np.zeros(5), np.zeros(4)
         if hw:
             seed_noise(noise_seed(self.hardware, hs))

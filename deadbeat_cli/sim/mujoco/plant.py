@@ -26,7 +26,7 @@ from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs, heights
 from ..recovery import MAP_WIDTH, RECORD_WIDTH
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
-from .hardware import control_steps, fresh_state, noise_seed, state_size
+from .hardware import carried_state, control_steps, fresh_state, noise_seed
 from .hardware import settings_vector as hardware_vector
 from .loop import (
     _C_CS,
@@ -174,10 +174,7 @@ class MujocoPlant:
         """The step's output row, the hardware layer's state after it (a copy of ``carry``, or
         a walk's first state) and the phase-B sections' records (``recovery``: :func:`_recovery`)."""
         d = self.data
-        hs = fresh_state(self._hv) if carry is None else np.array(carry, dtype=float)
-        if len(hs) != state_size(self._hv):
-            raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has "
-                             f"{state_size(self._hv)} (a carry from another plant?)")
+        hs = carried_state(self._hv, carry)
         times, table, legs, mode = recovery
         records = np.zeros((len(times), RECORD_WIDTH))
         step_kernel(self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl,
