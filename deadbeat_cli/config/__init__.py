@@ -260,7 +260,7 @@ class MujocoConfig:
 @dataclass(frozen=True)
 class HardwareConfig:
     """A robot's sensors, clock and motors between the plant's true state and the controller
-    (issue 31; ``sim.mujoco.hardware``). The defaults are ideal, today's loop bit for bit: the
+    (issue 31; ``sim.fast.hardware``). The defaults are ideal, today's loop bit for bit: the
     controller reads MuJoCo's exact joint angles and rates at ``mujoco.control_rate`` and its torques
     act at once, unbounded (but for ``control.torque_limit``).
 
@@ -517,7 +517,7 @@ CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
 SECTION_SIMULATORS = frozenset({"fast"})
 RESCUE_SIMULATORS = frozenset({"fast", "mujoco"})
 #: the simulators whose loop puts ``hardware:`` (sensors, latency, motors) between plant and controller
-HARDWARE_SIMULATORS = frozenset({"mujoco"})
+HARDWARE_SIMULATORS = frozenset({"mujoco", "fast"})
 PEER_KINDS = ("hlip", "capture-point", "raibert", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
@@ -856,13 +856,23 @@ def _check_combinations(cfg: Config) -> Config:
                               "set simulation.simulator: reference (or mujoco)")
     if not cfg.hardware.ideal:
         cfg.hardware.check(cfg.mujoco.timestep, cfg.mujoco.control_rate)
+        field = next(f.name for f in dataclasses.fields(HardwareConfig)
+                     if getattr(cfg.hardware, f.name) != getattr(HardwareConfig(), f.name))
         if cfg.simulation.simulator not in HARDWARE_SIMULATORS:
-            field = next(f.name for f in dataclasses.fields(HardwareConfig)
-                         if getattr(cfg.hardware, f.name) != getattr(HardwareConfig(), f.name))
             raise ConfigError(f"hardware.{field}: allowed: its ideal default here (a robot's sensing and "
                               f"actuation is modelled on simulation.simulator: "
                               f"{' or '.join(sorted(HARDWARE_SIMULATORS))} only; here "
                               f"{cfg.simulation.simulator})")
+        if cfg.control.tracking != "computed-torque":
+            raise ConfigError(f"hardware.{field}: allowed: its ideal default under control.tracking: "
+                              f"{cfg.control.tracking} (ideal tracking resets the joints by impulsive "
+                              "torques, which no motor gives); or set control.tracking: computed-torque")
+        for name, times in (("controller.sections", cfg.controller.sections),
+                            ("controller.rescue.sections", cfg.controller.rescue.sections)):
+            if times and cfg.simulation.simulator == "fast":
+                raise ConfigError(f"{name}: allowed: null on the compiled plant under hardware: (all of "
+                                  "eq. 2 at a fixed timestep, no decisions within the step); or set "
+                                  "simulation.simulator: mujoco")
     if cfg.simulation.simulator == "mujoco" and cfg.simulation.friction is not None:
         raise ConfigError(f"simulation.friction: {cfg.simulation.friction:g}; allowed: null on "
                           "simulation.simulator: mujoco (the rigid plants' cone; MuJoCo's floor is "

@@ -197,8 +197,10 @@ class MarginClassifier:
 
 def margins_readable(cfg) -> bool:
     """Whether the steps of ``cfg``'s samples have margins to read: the fast simulator records
-    them, and only without torque limits (it cannot saturate torques)."""
-    return cfg.simulation.simulator == "fast" and cfg.control.torque_limit is None
+    them, and only without torque limits (it cannot saturate torques) and with ideal ``hardware:``
+    (under a robot's hardware the plant is another loop, ``sim.fast.hwplant``)."""
+    return (cfg.simulation.simulator == "fast" and cfg.control.torque_limit is None
+            and cfg.hardware.ideal)
 
 
 def step_margins(cfg, X: np.ndarray) -> np.ndarray:

@@ -196,6 +196,9 @@ def hzd_walker(cfg: Config, bp: Biped) -> OwnPlant:
                           f"constraints, the computed-torque plant under input-output linearisation "
                           f"(sim.hzd) or MuJoCo; this config's plant is {plant[0]} under {plant[1]} "
                           "tracking: drop hzd, or set simulation.simulator: fast or mujoco")
+    if plant[0] == "fast" and not cfg.hardware.ideal:
+        raise ConfigError("robustness.controllers: hzd on the compiled plant does not read hardware: "
+                          "(MuJoCo's HZD loop does); drop hzd, or set simulation.simulator: mujoco")
     design = load_gait(HZD_GAIT, bp, config_to_dict(cfg)["model"])
     model_plant = ZeroDynamicsPlant(bp, design)
     speed, step_time = orbit_speed(model_plant, orbit(bp, design).mid_stance_speed)

@@ -313,7 +313,7 @@ def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     that plant's own steps."""
 
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
-    if cfg.simulation.simulator != "fast":
+    if cfg.simulation.simulator != "fast" or not cfg.hardware.ideal:  # (hardware: HardwarePlant)
         return _plant_gait(cfg, a, p)
     plant = CompiledPlant.of(*build(cfg), work=True)
 

@@ -23,7 +23,7 @@ from ..sim.step import StepSettings
 def sim_map(bp: Biped, st: StepSettings) -> Callable[..., float]:
     """The simulated 1-D map (eq. 10) ``F(s, a, p, h=0)`` onto a foothold ``h`` m above the stance
     foot, NaN where the step fails."""
-    if st.simulator == "fast":  # the compiled tables once, not at every evaluation
+    if st.simulator == "fast" and st.hardware.ideal:  # the compiled tables once, not at every evaluation
         from ..sim.fast import CompiledPlant
 
         plant = CompiledPlant.of(bp, st)

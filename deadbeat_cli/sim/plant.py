@@ -96,8 +96,14 @@ def _reference(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plan
 
 
 def _compiled(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plant:
+    """The closed form of eq. 8 (``sim.fast``); under a robot's ``hardware:`` all of eq. 2 at a
+    fixed timestep, the controller's torques computed on ``model`` (``sim.fast.hwplant``)."""
     from .fast import CompiledPlant  # noqa: PLC0415 (numba is imported only when used)
 
+    if not st.hardware.ideal:
+        from .fast.hwplant import HardwarePlant  # noqa: PLC0415
+
+        return HardwarePlant(bp, st, controller=model)
     return CompiledPlant.of(bp, st, work=metrics)
 
 

@@ -126,7 +126,8 @@ class StepSettings:
     simulator: str = "reference"
     #: the ``mujoco:`` section (MuJoCo's contact model and clocks), read by that backend only
     contact: MujocoConfig = MujocoConfig()
-    #: the ``hardware:`` section (sensors, latency, motors), read by the MuJoCo backend only
+    #: the ``hardware:`` section (sensors, latency, motors), read by MuJoCo's loop and the compiled
+    #: plant's (``sim.fast.hwloop``)
     hardware: HardwareConfig = HardwareConfig()
     #: ``simulation.friction`` (inf: no friction cone, the pinned stance foot)
     friction: float = math.inf

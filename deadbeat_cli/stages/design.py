@@ -65,6 +65,11 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                  progress: Progress = quiet) -> dict[str, Any]:
     """``deadbeat design``: search (``learn.design.search``), write OUT/design.yaml and design.json."""
     cfg = resolve(cfg)
+    if cfg.simulation.simulator != "fast" or not cfg.hardware.ideal:
+        raise UserError(f"simulation.simulator: {cfg.simulation.simulator}"
+                        + ("" if cfg.hardware.ideal else " under hardware:")
+                        + "; design searches on the compiled plant's batched pushed steps: allowed: fast "
+                          "with hardware: at its ideal defaults")
     out = Path(out)
     if speed is None:
         speed = default_speed(cfg)

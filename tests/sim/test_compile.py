@@ -87,4 +87,4 @@ def test_the_mujoco_kernels_are_stamped_with_the_code_they_inline() -> None:
     locator = step_kernel._cache._impl._locator
     assert isinstance(locator, _PackageStamp)
     files = {name for name, *_ in locator.get_source_stamp()}
-    assert {"mujoco/loop.py", "mujoco/hardware.py", "mujoco/controller.py", "fast/dynamics.py"} <= files
+    assert {"mujoco/loop.py", "fast/hardware.py", "fast/torque.py", "fast/dynamics.py"} <= files

@@ -1,4 +1,4 @@
-"""The robot's sensing and actuation layer on MuJoCo (``hardware:``, sim/mujoco/hardware.py): encoders
+"""The robot's sensing and actuation layer on MuJoCo (``hardware:``, sim/fast/hardware.py): encoders
 on their grid, the delay line's shift, the motors' limit and lag, and nothing at all when ideal."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from deadbeat_cli.config import HardwareConfig, MujocoConfig, load_config, repla
 from deadbeat_cli.errors import ConfigError  # noqa: E402
 from deadbeat_cli.scenarios.loop import closed_loop  # noqa: E402
 from deadbeat_cli.sim.build import simulated_plant  # noqa: E402
-from deadbeat_cli.sim.mujoco import hardware as H  # noqa: E402
+from deadbeat_cli.sim.fast import hardware as H  # noqa: E402
 
 CFG = load_config("configs/robust-mujoco.yaml")
 GAIT = (-1.0866, 0.375, 0.276114)
@@ -157,7 +157,10 @@ def test_a_bad_hardware_setting_is_one_line_naming_the_field(changes, field) -> 
 
 
 def test_hardware_on_a_plant_that_does_not_model_it_is_refused_when_the_config_is_read() -> None:
-    with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: allowed: .*simulator: mujoco"):
+    with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: allowed: .*simulator: fast or mujoco"):
+        replace(load_config("configs/robust.yaml"), **{"simulation.simulator": "reference",
+                                                       "hardware.encoder_noise": 1e-4})
+    with pytest.raises(ConfigError, match=r"hardware\.encoder_noise: allowed: .*control\.tracking: ideal"):
         replace(load_config("configs/robust.yaml"), **{"hardware.encoder_noise": 1e-4})
 
 

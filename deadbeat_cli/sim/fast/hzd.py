@@ -70,7 +70,7 @@ def hzd_torque(tab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y, ac
     al. 2007, eq. 5.37; ``sim.hzd.io_torque``) on the pinned model ``tab``: the torques on th1..th4
     (into ``tau``) that give ``y'' = -kp y - kd y'``; the outputs into ``y``; the accelerations
     ``thdd`` they give on the model into ``acc`` (a robot's estimator predicts with them,
-    ``sim.mujoco.hardware``); returns the phase variable's rate.
+    ``sim.fast.hardware``); returns the phase variable's rate.
 
     With ``theta = th0 + th1 + phi(th3)``, ``y'' = thdd_c - h' sigma - h'' theta'^2 - h' phi'' th3'^2``
     (``sigma = th0'' + th1'' + phi' th3''``), so ``thdd_c = w + h' sigma`` with ``w = v + h''

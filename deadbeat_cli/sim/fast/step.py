@@ -174,6 +174,19 @@ def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, th
     order, then the impact with push-off (eq. 3), the leg swap and (ideal tracking) the impulsive
     reset of th_c; the post-strike state into ``thb``, ``thdb``. Writes the strike's fields of
     ``out`` (swing time, step length, impulses); False where the step failed there."""
+    tha = np.zeros(5)
+    thda = np.zeros(5)
+    thdda = np.zeros(5)
+    _controlled_at(ta, ph, tha, thda, thdda)
+    tha[1] = y[0]
+    thda[1] = y[1]
+    return _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, work, fmin, thb, thdb)
+
+
+@_jit
+def _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, work, fmin, thb, thdb):
+    """:func:`_strike` at phase A's end state ``(tha, thda)`` (the full state, which a plant that
+    integrates all of eq. 2 has: ``hwloop``)."""
     for i in range(_N_PH):
         phs[0, i] = ph[i]
     out[_O_MARGIN] = fmin[0]
@@ -185,12 +198,6 @@ def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, th
         out[_O_FAIL] = _event_failure(ev, _FAIL_AT if terrain else _FAIL_A)
         out[_O_FAIL_T] = ta
         return False
-    tha = np.zeros(5)
-    thda = np.zeros(5)
-    thdda = np.zeros(5)
-    _controlled_at(ta, ph, tha, thda, thdda)
-    tha[1] = y[0]
-    thda[1] = y[1]
     sa = np.empty(5)
     ca = np.empty(5)
     ad = np.empty(5)
@@ -284,6 +291,18 @@ def _phase_b_vector(cfg, thb, thdb, pha, out, ph):
 def _phase_b_end(ev, tb, ta, pushed_b, terrain, ph, y, out, work, fmin):
     """Phase B's outcome (event ``ev`` at phase time ``tb``, state ``y``, under the reference ``ph``
     in force then): the failure, or the next mid-stance state, the times, the work."""
+    thm = np.zeros(5)
+    thdm = np.zeros(5)
+    thddm = np.zeros(5)
+    _controlled_at(tb, ph, thm, thdm, thddm)
+    thm[1] = y[0]
+    thdm[1] = y[1]
+    _phase_b_end_at(ev, tb, ta, pushed_b, terrain, thm, thdm, out, work, fmin)
+
+
+@_jit
+def _phase_b_end_at(ev, tb, ta, pushed_b, terrain, thm, thdm, out, work, fmin):
+    """:func:`_phase_b_end` at phase B's end state ``(thm, thdm)`` (the full state)."""
     out[_O_MARGIN + 3] = fmin[0]
     if pushed_b:
         out[_O_PUSHED] = 1.0
@@ -291,12 +310,6 @@ def _phase_b_end(ev, tb, ta, pushed_b, terrain, ph, y, out, work, fmin):
         out[_O_FAIL] = _event_failure(ev, _FAIL_BT if terrain else _FAIL_B)
         out[_O_FAIL_T] = ta + tb
         return
-    thm = np.zeros(5)
-    thdm = np.zeros(5)
-    thddm = np.zeros(5)
-    _controlled_at(tb, ph, thm, thdm, thddm)
-    thm[1] = y[0]
-    thdm[1] = y[1]
     out[_O_FAIL] = _F_OK
     if work.size > 0:
         out[_O_WORK] = work[0]

@@ -12,7 +12,7 @@ event-based update decided at the mid-stance before). A step fails as ``flight``
 sphere rises more than ``mujoco.lift_off`` above the floor, ``fell_backward`` when the phase rate
 turns, ``hip_below_ground``, ``timeout`` past ``t_max``.
 
-Under ``hardware:`` the law runs on the robot's senses and motors of ``sim.mujoco.hardware``, the
+Under ``hardware:`` the law runs on the robot's senses and motors of ``sim.fast.hardware``, the
 compiled loop's own functions: at each tick of ``hardware.control_rate`` the sensors are read and
 the estimate (delayed by ``latency``) is what the law, the next step's constraints and the
 mid-stance decision see; the torques go through the motors' limits and lag every timestep; the
@@ -30,11 +30,7 @@ import numpy as np
 from ...config import HardwareConfig, MujocoConfig
 from ...control.hzd import VirtualConstraints, phase_rate, step_constraints
 from ...model.kinematics import Biped
-from ..fast.hzd import hzd_torque
-from ..fast.tables import model_table
-from ..hzd import hzd_update, on_design
-from ..step import Failure, StepResult
-from .hardware import (
+from ..fast.hardware import (
     actuate,
     carried_state,
     command,
@@ -48,6 +44,10 @@ from .hardware import (
     sense,
     settings_vector,
 )
+from ..fast.hzd import hzd_torque
+from ..fast.tables import model_table
+from ..hzd import hzd_update, on_design
+from ..step import Failure, StepResult
 from .loop import _push_share, _torso_push, place
 from .mjcf import mjcf_from_biped
 from .plant import STRIKE_DEPTH

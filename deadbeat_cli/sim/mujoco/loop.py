@@ -30,11 +30,11 @@ import math
 import numpy as np
 
 from ..fast._jit import _jit, _jit_inline
+from ..fast.hardware import _H_ON, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector, _replan_vector
 from ..recovery import B_DECIDE, B_FORCE, REC_KEEP, REC_REACHED, REC_RESCUE, REC_TAKEN, recovery_choice
 from .controller import _apply, _measure, computed_torque, mj_step
-from .hardware import _H_ON, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
 
 # ---- layout of the settings vector ---------------------------------------------------------------
 (_C_DT, _C_CS, _C_KP, _C_KD, _C_LIM, _C_TMAX, _C_MINSW, _C_LIFT, _C_SLIP, _C_GRACE, _C_OFF, _C_PULSE,

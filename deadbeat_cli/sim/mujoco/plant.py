@@ -22,12 +22,12 @@ import numpy as np
 
 from ...config import MujocoConfig
 from ...model.kinematics import Biped
+from ..fast.hardware import carried_state, control_steps, fresh_state, noise_seed, warm_rows
+from ..fast.hardware import settings_vector as hardware_vector
 from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs, heights
 from ..recovery import MAP_WIDTH, RECORD_WIDTH
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
-from .hardware import carried_state, control_steps, fresh_state, noise_seed
-from .hardware import settings_vector as hardware_vector
 from .loop import (
     _C_CS,
     _C_DA,
@@ -262,20 +262,13 @@ class MujocoPlant:
         controls ends, its speed set to the row's (a row whose first step fails starts fresh)."""
         x = check_inputs(inputs)
         _flat_only(heights(x))
-        out = np.empty((len(x), N_OUT))
-        warm = self._hw and self.settings.hardware.warm_start
-        for i, (s, a, p) in enumerate(x[:, :3]):
-            th, thd = self.mid_stance(s)
-            carry = None
-            if warm:  # hardware.warm_start: from where a walking step with these controls ends
-                first, hs, _ = self._run(th, thd, a, p, NO_PUSH)
-                if first[_O_FAIL] == 0:
-                    th = first[_O_TH:_O_TH + 5].copy()
-                    thd = first[_O_THD:_O_THD + 5].copy()
-                    thd[1] = s
-                    carry = hs
-            out[i] = self._run(th, thd, a, p, NO_PUSH, carry)[0]
-        return out
+
+        def run(th, thd, row, carry):
+            out, hs, _ = self._run(th, thd, row[1], row[2], NO_PUSH, carry)
+            return out, hs
+
+        return warm_rows(run, self.mid_stance, x, self._hw and self.settings.hardware.warm_start, _O_FAIL,
+                         _O_TH, _O_THD, N_OUT)
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
         """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3)."""

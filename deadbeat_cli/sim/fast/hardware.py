@@ -38,9 +38,9 @@ import zlib
 import numpy as np
 
 from ...config import HardwareConfig, MujocoConfig
-from ..fast._jit import _jit, _jit_inline
-from ..fast.impact import _foot_strike
-from .controller import _apply
+from ._jit import _jit, _jit_inline
+from .impact import _foot_strike
+from .torque import _apply
 
 # ---- layout of the hardware settings vector
 (_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
@@ -120,6 +120,30 @@ def carried_state(hv: np.ndarray, carry: np.ndarray | None) -> np.ndarray:
         raise ValueError(f"carry: {len(hs)} values, this plant's hardware state has "
                          f"{state_size(hv)} (a carry from another plant?)")
     return hs
+
+
+def warm_rows(run, mid_stance, x: np.ndarray, warm: bool, fail: int, th: int, thd: int,
+              width: int) -> np.ndarray:
+    """Raw output rows (N, ``width``) of one step per (speed, foot placement, push-off[, foothold
+    height]) row of ``x`` by a plant's ``run(th, thd, row of x, carry) -> (output row, layer
+    state)``; with
+    ``warm`` (``hardware.warm_start``) each from where a walking step with the row's controls ends,
+    its speed set to the row's (a row whose first step fails starts fresh). ``fail``, ``th``,
+    ``thd``: the row's columns of the failure code and the next mid-stance state."""
+    out = np.empty((len(x), width))
+    for i, row in enumerate(x):
+        s = row[0]
+        q, qd = mid_stance(s)
+        carry = None
+        if warm:
+            first, hs = run(q, qd, row, None)
+            if first[fail] == 0:
+                q = first[th:th + 5].copy()
+                qd = first[thd:thd + 5].copy()
+                qd[1] = s
+                carry = hs
+        out[i] = run(q, qd, row, carry)[0]
+    return out
 
 
 @_jit_inline
@@ -337,4 +361,4 @@ def _swap5(hs, base):
 __all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "carried_state",
            "noise_seed", "sense",
            "impact", "command", "actuate", "actuate_sequence", "end_of_step", "next_clock", "seed_noise",
-           "motors_off", "swap_legs"]
+           "motors_off", "swap_legs", "warm_rows"]
