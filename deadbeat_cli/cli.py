@@ -387,10 +387,11 @@ def robustness(
                                   "(with --backend dask; default: a local cluster of --jobs workers)."),
     force: bool = typer.Option(False, "--force", help="Discard the finished tasks of an interrupted "
                                "run instead of continuing it."),
-    walks: int = typer.Option(None, "--walks", show_default="robustness.walks (20; 4 on MuJoCo)",
+    walks: int = typer.Option(None, "--walks",
+                              show_default="robustness.walks (20; 4 on MuJoCo or under hardware:)",
                               help="Walks per controller, disturbance and magnitude (>= 1)."),
     max_steps: int = typer.Option(None, "--max-steps",
-                                  show_default="robustness.max_steps (100; 20 on MuJoCo)",
+                                  show_default="robustness.max_steps (100; 20 on MuJoCo or under hardware:)",
                                   help="Steps after which a walk is censored (>= 1); a long study "
                                   "counts MFPTs in the thousands with e.g. --walks 20 --max-steps 500."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figures."),

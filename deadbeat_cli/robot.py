@@ -36,7 +36,8 @@ from .sim.step import StepSettings
 PAPER = Config()
 
 
-#: ``robustness.walks`` / ``max_steps`` when ``auto``, on another plant (MuJoCo) and on our own
+#: ``robustness.walks`` / ``max_steps`` when ``auto``, on another plant (MuJoCo) or ours under a
+#: robot's ``hardware:`` (all of eq. 2 at a fixed timestep, about as slow), and on our own
 ROBUSTNESS_WALKS = {False: 4, True: 20}
 ROBUSTNESS_STEPS = {False: 20, True: 100}
 
@@ -140,7 +141,7 @@ def resolve(cfg: Config) -> Config:
     pick("scenarios.perturbation_speeds", sc.perturbation_speeds,
          tuple(v * k for v in PAPER.scenarios.perturbation_speeds))
     pick("scenarios.tracking_amplitude", sc.tracking_amplitude, PAPER.scenarios.tracking_amplitude * k)
-    own = cfg.simulation.simulator in OWN_BACKENDS
+    own = cfg.simulation.simulator in OWN_BACKENDS and cfg.hardware.ideal
     pick("robustness.walks", cfg.robustness.walks, ROBUSTNESS_WALKS[own])
     pick("robustness.max_steps", cfg.robustness.max_steps, ROBUSTNESS_STEPS[own])
     partial = replace(cfg, **changes)

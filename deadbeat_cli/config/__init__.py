@@ -554,7 +554,8 @@ class RobustnessConfig:
     #: m, std of each foothold's height over the last (none: flat ground only)
     terrain: tuple[float, ...] | None = field(default=None, metadata={"ge": 0, "le": 0.25})
     #: walks per cell and steps per walk; ``auto``: 20 x 100 on the project's plant, 4 x 20 on MuJoCo
-    #: (a MuJoCo step costs about 40 compiled ones: the default study there takes about 2 minutes)
+    #: and under ``hardware:`` (a step there costs about 40 compiled ones: the default study takes
+    #: about 2 minutes)
     walks: int | Auto = _num(AUTO, ge=1, le=100_000)
     max_steps: int | Auto = _num(AUTO, ge=1, le=1_000_000)
     partial_gain: float = _num(0.5, gt=0, lt=1)

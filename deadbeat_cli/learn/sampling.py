@@ -240,13 +240,16 @@ class _Bar:
 
 
 # ------------------------------------------------------------------------------ the stage
-#: rough cost of one step (s) per simulator, and the work below which workers are not worth it
-STEP_SECONDS = {"fast": 2e-4, "reference": 0.25}
+#: rough cost of one step (s) per simulator (the compiled one under a robot's ``hardware:`` integrates
+#: all of eq. 2 at a fixed timestep: about 40 ms), and the work below which workers are not worth it
+STEP_SECONDS = {"fast": 2e-4, "fast+hardware": 0.04, "reference": 0.25}
 WORKER_THRESHOLD_S = 2.0
 
 
 def _estimated_seconds(cfg: Config, rows: int) -> float:
-    return rows * STEP_SECONDS.get(cfg.simulation.simulator, 0.25)
+    sim = cfg.simulation.simulator
+    key = f"{sim}+hardware" if sim == "fast" and not cfg.hardware.ideal else sim
+    return rows * STEP_SECONDS.get(key, 0.25)
 
 
 def _mode(cfg: Config, jobs: int, backend: str, scheduler: str | None, tasks: int, rows: int) -> str:

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from ._jit import _jit, _jit_inline
+from .lapack import _solve
 from .tables import _R_A, _R_MC, _R_RJR, _R_SCAL, _R_W
 from .tracking import _controlled_at
 
@@ -146,6 +147,32 @@ def _joint_torques(tab, thdd, sa, ca, ad, tau):
         for j in range(5):
             t += tab[_R_A + j, i] * z[j] + tab[_R_RJR + i, j] * thdd[j]
         tau[i - 1] = t
+
+
+@_jit
+def forward_dynamics(tab, th, thd, tau, thdd):
+    """Eq. 2 with the stance foot pinned, solved for ``thdd`` under the joint torques ``tau`` on
+    th1..th4 (``B_theta = [0; I4]``): ``M_theta thdd = B_theta tau - h_theta``. ``h_theta`` is
+    the torso row of eq. 8 (``h_0 = -M_01 th1dd`` at ``thdd_c = 0``) and the actuated rows of the
+    inverse dynamics at zero acceleration (:func:`_joint_torques`)."""
+    Mth = np.empty((5, 5))
+    Mxy = np.empty((2, 5))
+    _full_dynamics(tab, th, Mth, Mxy)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    z = np.zeros(5)
+    h0 = -Mth[0, 1] * _accel(tab, th, thd, z, sa, ca, ad)  # eq. 8 at thdd_c = 0: M01 th1dd = -h0
+    z[1] = 0.0
+    hb = np.empty(4)
+    _joint_torques(tab, z, sa, ca, ad, hb)
+    b = np.empty(5)
+    b[0] = -h0
+    for i in range(4):
+        b[1 + i] = tau[i] - hb[i]
+    x = _solve(Mth, b)
+    for i in range(5):
+        thdd[i] = x[i]
 
 
 @_jit_inline

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..step import EVENT_FAILURE, GUARD_DIRECTIONS, PHASE_EVENTS, START_GUARDS, TERRAIN_EVENTS, Failure
 from ._jit import _jit, _jit_inline
-from .dynamics import _eval
+from .dynamics import _eval, _trig, forward_dynamics
 from .integrator import _hermite, _rk_step
 from .tables import _F_TIMEOUT, _P_HIGH, _P_LOW, _P_RISER, _R_HIP, _R_MC, _R_SCAL, _R_SW
 
@@ -117,6 +117,19 @@ def _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv):
     """:func:`_events` and :func:`_treads` as a call."""
     _events(tab, th, thd, thdd, sa, ca, ad, gv)
     _treads(tab, ph, sa, ca, gv)
+
+
+@_jit
+def _events_under(tab, ph, th, thd, tau, thdd, gv):
+    """A plant that integrates all of eq. 2 (``hwloop``, the HZD loops): the accelerations under
+    the joint torques ``tau`` (``dynamics.forward_dynamics``) into ``thdd`` and every event function
+    at the state into ``gv`` (the ground force from those accelerations)."""
+    forward_dynamics(tab, th, thd, tau, thdd)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, thd, sa, ca, ad)
+    _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv)
 
 
 @_jit

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ._jit import _jit, _jit_inline
-from .dynamics import _accel, _full_dynamics, _joint_torques, _trig
+from .dynamics import forward_dynamics
 from .events import (
     _ACTIVE_A,
     _ACTIVE_AT,
@@ -37,7 +37,7 @@ from .events import (
     _EV_NONE,
     _N_EV,
     _START,
-    _events_at,
+    _events_under,
     _triggered,
 )
 from .hardware import _H_ND, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
@@ -70,31 +70,6 @@ from .tracking import _phase_vector
 N_REC = 15
 #: bisection steps for an event's root within a timestep (its length halves each time)
 _BISECT = 60
-
-
-@_jit
-def forward_dynamics(tab, th, thd, tau, thdd):
-    """Eq. 2 with the stance foot pinned, solved for ``thdd`` under the joint torques ``tau`` on
-    th1..th4 (``B_theta = [0; I4]``): ``M_theta thdd = B_theta tau - h_theta``. ``h_theta`` is
-    the torso row of eq. 8 and the actuated rows of the inverse dynamics at zero acceleration."""
-    Mth = np.empty((5, 5))
-    Mxy = np.empty((2, 5))
-    _full_dynamics(tab, th, Mth, Mxy)
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
-    z = np.zeros(5)
-    h0 = -Mth[0, 1] * _accel(tab, th, thd, z, sa, ca, ad)  # eq. 8 at thdd_c = 0: M01 th1dd = -h0
-    z[1] = 0.0
-    hb = np.empty(4)
-    _joint_torques(tab, z, sa, ca, ad, hb)
-    b = np.empty(5)
-    b[0] = -h0
-    for i in range(4):
-        b[1 + i] = tau[i] - hb[i]
-    x = _solve(Mth, b)
-    for i in range(5):
-        thdd[i] = x[i]
 
 
 @_jit
@@ -132,13 +107,7 @@ def _rk4(tab, th, thd, tau, h, tho, thdo):
 def _guards(tab, ph, th, thd, tau, gv):
     """Every event function at the state (``events``; the ground force from eq. 2's accelerations
     under the applied torques)."""
-    thdd = np.empty(5)
-    forward_dynamics(tab, th, thd, tau, thdd)
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
-    _trig(tab, th, thd, sa, ca, ad)
-    _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv)
+    _events_under(tab, ph, th, thd, tau, np.empty(5), gv)
 
 
 @_jit

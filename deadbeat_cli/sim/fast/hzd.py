@@ -16,10 +16,11 @@ import math
 import numpy as np
 
 from ._jit import _jit, _jit_inline
-from .dynamics import _accel, _full_dynamics, _joint_torques
-from .events import _EV_FORCE, _EV_HIP, _EV_MID, _EV_SWING, _events
+from .dynamics import _accel, _joint_torques
+from .events import _EV_FORCE, _EV_HIP, _EV_MID, _EV_SWING, _N_EV, _events_under
 from .lapack import _solve
 from .pushes import _push_impulse
+from .tables import _N_PH
 
 #: the guards' values :func:`hzd_rhs` writes: swing-foot height (m), the phase variable's rate
 #: (rad/s), hip height (m), the stance foot's vertical force (N), ``th0 + th1`` (rad)
@@ -119,32 +120,16 @@ def hzd_torque(tab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y, ac
 def hzd_rhs(tab, mtab, alpha, theta_plus, span, l1, l2, kp, kd, x, xd, tau, y, g):
     """Eq. 2 of the robot ``tab`` (stance foot pinned) under :func:`hzd_torque` computed on the
     model ``mtab``: ``xd = [thd, thdd]`` at ``x = [th, thd]``, the torques into ``tau``, the outputs
-    into ``y``, the guards' values into ``g`` (``G_*``). ``thdd = M^-1 (B u - h)``, ``h`` from the
-    torso row at rest (``_accel``: ``h_0 = -M_01 th1dd``) and the actuated rows (``_joint_torques``)."""
+    into ``y``, the guards' values into ``g`` (``G_*``); ``thdd`` from ``dynamics.forward_dynamics``."""
     th = x[:5].copy()
     thd = x[5:].copy()
     g[G_RATE] = hzd_torque(mtab, alpha, theta_plus, span, l1, l2, th, thd, kp, kd, tau, y, np.empty(5))
-    Mth = np.empty((5, 5))
-    Mxy = np.empty((2, 5))
-    _full_dynamics(tab, th, Mth, Mxy)
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
-    rest = np.zeros(5)
-    th1dd = _accel(tab, th, thd, rest, sa, ca, ad)
-    rest[1] = 0.0
-    h = np.empty(4)
-    _joint_torques(tab, rest, sa, ca, ad, h)
-    b = np.empty(5)
-    b[0] = Mth[0, 1] * th1dd
-    for i in range(4):
-        b[i + 1] = tau[i] - h[i]
-    thdd = _solve(Mth, b)
+    thdd = np.empty(5)
+    gv = np.empty(_N_EV)
+    _events_under(tab, np.zeros(_N_PH), th, thd, tau, thdd, gv)  # (flat ground)
     for i in range(5):
         xd[i] = thd[i]
         xd[5 + i] = thdd[i]
-    gv = np.empty(8)
-    _events(tab, th, thd, thdd, sa, ca, ad, gv)
     g[G_SWING] = gv[_EV_SWING]
     g[G_HIP] = gv[_EV_HIP]
     g[G_FORCE] = gv[_EV_FORCE]

@@ -169,17 +169,27 @@ def _finish(tab, cfg, ph, ev, ta, pushed, y, push_frac, push, out, rec, nrec, ph
 
 
 @_jit
+def _state_at(ph, t, y, th, thd):
+    """The full state ``th, thd`` at phase time ``t`` from ``y = (th1, th1d)`` under the reference
+    ``ph`` (the controlled coordinates in closed form, ``tracking``)."""
+    thdd = np.zeros(5)
+    for i in range(5):
+        th[i] = 0.0
+        thd[i] = 0.0
+    _controlled_at(t, ph, th, thd, thdd)
+    th[1] = y[0]
+    thd[1] = y[1]
+
+
+@_jit
 def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, thb, thdb):
     """Phase A's outcome and the foot-strike: the checks at phase A's end in ``simulate_step``'s
     order, then the impact with push-off (eq. 3), the leg swap and (ideal tracking) the impulsive
     reset of th_c; the post-strike state into ``thb``, ``thdb``. Writes the strike's fields of
     ``out`` (swing time, step length, impulses); False where the step failed there."""
-    tha = np.zeros(5)
-    thda = np.zeros(5)
-    thdda = np.zeros(5)
-    _controlled_at(ta, ph, tha, thda, thdda)
-    tha[1] = y[0]
-    thda[1] = y[1]
+    tha = np.empty(5)
+    thda = np.empty(5)
+    _state_at(ph, ta, y, tha, thda)
     return _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, work, fmin, thb, thdb)
 
 
@@ -291,12 +301,9 @@ def _phase_b_vector(cfg, thb, thdb, pha, out, ph):
 def _phase_b_end(ev, tb, ta, pushed_b, terrain, ph, y, out, work, fmin):
     """Phase B's outcome (event ``ev`` at phase time ``tb``, state ``y``, under the reference ``ph``
     in force then): the failure, or the next mid-stance state, the times, the work."""
-    thm = np.zeros(5)
-    thdm = np.zeros(5)
-    thddm = np.zeros(5)
-    _controlled_at(tb, ph, thm, thdm, thddm)
-    thm[1] = y[0]
-    thdm[1] = y[1]
+    thm = np.empty(5)
+    thdm = np.empty(5)
+    _state_at(ph, tb, y, thm, thdm)
     _phase_b_end_at(ev, tb, ta, pushed_b, terrain, thm, thdm, out, work, fmin)
 
 
