@@ -98,3 +98,19 @@ def test_what_the_rigid_loop_cannot_do_is_refused_when_the_config_is_read(change
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         replace(CFG, **changes)
 
+
+
+def test_design_which_reads_the_closed_form_refuses_the_hardware_loop(tmp_path) -> None:
+    from deadbeat_cli.errors import UserError
+    from deadbeat_cli.stages.design import design_stage
+
+    with pytest.raises(UserError, match="simulation.simulator: fast under hardware:"):
+        design_stage(replace(CFG, **{"hardware.latency": 0.00025}), tmp_path)
+    assert not any(tmp_path.iterdir())
+
+
+def test_the_study_sizes_the_hardware_loop_as_the_slow_plant_it_is() -> None:
+    from deadbeat_cli.robot import resolve
+
+    assert resolve(CFG).robustness.walks == 20
+    assert resolve(replace(CFG, **{"hardware.latency": 0.00025})).robustness.walks == 4
