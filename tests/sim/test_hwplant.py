@@ -9,7 +9,7 @@ import pytest
 
 from deadbeat_cli.config import load_config, replace
 from deadbeat_cli.errors import ConfigError
-from deadbeat_cli.model.dynamics import B_THETA, stance_dynamics
+from deadbeat_cli.model.dynamics import B_THETA, stance_dynamics, total_energy
 from deadbeat_cli.sim.build import build, simulated_plant
 from deadbeat_cli.sim.fast import CompiledPlant, model_table
 from deadbeat_cli.sim.fast.hwloop import forward_dynamics
@@ -114,3 +114,19 @@ def test_the_study_sizes_the_hardware_loop_as_the_slow_plant_it_is() -> None:
 
     assert resolve(CFG).robustness.walks == 20
     assert resolve(replace(CFG, **{"hardware.latency": 0.00025})).robustness.walks == 4
+
+
+def test_the_energy_the_motors_put_in_is_the_energy_the_robot_gains() -> None:
+    """Over each timestep of phase A (no impact, no push) the biped's energy (``model.dynamics``:
+    the floating base's mass matrix and the COMs' heights, another code path than eq. 2's kernels)
+    changes by the work of the torques held over it, ``tau . (joint angles' change)``."""
+    bp, _ = build(CFG)
+    res = _step(_hw(**{"hardware.control_rate": 1000.0, "hardware.latency": 0.001,
+                       "hardware.motor_time_constant": 0.001, "hardware.torque_limit": [933.0, 933.0]}),
+                dense=True)
+    tr = res.trajectory
+    a = np.flatnonzero(tr.phase == 0)
+    energy = np.array([total_energy(bp, np.r_[0.0, 0.0, tr.th[k]], np.r_[0.0, 0.0, tr.thd[k]]) for k in a])
+    work = np.array([tr.torque[k] @ (tr.th[k + 1, 1:] - tr.th[k, 1:]) for k in a[:-1]])
+    assert np.ptp(energy) > 10.0 and np.abs(work).sum() > 10.0  # the motors do work
+    assert np.allclose(np.diff(energy), work, rtol=0, atol=1e-9 * np.abs(work).sum())
