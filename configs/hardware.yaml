@@ -99,6 +99,10 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   choose: one-sided         # one-sided (eqs. 12-13) | max-margin: of the controls that reach the
                             #   target, those with the largest failure margins (not in the paper)
   two_step: false           # where one step cannot reach the reference, two (not in the paper)
+  swing_guard: true         # off the 1-D section, check the decision on the compiled model from the
+                            #   state read; a step that would scuff (swing_too_short) is placed
+                            #   further (not in the paper): on this swing a foot placement below
+                            #   0.36 scuffs after a forward push; docs/hardware.md, "The swing guard"
   sections: null            # decisions within the step (not in the paper): times after
                             #   mid-stance (s) at which the swing may be re-planned on that section's
                             #   own map (deadbeat fit fits them); the study's five stay once per step

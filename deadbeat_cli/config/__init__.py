@@ -484,6 +484,11 @@ class ControllerConfig:
     #: where one step cannot reach the reference, aim this step at an intermediate speed from which
     #: the next step can (control/twostep.py)
     two_step: bool = False
+    #: check each decision from the mid-stance state the robot reads, off the 1-D map's section, on
+    #: the model's compiled plant; where that step touches down before simulation.min_swing_time
+    #: (the swing foot scuffs after a push left the joints off their posture), place the foot
+    #: further, to where the model's step walks (not in the paper; docs/hardware.md)
+    swing_guard: bool = False
 
 
 @dataclass(frozen=True)

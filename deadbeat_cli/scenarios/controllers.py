@@ -41,7 +41,7 @@ from ..learn.online import AdaptiveStepMap
 from ..learn.viability import ClassifierMargin
 from ..model.chain import FIVE_LINK
 from ..sim.build import build
-from ..sim.step import mid_stance_state, step_from_speed
+from ..sim.step import Failure, mid_stance_state, step_from_speed
 from .exact import exact_decide, sim_map
 from .sections import WithSections
 
@@ -128,6 +128,9 @@ def make_controller(model, cfg: Config, viability=None, margins=None, gait_speed
                                      (float(model.box.low[0]), float(model.box.high[0])), from_state)
     if c.two_step:
         inner = TwoStepController(inner)
+    if c.swing_guard and c.kind == "fit":
+        inner = SwingGuard(inner, _FromState(cfg, bounds_from_box(model.box.low, model.box.high)),
+                           float(model.box.high[1]))
     if c.filter == "kalman":
         inner = FilteredController(inner, model, c.sensor_noise, c.process_noise, c.filter_gate)
     policy = _policy_at(model, "section_policy", c.sections, "controller.sections", "section maps")
@@ -407,6 +410,57 @@ class OutsideFitController(_Wrapper):
                 if self.from_state.off_section(th, thd):
                     return self.from_state(th, thd, ref, fixed, height)
         return ask(self.inner, speed, ref, fixed, height)
+
+
+#: the swing guard's search: foot placements GUARD_STEP apart (rad) from the decision's up to the
+#: fit's box, the first at which the model's step walks, then GUARD_MARGIN past it where that walks
+#: too (the scuff's edge on the robot lies within about 0.01 rad of the model's: docs/hardware.md)
+GUARD_STEP = 0.005
+GUARD_MARGIN = 0.01
+
+
+class SwingGuard(_Wrapper):
+    """``controller.swing_guard``: the inner decision, checked from the mid-stance state the robot
+    reads (``sees_state``, its speed as measured) when it is off the 1-D map's section
+    (:data:`OFF_SECTION`), on the model's compiled plant (``model``: a :class:`_FromState`). Where
+    that step fails by
+    ``swing_too_short`` (after a push the stance leg is fast and the joints off their posture, and
+    a small foot placement lets the swing foot scuff the floor), the foot is placed further (the
+    push-off kept): :data:`GUARD_MARGIN` past the first foot placement, :data:`GUARD_STEP` apart up
+    to ``high`` (the fit's box), at which the model's step walks. Never a fixed foot placement
+    (stepping stones) or a foothold off flat ground; where no foot placement walks on the model,
+    the inner decision stands."""
+
+    def __init__(self, inner, model: _FromState, high: float):
+        self.inner, self.model, self.high = inner, model, high
+        self._state = None
+
+    def sees_state(self, th: np.ndarray, thd: np.ndarray) -> None:
+        self._state = (th, thd)
+        forward = getattr(self.inner, "sees_state", None)
+        if forward is not None:
+            forward(th, thd)
+
+    def _fails(self, th: np.ndarray, thd: np.ndarray, a: float, p: float) -> Failure:
+        return self.model.plant.step(th, thd, a, p).failure
+
+    def __call__(self, speed: float, ref: float, fixed: float | None = None,
+                 height: float = 0.0) -> Decision:
+        d = ask(self.inner, speed, ref, fixed, height)
+        state, self._state = self._state, None  # the state holds for this step's decision only
+        if state is None or fixed is not None or height != 0.0:
+            return d
+        th, thd = state  # as measured: the speed too, not a filter's estimate (the scuff is the state's)
+        p = d.push_off
+        if (not self.model.off_section(th, thd)
+                or self._fails(th, thd, d.foot_placement, p) != Failure.SWING_TOO_SHORT):
+            return d
+        for a in np.arange(d.foot_placement + GUARD_STEP, self.high + 1e-12, GUARD_STEP):
+            if self._fails(th, thd, float(a), p) == Failure.OK:
+                far = min(float(a) + GUARD_MARGIN, self.high)
+                a = far if self._fails(th, thd, far, p) == Failure.OK else float(a)
+                return dataclasses.replace(d, foot_placement=a)
+        return d
 
 
 class TwoStepController(_Wrapper):
