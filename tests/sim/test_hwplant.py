@@ -12,7 +12,7 @@ from deadbeat_cli.errors import ConfigError
 from deadbeat_cli.model.dynamics import B_THETA, stance_dynamics, total_energy
 from deadbeat_cli.sim.build import build, simulated_plant
 from deadbeat_cli.sim.fast import CompiledPlant, model_table
-from deadbeat_cli.sim.fast.hwloop import forward_dynamics
+from deadbeat_cli.sim.fast.dynamics import forward_dynamics
 from deadbeat_cli.sim.fast.hwplant import HardwarePlant
 
 CFG = replace(load_config("configs/paper.yaml"), **{"control.tracking": "computed-torque"})

@@ -219,9 +219,15 @@ def _dense_row(tab, ph, t, th1, th1d, row, q, qd, qdd, sa, ca, ad, tau):
     (t, th 5, thd 5, tau 4); ``q`` ... ``tau`` are scratch."""
     _eval(tab, ph, t, th1, th1d, q, qd, qdd, sa, ca, ad)
     _joint_torques(tab, qdd, sa, ca, ad, tau)
+    write_row(row, t, q, qd, tau)
+
+
+@_jit_inline
+def write_row(row, t, th, thd, tau):
+    """A dense trajectory row's first 15 columns: (t, th 5, thd 5, tau 4), every plant's layout."""
     row[0] = t
     for i in range(5):  # (loops, not slice assignments: no shape-mismatch error path to compile)
-        row[1 + i] = q[i]
-        row[6 + i] = qd[i]
+        row[1 + i] = th[i]
+        row[6 + i] = thd[i]
     for i in range(4):
         row[11 + i] = tau[i]

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ._jit import _jit, _jit_inline
-from .dynamics import forward_dynamics
+from .dynamics import forward_dynamics, write_row
 from .events import (
     _ACTIVE_A,
     _ACTIVE_AT,
@@ -238,12 +238,7 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
                     return e, 0.0, pushed
         n = nrec[0]
         if n < rec.shape[0]:
-            rec[n, 0] = t
-            for i in range(5):
-                rec[n, 1 + i] = th[i]
-                rec[n, 6 + i] = thd[i]
-            for i in range(4):
-                rec[n, 11 + i] = tap[i]
+            write_row(rec[n], t, th, thd, tap)
             nrec[0] = n + 1
         h = dt
         t0 = t
@@ -341,4 +336,4 @@ def hardware_step(tab, mtab, cfg, hv, hs, dt, cs, seed, th_in, thd_in, alpha, pu
         end_of_step(hs, ta + tb)
 
 
-__all__ = ["hardware_step", "forward_dynamics", "N_REC"]
+__all__ = ["hardware_step", "N_REC"]

@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from ..fast._jit import _jit, _jit_inline
+from ..fast.dynamics import write_row
 from ..fast.hardware import _H_ON, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector, _replan_vector
@@ -173,12 +174,7 @@ def _torso_push(qpos, xfrc, geo, force, height):
 @_jit_inline
 def _record(rec, n, t, th, thd, tau, sx):
     if n < rec.shape[0]:
-        rec[n, 0] = t
-        for i in range(5):
-            rec[n, 1 + i] = th[i]
-            rec[n, 6 + i] = thd[i]
-        for i in range(4):
-            rec[n, 11 + i] = tau[i]
+        write_row(rec[n], t, th, thd, tau)
         rec[n, 15] = sx
 
 
