@@ -3,7 +3,9 @@
 # the torques the motors hold (sim/fast/hwloop.py), the stance foot pinned, under a friction cone of
 # 1.0 (simulation.friction: a step whose ground force leaves the cone is `slip`) in place of MuJoCo's
 # floor of the same friction. A push is the rigid plants' impulse. Everything else, and each value's
-# source, is configs/hardware.yaml's (docs/hardware.md, "On the compiled plant").
+# source, is configs/hardware.yaml's (docs/hardware.md, "On the compiled computed-torque plant"), but
+# for the swing guard, which stays off: here `robust` decides a state off the 1-D section by root
+# finding on the compiled model itself (robustness.robust_outside_fit), and the study ran without it.
 
 model:                      # section 2, Figure 1b
   g: 9.81
