@@ -427,7 +427,8 @@ class ComputedTorqueHZDPlant:
                push: np.ndarray | None) -> _Phase:
         """One phase from ``x0`` at step time ``t0`` to its goal: ``strike`` (the swing foot down
         through the ground past mid-swing) or ``mid`` (``th0 + th1`` through zero, mid-stance)."""
-        from .fast.hzd import G_FORCE, G_HIP, G_MID, G_RATE, G_SWING, push_rates
+        from .fast.hzd import G_FORCE, G_HIP, G_MID, G_RATE, G_SWING
+        from .fast.pushes import push_rates
 
         law = self._law(vc)
         #: sim.step's guards this plant has: the value ``hzd_rhs`` writes, the sign change that fires

@@ -380,7 +380,7 @@ def test_a_push_on_the_hzd_plant_changes_the_foot_momentum_by_its_moment(gait):
     from deadbeat_cli.control.hzd import foot_momentum
     from deadbeat_cli.model.dynamics import kinetic_energy
     from deadbeat_cli.model.kinematics import point_jacobian
-    from deadbeat_cli.sim.fast.hzd import push_rates
+    from deadbeat_cli.sim.fast.pushes import push_rates
     from deadbeat_cli.sim.fast.tables import model_table
     from deadbeat_cli.sim.hzd import _push_moment
 

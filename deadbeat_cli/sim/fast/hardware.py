@@ -155,6 +155,16 @@ def _joints(s):
 
 
 @_jit_inline
+def joint_order(th, thd, s, qpos, qvel):
+    """The project's ``th, thd`` (leg ``s`` in stance) in joint order, at ``qpos[2:7]`` and
+    ``qvel[2:7]`` (MuJoCo's and the layer's; the inverse of ``torque._measure``)."""
+    idx = _joints(s)
+    for i in range(5):
+        qpos[2 + idx[i]] = th[i]
+        qvel[2 + idx[i]] = thd[i]
+
+
+@_jit_inline
 def _labels(e, s, th, thd):
     """An estimate in joint order (angles ``e[0:5]``, rates ``e[5:10]``) as the project's ``th, thd``
     with leg ``s`` in stance."""
@@ -359,6 +369,6 @@ def _swap5(hs, base):
 
 
 __all__ = ["N_H", "settings_vector", "control_steps", "state_size", "fresh_state", "carried_state",
-           "noise_seed", "sense",
+           "noise_seed", "sense", "joint_order",
            "impact", "command", "actuate", "actuate_sequence", "end_of_step", "next_clock", "seed_noise",
            "motors_off", "swap_legs", "warm_rows"]

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._jit import _jit, _jit_inline
+from ._jit import _jit
 from .dynamics import forward_dynamics, write_row
 from .events import (
     _ACTIVE_A,
@@ -40,9 +40,8 @@ from .events import (
     _events_under,
     _triggered,
 )
-from .hardware import _H_ND, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
-from .lapack import _solve
-from .pushes import _push_impulse
+from .hardware import _H_ND, _H_SENSE, actuate, command, end_of_step, impact, joint_order, motors_off, sense
+from .pushes import push_rates
 from .step import _phase_b_end_at, _strike_at
 from .tables import (
     _N_PH,
@@ -158,40 +157,14 @@ def _advance(tab, ph, th, thd, tau, h, active, gold, work, fmin):
     return best, hbest
 
 
-@_jit_inline
-def _joint_order(th, thd, s, qpos, qvel):
-    """The project's ``th, thd`` (leg ``s`` in stance) in the layer's joint order (``qpos[2:7]``:
-    torso, hip0, knee0, hip1, knee1; ``torque._measure`` inverted)."""
-    o = 1 - s
-    qpos[2] = th[0]
-    qpos[3 + 2 * s] = th[1]
-    qpos[3 + 2 * o] = th[2]
-    qpos[4 + 2 * s] = th[3]
-    qpos[4 + 2 * o] = th[4]
-    qvel[2] = thd[0]
-    qvel[3 + 2 * s] = thd[1]
-    qvel[3 + 2 * o] = thd[2]
-    qvel[4 + 2 * s] = thd[3]
-    qvel[4 + 2 * o] = thd[4]
-
-
 @_jit
 def _sense(hv, hs, clock, th, thd, s, eth, ethd):
     """The sensors on the true state at the step's time ``clock``; the delayed estimate into
     ``eth, ethd`` (``hardware.sense``)."""
     qpos = np.zeros(7)
     qvel = np.zeros(7)
-    _joint_order(th, thd, s, qpos, qvel)
+    joint_order(th, thd, s, qpos, qvel)
     sense(hv, hs, qpos, qvel, clock, s, eth, ethd)
-
-
-@_jit
-def _tick(tab, mtab, cfg, hv, hs, ph, t, clock, th, thd, s, eth, ethd, tau, tacc):
-    """A control tick at phase time ``t`` (the step's clock ``clock``): the sensors on the true
-    state, then eq. 7 at the delayed estimate on the controller's model, to the motors."""
-    _sense(hv, hs, clock, th, thd, s, eth, ethd)
-    computed_torque(mtab, ph, t, eth, ethd, cfg[_S_KP], cfg[_S_KD], math.inf, tau, tacc)
-    command(hs, s, tau, tacc)
 
 
 @_jit
@@ -217,18 +190,19 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
     k = 0
     while True:
         t = k * dt
-        if k < k_ref:
-            if k % cs == 0:
-                _sense(hv, hs, t + clock0, th, thd, s, eth, ethd)
-            motors_off(hs)
-        elif k % cs == 0:
+        if k % cs == 0:  # a control tick: the sensors on the true state, then eq. 7 at the delayed
+            _sense(hv, hs, t + clock0, th, thd, s, eth, ethd)  # estimate on the controller's model
             if k == k_ref:
-                _sense(hv, hs, t + clock0, th, thd, s, eth, ethd)
                 _phase_vector(eth, tgt, duration, ethd, cfg[_S_KP], cfg[_S_KD], ph, cfg[_S_MATCH] != 0.0)
                 ph[_P_RISER] = ground[0]
                 ph[_P_LOW] = ground[1]
                 ph[_P_HIGH] = ground[2]
-            _tick(tab, mtab, cfg, hv, hs, ph, (k - k_ref) * dt, clock0 + t, th, thd, s, eth, ethd, tau, tacc)
+            if k >= k_ref:
+                computed_torque(mtab, ph, (k - k_ref) * dt, eth, ethd, cfg[_S_KP], cfg[_S_KD], math.inf,
+                                tau, tacc)
+                command(hs, s, tau, tacc)
+        if k < k_ref:
+            motors_off(hs)
         actuate(hv, hs, ctrl, dt, s, tap)
         if k == 0:  # a failure that already holds at the phase start is a failure
             _guards(tab, ph, th, thd, tap, gold)
@@ -248,12 +222,7 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
                 ev, hr = _advance(tab, ph, th, thd, tap, hp, active, gold, work, fmin)
                 if ev >= 0:
                     return ev, t + hr, pushed
-            Mth = np.empty((5, 5))
-            Q = np.empty(5)
-            _push_impulse(tab, th, thd, push[0], push[1], Mth, Q)
-            dthd = _solve(Mth, Q)
-            for i in range(5):
-                thd[i] += dthd[i]
+            push_rates(tab, th, thd, push[0], push[1])
             pushed = True
             _guards(tab, ph, th, thd, tap, gold)
             fmin[0] = min(fmin[0], gold[_EV_FORCE])

@@ -18,8 +18,6 @@ import numpy as np
 from ._jit import _jit, _jit_inline
 from .dynamics import _accel, _joint_torques
 from .events import _EV_FORCE, _EV_HIP, _EV_MID, _EV_SWING, _N_EV, _events_under
-from .lapack import _solve
-from .pushes import _push_impulse
 from .tables import _N_PH
 
 #: the guards' values :func:`hzd_rhs` writes: swing-foot height (m), the phase variable's rate
@@ -134,15 +132,3 @@ def hzd_rhs(tab, mtab, alpha, theta_plus, span, l1, l2, kp, kd, x, xd, tau, y, g
     g[G_HIP] = gv[_EV_HIP]
     g[G_FORCE] = gv[_EV_FORCE]
     g[G_MID] = gv[_EV_MID]
-
-
-@_jit
-def push_rates(tab, th, thd, impulse, height):
-    """A horizontal impulse on the torso at ``height`` above the hip under finite torques:
-    ``thd += M^-1 J^T P`` (``pushes._push``'s computed-torque reading), in place."""
-    Mth = np.empty((5, 5))
-    Q = np.empty(5)
-    _push_impulse(tab, th, thd, impulse, height, Mth, Q)
-    dthd = _solve(Mth, Q)
-    for i in range(5):
-        thd[i] += dthd[i]

@@ -63,6 +63,19 @@ def _push(tab, ph, t, y, impulse, height, ideal):
     ph[_P_TP] = t
 
 
+@_jit
+def push_rates(tab, th, thd, impulse, height):
+    """A horizontal impulse on the torso at ``height`` above the hip under finite torques:
+    ``thd += M^-1 J^T P`` (:func:`_push`'s computed-torque reading), in place: the plants that
+    integrate all of eq. 2 (the HZD loop, ``hwloop``)."""
+    Mth = np.empty((5, 5))
+    Q = np.empty(5)
+    _push_impulse(tab, th, thd, impulse, height, Mth, Q)
+    dthd = _solve(Mth, Q)
+    for i in range(5):
+        thd[i] += dthd[i]
+
+
 @_jit_inline
 def _phase_with_push(tab, ph, y0, active, tmax, rtol, atol, hmax, dtc, y, push, t_push, work, rec,
                      nrec, ideal, fmin):

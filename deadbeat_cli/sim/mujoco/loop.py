@@ -31,7 +31,17 @@ import numpy as np
 
 from ..fast._jit import _jit, _jit_inline
 from ..fast.dynamics import write_row
-from ..fast.hardware import _H_ON, _H_SENSE, actuate, command, end_of_step, impact, motors_off, sense
+from ..fast.hardware import (
+    _H_ON,
+    _H_SENSE,
+    actuate,
+    command,
+    end_of_step,
+    impact,
+    joint_order,
+    motors_off,
+    sense,
+)
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector, _replan_vector
 from ..recovery import B_DECIDE, B_FORCE, REC_KEEP, REC_REACHED, REC_RESCUE, REC_TAKEN, recovery_choice
@@ -112,16 +122,7 @@ def _bottom(qpos, leg, geo):
 def place(qpos, qvel, geo, th, thd, depth):
     """MuJoCo's state for the project's mid-stance ``(th, thd)`` with leg 0 in stance: the stance
     sphere ``depth`` m into the floor at x = 0 (its contact active), rolling (its bottom at rest)."""
-    qpos[2] = th[0]
-    qpos[3] = th[1]
-    qpos[5] = th[2]
-    qpos[4] = th[3]
-    qpos[6] = th[4]
-    qvel[2] = thd[0]
-    qvel[3] = thd[1]
-    qvel[5] = thd[2]
-    qvel[4] = thd[3]
-    qvel[6] = thd[4]
+    joint_order(th, thd, 0, qpos, qvel)
     a = th[0] + th[1]
     b = a + th[3]
     ad = thd[0] + thd[1]
