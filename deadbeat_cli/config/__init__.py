@@ -523,6 +523,13 @@ SECTION_SIMULATORS = frozenset({"fast"})
 RESCUE_SIMULATORS = frozenset({"fast", "mujoco"})
 #: the simulators whose loop puts ``hardware:`` (sensors, latency, motors) between plant and controller
 HARDWARE_SIMULATORS = frozenset({"mujoco", "fast"})
+
+
+def closed_form(simulator: str, hardware: HardwareConfig) -> bool:
+    """Whether the plant is the compiled closed form of eq. 8 (``sim.fast.CompiledPlant``: its
+    batches, sections and margins): ``simulation.simulator: fast`` with ideal ``hardware:``. Under a
+    robot's hardware the same backend integrates all of eq. 2 instead (``sim.fast.hwplant``)."""
+    return simulator == "fast" and hardware.ideal
 PEER_KINDS = ("hlip", "capture-point", "raibert", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
@@ -873,12 +880,6 @@ def _check_combinations(cfg: Config) -> Config:
             raise ConfigError(f"hardware.{field}: allowed: its ideal default under control.tracking: "
                               f"{cfg.control.tracking} (ideal tracking resets the joints by impulsive "
                               "torques, which no motor gives); or set control.tracking: computed-torque")
-        for name, times in (("controller.sections", cfg.controller.sections),
-                            ("controller.rescue.sections", cfg.controller.rescue.sections)):
-            if times and cfg.simulation.simulator == "fast":
-                raise ConfigError(f"{name}: allowed: null on the compiled plant under hardware: (all of "
-                                  "eq. 2 at a fixed timestep, no decisions within the step); or set "
-                                  "simulation.simulator: mujoco")
     if cfg.simulation.simulator == "mujoco" and cfg.simulation.friction is not None:
         raise ConfigError(f"simulation.friction: {cfg.simulation.friction:g}; allowed: null on "
                           "simulation.simulator: mujoco (the rigid plants' cone; MuJoCo's floor is "
@@ -893,13 +894,18 @@ def _check_combinations(cfg: Config) -> Config:
             if (list(value) if isinstance(value, tuple) else value) != off:
                 raise ConfigError(f"{key}: {value!r}: controller.kind: {cfg.controller.kind} has no such "
                                   f"part (a foot-placement law, control/peers.py); allowed: {off!r}")
+    sim = cfg.simulation.simulator
+    # the compiled plant under a robot's hardware (all of eq. 2 at a fixed timestep) does not stop
+    # within the step: it takes no sections, as a simulator of neither set
+    here = (sim if sim != "fast" or closed_form(sim, cfg.hardware)
+            else "fast under hardware:, whose eq.-2 loop does not stop within the step")
     for name, times, where in (("controller.sections", cfg.controller.sections, SECTION_SIMULATORS),
                                ("controller.rescue.sections", cfg.controller.rescue.sections,
                                 RESCUE_SIMULATORS)):
-        if times and cfg.simulation.simulator not in where:
-            raise ConfigError(f"{name}: decisions within the step are sampled and taken on "
-                              f"simulation.simulator: {' or '.join(sorted(where))} only (here "
-                              f"{cfg.simulation.simulator}); set {name}: null for this plant")
+        if times and here not in where:
+            raise ConfigError(f"{name}: allowed: null on this plant (decisions within the step are "
+                              f"sampled and taken on simulation.simulator: {' or '.join(sorted(where))} "
+                              f"only; here {here})")
     return cfg
 
 

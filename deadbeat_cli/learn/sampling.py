@@ -34,7 +34,7 @@ from rich.progress import (
 from threadpoolctl import threadpool_limits
 
 from .. import __version__
-from ..config import Config, config_to_yaml
+from ..config import Config, closed_form, config_to_yaml
 from ..errors import UserError
 from ..io.atomic import atomic_path
 from ..io.datasets import write_samples
@@ -248,7 +248,7 @@ WORKER_THRESHOLD_S = 2.0
 
 def _estimated_seconds(cfg: Config, rows: int) -> float:
     sim = cfg.simulation.simulator
-    key = f"{sim}+hardware" if sim == "fast" and not cfg.hardware.ideal else sim
+    key = sim if sim != "fast" or closed_form(sim, cfg.hardware) else "fast+hardware"
     return rows * STEP_SECONDS.get(key, 0.25)
 
 

@@ -26,6 +26,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, StratifiedKFold, cross_val_predict
 from sklearn.svm import SVC
 
+from ..config import closed_form
 from ..sim.build import build
 from ..sim.step import Failure
 from .affine import with_height
@@ -199,8 +200,7 @@ def margins_readable(cfg) -> bool:
     """Whether the steps of ``cfg``'s samples have margins to read: the fast simulator records
     them, and only without torque limits (it cannot saturate torques) and with ideal ``hardware:``
     (under a robot's hardware the plant is another loop, ``sim.fast.hwplant``)."""
-    return (cfg.simulation.simulator == "fast" and cfg.control.torque_limit is None
-            and cfg.hardware.ideal)
+    return closed_form(cfg.simulation.simulator, cfg.hardware) and cfg.control.torque_limit is None
 
 
 def step_margins(cfg, X: np.ndarray) -> np.ndarray:

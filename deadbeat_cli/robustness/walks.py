@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Config, RobustnessConfig
+from ..config import Config, RobustnessConfig, closed_form
 from ..control.footholds import ask
 from ..errors import ConfigError, NoFixedPointError
 from ..model.kinematics import Biped
@@ -313,7 +313,7 @@ def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     that plant's own steps."""
 
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
-    if cfg.simulation.simulator != "fast" or not cfg.hardware.ideal:  # (hardware: HardwarePlant)
+    if not closed_form(cfg.simulation.simulator, cfg.hardware):
         return _plant_gait(cfg, a, p)
     plant = CompiledPlant.of(*build(cfg), work=True)
 

@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import brentq
 
+from ..config import closed_form
 from ..control.deadbeat import ControlBounds, Decision, SideRule, too_fast
 from ..model.kinematics import Biped
 from ..sim.batch import evaluate_points
@@ -23,7 +24,7 @@ from ..sim.step import StepSettings
 def sim_map(bp: Biped, st: StepSettings) -> Callable[..., float]:
     """The simulated 1-D map (eq. 10) ``F(s, a, p, h=0)`` onto a foothold ``h`` m above the stance
     foot, NaN where the step fails."""
-    if st.simulator == "fast" and st.hardware.ideal:  # the compiled tables once, not at every evaluation
+    if closed_form(st.simulator, st.hardware):  # the compiled tables once, not at every evaluation
         from ..sim.fast import CompiledPlant
 
         plant = CompiledPlant.of(bp, st)

@@ -24,6 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
+from ..config import closed_form
 from ..errors import UserError
 from ..model.kinematics import Biped
 from .points import MapValues, check_inputs, heights
@@ -100,7 +101,7 @@ def _compiled(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plant
     fixed timestep, the controller's torques computed on ``model`` (``sim.fast.hwplant``)."""
     from .fast import CompiledPlant  # noqa: PLC0415 (numba is imported only when used)
 
-    if not st.hardware.ideal:
+    if not closed_form(st.simulator, st.hardware):
         from .fast.hwplant import HardwarePlant  # noqa: PLC0415
 
         return HardwarePlant(bp, st, controller=model)

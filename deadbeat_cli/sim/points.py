@@ -44,3 +44,29 @@ def check_inputs(inputs: np.ndarray) -> np.ndarray:
 def heights(x: np.ndarray) -> np.ndarray:
     """The foothold heights of checked input rows (N,): the fourth column, or zeros."""
     return x[:, 3] if x.shape[1] == 4 else np.zeros(len(x))
+
+
+def step_inputs(th, thd, push=None, **scalars: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One step's inputs checked, as every backend's ``step`` takes them: the full mid-stance state
+    (5 angles, 5 rates), the push (3 numbers; None: none, zeros) and the named scalars (foot
+    placement, push-off, foothold height) finite; a ValueError naming the input otherwise."""
+    th = np.asarray(th, dtype=float)
+    thd = np.asarray(thd, dtype=float)
+    for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
+        if v.shape != (5,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
+    for name, x in scalars.items():
+        if not np.isfinite(x):
+            raise ValueError(f"{name} must be finite, got {x!r}")
+    pu = np.zeros(3) if push is None else np.asarray(push, dtype=float).reshape(3)
+    if not np.all(np.isfinite(pu)):
+        raise ValueError("push must be 3 finite numbers")
+    return th, thd, pu
+
+
+def map_values(rows: np.ndarray, fail: int, next_rates: int, step_time: int, step_length: int) -> MapValues:
+    """The map's values (eq. 10) from a backend's raw output rows and its columns of the failure
+    code, the next mid-stance rates, the step time and the step length."""
+    failure = rows[:, fail].astype(np.int64)
+    return MapValues(next_speed=np.where(failure == 0, rows[:, next_rates + 1], np.nan), failure=failure,
+                     step_time=rows[:, step_time].copy(), step_length=rows[:, step_length].copy())

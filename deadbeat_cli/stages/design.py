@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from ..config import Config, config_to_dict, replace
+from ..config import Config, closed_form, config_to_dict, replace
 from ..errors import UserError
 from ..io.atomic import atomic_path
 from ..io.jsonsafe import json_safe
@@ -65,7 +65,7 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                  progress: Progress = quiet) -> dict[str, Any]:
     """``deadbeat design``: search (``learn.design.search``), write OUT/design.yaml and design.json."""
     cfg = resolve(cfg)
-    if cfg.simulation.simulator != "fast" or not cfg.hardware.ideal:
+    if not closed_form(cfg.simulation.simulator, cfg.hardware):
         raise UserError(f"simulation.simulator: {cfg.simulation.simulator}"
                         + ("" if cfg.hardware.ideal else " under hardware:")
                         + "; design searches on the compiled plant's batched pushed steps: allowed: fast "

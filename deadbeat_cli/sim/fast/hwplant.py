@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ...model.kinematics import Biped
-from ..points import MapValues, check_inputs
+from ..points import MapValues, check_inputs, map_values, step_inputs
 from ..step import StepResult, StepSettings, mid_stance_state
 from .hardware import carried_state, control_steps, fresh_state, noise_seed, warm_rows
 from .hardware import settings_vector as hardware_vector
@@ -74,17 +74,7 @@ class HardwarePlant:
         ``push`` an impulse on the torso (N s forward, height above the hip m, time after
         mid-stance s), ``carry`` the last step's ``StepResult.carry`` (None: a walk's first step);
         ``dense`` adds the trajectory at every timestep, thinned to ``samples_per_phase``."""
-        th = np.asarray(th, dtype=float)
-        thd = np.asarray(thd, dtype=float)
-        for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
-            if v.shape != (5,) or not np.all(np.isfinite(v)):
-                raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
-        for name, x in (("foot_placement", foot_placement), ("push_off", push_off), ("dh", dh)):
-            if not math.isfinite(x):
-                raise ValueError(f"{name} must be finite, got {x!r}")
-        pu = NO_PUSH if push is None else np.asarray(push, dtype=float).reshape(3)
-        if not np.all(np.isfinite(pu)):
-            raise ValueError("push must be 3 finite numbers")
+        th, thd, pu = step_inputs(th, thd, push, foot_placement=foot_placement, push_off=push_off, dh=dh)
         out, hs, sensed = self._run(th, thd, foot_placement, push_off, pu, dh, carry)
         ok = out[_O_FAIL] == 0
         tr = None
@@ -113,10 +103,7 @@ class HardwarePlant:
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
         """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3 or 4)."""
-        out = self.rows(inputs)
-        failure = out[:, _O_FAIL].astype(np.int64)
-        return MapValues(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan), failure=failure,
-                         step_time=out[:, _O_STEP_T].copy(), step_length=out[:, _O_LEN].copy())
+        return map_values(self.rows(inputs), _O_FAIL, _O_THD, _O_STEP_T, _O_LEN)
 
 
 __all__ = ["HardwarePlant"]

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...model.kinematics import Biped
-from ..points import MapValues, check_inputs
+from ..points import MapValues, check_inputs, step_inputs
 from ..sections import SectionState
 from ..step import Failure, StepResult, StepSettings, Trajectory
 from .batch import _batch, _batch_state, _dense_rows, _dense_step, _pick_index
@@ -257,14 +257,7 @@ class CompiledPlant:
         phase A's reference end, at least ``min_remaining`` s later), a new push-off acts at
         foot-strike. While no section changes the plan the step is the one without sections, bit
         for bit."""
-        th = np.asarray(th, dtype=float)
-        thd = np.asarray(thd, dtype=float)
-        for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
-            if v.shape != (5,) or not np.all(np.isfinite(v)):
-                raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
-        _check_finite("foot_placement", foot_placement)
-        _check_finite("push_off", push_off)
-        _check_finite("dh", dh)
+        th, thd, _ = step_inputs(th, thd, foot_placement=foot_placement, push_off=push_off, dh=dh)
         pu = NO_PUSH if push is None else self._pushes(push, 1)[0]
         within_a = bool(sections) and policy is not None
         within_b = bool(b_sections) and b_policy is not None

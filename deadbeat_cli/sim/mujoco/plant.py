@@ -25,7 +25,7 @@ from ...model.kinematics import Biped
 from ..fast.hardware import carried_state, control_steps, fresh_state, noise_seed, warm_rows
 from ..fast.hardware import settings_vector as hardware_vector
 from ..fast.tables import NO_PUSH, model_table
-from ..points import MapValues, check_inputs, heights
+from ..points import MapValues, check_inputs, heights, map_values, step_inputs
 from ..recovery import MAP_WIDTH, RECORD_WIDTH
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
 from .loop import (
@@ -231,20 +231,11 @@ class MujocoPlant:
         previous step's ``StepResult.carry`` under ``hardware:`` (None: a walk's first step).
         ``b_sections``, ``b_policy``: the recovery's phase-B sections (s after the strike) and its
         policy, decided inside the loop (module docstring)."""
-        th = np.ascontiguousarray(th, dtype=float)
-        thd = np.ascontiguousarray(thd, dtype=float)
-        for name, v in (("mid-stance angles", th), ("mid-stance rates", thd)):
-            if v.shape != (5,) or not np.all(np.isfinite(v)):
-                raise ValueError(f"{name} must be 5 finite numbers, got {v!r}")
-        for name, x in (("foot_placement", foot_placement), ("push_off", push_off)):
-            if not math.isfinite(x):
-                raise ValueError(f"{name} must be finite, got {x!r}")
+        th, thd, pu = step_inputs(th, thd, push, foot_placement=foot_placement, push_off=push_off)
         _flat_only(np.array([dh], dtype=float))
-        pu = NO_PUSH if push is None else np.asarray(push, dtype=float).reshape(3)
-        if not np.all(np.isfinite(pu)):
-            raise ValueError("push must be 3 finite numbers")
         recovery = _recovery(b_sections, b_policy)
-        row, hs, records = self._run(th, thd, foot_placement, push_off, np.ascontiguousarray(pu), carry,
+        row, hs, records = self._run(np.ascontiguousarray(th), np.ascontiguousarray(thd), foot_placement,
+                                     push_off, np.ascontiguousarray(pu), carry,
                                      recovery)
         observed = getattr(b_policy, "observed", None)
         if b_sections and observed is not None:
@@ -272,10 +263,7 @@ class MujocoPlant:
 
     def evaluate(self, inputs: np.ndarray) -> MapValues:
         """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3)."""
-        out = self.rows(inputs)
-        failure = out[:, _O_FAIL].astype(np.int64)
-        return MapValues(next_speed=np.where(failure == 0, out[:, _O_THD + 1], np.nan), failure=failure,
-                         step_time=out[:, _O_STEP_T].copy(), step_length=out[:, _O_LEN].copy())
+        return map_values(self.rows(inputs), _O_FAIL, _O_THD, _O_STEP_T, _O_LEN)
 
 
 def _flat_only(dh: np.ndarray) -> None:
