@@ -423,13 +423,12 @@ class SwingGuard(_Wrapper):
     """``controller.swing_guard``: the inner decision, checked from the mid-stance state the robot
     reads (``sees_state``, its speed as measured) when it is off the 1-D map's section
     (:data:`OFF_SECTION`), on the model's compiled plant (``model``: a :class:`_FromState`). Where
-    that step fails by
-    ``swing_too_short`` (after a push the stance leg is fast and the joints off their posture, and
-    a small foot placement lets the swing foot scuff the floor), the foot is placed further (the
-    push-off kept): :data:`GUARD_MARGIN` past the first foot placement, :data:`GUARD_STEP` apart up
-    to ``high`` (the fit's box), at which the model's step walks. Never a fixed foot placement
-    (stepping stones) or a foothold off flat ground; where no foot placement walks on the model,
-    the inner decision stands."""
+    that step fails by ``swing_too_short`` (after a push the stance leg is fast and the joints off
+    their posture, and a small foot placement lets the swing foot scuff the floor), the foot is
+    placed further (the push-off kept): :data:`GUARD_MARGIN` past the first foot placement,
+    :data:`GUARD_STEP` apart up to ``high`` (the fit's box), at which the model's step walks.
+    Never a fixed foot placement (stepping stones) or a foothold off flat ground; where no foot
+    placement walks on the model, the inner decision stands."""
 
     def __init__(self, inner, model: _FromState, high: float):
         self.inner, self.model, self.high = inner, model, high
