@@ -15,8 +15,11 @@ mujoco_grid_robust). ``--sweep``
 runs the grid once per contact setting of ``SWEEP`` (MuJoCo's ``solref`` and ``impratio``) with
 the gait-point step's next speed beside it, into "mujoco_contact_sweep". ``--friction MU`` puts the
 same Coulomb friction on both plants (the compiled plant's cone, MuJoCo's floor; key suffix
-``_friction<MU>``). A config for MuJoCo or with a ``hardware:`` layer (``configs/hardware.yaml``) is
-compared as its plants: the compiled plant from it, its hardware ideal on both.
+``_friction<MU>``); with it, ``--max-slip M`` lets the compiled plant's stance foot slide
+(``simulation.max_slip``, the rigid plant's sliding mode) and sets MuJoCo's ``mujoco.max_slip`` to
+the same M (key suffix ``_slide<M>``). A config for MuJoCo or with a ``hardware:`` layer
+(``configs/hardware.yaml``) is compared as its plants: the compiled plant from it, its hardware
+ideal on both.
 """
 
 from __future__ import annotations
@@ -49,9 +52,11 @@ def _rows(cfg: Config, rows: np.ndarray) -> np.ndarray:
     return np.column_stack([v.failure, v.next_speed])
 
 
-def compare(jobs: int, base: Config | None = None, friction: float | None = None) -> dict:
+def compare(jobs: int, base: Config | None = None, friction: float | None = None,
+            max_slip: float | None = None) -> dict:
     """The grid on both plants; ``friction``: the same Coulomb friction on both (the compiled plant's
-    cone ``simulation.friction``, MuJoCo's floor ``mujoco.friction``)."""
+    cone ``simulation.friction``, MuJoCo's floor ``mujoco.friction``); ``max_slip``: the compiled
+    plant's foot slides on that cone, both plants failing a slide past it (m)."""
     base = Config() if base is None else base
     if base.controller.sections is not None or base.controller.rescue.sections is not None:
         base = replace(base, **{"controller.sections": None, "controller.rescue.sections": None})
@@ -61,13 +66,19 @@ def compare(jobs: int, base: Config | None = None, friction: float | None = None
                        **{"simulation.simulator": "fast"})
     cone = {} if friction is None else {"simulation.friction": friction}
     floor = {} if friction is None else {"mujoco.friction": friction}
+    if max_slip is not None:
+        cone["simulation.max_slip"] = max_slip
+        floor["mujoco.max_slip"] = max_slip
     compiled = replace(base, **CT, **cone)
     mj = replace(base, **CT, **floor, **{"simulation.simulator": "mujoco"})
     x = make_design(replace(compiled, **{"sample.design": "grid"}).sample)  # the box on its grid_step
     t = time.perf_counter()
     got = np.concatenate(Parallel(n_jobs=jobs)(delayed(_rows)(mj, c) for c in np.array_split(x, 16)))
     t_mj = time.perf_counter() - t
-    ref = _rows(compiled, x)
+    if max_slip is None:
+        ref = _rows(compiled, x)
+    else:  # the sliding foot's plant integrates all of eq. 2: slower, in parallel
+        ref = np.concatenate(Parallel(n_jobs=jobs)(delayed(_rows)(compiled, c) for c in np.array_split(x, 8)))
     f_mj, f_ct = got[:, 0].astype(int), ref[:, 0].astype(int)
     same = f_mj == f_ct
     both = (f_mj == 0) & (f_ct == 0)
@@ -109,6 +120,9 @@ def main() -> None:
     ap.add_argument("--sweep", action="store_true", help="one grid per contact setting of SWEEP")
     ap.add_argument("--friction", type=float, default=None,
                     help="the same friction on both plants (the compiled plant's cone, MuJoCo's floor)")
+    ap.add_argument("--max-slip", type=float, default=None,
+                    help="with --friction: the compiled plant's foot slides on the cone; the slide both "
+                         "plants allow (m)")
     args = ap.parse_args()
     if args.sweep:
         machine = start("mujoco_grid.py --sweep")
@@ -123,9 +137,13 @@ def main() -> None:
         update_results(args.results, "mujoco_contact_sweep", {"rows": rows, "machine": finish(machine)})
         return
     key = "mujoco_grid" if args.config is None else f"mujoco_grid_{args.config.stem}"
+    if args.max_slip is not None and args.friction is None:
+        ap.error("--max-slip needs --friction (the cone the foot slides on)")
     key += "" if args.friction is None else f"_friction{args.friction:g}"
+    key += "" if args.max_slip is None else f"_slide{args.max_slip:g}"
     machine = start("mujoco_grid.py")
-    res = compare(args.jobs, None if args.config is None else load_config(args.config), args.friction)
+    res = compare(args.jobs, None if args.config is None else load_config(args.config), args.friction,
+                  args.max_slip)
     print_table(["rows", "names equal", "valid (compiled / MuJoCo / both)", "next speed within 1 %",
                  "mean / worst rel. diff"],
                 [[res["rows"], f"{res['names_equal']} ({100 * res['names_equal_fraction']:.1f} %)",
@@ -135,6 +153,7 @@ def main() -> None:
     print("compiled -> MuJoCo where the names differ:", res["disagreements"])
     extra = {} if args.config is None else {"config": str(args.config)}
     extra.update({} if args.friction is None else {"friction": args.friction})
+    extra.update({} if args.max_slip is None else {"max_slip": args.max_slip})
     update_results(args.results, key, {**res, **extra, "machine": finish(machine)})
 
 

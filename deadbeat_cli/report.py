@@ -96,7 +96,9 @@ def write_report(out: str | Path, summary: dict[str, Any], *, plots: bool = True
              + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), ""]
     p = summary.get("plant")
     if p:  # which plant every number below came from
-        lines += [f"Every number here was simulated on the **{p['name']}** plant, {p['hardware']}.", ""]
+        floor = f", on {p['floor']}" if p.get("floor") else ""
+        lines += [f"Every number here was simulated on the **{p['name']}** plant, {p['hardware']}{floor}.",
+                  ""]
     if not plots:
         lines += ["Plots were not drawn (`--no-plots`): this report holds the numbers only.", ""]
     lines += ["## Reproduction" if summary.get("paper_robot", True) else
@@ -154,7 +156,8 @@ def _walked_on(summary: dict[str, Any]) -> str:
     if not p:
         return ""
     hw = p.get("hardware", "ideal sensing and actuation")
-    return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" (hardware: {hw})")
+    floor = "" if p.get("floor") in (None, "the stance foot pinned") else f", on {p['floor']}"
+    return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" (hardware: {hw})") + floor
 
 
 def _push_model(summary: dict[str, Any], disturbance: str) -> str:

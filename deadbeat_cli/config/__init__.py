@@ -154,6 +154,11 @@ class SimulationConfig:
     #: outside the cone ``|F_x| <= friction F_y`` (or a foot-strike impulse outside it) is ``slip``;
     #: None: the pinned foot of the paper, no cone (MuJoCo's floor: ``mujoco.friction``)
     friction: float | None = _num(None, gt=0, le=100)
+    #: a stance foot that slides (m; with ``friction``, on the compiled plant, not in the paper):
+    #: where its ground force leaves the cone the foot slides under Coulomb friction, and a step on
+    #: which it slid more than this within a phase is ``slip`` (MuJoCo's plant's rule, its
+    #: ``mujoco.max_slip``); None: the first instant off the cone is ``slip``
+    max_slip: float | None = _num(None, gt=0, le=0.1)
 
 
 #: the relative tolerance within which a duration counts as a whole number of MuJoCo timesteps
@@ -525,11 +530,12 @@ RESCUE_SIMULATORS = frozenset({"fast", "mujoco"})
 HARDWARE_SIMULATORS = frozenset({"mujoco", "fast"})
 
 
-def closed_form(simulator: str, hardware: HardwareConfig) -> bool:
+def closed_form(simulator: str, hardware: HardwareConfig, max_slip: float | None) -> bool:
     """Whether the plant is the compiled closed form of eq. 8 (``sim.fast.CompiledPlant``: its
-    batches, sections and margins): ``simulation.simulator: fast`` with ideal ``hardware:``. Under a
-    robot's hardware the same backend integrates all of eq. 2 instead (``sim.fast.hwplant``)."""
-    return simulator == "fast" and hardware.ideal
+    batches, sections and margins): ``simulation.simulator: fast`` with ideal ``hardware:`` and a
+    foot that does not slide (``simulation.max_slip`` None). Under a robot's hardware, or on a
+    sliding foot, the same backend integrates all of eq. 2 instead (``sim.fast.hwplant``)."""
+    return simulator == "fast" and hardware.ideal and max_slip is None
 PEER_KINDS = ("hlip", "capture-point", "raibert", "hzd")
 #: the paper controller's parts, each off: what a peer controller decides with
 PEER_OFF: dict[str, Any] = {"controller.adapt": False, "controller.filter": "none",
@@ -880,6 +886,18 @@ def _check_combinations(cfg: Config) -> Config:
             raise ConfigError(f"hardware.{field}: allowed: its ideal default under control.tracking: "
                               f"{cfg.control.tracking} (ideal tracking resets the joints by impulsive "
                               "torques, which no motor gives); or set control.tracking: computed-torque")
+    slip = cfg.simulation.max_slip
+    if slip is not None and cfg.simulation.friction is None:
+        raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null without simulation.friction (the "
+                          "cone the stance foot slides on); or set simulation.friction")
+    if slip is not None and cfg.simulation.simulator != "fast":
+        raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null on simulation.simulator: "
+                          f"{cfg.simulation.simulator} (the sliding foot is the compiled plant's, "
+                          "simulator fast; MuJoCo's floor: mujoco.max_slip)")
+    if slip is not None and cfg.control.tracking != "computed-torque":
+        raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null under control.tracking: "
+                          f"{cfg.control.tracking} (the sliding foot's plant integrates eq. 2 under "
+                          "eq. 7's torques); or set control.tracking: computed-torque")
     if cfg.simulation.simulator == "mujoco" and cfg.simulation.friction is not None:
         raise ConfigError(f"simulation.friction: {cfg.simulation.friction:g}; allowed: null on "
                           "simulation.simulator: mujoco (the rigid plants' cone; MuJoCo's floor is "
@@ -897,8 +915,9 @@ def _check_combinations(cfg: Config) -> Config:
     sim = cfg.simulation.simulator
     # the compiled plant under a robot's hardware (all of eq. 2 at a fixed timestep) does not stop
     # within the step: it takes no sections, as a simulator of neither set
-    here = (sim if sim != "fast" or closed_form(sim, cfg.hardware)
-            else "fast under hardware:, whose eq.-2 loop does not stop within the step")
+    here = (sim if sim != "fast" or closed_form(sim, cfg.hardware, slip)
+            else "fast under hardware: or simulation.max_slip, whose eq.-2 loop does not stop within the "
+                 "step")
     for name, times, where in (("controller.sections", cfg.controller.sections, SECTION_SIMULATORS),
                                ("controller.rescue.sections", cfg.controller.rescue.sections,
                                 RESCUE_SIMULATORS)):

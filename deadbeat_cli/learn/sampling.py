@@ -248,7 +248,7 @@ WORKER_THRESHOLD_S = 2.0
 
 def _estimated_seconds(cfg: Config, rows: int) -> float:
     sim = cfg.simulation.simulator
-    key = sim if sim != "fast" or closed_form(sim, cfg.hardware) else "fast+hardware"
+    key = sim if sim != "fast" or closed_form(sim, cfg.hardware, cfg.simulation.max_slip) else "fast+hardware"
     return rows * STEP_SECONDS.get(key, 0.25)
 
 

@@ -200,7 +200,8 @@ def margins_readable(cfg) -> bool:
     """Whether the steps of ``cfg``'s samples have margins to read: the fast simulator records
     them, and only without torque limits (it cannot saturate torques) and with ideal ``hardware:``
     (under a robot's hardware the plant is another loop, ``sim.fast.hwplant``)."""
-    return closed_form(cfg.simulation.simulator, cfg.hardware) and cfg.control.torque_limit is None
+    sim = cfg.simulation
+    return closed_form(sim.simulator, cfg.hardware, sim.max_slip) and cfg.control.torque_limit is None
 
 
 def step_margins(cfg, X: np.ndarray) -> np.ndarray:

@@ -43,7 +43,7 @@ from ..parallel import check_args, choose_mode, executor, progress_bar
 from ..scenarios.controllers import carried_over, check_heights, fitted_simulator, load_model_for
 from ..scenarios.loop import CONTROLLER_STATUS
 from ..sim.build import build, build_plant, simulated_plant
-from ..sim.plant import PUSH_MODELS, plant_name
+from ..sim.plant import PUSH_MODELS, floor_name, plant_name
 from ..sim.step import FAILURE_NAMES
 from .controllers import carries_state, fit_config
 from .markov import counted_mfpt, estimate_chain, mfpt_from, refine_chain
@@ -339,6 +339,7 @@ def walked_on(cfg: Config) -> dict[str, str]:
     return {"simulator": sim, "tracking": tracking, "name": plant_name(sim, tracking),
             "robot": "plant:" if cfg.plant is not None else "model:",
             "hardware": cfg.hardware.describe(),
+            "floor": floor_name(sim, cfg.simulation.friction, cfg.simulation.max_slip, cfg.mujoco.friction),
             "push": None if push is None else push(cfg.mujoco.push_pulse)}
 
 

@@ -313,7 +313,7 @@ def periodic_gait(cfg: Config) -> tuple[float, float, float, float]:
     that plant's own steps."""
 
     a, p = cfg.nominal.foot_placement, cfg.nominal.push_off
-    if not closed_form(cfg.simulation.simulator, cfg.hardware):
+    if not closed_form(cfg.simulation.simulator, cfg.hardware, cfg.simulation.max_slip):
         return _plant_gait(cfg, a, p)
     plant = CompiledPlant.of(*build(cfg), work=True)
 

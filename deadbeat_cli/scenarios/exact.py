@@ -24,7 +24,7 @@ from ..sim.step import StepSettings
 def sim_map(bp: Biped, st: StepSettings) -> Callable[..., float]:
     """The simulated 1-D map (eq. 10) ``F(s, a, p, h=0)`` onto a foothold ``h`` m above the stance
     foot, NaN where the step fails."""
-    if closed_form(st.simulator, st.hardware):  # the compiled tables once, not at every evaluation
+    if closed_form(st.simulator, st.hardware, st.max_slip):  # the compiled tables once, not at each call
         from ..sim.fast import CompiledPlant
 
         plant = CompiledPlant.of(bp, st)

@@ -101,7 +101,7 @@ def _compiled(bp: Biped, st: StepSettings, metrics: bool, model: Biped) -> Plant
     fixed timestep, the controller's torques computed on ``model`` (``sim.fast.hwplant``)."""
     from .fast import CompiledPlant  # noqa: PLC0415 (numba is imported only when used)
 
-    if not closed_form(st.simulator, st.hardware):
+    if not closed_form(st.simulator, st.hardware, st.max_slip):
         from .fast.hwplant import HardwarePlant  # noqa: PLC0415
 
         return HardwarePlant(bp, st, controller=model)
@@ -149,6 +149,17 @@ def plant_name(simulator: str, tracking: str) -> str:
     return f"{PLANT_NAMES.get(simulator, simulator)}, {tracking}"
 
 
+def floor_name(simulator: str, friction: float | None, max_slip: float | None, mujoco_friction: float) -> str:
+    """The floor under the stance foot, as summaries name it: MuJoCo's, or the rigid plants' pinned
+    foot, their friction cone (``simulation.friction``) and its sliding foot (``max_slip``)."""
+    if simulator == "mujoco":
+        return f"MuJoCo's floor, friction {mujoco_friction:g}"
+    if friction is None:
+        return "the stance foot pinned"
+    slide = "" if max_slip is None else f", the foot sliding on it (slip past {max_slip * 1e3:g} mm)"
+    return f"a friction cone of {friction:g}{slide}"
+
+
 def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Biped | None = None) -> Plant:
     """The plant of ``st.simulator`` simulating ``bp``. ``metrics``: the compiled backend also
     integrates each step's joint work and peak torques (about 30 % more per step; the others always
@@ -163,4 +174,4 @@ def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Bip
 
 
 __all__ = ["Plant", "ReferencePlant", "BACKENDS", "OWN_BACKENDS", "TERRAIN_BACKENDS", "PUSH_BACKENDS",
-           "PUSH_MODELS", "PLANT_NAMES", "make_plant", "plant_name"]
+           "PUSH_MODELS", "PLANT_NAMES", "make_plant", "plant_name", "floor_name"]

@@ -131,6 +131,8 @@ class StepSettings:
     hardware: HardwareConfig = HardwareConfig()
     #: ``simulation.friction`` (inf: no friction cone, the pinned stance foot)
     friction: float = math.inf
+    #: ``simulation.max_slip`` (m; None: the foot does not slide, a force off the cone is ``slip``)
+    max_slip: float | None = None
     matched: bool = True  # control.reference_start: matched (each quintic starts at the rates)
     torque_limit: float = math.inf  # control.torque_limit (N m); the computed torques saturate
     #: the riser between the stance foot's tread and the next foothold's, m ahead of the stance
@@ -152,7 +154,7 @@ class StepSettings:
             matched=cfg.control.reference_start == "matched",
             torque_limit=math.inf if cfg.control.torque_limit is None else cfg.control.torque_limit,
             contact=cfg.mujoco, hardware=cfg.hardware, riser=_riser(cfg, p),
-            friction=math.inf if s.friction is None else s.friction,
+            friction=math.inf if s.friction is None else s.friction, max_slip=s.max_slip,
         )
 
 

@@ -65,7 +65,11 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                  progress: Progress = quiet) -> dict[str, Any]:
     """``deadbeat design``: search (``learn.design.search``), write OUT/design.yaml and design.json."""
     cfg = resolve(cfg)
-    if not closed_form(cfg.simulation.simulator, cfg.hardware):
+    if not closed_form(cfg.simulation.simulator, cfg.hardware, cfg.simulation.max_slip):
+        if cfg.hardware.ideal and cfg.simulation.max_slip is not None:
+            raise UserError(f"simulation.max_slip: {cfg.simulation.max_slip:g}; design searches on the "
+                            "compiled plant's batched pushed steps, whose foot does not slide: allowed: "
+                            "null (the cone, simulation.friction, is the design's constraint)")
         raise UserError(f"simulation.simulator: {cfg.simulation.simulator}"
                         + ("" if cfg.hardware.ideal else " under hardware:")
                         + "; design searches on the compiled plant's batched pushed steps: allowed: fast "

@@ -150,29 +150,74 @@ def _joint_torques(tab, thdd, sa, ca, ad, tau):
 
 
 @_jit
-def forward_dynamics(tab, th, thd, tau, thdd):
-    """Eq. 2 with the stance foot pinned, solved for ``thdd`` under the joint torques ``tau`` on
-    th1..th4 (``B_theta = [0; I4]``): ``M_theta thdd = B_theta tau - h_theta``. ``h_theta`` is
-    the torso row of eq. 8 (``h_0 = -M_01 th1dd`` at ``thdd_c = 0``) and the actuated rows of the
-    inverse dynamics at zero acceleration (:func:`_joint_torques`)."""
-    Mth = np.empty((5, 5))
-    Mxy = np.empty((2, 5))
+def _pinned_system(tab, th, thd, tau, Mth, Mxy, b, sa, ca, ad):
+    """Eq. 2 with the stance foot pinned as ``M_theta thdd = b``, ``b = B_theta tau - h_theta``
+    (``B_theta = [0; I4]``): fills ``Mth`` (5, 5), ``Mxy`` (2, 5), ``b`` (5) and the absolute
+    angles' sines, cosines and rates. ``h_theta`` is the torso row of eq. 8 (``h_0 = -M_01 th1dd`` at
+    ``thdd_c = 0``) and the actuated rows of the inverse dynamics at zero acceleration
+    (:func:`_joint_torques`)."""
     _full_dynamics(tab, th, Mth, Mxy)
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
     z = np.zeros(5)
     h0 = -Mth[0, 1] * _accel(tab, th, thd, z, sa, ca, ad)  # eq. 8 at thdd_c = 0: M01 th1dd = -h0
     z[1] = 0.0
     hb = np.empty(4)
     _joint_torques(tab, z, sa, ca, ad, hb)
-    b = np.empty(5)
     b[0] = -h0
     for i in range(4):
         b[1 + i] = tau[i] - hb[i]
+
+
+@_jit
+def forward_dynamics(tab, th, thd, tau, thdd):
+    """Eq. 2 with the stance foot pinned, solved for ``thdd`` under the joint torques ``tau`` on
+    th1..th4: ``M_theta thdd = B_theta tau - h_theta`` (:func:`_pinned_system`)."""
+    Mth = np.empty((5, 5))
+    Mxy = np.empty((2, 5))
+    b = np.empty(5)
+    _pinned_system(tab, th, thd, tau, Mth, Mxy, b, np.empty(5), np.empty(5), np.empty(5))
     x = _solve(Mth, b)
     for i in range(5):
         thdd[i] = x[i]
+
+
+@_jit
+def sliding_dynamics(tab, th, thd, tau, ms, thdd):
+    """Eqs. 1-2 with the stance foot sliding on the floor under Coulomb friction; returns the foot's
+    acceleration ``xdd``, ``thdd`` into ``thdd``.
+
+    The foot is the floating base ``(x, y)`` with ``y = 0``: the base rows are the ground force,
+    ``F = M (xdd, 0) + M_xy_theta thdd + c + (0, M g)`` (``c``: the COM's centripetal terms, eq. 1),
+    the friction is ``F_x = -ms F_y`` (``ms = mu sign(xd)``, against the slide), and the joint rows
+    gain the base's inertial coupling only (a translating base adds no velocity terms there),
+    ``M_theta thdd + M_x^T xdd = B_theta tau - h_theta``. Eliminating ``xdd`` leaves one 5x5
+    solve, ``(M_theta - M_x^T (M_x + ms M_y) / M) thdd = b + M_x^T (c_x + ms (c_y + M g)) / M``.
+    """
+    Mth = np.empty((5, 5))
+    Mxy = np.empty((2, 5))
+    b = np.empty(5)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _pinned_system(tab, th, thd, tau, Mth, Mxy, b, sa, ca, ad)
+    mt = tab[_R_SCAL, 0]
+    cx = 0.0
+    cy = 0.0
+    for k in range(5):
+        w2 = tab[_R_MC, k] * ad[k] * ad[k]
+        cx -= w2 * sa[k]
+        cy += w2 * ca[k]
+    rest = (cx + ms * (cy + mt * tab[_R_SCAL, 1])) / mt
+    A = np.empty((5, 5))
+    for i in range(5):
+        for j in range(5):
+            A[i, j] = Mth[i, j] - Mxy[0, i] * (Mxy[0, j] + ms * Mxy[1, j]) / mt
+        b[i] += Mxy[0, i] * rest
+    x = _solve(A, b)
+    xdd = -rest
+    for i in range(5):
+        thdd[i] = x[i]
+        xdd -= (Mxy[0, i] + ms * Mxy[1, i]) * x[i] / mt
+    return xdd
 
 
 @_jit_inline

@@ -54,33 +54,43 @@ _START = np.array([_GUARDS.index(PHASE_EVENTS["A"][n]) for n in START_GUARDS], d
 
 
 @_jit_inline
+def _abs_acc(thdd, k):
+    """The acceleration of the absolute angle ``a_k`` (``a = A th``, ``dynamics._trig``)."""
+    if k == 0:
+        return thdd[0]
+    if k == 1:
+        return thdd[0] + thdd[1]
+    if k == 2:
+        return thdd[0] + thdd[2]
+    if k == 3:
+        return (thdd[0] + thdd[1]) + thdd[3]
+    return (thdd[0] + thdd[2]) + thdd[4]
+
+
+@_jit_inline
+def _ground_fx(tab, thdd, sa, ca, ad):
+    """The ground's tangential force on the pinned stance foot (eq. 1, row 1), N."""
+    fx = 0.0
+    for k in range(5):
+        add = _abs_acc(thdd, k)
+        fx += tab[_R_MC, k] * (ca[k] * add - sa[k] * ad[k] * ad[k])
+    return fx
+
+
+@_jit_inline
 def _events(tab, th, thd, thdd, sa, ca, ad, gv):
     """Event functions [y_C2 (2.3), th1dot, hip height, ground force y (eq. 1), th0 + th1] and the
     friction cone's ``mu F_y - |F_x|`` (1 without a cone: ``tab[_R_SCAL, 2] <= 0``)."""
     ysw = 0.0
     yhip = 0.0
     fy = tab[_R_SCAL, 0] * tab[_R_SCAL, 1]
-    fx = 0.0
-    add0 = thdd[0]
-    add1 = thdd[0] + thdd[1]
-    add2 = thdd[0] + thdd[2]
     for k in range(5):
         ysw -= tab[_R_SW, k] * ca[k]
         yhip -= tab[_R_HIP, k] * ca[k]
-        if k == 0:
-            add = add0
-        elif k == 1:
-            add = add1
-        elif k == 2:
-            add = add2
-        elif k == 3:
-            add = add1 + thdd[3]
-        else:
-            add = add2 + thdd[4]
+        add = _abs_acc(thdd, k)
         fy += tab[_R_MC, k] * (sa[k] * add + ca[k] * ad[k] * ad[k])
-        fx += tab[_R_MC, k] * (ca[k] * add - sa[k] * ad[k] * ad[k])
     mu = tab[_R_SCAL, 2]
-    gv[_EV_CONE] = mu * fy - abs(fx) if mu > 0.0 else 1.0
+    gv[_EV_CONE] = mu * fy - abs(_ground_fx(tab, thdd, sa, ca, ad)) if mu > 0.0 else 1.0
     gv[_EV_SWING] = ysw
     gv[_EV_RATE] = thd[1]
     gv[_EV_HIP] = yhip

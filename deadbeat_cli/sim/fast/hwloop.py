@@ -17,6 +17,18 @@ from its start (so the map stays smooth in its inputs); the failure conditions a
 ``sim.step.simulate_step``'s order. A push is the compiled plant's impulse (``pushes``: finite
 torques, ``dthd = M^-1 J^T P``). The sensors, estimator, delay line and motors are ``hardware``'s,
 as in MuJoCo's loop; the layer's joint order puts leg 0 in stance in phase A and leg 1 in phase B.
+
+Where ``simulation.max_slip`` is set (with ``simulation.friction``), the stance foot slides where
+its ground force leaves the cone instead of ending the step as ``slip``: a hybrid mode of its own,
+the foot a floating base on the floor under Coulomb friction (``dynamics.sliding_dynamics``), the
+controller unaware (its eq. 7 assumes the pinned foot, as on MuJoCo). A slide ends where its rate
+passes through zero: the foot sticks if the pinned force is within the cone, else slides on. The
+landing foot may slide through the impact (``impact.sliding_strike``), the old stance foot's slide
+entering the impact's momentum. The failure is MuJoCo's plant's rule (``sim.mujoco.loop``): a
+foot that slid more than ``max_slip`` within a phase is ``slip`` at the phase's end, or at once
+past ``SLIDE_AWAY`` times it; it lifts off as ``flight`` (the ground force's guard, as pinned).
+The push within a step is resolved as on the pinned foot (its impulse, then the slide goes on).
+With ``max_slip`` unset every step is the pinned plant's, bit for bit.
 """
 
 from __future__ import annotations
@@ -26,18 +38,25 @@ import math
 import numpy as np
 
 from ._jit import _jit
-from .dynamics import forward_dynamics, write_row
+from .dynamics import _trig, forward_dynamics, sliding_dynamics, write_row
 from .events import (
     _ACTIVE_A,
     _ACTIVE_AT,
     _ACTIVE_B,
     _ACTIVE_BT,
+    _EV_CONE,
     _EV_DIR,
     _EV_FORCE,
     _EV_NONE,
+    _GOAL_A,
+    _GOAL_AT,
+    _GOAL_B,
+    _GOAL_BT,
     _N_EV,
     _START,
+    _events_at,
     _events_under,
+    _ground_fx,
     _triggered,
 )
 from .hardware import _H_ND, _H_SENSE, actuate, command, end_of_step, impact, joint_order, motors_off, sense
@@ -50,6 +69,7 @@ from .tables import (
     _P_HIGH,
     _P_LOW,
     _P_RISER,
+    _R_SCAL,
     _S_DA,
     _S_DB,
     _S_ISCALE,
@@ -60,6 +80,7 @@ from .tables import (
     _S_TA,
     _S_TB,
     _S_TMAX,
+    _T_SLIP,
     N_OUT,
 )
 from .torque import computed_torque
@@ -69,68 +90,150 @@ from .tracking import _phase_vector
 N_REC = 15
 #: bisection steps for an event's root within a timestep (its length halves each time)
 _BISECT = 60
+#: the stance foot's slide within a phase: position from the phase start (m), rate (m/s), the
+#: friction's ``mu sign(rate)`` (0: pinned), the largest |position| so far (m)
+_X_X, _X_XD, _X_MS, _X_SLIP = range(4)
+_N_X = 4
+#: ``_advance``'s event for a slide's rate through zero (after the guards' indices)
+SLIDE_STOPS = _N_EV
+#: a slide past this many times ``simulation.max_slip`` ends the phase at once (MuJoCo's plant's
+#: ``sim.mujoco.loop.SLIDE_AWAY``, the same rule)
+SLIDE_AWAY = 10.0
+#: mode changes of the foot within one timestep before it counts as chattering (``slip``)
+MAX_SWITCHES = 16
 
 
 @_jit
-def _rk4(tab, th, thd, tau, h, tho, thdo):
+def _accelerations(tab, th, thd, tau, ms, thdd):
+    """Eq. 2's accelerations under ``tau`` into ``thdd``, the stance foot pinned (``ms`` 0) or
+    sliding (``dynamics.sliding_dynamics``); returns the foot's acceleration (0 when pinned)."""
+    if ms == 0.0:
+        forward_dynamics(tab, th, thd, tau, thdd)
+        return 0.0
+    return sliding_dynamics(tab, th, thd, tau, ms, thdd)
+
+
+@_jit
+def _rk4(tab, th, thd, tau, h, tho, thdo, xs, xo):
     """One classical RK4 step of length ``h`` of eq. 2 under constant ``tau``: from (th, thd) to
-    (tho, thdo)."""
+    (tho, thdo), the stance foot's slide ``xs`` (``_X_*``) to its position and rate ``xo``."""
     k1 = np.empty(5)
     k2 = np.empty(5)
     k3 = np.empty(5)
     k4 = np.empty(5)
     q = np.empty(5)
     v = np.empty(5)
-    forward_dynamics(tab, th, thd, tau, k1)
+    ms = xs[_X_MS]
+    xd = xs[_X_XD]
+    a1 = _accelerations(tab, th, thd, tau, ms, k1)
     for i in range(5):
         q[i] = th[i] + 0.5 * h * thd[i]
         v[i] = thd[i] + 0.5 * h * k1[i]
     v2 = v.copy()
-    forward_dynamics(tab, q, v2, tau, k2)
+    u2 = xd + 0.5 * h * a1
+    a2 = _accelerations(tab, q, v2, tau, ms, k2)
     for i in range(5):
         q[i] = th[i] + 0.5 * h * v2[i]
         v[i] = thd[i] + 0.5 * h * k2[i]
     v3 = v.copy()
-    forward_dynamics(tab, q, v3, tau, k3)
+    u3 = xd + 0.5 * h * a2
+    a3 = _accelerations(tab, q, v3, tau, ms, k3)
     for i in range(5):
         q[i] = th[i] + h * v3[i]
         v[i] = thd[i] + h * k3[i]
     v4 = v.copy()
-    forward_dynamics(tab, q, v4, tau, k4)
+    u4 = xd + h * a3
+    a4 = _accelerations(tab, q, v4, tau, ms, k4)
     for i in range(5):
         tho[i] = th[i] + h / 6.0 * (thd[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
         thdo[i] = thd[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    xo[0] = xs[_X_X] + h / 6.0 * (xd + 2.0 * u2 + 2.0 * u3 + u4)
+    xo[1] = xd + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
 
 
 @_jit
-def _guards(tab, ph, th, thd, tau, gv):
+def _guards(tab, ph, th, thd, tau, ms, gv):
     """Every event function at the state (``events``; the ground force from eq. 2's accelerations
-    under the applied torques)."""
-    _events_under(tab, ph, th, thd, tau, np.empty(5), gv)
+    under the applied torques, the foot pinned or sliding)."""
+    if ms == 0.0:
+        _events_under(tab, ph, th, thd, tau, np.empty(5), gv)
+        return
+    thdd = np.empty(5)
+    sliding_dynamics(tab, th, thd, tau, ms, thdd)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, thd, sa, ca, ad)
+    _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv)
 
 
 @_jit
-def _advance(tab, ph, th, thd, tau, h, active, gold, work, fmin):
-    """One timestep of length ``h`` from (th, thd), in place, with the active guards checked at its
-    end (``gold``: their values at its start, updated). Returns (event, time into the timestep):
-    -1 and ``h`` if none fired, else the earliest root (bisection on the RK4 step's length), where
-    the state stops. ``work`` (6): the joints' net and positive work and peak |torque|."""
+def _slide_start(tab, th, thd, tau):
+    """The slide a pinned foot starts where its ground force leaves the cone: ``ms = -mu sign F_x``
+    (against the force the pinned foot would need), if the foot's acceleration in that slide is
+    along it; else 0: no consistent slide exists (Painlevé's paradox, common for a point foot on
+    an articulated leg under held torques) and the foot jams, held by the impulsive friction of
+    an impact without collision (Génot and Brogliato, Eur. J. Mech. A 18, 1999), and stays pinned
+    until its force returns within the cone and leaves it again."""
+    thdd = np.empty(5)
+    forward_dynamics(tab, th, thd, tau, thdd)
+    sa = np.empty(5)
+    ca = np.empty(5)
+    ad = np.empty(5)
+    _trig(tab, th, thd, sa, ca, ad)
+    mu = tab[_R_SCAL, 2]
+    ms = -mu if _ground_fx(tab, thdd, sa, ca, ad) > 0.0 else mu
+    return ms if sliding_dynamics(tab, th, thd, tau, ms, thdd) * ms > 0.0 else 0.0
+
+
+@_jit
+def _at_rest(tab, ph, th, thd, tau, xs, gv):
+    """A sliding foot come to rest (Coulomb): it sticks where the pinned ground force is within
+    the cone, else slides on against that force or jams (``_slide_start``); the guards of the mode
+    into ``gv``."""
+    xs[_X_XD] = 0.0
+    xs[_X_MS] = 0.0
+    _guards(tab, ph, th, thd, tau, 0.0, gv)
+    if gv[_EV_CONE] < 0.0:
+        xs[_X_MS] = _slide_start(tab, th, thd, tau)
+        _guards(tab, ph, th, thd, tau, xs[_X_MS], gv)
+
+
+@_jit
+def _advance(tab, ph, th, thd, tau, h, active, gold, work, fmin, xs):
+    """One timestep of length ``h`` from (th, thd) and the foot's slide ``xs``, in place, with the
+    active guards checked at its end (``gold``: their values at its start, updated; the cone's
+    not while the foot slides) and, while it slides, its coming to rest (event ``SLIDE_STOPS``).
+    Returns (event, time into the timestep): -1 and ``h`` if none fired, else the earliest root
+    (bisection on the RK4 step's length), where the state stops. ``work`` (6): the joints' net
+    and positive work and peak |torque|."""
     tho = np.empty(5)
     thdo = np.empty(5)
+    xo = np.empty(2)
     gnew = np.empty(_N_EV)
-    _rk4(tab, th, thd, tau, h, tho, thdo)
-    _guards(tab, ph, tho, thdo, tau, gnew)
+    ms = xs[_X_MS]
+    _rk4(tab, th, thd, tau, h, tho, thdo, xs, xo)
+    _guards(tab, ph, tho, thdo, tau, ms, gnew)
     best = -1
     hbest = h
-    for e in range(_N_EV):
-        if active[e] != 0 and _triggered(gold[e], gnew[e], _EV_DIR[e]):
+    for e in range(_N_EV + 1):
+        if e == SLIDE_STOPS:  # the slide's end: its rate through zero
+            fired = ms != 0.0 and xo[1] * ms <= 0.0
+        else:
+            fired = (active[e] != 0 and not (e == _EV_CONE and ms != 0.0)
+                     and _triggered(gold[e], gnew[e], _EV_DIR[e]))
+        if fired:
             lo, hi = 0.0, h
             g = np.empty(_N_EV)
             for _ in range(_BISECT):
                 mid = 0.5 * (lo + hi)
-                _rk4(tab, th, thd, tau, mid, tho, thdo)
-                _guards(tab, ph, tho, thdo, tau, g)
-                if _triggered(gold[e], g[e], _EV_DIR[e]):
+                _rk4(tab, th, thd, tau, mid, tho, thdo, xs, xo)
+                if e == SLIDE_STOPS:
+                    now = xo[1] * ms <= 0.0
+                else:
+                    _guards(tab, ph, tho, thdo, tau, ms, g)
+                    now = _triggered(gold[e], g[e], _EV_DIR[e])
+                if now:
                     hi = mid
                 else:
                     lo = mid
@@ -140,8 +243,8 @@ def _advance(tab, ph, th, thd, tau, h, active, gold, work, fmin):
                 best = e
                 hbest = hi
     if best >= 0:
-        _rk4(tab, th, thd, tau, hbest, tho, thdo)
-        _guards(tab, ph, tho, thdo, tau, gnew)
+        _rk4(tab, th, thd, tau, hbest, tho, thdo, xs, xo)
+        _guards(tab, ph, tho, thdo, tau, ms, gnew)
     for i in range(4):  # tau . (the joint angles' change), as MuJoCo's loop counts it
         w = tau[i] * (tho[1 + i] - th[1 + i])
         work[0] += w
@@ -153,6 +256,10 @@ def _advance(tab, ph, th, thd, tau, h, active, gold, work, fmin):
         thd[i] = thdo[i]
     for e in range(_N_EV):
         gold[e] = gnew[e]
+    if ms != 0.0:
+        xs[_X_X] = xo[0]
+        xs[_X_XD] = xo[1]
+        xs[_X_SLIP] = max(xs[_X_SLIP], abs(xo[0]))
     fmin[0] = min(fmin[0], 0.0 if best == _EV_FORCE else gnew[_EV_FORCE])
     return best, hbest
 
@@ -168,14 +275,55 @@ def _sense(hv, hs, clock, th, thd, s, eth, ethd):
 
 
 @_jit
+def _start_guards(tab, ph, th, thd, tau, active, gold, fmin, xs):
+    """The failure conditions that hold at a phase's start or just after a push (``START_GUARDS``):
+    the first that holds, or -1. Where the foot may slide, a ground force off the cone starts a
+    slide instead (a foot already sliding has no cone to leave)."""
+    _guards(tab, ph, th, thd, tau, xs[_X_MS], gold)
+    fmin[0] = min(fmin[0], gold[_EV_FORCE])
+    for e in _START:
+        if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
+            if e != _EV_CONE or tab[_R_SCAL, _T_SLIP] == 0.0:
+                return e
+            if xs[_X_MS] == 0.0:
+                xs[_X_MS] = _slide_start(tab, th, thd, tau)
+                _guards(tab, ph, th, thd, tau, xs[_X_MS], gold)
+    return -1
+
+
+@_jit
+def _timestep(tab, ph, th, thd, tau, h, active, gold, work, fmin, xs):
+    """One timestep of length ``h`` (``_advance``), the stance foot changing mode within it where it
+    may slide: off the cone it starts to slide (``_slide_start``), at rest it sticks or slides on
+    (``_at_rest``). Returns (a terminal event or -1, time into the timestep)."""
+    slides = tab[_R_SCAL, _T_SLIP] > 0.0
+    done = 0.0
+    for _ in range(MAX_SWITCHES):
+        ev, hr = _advance(tab, ph, th, thd, tau, h - done, active, gold, work, fmin, xs)
+        done += hr
+        if ev == SLIDE_STOPS:
+            _at_rest(tab, ph, th, thd, tau, xs, gold)
+        elif ev == _EV_CONE and slides:
+            xs[_X_MS] = _slide_start(tab, th, thd, tau)
+            _guards(tab, ph, th, thd, tau, xs[_X_MS], gold)
+        else:
+            return ev, done
+        if done >= h:
+            return -1, h
+    return _EV_CONE, done  # the foot chatters between sticking and sliding: slip
+
+
+@_jit
 def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active, clock0, dt, cs, push,
-           t_push, work, fmin, rec, nrec, eth, ethd):
+           t_push, work, fmin, rec, nrec, eth, ethd, xs):
     """One stance phase from (th, thd) (in place), its clock starting at the step's ``clock0``, until
     the first active event or ``simulation.max_phase_time``; returns (event or -1 for a time-out,
     phase time, pushed). The reference ``ph`` (its ground fields set) to ``tgt`` over ``duration``
     is planned from the controller's estimate at timestep ``k_ref`` (a tick; the reference's clock
     starts there), the motors commanded off before it. ``push``: an impulse (``tables._X_*``) at
-    phase time ``t_push`` (< 0: none)."""
+    phase time ``t_push`` (< 0: none). ``xs``: the stance foot's slide (``_X_*``), from its rate at
+    the phase start; a foot that slid more than ``SLIDE_AWAY`` times ``simulation.max_slip`` ends
+    the phase at once (the cone's event: ``slip``), as on MuJoCo."""
     ground = np.empty(3)
     ground[0] = ph[_P_RISER]
     ground[1] = ph[_P_LOW]
@@ -186,6 +334,8 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
     ctrl = np.zeros(4)
     gold = np.empty(_N_EV)
     tmax = cfg[_S_TMAX]
+    away = SLIDE_AWAY * tab[_R_SCAL, _T_SLIP]
+    terrain = ground[1] != ground[2]
     pushed = False
     k = 0
     while True:
@@ -194,7 +344,7 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
             _sense(hv, hs, t + clock0, th, thd, s, eth, ethd)  # estimate on the controller's model
             if k == k_ref:
                 _phase_vector(eth, tgt, duration, ethd, cfg[_S_KP], cfg[_S_KD], ph, cfg[_S_MATCH] != 0.0)
-                ph[_P_RISER] = ground[0]
+                ph[_P_RISER] = ground[0] - xs[_X_X]
                 ph[_P_LOW] = ground[1]
                 ph[_P_HIGH] = ground[2]
             if k >= k_ref:
@@ -205,11 +355,9 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
             motors_off(hs)
         actuate(hv, hs, ctrl, dt, s, tap)
         if k == 0:  # a failure that already holds at the phase start is a failure
-            _guards(tab, ph, th, thd, tap, gold)
-            fmin[0] = min(fmin[0], gold[_EV_FORCE])
-            for e in _START:
-                if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
-                    return e, 0.0, pushed
+            e = _start_guards(tab, ph, th, thd, tap, active, gold, fmin, xs)
+            if e >= 0:
+                return e, 0.0, pushed
         n = nrec[0]
         if n < rec.shape[0]:
             write_row(rec[n], t, th, thd, tap)
@@ -219,25 +367,40 @@ def _phase(tab, mtab, cfg, hv, hs, ph, tgt, duration, k_ref, th, thd, s, active,
         if not pushed and push[0] != 0.0 and t <= t_push < t + dt:
             hp = t_push - t
             if hp > 0.0:
-                ev, hr = _advance(tab, ph, th, thd, tap, hp, active, gold, work, fmin)
+                ev, hr = _timestep(tab, ph, th, thd, tap, hp, active, gold, work, fmin, xs)
                 if ev >= 0:
                     return ev, t + hr, pushed
             push_rates(tab, th, thd, push[0], push[1])
             pushed = True
-            _guards(tab, ph, th, thd, tap, gold)
-            fmin[0] = min(fmin[0], gold[_EV_FORCE])
-            for e in _START:  # ... and just after a push
-                if active[e] != 0 and _EV_DIR[e] * gold[e] >= 0.0:
-                    return e, t_push, pushed
+            e = _start_guards(tab, ph, th, thd, tap, active, gold, fmin, xs)  # ... and just after a push
+            if e >= 0:
+                return e, t_push, pushed
             h = dt - hp
             t0 = t_push
         if h > 0.0:
-            ev, hr = _advance(tab, ph, th, thd, tap, h, active, gold, work, fmin)
+            ev, hr = _timestep(tab, ph, th, thd, tap, h, active, gold, work, fmin, xs)
             if ev >= 0:
                 return ev, t0 + hr, pushed
+        if away > 0.0 and xs[_X_SLIP] > away:
+            return _EV_CONE, t0 + h, pushed
+        if terrain:  # the treads stay where they are as the stance foot slides
+            ph[_P_RISER] = ground[0] - xs[_X_X]
         k += 1
         if k * dt >= tmax:
             return _EV_NONE, k * dt, pushed
+
+
+@_jit
+def _slid(tab, ev, goal, xs, mid_stance):
+    """A phase that reached its goal on a foot that slid more than ``simulation.max_slip`` is
+    ``slip`` (the cone's event), judged at its end as MuJoCo's plant judges it; so is mid-stance
+    reached on a foot still sliding (the map's state, the angles and their rates, has no foot
+    velocity to carry)."""
+    if ev != goal or tab[_R_SCAL, _T_SLIP] == 0.0:
+        return ev
+    if xs[_X_SLIP] > tab[_R_SCAL, _T_SLIP] or (mid_stance and xs[_X_MS] != 0.0):
+        return _EV_CONE
+    return ev
 
 
 @_jit
@@ -274,12 +437,16 @@ def hardware_step(tab, mtab, cfg, hv, hs, dt, cs, seed, th_in, thd_in, alpha, pu
     if dh != 0.0:
         ph[_P_RISER] = cfg[_S_RISER]
         ph[_P_HIGH] = dh
+    xs = np.zeros(_N_X)
     ev, ta, pushed = _phase(tab, mtab, cfg, hv, hs, ph, tgt, cfg[_S_DA], 0, th, thd, 0,
                             _ACTIVE_AT if dh != 0.0 else _ACTIVE_A, 0.0, dt, cs, push, push[2], work, fmin,
-                            rec[0], nrec[0:1], eth, ethd)
+                            rec[0], nrec[0:1], eth, ethd, xs)
+    ev = _slid(tab, ev, _GOAL_AT if dh != 0.0 else _GOAL_A, xs, False)
     thb = np.empty(5)
     thdb = np.empty(5)
-    if not _strike_at(tab, cfg, ph, ev, ta, pushed, th, thd, push_frac, out, phs, work, fmin, thb, thdb):
+    slide = np.zeros(1)
+    if not _strike_at(tab, cfg, ph, ev, ta, pushed, th, thd, xs[_X_XD], push_frac, out, phs, work, fmin, thb,
+                      thdb, slide):
         return
     impact(hv, hs, mtab, 0, push_frac * cfg[_S_ISCALE])  # the estimator's side of the strike
     # ---- phase B: foot-strike -> mid-stance, leg 1 in stance; planned once the delayed estimate
@@ -294,9 +461,14 @@ def hardware_step(tab, mtab, cfg, hv, hs, dt, cs, seed, th_in, thd_in, alpha, pu
     fmin[0] = np.inf
     active_b = _ACTIVE_BT if dh != 0.0 else _ACTIVE_B
     t_push_b = -1.0 if pushed else push[2] - ta
+    xs[:] = 0.0  # the landing foot, at rest or sliding through the impact
+    if slide[0] != 0.0:
+        xs[_X_XD] = slide[0]
+        xs[_X_MS] = tab[_R_SCAL, 2] * (1.0 if slide[0] > 0.0 else -1.0)
     ev, tb, pushed_b = _phase(tab, mtab, cfg, hv, hs, phb, tgt, cfg[_S_DB], int(hv[_H_ND]) * cs, thb, thdb,
                               1, active_b, ta, dt, cs, push, t_push_b, work, fmin, rec[1], nrec[1:2], eth,
-                              ethd)
+                              ethd, xs)
+    ev = _slid(tab, ev, _GOAL_BT if dh != 0.0 else _GOAL_B, xs, True)
     _phase_b_end_at(ev, tb, ta, pushed_b, dh != 0.0, thb, thdb, out, work, fmin)
     if out[_O_FAIL] == 0.0:
         for i in range(5):

@@ -1,5 +1,6 @@
 """:class:`HardwarePlant`: the compiled rigid plant under ``hardware:`` (``hwloop``), the ``fast``
-backend of ``sim.plant`` when the config's hardware is not ideal.
+backend of ``sim.plant`` when the config's hardware is not ideal or its stance foot slides
+(``simulation.max_slip``).
 
 It has the ``Plant`` protocol of MuJoCo's plant (``sim.mujoco.plant``): a walk's sensors, filters,
 delay line and motors run on from one step to the next (``StepResult.carry``), the controller's
@@ -26,7 +27,8 @@ from .tables import _O_FAIL, _O_LEN, _O_STEP_T, _O_TH, _O_THD, N_OUT, NO_PUSH, m
 
 
 class HardwarePlant:
-    """The biped ``biped`` (its friction cone, ``simulation.friction``) under the step settings
+    """The biped ``biped`` (its friction cone, ``simulation.friction``, on which its stance foot may
+    slide, ``simulation.max_slip``: ``hwloop``) under the step settings
     ``settings`` and their ``hardware:``; the controller computes its torques on ``controller``
     (default: ``biped``), the model it was given. Not thread-safe (one set of buffers)."""
 
@@ -34,13 +36,14 @@ class HardwarePlant:
         if settings.tracking != "computed-torque":
             raise ValueError("hardware: needs control.tracking: computed-torque (ideal tracking resets "
                              "the joints by impulsive torques, which no motor gives)")
-        if settings.hardware.ideal:
-            raise ValueError("hardware: ideal; the compiled plant's closed form (CompiledPlant) is exact")
+        if settings.hardware.ideal and settings.max_slip is None:
+            raise ValueError("hardware: ideal on a pinned foot; the compiled plant's closed form "
+                             "(CompiledPlant) is exact")
         self.biped = biped
         self.settings = settings
         self.controller = controller or biped
         hw, ms = settings.hardware, settings.contact
-        self._tab = model_table(biped, settings.friction)
+        self._tab = model_table(biped, settings.friction, settings.max_slip)
         self._mtab = model_table(self.controller)
         self._cfg = settings_vector(settings, work=True)
         self._hv = hardware_vector(hw, ms)

@@ -29,7 +29,7 @@ from .events import (
     _GOAL_BT,
     _event_failure,
 )
-from .impact import _foot_strike
+from .impact import _foot_strike, sliding_strike
 from .pushes import _phase_with_push
 from .tables import (
     _F_FLIGHT,
@@ -77,6 +77,7 @@ from .tables import (
     _S_TMAX,
     _S_WORK,
     _SWAP,
+    _T_SLIP,
     _X_TIME,
     N_OUT,
 )
@@ -190,13 +191,18 @@ def _strike(tab, cfg, ph, ev, ta, pushed, y, push_frac, out, phs, work, fmin, th
     tha = np.empty(5)
     thda = np.empty(5)
     _state_at(ph, ta, y, tha, thda)
-    return _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, work, fmin, thb, thdb)
+    return _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, 0.0, push_frac, out, phs, work, fmin, thb,
+                      thdb, np.empty(1))
 
 
 @_jit
-def _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, work, fmin, thb, thdb):
+def _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, xd, push_frac, out, phs, work, fmin, thb, thdb,
+               slide):
     """:func:`_strike` at phase A's end state ``(tha, thda)`` (the full state, which a plant that
-    integrates all of eq. 2 has: ``hwloop``)."""
+    integrates all of eq. 2 has: ``hwloop``). Where the stance foot may slide (``tables._T_SLIP``
+    > 0: ``hwloop``) ``xd`` is its slide rate at the strike and the landing foot may slide through
+    the impact (``impact.sliding_strike``), its slide rate after into ``slide[0]``; otherwise a
+    landing impulse off the cone is ``slip``."""
     for i in range(_N_PH):
         phs[0, i] = ph[i]
     out[_O_MARGIN] = fmin[0]
@@ -235,15 +241,20 @@ def _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, wor
     qd_plus = np.empty(7)
     imp2 = np.empty(2)
     imp1 = np.empty(2)
-    _foot_strike(tab, tha, thda, push_frac * cfg[_S_ISCALE], qd_plus, imp2, imp1)
+    mu = tab[_R_SCAL, 2]
+    slide[0] = 0.0
+    if tab[_R_SCAL, _T_SLIP] > 0.0:
+        slide[0] = sliding_strike(tab, tha, thda, xd, push_frac * cfg[_S_ISCALE], mu, qd_plus, imp2, imp1)
+    else:
+        _foot_strike(tab, tha, thda, push_frac * cfg[_S_ISCALE], qd_plus, imp2, imp1)
     out[_O_MARGIN + 2] = imp2[1]
     if imp2[1] <= 0.0:
         out[_O_FAIL] = _F_FLIGHT
         out[_O_FAIL_T] = ta
         out[_O_SWING_T] = ta
         return False
-    mu = tab[_R_SCAL, 2]
-    if mu > 0.0 and abs(imp2[0]) > mu * imp2[1]:  # the landing foot slides (its impulse off the cone)
+    if tab[_R_SCAL, _T_SLIP] == 0.0 and mu > 0.0 and abs(imp2[0]) > mu * imp2[1]:
+        # the landing foot slides (its impulse off the cone), where the foot may not
         out[_O_FAIL] = _F_SLIP
         out[_O_FAIL_T] = ta
         out[_O_SWING_T] = ta
@@ -252,7 +263,7 @@ def _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, push_frac, out, phs, wor
         thb[i] = tha[_SWAP[i]]
         thdb[i] = qd_plus[2 + _SWAP[i]]
     # the push-off's work: I_C1 . (v1- + v1+) / 2 with the trailing foot at rest before
-    out[_O_POWORK] = 0.5 * (imp1[0] * qd_plus[0] + imp1[1] * qd_plus[1])
+    out[_O_POWORK] = 0.5 * (imp1[0] * (xd + qd_plus[0]) + imp1[1] * qd_plus[1])
     if cfg[_S_IDEAL] != 0.0:
         # impulsive internal torques bring th_c to rest: angular momentum about the new stance foot
         Mth = np.empty((5, 5))

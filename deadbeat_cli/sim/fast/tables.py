@@ -26,6 +26,9 @@ FAST_HMAX = 0.02
 
 # ---- layout of the model table (rows of 5) ----------------------------------------------------
 _R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
+#: the scalar row's column of ``simulation.max_slip`` (m; 0: a ground force off the cone is ``slip``
+#: at once, else the stance foot slides, ``hwloop``)
+_T_SLIP = 3
 
 # ---- layout of the settings vector ------------------------------------------------------------
 (_S_KP, _S_KD, _S_IDEAL, _S_TA, _S_TB, _S_DA, _S_DB, _S_TMAX, _S_MINSW, _S_ISCALE, _S_RTOL,
@@ -75,9 +78,10 @@ _F_OK, _F_STUB, _F_SHORT, _F_FLIGHT, _F_TIMEOUT, _F_SLIP = (
 _SWAP = np.array([0, 2, 1, 4, 3], dtype=np.int64)
 
 
-def model_table(bp: Biped, friction: float = math.inf) -> np.ndarray:
+def model_table(bp: Biped, friction: float = math.inf, max_slip: float | None = None) -> np.ndarray:
     """Constant tables of the 5-link chain as one (19, 5) array (see the module docstring); the
-    stance foot's friction coefficient rides in the scalar row (0: no cone)."""
+    stance foot's friction coefficient (0: no cone) and ``simulation.max_slip`` (0: none, the
+    foot does not slide) ride in the scalar row."""
     A = np.asarray(ANGLE_MATRIX, dtype=float)  # kinematics reads it from model.chain.FIVE_LINK
     ch = FIVE_LINK
     if not (np.array_equal(A, _ANGLES) and ch.controlled == tuple(_CTRL)
@@ -90,7 +94,7 @@ def model_table(bp: Biped, friction: float = math.inf) -> np.ndarray:
     W = C.T @ (m[:, None] * C)
     rjr = R.T @ (bp.inertias[:, None] * R)
     p = bp.params
-    scal = np.array([m.sum(), p.g, friction if math.isfinite(friction) else 0.0, 0.0, 0.0])
+    scal = np.array([m.sum(), p.g, friction if math.isfinite(friction) else 0.0, max_slip or 0.0, 0.0])
     tab = np.vstack([A, W, rjr, C.T @ m, bp.point_coeffs["swing_foot"], bp.point_coeffs["hip"], scal])
     return np.ascontiguousarray(tab, dtype=np.float64)
 
