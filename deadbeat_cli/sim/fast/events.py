@@ -130,16 +130,23 @@ def _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv):
 
 
 @_jit
-def _events_under(tab, ph, th, thd, tau, thdd, gv):
-    """A plant that integrates all of eq. 2 (``hwloop``, the HZD loops): the accelerations under
-    the joint torques ``tau`` (``dynamics.forward_dynamics``) into ``thdd`` and every event function
-    at the state into ``gv`` (the ground force from those accelerations)."""
-    forward_dynamics(tab, th, thd, tau, thdd)
+def events_with(tab, ph, th, thd, thdd, gv):
+    """Every event function at the full state ``(th, thd)`` under the accelerations ``thdd`` into
+    ``gv`` (the ground force from those accelerations), for a plant that integrates all of eq. 2."""
     sa = np.empty(5)
     ca = np.empty(5)
     ad = np.empty(5)
     _trig(tab, th, thd, sa, ca, ad)
     _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv)
+
+
+@_jit
+def _events_under(tab, ph, th, thd, tau, thdd, gv):
+    """A plant that integrates all of eq. 2 (``hwloop``, the HZD loops): the accelerations under
+    the joint torques ``tau`` (``dynamics.forward_dynamics``) into ``thdd`` and every event function
+    at the state into ``gv`` (:func:`events_with`)."""
+    forward_dynamics(tab, th, thd, tau, thdd)
+    events_with(tab, ph, th, thd, thdd, gv)
 
 
 @_jit

@@ -54,10 +54,10 @@ from .events import (
     _GOAL_BT,
     _N_EV,
     _START,
-    _events_at,
     _events_under,
     _ground_fx,
     _triggered,
+    events_with,
 )
 from .hardware import _H_ND, _H_SENSE, actuate, command, end_of_step, impact, joint_order, motors_off, sense
 from .pushes import push_rates
@@ -160,11 +160,7 @@ def _guards(tab, ph, th, thd, tau, ms, gv):
         return
     thdd = np.empty(5)
     sliding_dynamics(tab, th, thd, tau, ms, thdd)
-    sa = np.empty(5)
-    ca = np.empty(5)
-    ad = np.empty(5)
-    _trig(tab, th, thd, sa, ca, ad)
-    _events_at(tab, ph, th, thd, thdd, sa, ca, ad, gv)
+    events_with(tab, ph, th, thd, thdd, gv)
 
 
 @_jit
