@@ -1,8 +1,10 @@
 # deadbeat: configs/hardware.yaml's robot, swing, hardware and fit on the compiled rigid plant instead
 # of MuJoCo (issue 31): all of eq. 2 integrated at a fixed timestep (mujoco.timestep, 0.25 ms) under
-# the torques the motors hold (sim/fast/hwloop.py), the stance foot pinned, under a friction cone of
-# 1.0 (simulation.friction: a step whose ground force leaves the cone is `slip`) in place of MuJoCo's
-# floor of the same friction. A push is the rigid plants' impulse. Everything else, and each value's
+# the torques the motors hold (sim/fast/hwloop.py), on a friction cone of 1.0 in place of MuJoCo's
+# floor of the same friction: where the ground force leaves the cone the stance foot slides, and a
+# slide past 5 mm within a phase is `slip`, MuJoCo's rule (simulation.max_slip; with the cone alone
+# one instant off it was `slip`, and robust fell every 36 steps under 8 N s where here it walks
+# 9,544 per fall). A push is the rigid plants' impulse. Everything else, and each value's
 # source, is configs/hardware.yaml's (docs/hardware.md, "On the compiled computed-torque plant"), but
 # for the swing guard, which stays off: here `robust` decides a state off the 1-D section by root
 # finding on the compiled model itself (robustness.robust_outside_fit), and the study ran without it.
@@ -39,6 +41,8 @@ nominal:                    # section 4.1
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)
   simulator: fast           # fast (compiled, default) | reference (scipy, the ground truth) | mujoco
   friction: 1.0             # the rigid plant's friction cone (rubber on dry concrete: 0.6-1.0)
+  max_slip: 0.005           # m: the stance foot slides on the cone; a slide past this in a phase is
+                            #   slip (mujoco.max_slip's 5 mm, the same rule)
   method: DOP853            # the fast simulator integrates with DOP853 only; others need reference
   rtol: 1.0e-10             # both simulators
   atol: 1.0e-10
