@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from .io.atomic import write_text_atomic
+from .sim.plant import PINNED
 
 #: the paper's published numbers (section 4)
 PAPER = {
@@ -96,7 +97,7 @@ def write_report(out: str | Path, summary: dict[str, Any], *, plots: bool = True
              + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), ""]
     p = summary.get("plant")
     if p:  # which plant every number below came from
-        floor = f", on {p['floor']}" if p.get("floor") else ""
+        floor = "" if p.get("floor") in (None, PINNED) else f", on {p['floor']}"
         lines += [f"Every number here was simulated on the **{p['name']}** plant, {p['hardware']}{floor}.",
                   ""]
     if not plots:
@@ -156,7 +157,7 @@ def _walked_on(summary: dict[str, Any]) -> str:
     if not p:
         return ""
     hw = p.get("hardware", "ideal sensing and actuation")
-    floor = "" if p.get("floor") in (None, "the stance foot pinned") else f", on {p['floor']}"
+    floor = "" if p.get("floor") in (None, PINNED) else f", on {p['floor']}"
     return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" (hardware: {hw})") + floor
 
 

@@ -149,13 +149,17 @@ def plant_name(simulator: str, tracking: str) -> str:
     return f"{PLANT_NAMES.get(simulator, simulator)}, {tracking}"
 
 
+#: the floor of the paper's rigid plants, which reports leave unsaid
+PINNED = "the stance foot pinned"
+
+
 def floor_name(simulator: str, friction: float | None, max_slip: float | None, mujoco_friction: float) -> str:
     """The floor under the stance foot, as summaries name it: MuJoCo's, or the rigid plants' pinned
     foot, their friction cone (``simulation.friction``) and its sliding foot (``max_slip``)."""
     if simulator == "mujoco":
         return f"MuJoCo's floor, friction {mujoco_friction:g}"
     if friction is None:
-        return "the stance foot pinned"
+        return PINNED
     slide = "" if max_slip is None else f", the foot sliding on it (slip past {max_slip * 1e3:g} mm)"
     return f"a friction cone of {friction:g}{slide}"
 
@@ -174,4 +178,4 @@ def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Bip
 
 
 __all__ = ["Plant", "ReferencePlant", "BACKENDS", "OWN_BACKENDS", "TERRAIN_BACKENDS", "PUSH_BACKENDS",
-           "PUSH_MODELS", "PLANT_NAMES", "make_plant", "plant_name", "floor_name"]
+           "PUSH_MODELS", "PLANT_NAMES", "make_plant", "plant_name", "floor_name", "PINNED"]

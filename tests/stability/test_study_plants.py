@@ -69,6 +69,7 @@ def test_a_mujoco_study_walks_mujoco(ct_model, tmp_path) -> None:
     assert s["plant"] == {"simulator": "mujoco", "tracking": "computed-torque",
                           "name": "MuJoCo, computed-torque", "robot": "model:",
                           "hardware": "ideal sensing and actuation",
+                          "floor": "MuJoCo's floor, friction 10",
                           "push": "as a force pulse of 1 ms on the torso",
                           "fitted_on": "fast"}  # (this map was fitted on the compiled plant: carried over)
     report = (tmp_path / "robustness" / "report.md").read_text()
