@@ -6,9 +6,11 @@ comes to the closed form as its clock gets fast.
     python bench/hardware_step.py --repeats 5 --results bench/results.json
 
 Plants (each from the 1-D map's mid-stance state at its config's gait, after a warm-up call):
-``closed form``: configs/hardware-compiled.yaml with ideal hardware (eq. 8, the tracking error in
-closed form); ``compiled + hardware``: configs/hardware-compiled.yaml as shipped (all of eq. 2 by RK4
-at 0.25 ms under the motors' held torques, ``sim.fast.hwloop``); ``MuJoCo + hardware``:
+``closed form``: configs/hardware-compiled.yaml with ideal hardware and the pinned foot (eq. 8, the
+tracking error in closed form); ``compiled, sliding foot``: ideal hardware, the foot sliding on the
+cone (``simulation.max_slip``: the same loop as the next, under exact sensing); ``compiled +
+hardware``: configs/hardware-compiled.yaml as shipped (all of eq. 2 by RK4 at 0.25 ms under the
+motors' held torques, its foot sliding, ``sim.fast.hwloop``); ``MuJoCo + hardware``:
 configs/hardware.yaml as shipped (MuJoCo's contact at 0.25 ms). Median wall and process CPU time
 per step and the ratios to the closed form. Then the convergence check: paper.yaml under computed
 torque, the layer on with every item ideal, at loop rates of 4, 20 and 100 kHz: the next speed's
@@ -56,7 +58,9 @@ def main() -> None:
                                  "hardware.imu_noise": 0.0, "hardware.gyro_noise": 0.0,
                                  "hardware.gyro_bias_drift": 0.0, "hardware.torque_limit": None,
                                  "hardware.motor_time_constant": 0.0})
-    plants = {"closed form": ideal, "compiled + hardware": compiled}
+    assert ideal.hardware.ideal
+    plants = {"closed form": replace(ideal, **{"simulation.max_slip": None}), "compiled, sliding foot": ideal,
+              "compiled + hardware": compiled}
     try:
         import mujoco  # noqa: F401, PLC0415
 
