@@ -259,3 +259,35 @@ def test_summaries_name_the_floor_a_number_was_walked_on() -> None:
     assert floor_name("fast", 0.8, None, 10.0) == "a friction cone of 0.8"
     sliding = floor_name("fast", 0.8, 0.005, 10.0)
     assert sliding == "a friction cone of 0.8, the foot sliding on it (slip past 5 mm)"
+
+
+def test_a_slide_within_the_cone_stops_where_friction_brings_it_to_rest_and_sticks() -> None:
+    """A foot sliding at 1 cm/s where the pinned force is well inside the cone: friction decelerates
+    it (its acceleration against the slide), the slide's end is found within the timestep at
+    ``xd0 / |xdd0|`` to first order, and the foot sticks there (``_at_rest``)."""
+    from deadbeat_cli.sim.fast.events import _ACTIVE_A, _N_EV
+    from deadbeat_cli.sim.fast.hwloop import _X_X, _guards, _timestep
+    from deadbeat_cli.sim.fast.tables import _N_PH
+
+    bp = Biped.from_params(PARAMS[0])
+    mu = 2.0
+    tab = model_table(bp, mu, 0.005)
+    th = np.array([0.05, -0.1, 0.1, 0.0, -0.4])  # upright on the stance leg, at rest
+    thd = np.zeros(5)
+    tau = np.zeros(4)
+    thdd = np.empty(5)
+    _, (fx, fy) = _pinned(Pin(PARAMS[0]), th, thd, tau)
+    assert fy > 300.0 and abs(fx) < 0.5 * mu * fy  # well inside the cone
+    xd0 = 0.01
+    xs = np.array([0.0, xd0, mu, 0.0])
+    xdd0 = sliding_dynamics(tab, th, thd, tau, mu, thdd)
+    assert xdd0 < 0.0  # friction against the slide
+    t_stop = xd0 / -xdd0
+    h = 4.0 * t_stop
+    gold, work, fmin = np.empty(_N_EV), np.zeros(6), np.full(1, np.inf)
+    ph = np.zeros(_N_PH)  # flat ground
+    _guards(tab, ph, th, thd, tau, mu, gold)
+    ev, done = _timestep(tab, ph, th, thd, tau, h, _ACTIVE_A, gold, work, fmin, xs)
+    assert ev == -1 and done == h  # no guard fired: the foot came to rest and stuck
+    assert xs[_X_MS] == 0.0 and xs[_X_XD] == 0.0
+    assert xs[_X_X] == pytest.approx(0.5 * xd0 * t_stop, rel=0.05)  # the slide's length, xd0^2 / 2|xdd|
