@@ -4,10 +4,11 @@
 # floor of the same friction: where the ground force leaves the cone the stance foot slides, and a
 # slide past 5 mm within a phase is `slip`, MuJoCo's rule (simulation.max_slip; with the cone alone
 # one instant off it was `slip`, and robust fell every 36 steps under 8 N s where here it walks
-# 9,544 per fall). A push is the rigid plants' impulse. Everything else, and each value's
-# source, is configs/hardware.yaml's (docs/hardware.md, "On the compiled computed-torque plant"), but
-# for the swing guard, which stays off: here `robust` decides a state off the 1-D section by root
-# finding on the compiled model itself (robustness.robust_outside_fit), and the study ran without it.
+# 4,687 per fall, on the same seed). A push is the rigid plants' impulse. Everything else, and each
+# value's source, is configs/hardware.yaml's (docs/hardware.md, "On the compiled computed-torque
+# plant"), but for the swing guard, which stays off: here `robust` decides a state off the 1-D
+# section by root finding on the compiled model itself (robustness.robust_outside_fit), and the
+# study ran without it.
 
 model:                      # section 2, Figure 1b
   g: 9.81
