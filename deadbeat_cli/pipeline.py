@@ -78,12 +78,10 @@ def run_pipeline(cfg: Config, out: str | Path, *, jobs: int = 2, force: bool = F
     from .config import ModelConfig
     from .sim.plant import floor_name, plant_name
 
-    sim = cfg.simulation
     summary: dict[str, Any] = {"stages": {}, "out": str(out), "paper_robot": cfg.model == ModelConfig(),
-                               "plant": {"name": plant_name(sim.simulator, cfg.control.tracking),
+                               "plant": {"name": plant_name(cfg.simulation.simulator, cfg.control.tracking),
                                          "hardware": cfg.hardware.describe(),
-                                         "floor": floor_name(sim.simulator, sim.friction, sim.max_slip,
-                                                             cfg.mujoco.friction)}}
+                                         "floor": floor_name(cfg.simulation, cfg.mujoco)}}
     t_all = time.perf_counter()
 
     def run(stage: str, outputs: list[Path], inputs: list[Path], fn: Callable[[], dict]) -> dict:

@@ -887,17 +887,18 @@ def _check_combinations(cfg: Config) -> Config:
                               f"{cfg.control.tracking} (ideal tracking resets the joints by impulsive "
                               "torques, which no motor gives); or set control.tracking: computed-torque")
     slip = cfg.simulation.max_slip
-    if slip is not None and cfg.simulation.friction is None:
-        raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null without simulation.friction (the "
-                          "cone the stance foot slides on); or set simulation.friction")
-    if slip is not None and cfg.simulation.simulator != "fast":
-        raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null on simulation.simulator: "
-                          f"{cfg.simulation.simulator} (the sliding foot is the compiled plant's, "
-                          "simulator fast; MuJoCo's floor: mujoco.max_slip)")
-    if slip is not None and cfg.control.tracking != "computed-torque":
-        raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null under control.tracking: "
-                          f"{cfg.control.tracking} (the sliding foot's plant integrates eq. 2 under "
-                          "eq. 7's torques); or set control.tracking: computed-torque")
+    if slip is not None:
+        if cfg.simulation.friction is None:
+            raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null without simulation.friction "
+                              "(the cone the stance foot slides on); or set simulation.friction")
+        if cfg.simulation.simulator != "fast":
+            raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null on simulation.simulator: "
+                              f"{cfg.simulation.simulator} (the sliding foot is the compiled plant's, "
+                              "simulator fast; MuJoCo's floor: mujoco.max_slip)")
+        if cfg.control.tracking != "computed-torque":
+            raise ConfigError(f"simulation.max_slip: {slip:g}; allowed: null under control.tracking: "
+                              f"{cfg.control.tracking} (the sliding foot's plant integrates eq. 2 under "
+                              "eq. 7's torques); or set control.tracking: computed-torque")
     if cfg.simulation.simulator == "mujoco" and cfg.simulation.friction is not None:
         raise ConfigError(f"simulation.friction: {cfg.simulation.friction:g}; allowed: null on "
                           "simulation.simulator: mujoco (the rigid plants' cone; MuJoCo's floor is "

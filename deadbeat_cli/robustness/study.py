@@ -339,7 +339,7 @@ def walked_on(cfg: Config) -> dict[str, str]:
     return {"simulator": sim, "tracking": tracking, "name": plant_name(sim, tracking),
             "robot": "plant:" if cfg.plant is not None else "model:",
             "hardware": cfg.hardware.describe(),
-            "floor": floor_name(sim, cfg.simulation.friction, cfg.simulation.max_slip, cfg.mujoco.friction),
+            "floor": floor_name(cfg.simulation, cfg.mujoco),
             "push": None if push is None else push(cfg.mujoco.push_pulse)}
 
 

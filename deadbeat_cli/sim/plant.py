@@ -24,7 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ..config import closed_form
+from ..config import MujocoConfig, SimulationConfig, closed_form
 from ..errors import UserError
 from ..model.kinematics import Biped
 from .points import MapValues, check_inputs, heights
@@ -153,15 +153,17 @@ def plant_name(simulator: str, tracking: str) -> str:
 PINNED = "the stance foot pinned"
 
 
-def floor_name(simulator: str, friction: float | None, max_slip: float | None, mujoco_friction: float) -> str:
-    """The floor under the stance foot, as summaries name it: MuJoCo's, or the rigid plants' pinned
-    foot, their friction cone (``simulation.friction``) and its sliding foot (``max_slip``)."""
-    if simulator == "mujoco":
-        return f"MuJoCo's floor, friction {mujoco_friction:g}"
-    if friction is None:
+def floor_name(simulation: SimulationConfig, mujoco: MujocoConfig) -> str:
+    """The floor under the stance foot, as summaries name it: MuJoCo's (``mujoco.friction``), or
+    the rigid plants' pinned foot, their friction cone (``simulation.friction``) and its sliding
+    foot (``simulation.max_slip``)."""
+    if simulation.simulator == "mujoco":
+        return f"MuJoCo's floor, friction {mujoco.friction:g}"
+    if simulation.friction is None:
         return PINNED
-    slide = "" if max_slip is None else f", the foot sliding on it (slip past {max_slip * 1e3:g} mm)"
-    return f"a friction cone of {friction:g}{slide}"
+    slip = simulation.max_slip
+    slide = "" if slip is None else f", the foot sliding on it (slip past {slip * 1e3:g} mm)"
+    return f"a friction cone of {simulation.friction:g}{slide}"
 
 
 def make_plant(bp: Biped, st: StepSettings, *, metrics: bool = False, model: Biped | None = None) -> Plant:

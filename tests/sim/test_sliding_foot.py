@@ -252,12 +252,17 @@ def test_on_mujoco_the_floor_is_mujocos_own_and_design_refuses_the_slide(tmp_pat
 
 
 def test_summaries_name_the_floor_a_number_was_walked_on() -> None:
+    from deadbeat_cli.config import MujocoConfig, SimulationConfig
     from deadbeat_cli.sim.plant import floor_name
 
-    assert floor_name("mujoco", None, None, 1.0) == "MuJoCo's floor, friction 1"
-    assert floor_name("fast", None, None, 10.0) == "the stance foot pinned"
-    assert floor_name("fast", 0.8, None, 10.0) == "a friction cone of 0.8"
-    sliding = floor_name("fast", 0.8, 0.005, 10.0)
+    def floor(simulator, friction, max_slip, mujoco_friction):
+        return floor_name(SimulationConfig(simulator=simulator, friction=friction, max_slip=max_slip),
+                          MujocoConfig(friction=mujoco_friction))
+
+    assert floor("mujoco", None, None, 1.0) == "MuJoCo's floor, friction 1"
+    assert floor("fast", None, None, 10.0) == "the stance foot pinned"
+    assert floor("fast", 0.8, None, 10.0) == "a friction cone of 0.8"
+    sliding = floor("fast", 0.8, 0.005, 10.0)
     assert sliding == "a friction cone of 0.8, the foot sliding on it (slip past 5 mm)"
 
 

@@ -37,7 +37,7 @@ import math
 
 import numpy as np
 
-from ._jit import _jit
+from ._jit import _jit, _jit_inline
 from .dynamics import _trig, forward_dynamics, sliding_dynamics, write_row
 from .events import (
     _ACTIVE_A,
@@ -113,6 +113,14 @@ def _accelerations(tab, th, thd, tau, ms, thdd):
     return sliding_dynamics(tab, th, thd, tau, ms, thdd)
 
 
+@_jit_inline
+def _stage(th, thd, rate, acc, c, q, v):
+    """An RK4 stage's state: ``q = th + c rate``, ``v = thd + c acc``."""
+    for i in range(5):
+        q[i] = th[i] + c * rate[i]
+        v[i] = thd[i] + c * acc[i]
+
+
 @_jit
 def _rk4(tab, th, thd, tau, h, tho, thdo, xs, xo):
     """One classical RK4 step of length ``h`` of eq. 2 under constant ``tau``: from (th, thd) to
@@ -125,22 +133,17 @@ def _rk4(tab, th, thd, tau, h, tho, thdo, xs, xo):
     v = np.empty(5)
     ms = xs[_X_MS]
     xd = xs[_X_XD]
+    half = 0.5 * h
     a1 = _accelerations(tab, th, thd, tau, ms, k1)
-    for i in range(5):
-        q[i] = th[i] + 0.5 * h * thd[i]
-        v[i] = thd[i] + 0.5 * h * k1[i]
+    _stage(th, thd, thd, k1, half, q, v)
     v2 = v.copy()
-    u2 = xd + 0.5 * h * a1
+    u2 = xd + half * a1
     a2 = _accelerations(tab, q, v2, tau, ms, k2)
-    for i in range(5):
-        q[i] = th[i] + 0.5 * h * v2[i]
-        v[i] = thd[i] + 0.5 * h * k2[i]
+    _stage(th, thd, v2, k2, half, q, v)
     v3 = v.copy()
-    u3 = xd + 0.5 * h * a2
+    u3 = xd + half * a2
     a3 = _accelerations(tab, q, v3, tau, ms, k3)
-    for i in range(5):
-        q[i] = th[i] + h * v3[i]
-        v[i] = thd[i] + h * k3[i]
+    _stage(th, thd, v3, k3, h, q, v)
     v4 = v.copy()
     u4 = xd + h * a3
     a4 = _accelerations(tab, q, v4, tau, ms, k4)
@@ -183,6 +186,14 @@ def _slide_start(tab, th, thd, tau):
 
 
 @_jit
+def _begin_slide(tab, ph, th, thd, tau, xs, gv):
+    """The pinned foot off the cone: the slide it starts, or its jam (``_slide_start``), into
+    ``xs``, and the guards of that mode into ``gv``."""
+    xs[_X_MS] = _slide_start(tab, th, thd, tau)
+    _guards(tab, ph, th, thd, tau, xs[_X_MS], gv)
+
+
+@_jit
 def _at_rest(tab, ph, th, thd, tau, xs, gv):
     """A sliding foot come to rest (Coulomb): it sticks where the pinned ground force is within
     the cone, else slides on against that force or jams (``_slide_start``); the guards of the mode
@@ -191,8 +202,7 @@ def _at_rest(tab, ph, th, thd, tau, xs, gv):
     xs[_X_MS] = 0.0
     _guards(tab, ph, th, thd, tau, 0.0, gv)
     if gv[_EV_CONE] < 0.0:
-        xs[_X_MS] = _slide_start(tab, th, thd, tau)
-        _guards(tab, ph, th, thd, tau, xs[_X_MS], gv)
+        _begin_slide(tab, ph, th, thd, tau, xs, gv)
 
 
 @_jit
@@ -282,8 +292,7 @@ def _start_guards(tab, ph, th, thd, tau, active, gold, fmin, xs):
             if e != _EV_CONE or tab[_R_SCAL, _T_SLIP] == 0.0:
                 return e
             if xs[_X_MS] == 0.0:
-                xs[_X_MS] = _slide_start(tab, th, thd, tau)
-                _guards(tab, ph, th, thd, tau, xs[_X_MS], gold)
+                _begin_slide(tab, ph, th, thd, tau, xs, gold)
     return -1
 
 
@@ -300,8 +309,7 @@ def _timestep(tab, ph, th, thd, tau, h, active, gold, work, fmin, xs):
         if ev == SLIDE_STOPS:
             _at_rest(tab, ph, th, thd, tau, xs, gold)
         elif ev == _EV_CONE and slides:
-            xs[_X_MS] = _slide_start(tab, th, thd, tau)
-            _guards(tab, ph, th, thd, tau, xs[_X_MS], gold)
+            _begin_slide(tab, ph, th, thd, tau, xs, gold)
         else:
             return ev, done
         if done >= h:
