@@ -10,7 +10,9 @@ import contextlib
 import json
 import math
 import shlex
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from contextvars import ContextVar
 from pathlib import Path
@@ -99,14 +101,38 @@ def _with_kind(cfg: Config, kind: str | None) -> Config:
     return replace(cfg, **{"controller.kind": kind, **(PEER_OFF if kind in PEER_KINDS else {})})
 
 
+@contextlib.contextmanager
+def _sigint_seen():
+    """Ctrl-C during the body, recorded as well as raised: Python drops a KeyboardInterrupt raised
+    inside a finalizer or weakref callback ("Exception ignored in ..."; matplotlib's transforms
+    during an animation), and the command would then finish as if never interrupted. Yields a list
+    that holds the signal once one arrived (main thread only: elsewhere signals stay as they are)."""
+    seen: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield seen
+        return
+
+    def on_sigint(signum, frame):
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield seen
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run(body: Callable[[], dict[str, Any]], as_json: bool,
          table: Callable[[dict[str, Any]], None] | None = None) -> None:
     """Run a stage; map user errors to one line and their exit code, print the summary."""
     stack = contextlib.ExitStack()
     token = _body_stack.set(stack)
     try:
-        with stack:  # the body's --out lock and compile helper (_start) end with it
+        with _sigint_seen() as seen, stack:  # the body's --out lock and compile helper (_start) end with it
             summary = body()
+        if seen:  # a Ctrl-C that Python swallowed: still an interrupted command
+            raise KeyboardInterrupt
     except UserError as exc:
         msg = " ".join(str(exc).split("\n"))  # always one line
         err.print(f"error: {msg}", style="bold red", soft_wrap=True)

@@ -232,3 +232,31 @@ def test_sigkill_during_parallel_sample_leaves_no_workers_behind(tmp_path, narro
     assert workers
     stray = reap(workers, timeout=6)  # (then kills, by pid, whatever is still running)
     assert not stray, f"{len(stray)} worker processes outlived the killed command"
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the dropped interrupt
+def test_a_ctrl_c_that_python_swallows_in_a_finalizer_still_interrupts_the_command() -> None:
+    """A SIGINT whose KeyboardInterrupt is raised inside a finalizer is dropped by Python ("Exception
+    ignored in ..."; seen in matplotlib's transforms while a scenario animates, and the command then
+    exited 0): the command still ends as interrupted, exit 130."""
+    import os
+
+    import typer
+
+    from deadbeat_cli.cli import _run
+
+    class Dropped:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+
+    finished = []
+
+    def body() -> dict:
+        Dropped()  # made and finalized at once: the KeyboardInterrupt is raised, and ignored, there
+        finished.append(True)
+        return {}
+
+    with pytest.raises(typer.Exit) as stopped:
+        _run(body, as_json=False)
+    assert finished == [True]  # the body did run on past the swallowed interrupt
+    assert stopped.value.exit_code == 130
