@@ -51,6 +51,7 @@ from .walks import (
     CONTROLLER_FAILED,
     DISTURBANCES,
     MARKOV,
+    Walk,
     active_disturbances,
     basin,
     check_plant,
@@ -154,6 +155,19 @@ def _controller(study: Study, name: str):
     return CONTROLLERS[name](_setting(study)[0])
 
 
+def _fall(r: Walk, pushes: np.ndarray) -> dict[str, float | None] | None:
+    """The step a walk fell on, as ``push.csv`` lists it: its start speed and controls, and the push
+    of that step and of the one before (N s, s after mid-stance): what a reader replays a fall from."""
+    if r.fall is None:
+        return None
+    k = r.steps - 1
+    prev = pushes[k - 1] if k >= 1 else np.zeros(3)
+    speed, a, p = (_finite(float(x)) for x in r.fall)
+    return {"speed": speed, "foot_placement": a, "push_off": p, "push": float(pushes[k, 0]),
+            "push_time": float(pushes[k, 2]), "previous_push": float(prev[0]),
+            "previous_push_time": float(prev[2]) if k >= 1 else None}
+
+
 def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
     """One task (in a worker); returns (i, a JSON-able result)."""
     s, plant, plant_bp = _setting(study)
@@ -182,7 +196,8 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                 out["walks"].append({"steps": r.steps, "failed": r.failed, "failure": r.failure,
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
                                      "distance": float(r.step_length.sum()),
-                                     "peak_torque": _finite(r.peak_torque)})
+                                     "peak_torque": _finite(r.peak_torque),
+                                     "fall": _fall(r, d.pushes)})
         else:
             step = markov_step(plant, ctrl, ref, rc, task.disturbance, m, study.step_time)
             rng = np.random.default_rng([rc.seed, 1000 + disturbance_code(task.disturbance),
@@ -305,6 +320,15 @@ def _summarise(study: Study, results: dict[str, dict[str, Any]]) -> dict[str, An
     return out
 
 
+#: the fall's columns of a disturbance's CSV (``fall_<key>``, :func:`_fall`)
+FALL_COLUMNS = ("speed", "foot_placement", "push_off", "push", "push_time", "previous_push",
+                "previous_push_time")
+
+
+def _blank(x: float | None) -> float | str:
+    return "" if x is None else x
+
+
 def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]) -> list[str]:
     rc = study.cfg.robustness
     files = []
@@ -315,11 +339,14 @@ def _write_tables(folder: Path, study: Study, results: dict[str, dict[str, Any]]
                 for w, r in enumerate(results[Task("walks", c, d, i).key]["walks"]):
                     e = np.asarray(r["errors"], dtype=float)
                     name = failure_name(r["failure"]) if r["failed"] else ""
+                    fall = r.get("fall") or {}  # (a study resumed from before falls were kept: none)
                     rows.append([c, m, w, r["steps"], int(r["failed"]), name,
                                  float(np.sqrt(np.mean(e ** 2))) if e.size else "",
-                                 float(np.max(np.abs(e))) if e.size else ""])
+                                 float(np.max(np.abs(e))) if e.size else "",
+                                 *(_blank(fall.get(k)) for k in FALL_COLUMNS)])
         files.append(str(write_csv(folder / f"{d}.csv", ["controller", "magnitude", "walk", "steps",
-                                                         "failed", "failure", "rms_error", "max_abs_error"],
+                                                         "failed", "failure", "rms_error", "max_abs_error",
+                                                         *(f"fall_{k}" for k in FALL_COLUMNS)],
                                    rows)))
     rows = []
     for c in rc.controllers:

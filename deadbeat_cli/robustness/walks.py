@@ -173,7 +173,9 @@ class Walk:
     next-speed error (rad/s), the inputs (the plant's true speed and the decided controls), step
     time and length, and the energy spent (J: the joints' positive work plus the push-off's work;
     NaN unless the plant computes work, ``CompiledPlant.of(..., work=True)``) and the peak |torque|
-    over its joints and steps (N m; NaN if none succeeded)."""
+    over its joints and steps (N m; NaN if none succeeded). ``fall``: the step it fell on, its
+    inputs (the true speed it started from and the decided controls; NaN controls where the
+    controller gave none), so that the fall can be stepped again (None: no fall)."""
 
     steps: int
     failed: bool
@@ -184,6 +186,7 @@ class Walk:
     step_length: np.ndarray
     energy: np.ndarray
     peak_torque: float = math.nan
+    fall: np.ndarray | None = None
 
 
 def walk(plant: Plant, controller: Controller, start: float, reference: float,
@@ -196,7 +199,7 @@ def walk(plant: Plant, controller: Controller, start: float, reference: float,
     if hasattr(controller, "reset"):
         controller.reset()
     errors, rows, times, lengths, energy = [], [], [], [], []
-    steps, failure, peak = 0, 0, math.nan
+    steps, failure, peak, fall = 0, 0, math.nan, None
     for st in closed_loop(plant, controller, start, [reference] * len(draws.noise),
                           noise=draws.noise, pushes=draws.pushes, heights=draws.heights,
                           lookahead=draws.lookahead, stream=stream):
@@ -204,6 +207,7 @@ def walk(plant: Plant, controller: Controller, start: float, reference: float,
         r = st.result
         if r is None or not r.ok:
             failure = CONTROLLER_FAILED if r is None else int(r.failure)
+            fall = st.inputs
             break
         rows.append(st.inputs)
         times.append(r.step_time)
@@ -212,7 +216,7 @@ def walk(plant: Plant, controller: Controller, start: float, reference: float,
         errors.append(r.next_speed - reference)
         peak = float(np.fmax(peak, np.nanmax(np.abs(r.peak_torque), initial=math.nan)))
     return Walk(steps, failure != 0, failure, np.array(errors), np.array(rows).reshape(-1, 3),
-                np.array(times), np.array(lengths), np.array(energy), peak)
+                np.array(times), np.array(lengths), np.array(energy), peak, fall)
 
 
 def markov_step(plant: Plant, controller: Controller, reference: float, rc: RobustnessConfig,

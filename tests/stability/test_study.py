@@ -244,3 +244,36 @@ def test_study_on_the_computed_torque_plant(tmp_path, fit_yaml) -> None:
               for c in ("deadbeat", "nominal")}
     assert walked["nominal"] is not None
     assert walked["deadbeat"] is None or walked["deadbeat"] > walked["nominal"]
+
+
+def test_a_fall_in_push_csv_steps_again_to_the_same_failure(small_model, tmp_path) -> None:
+    """Each fall's row holds what the step it fell on needs (start speed, controls, its push): on the
+    ideal plant (a push moves only th1dot, so the state is the speed's) stepping it again from those
+    columns fails the same way, and without its push the same step walks where the fall was the push's."""
+    from deadbeat_cli.sim.build import simulated_plant
+    from deadbeat_cli.sim.step import FAILURE_NAMES
+
+    p = tmp_path / "hard.yaml"
+    p.write_text(TINY.replace("push: [8.0]", "push: [30.0]").replace("sensor: [0.1, 0.2]", "sensor: null")
+                 .replace("mismatch: [0.1]", "mismatch: null").replace("walks: 3", "walks: 6")
+                 + "  controllers: [deadbeat]\n")
+    cfg = load_config(p)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        S.robustness_stage(cfg, tmp_path, model_path=small_model / "model.joblib", plots=False)
+    with open(tmp_path / "robustness" / "push.csv") as f:
+        rows = list(csv.DictReader(f))
+    falls = [r for r in rows if r["failed"] == "1"]
+    assert falls, "30 N s pushes on the paper's robot fell no walk in 6 x 12 steps"
+    assert all(r["fall_speed"] == "" for r in rows if r["failed"] == "0")
+    plant = simulated_plant(cfg)
+    pushed_only = 0
+    for r in falls:
+        speed, a, po = (float(r[f"fall_{k}"]) for k in ("speed", "foot_placement", "push_off"))
+        push = (float(r["fall_push"]), cfg.robustness.push_height, float(r["fall_push_time"]))
+        again = plant.step(*plant.mid_stance(speed), a, po, push=push)
+        assert FAILURE_NAMES[int(again.failure)] == r["failure"], r
+        if int(r["steps"]) >= 2:
+            assert r["fall_previous_push"] != "" and r["fall_previous_push_time"] != ""
+        pushed_only += plant.step(*plant.mid_stance(speed), a, po).ok
+    assert pushed_only >= 1  # some fall was the push within the step, not the decision
