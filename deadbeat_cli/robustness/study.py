@@ -51,6 +51,7 @@ from .walks import (
     CONTROLLER_FAILED,
     DISTURBANCES,
     MARKOV,
+    Draws,
     Walk,
     active_disturbances,
     basin,
@@ -155,17 +156,19 @@ def _controller(study: Study, name: str):
     return CONTROLLERS[name](_setting(study)[0])
 
 
-def _fall(r: Walk, pushes: np.ndarray) -> dict[str, float | None] | None:
-    """The step a walk fell on, as ``push.csv`` lists it: its start speed and controls, and the push
-    of that step and of the one before (N s, s after mid-stance): what a reader replays a fall from."""
+def _fall(r: Walk, d: Draws) -> dict[str, float | None] | None:
+    """The step a walk fell on, as ``push.csv`` lists it: its start speed and controls, the push of
+    that step and of the one before (N s, s after mid-stance) and, on uneven ground, its next
+    foothold's height (m): what a reader steps a fall again from."""
     if r.fall is None:
         return None
     k = r.steps - 1
-    prev = pushes[k - 1] if k >= 1 else np.zeros(3)
+    prev = d.pushes[k - 1] if k >= 1 else np.zeros(3)
     speed, a, p = (_finite(float(x)) for x in r.fall)
-    return {"speed": speed, "foot_placement": a, "push_off": p, "push": float(pushes[k, 0]),
-            "push_time": float(pushes[k, 2]), "previous_push": float(prev[0]),
-            "previous_push_time": float(prev[2]) if k >= 1 else None}
+    return {"speed": speed, "foot_placement": a, "push_off": p, "push": float(d.pushes[k, 0]),
+            "push_time": float(d.pushes[k, 2]), "previous_push": float(prev[0]),
+            "previous_push_time": float(prev[2]) if k >= 1 else None,
+            "height": None if d.heights is None else float(d.heights[k])}
 
 
 def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
@@ -197,7 +200,7 @@ def run_task(study: Study, i: int, task: Task) -> tuple[int, dict[str, Any]]:
                                      "errors": r.errors.tolist(), "energy": float(r.energy.sum()),
                                      "distance": float(r.step_length.sum()),
                                      "peak_torque": _finite(r.peak_torque),
-                                     "fall": _fall(r, d.pushes)})
+                                     "fall": _fall(r, d)})
         else:
             step = markov_step(plant, ctrl, ref, rc, task.disturbance, m, study.step_time)
             rng = np.random.default_rng([rc.seed, 1000 + disturbance_code(task.disturbance),
@@ -322,7 +325,7 @@ def _summarise(study: Study, results: dict[str, dict[str, Any]]) -> dict[str, An
 
 #: the fall's columns of a disturbance's CSV (``fall_<key>``, :func:`_fall`)
 FALL_COLUMNS = ("speed", "foot_placement", "push_off", "push", "push_time", "previous_push",
-                "previous_push_time")
+                "previous_push_time", "height")
 
 
 def _blank(x: float | None) -> float | str:

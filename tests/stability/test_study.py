@@ -266,6 +266,7 @@ def test_a_fall_in_push_csv_steps_again_to_the_same_failure(small_model, tmp_pat
     falls = [r for r in rows if r["failed"] == "1"]
     assert falls, "30 N s pushes on the paper's robot fell no walk in 6 x 12 steps"
     assert all(r["fall_speed"] == "" for r in rows if r["failed"] == "0")
+    assert all(r["fall_height"] == "" for r in falls)  # flat ground
     plant = simulated_plant(cfg)
     pushed_only = 0
     for r in falls:

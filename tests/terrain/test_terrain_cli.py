@@ -91,3 +91,31 @@ def test_terrain_robustness_refuses_what_cannot_see_heights(small_model, fit_yam
                              "robustness.robust_choose": "max-margin"})
     with pytest.raises(UserError, match=r"robustness.terrain \(robust\): .*choose: one-sided"):
         robustness_stage(margin, tmp_path, model_path=out / "model.joblib", plots=False)
+
+
+def test_a_fall_on_rough_ground_lists_its_foothold_and_steps_again(small_4d, tmp_path):
+    """On uneven ground a fall's row holds the next foothold's height it met (``fall_height``):
+    stepping its start speed and controls again onto that foothold fails the same way (the ideal
+    plant: the state is the speed's)."""
+    import csv
+
+    from deadbeat_cli.sim.build import simulated_plant
+    from deadbeat_cli.sim.step import FAILURE_NAMES
+
+    cfg, out = small_4d
+    cfg = replace(cfg, **{"robustness.controllers": ["deadbeat"], "robustness.push": None,
+                          "robustness.sensor": None, "robustness.mismatch": None,
+                          "robustness.terrain": [0.05], "robustness.walks": 6, "robustness.max_steps": 12,
+                          "robustness.basin_points": 3, "robustness.basin_steps": 1})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robustness_stage(cfg, tmp_path, model_path=out / "model.joblib", plots=False)
+    with open(tmp_path / "robustness" / "terrain.csv") as f:
+        falls = [r for r in csv.DictReader(f) if r["failed"] == "1"]
+    assert falls, "5 cm footholds fell no walk in 6 x 12 steps"
+    plant = simulated_plant(cfg)
+    for r in falls:
+        speed, a, po, h = (float(r[f"fall_{k}"]) for k in ("speed", "foot_placement", "push_off", "height"))
+        assert h != 0.0 and abs(h) < 0.05 * 5  # a draw of N(0, 5 cm), not another column
+        again = plant.step(*plant.mid_stance(speed), a, po, dh=h)
+        assert FAILURE_NAMES[int(again.failure)] == r["failure"], r
