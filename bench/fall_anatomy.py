@@ -129,12 +129,19 @@ def main() -> None:
     a = ap.parse_args()
     meta = start("fall_anatomy.py")
     folder = Path(a.study)
+    if not (folder / "summary.json").is_file() or not (folder / f"{a.disturbance}.csv").is_file():
+        raise SystemExit(f"error: --study {folder}: no summary.json and {a.disturbance}.csv there "
+                         "(the folder of a finished study, OUT/robustness)")
     summary = json.loads((folder / "summary.json").read_text())
     model = a.model or summary["model"]
     cfg = resolve(load_config(a.config))
     mags = list(magnitudes(cfg, a.disturbance))
     with open(folder / f"{a.disturbance}.csv") as f:
-        rows = [r for r in csv.DictReader(f) if r["controller"] == a.controller and r["failed"] == "1"]
+        walked = [r for r in csv.DictReader(f) if r["controller"] == a.controller]
+    if not walked:
+        raise SystemExit(f"error: --controller {a.controller}: the study walked none "
+                         f"(robustness.controllers: {', '.join(summary['controllers'])})")
+    rows = [r for r in walked if r["failed"] == "1"]
     tasks = [(a.config, model, a.controller, a.disturbance, mags.index(float(r["magnitude"])), int(r["walk"]),
               int(r["steps"]), int(summary["max_steps"]), a.placements, a.push_offs) for r in rows]
     t0 = time.perf_counter()
