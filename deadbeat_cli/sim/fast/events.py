@@ -22,7 +22,7 @@ from ..step import EVENT_FAILURE, GUARD_DIRECTIONS, PHASE_EVENTS, START_GUARDS, 
 from ._jit import _jit, _jit_inline
 from .dynamics import _eval, _trig, forward_dynamics
 from .integrator import _hermite, _rk_step
-from .tables import _F_TIMEOUT, _P_HIGH, _P_LOW, _P_RISER, _R_HIP, _R_MC, _R_SCAL, _R_SW
+from .tables import _F_TIMEOUT, _P_HIGH, _P_LOW, _P_RISER, _R_HIP, _R_MC, _R_SCAL, _R_SW, _T_MU
 
 # ---- events: the guards of sim.step, in the order _events fills them -------------------------
 _GUARDS = ("swing_foot_height", "stance_rate", "hip_height", "ground_force", "stance_thigh_angle",
@@ -80,7 +80,7 @@ def _ground_fx(tab, thdd, sa, ca, ad):
 @_jit_inline
 def _events(tab, th, thd, thdd, sa, ca, ad, gv):
     """Event functions [y_C2 (2.3), th1dot, hip height, ground force y (eq. 1), th0 + th1] and the
-    friction cone's ``mu F_y - |F_x|`` (1 without a cone: ``tab[_R_SCAL, 2] <= 0``)."""
+    friction cone's ``mu F_y - |F_x|`` (1 without a cone: ``tab[_R_SCAL, _T_MU] <= 0``)."""
     ysw = 0.0
     yhip = 0.0
     fy = tab[_R_SCAL, 0] * tab[_R_SCAL, 1]
@@ -89,7 +89,7 @@ def _events(tab, th, thd, thdd, sa, ca, ad, gv):
         yhip -= tab[_R_HIP, k] * ca[k]
         add = _abs_acc(thdd, k)
         fy += tab[_R_MC, k] * (sa[k] * add + ca[k] * ad[k] * ad[k])
-    mu = tab[_R_SCAL, 2]
+    mu = tab[_R_SCAL, _T_MU]
     gv[_EV_CONE] = mu * fy - abs(_ground_fx(tab, thdd, sa, ca, ad)) if mu > 0.0 else 1.0
     gv[_EV_SWING] = ysw
     gv[_EV_RATE] = thd[1]

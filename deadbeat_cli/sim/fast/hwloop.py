@@ -54,7 +54,6 @@ from .events import (
     _GOAL_BT,
     _N_EV,
     _START,
-    _events_under,
     _ground_fx,
     _triggered,
     events_with,
@@ -80,6 +79,7 @@ from .tables import (
     _S_TA,
     _S_TB,
     _S_TMAX,
+    _T_MU,
     _T_SLIP,
     N_OUT,
 )
@@ -157,12 +157,9 @@ def _rk4(tab, th, thd, tau, h, tho, thdo, xs, xo):
 @_jit
 def _guards(tab, ph, th, thd, tau, ms, gv):
     """Every event function at the state (``events``; the ground force from eq. 2's accelerations
-    under the applied torques, the foot pinned or sliding)."""
-    if ms == 0.0:
-        _events_under(tab, ph, th, thd, tau, np.empty(5), gv)
-        return
+    under the applied torques, the foot pinned or sliding: :func:`_accelerations`)."""
     thdd = np.empty(5)
-    sliding_dynamics(tab, th, thd, tau, ms, thdd)
+    _accelerations(tab, th, thd, tau, ms, thdd)
     events_with(tab, ph, th, thd, thdd, gv)
 
 
@@ -180,7 +177,7 @@ def _slide_start(tab, th, thd, tau):
     ca = np.empty(5)
     ad = np.empty(5)
     _trig(tab, th, thd, sa, ca, ad)
-    mu = tab[_R_SCAL, 2]
+    mu = tab[_R_SCAL, _T_MU]
     ms = -mu if _ground_fx(tab, thdd, sa, ca, ad) > 0.0 else mu
     return ms if sliding_dynamics(tab, th, thd, tau, ms, thdd) * ms > 0.0 else 0.0
 
@@ -468,7 +465,7 @@ def hardware_step(tab, mtab, cfg, hv, hs, dt, cs, seed, th_in, thd_in, alpha, pu
     xs[:] = 0.0  # the landing foot, at rest or sliding through the impact
     if slide[0] != 0.0:
         xs[_X_XD] = slide[0]
-        xs[_X_MS] = tab[_R_SCAL, 2] * (1.0 if slide[0] > 0.0 else -1.0)
+        xs[_X_MS] = tab[_R_SCAL, _T_MU] * (1.0 if slide[0] > 0.0 else -1.0)
     ev, tb, pushed_b = _phase(tab, mtab, cfg, hv, hs, phb, tgt, cfg[_S_DB], int(hv[_H_ND]) * cs, thb, thdb,
                               1, active_b, ta, dt, cs, push, t_push_b, work, fmin, rec[1], nrec[1:2], eth,
                               ethd, xs)

@@ -77,6 +77,7 @@ from .tables import (
     _S_TMAX,
     _S_WORK,
     _SWAP,
+    _T_MU,
     _T_SLIP,
     _X_TIME,
     N_OUT,
@@ -241,7 +242,7 @@ def _strike_at(tab, cfg, ph, ev, ta, pushed, tha, thda, xd, push_frac, out, phs,
     qd_plus = np.empty(7)
     imp2 = np.empty(2)
     imp1 = np.empty(2)
-    mu = tab[_R_SCAL, 2]
+    mu = tab[_R_SCAL, _T_MU]
     slide[0] = 0.0
     if tab[_R_SCAL, _T_SLIP] > 0.0:
         slide[0] = sliding_strike(tab, tha, thda, xd, push_frac * cfg[_S_ISCALE], mu, qd_plus, imp2, imp1)

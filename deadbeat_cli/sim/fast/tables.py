@@ -26,9 +26,10 @@ FAST_HMAX = 0.02
 
 # ---- layout of the model table (rows of 5) ----------------------------------------------------
 _R_A, _R_W, _R_RJR, _R_MC, _R_SW, _R_HIP, _R_SCAL = 0, 5, 10, 15, 16, 17, 18
-#: the scalar row's column of ``simulation.max_slip`` (m; 0: a ground force off the cone is ``slip``
-#: at once, else the stance foot slides, ``hwloop``)
-_T_SLIP = 3
+#: the scalar row's columns of the stance foot's friction coefficient (0: no cone) and of
+#: ``simulation.max_slip`` (m; 0: a ground force off the cone is ``slip`` at once, else the stance
+#: foot slides, ``hwloop``)
+_T_MU, _T_SLIP = 2, 3
 
 # ---- layout of the settings vector ------------------------------------------------------------
 (_S_KP, _S_KD, _S_IDEAL, _S_TA, _S_TB, _S_DA, _S_DB, _S_TMAX, _S_MINSW, _S_ISCALE, _S_RTOL,
