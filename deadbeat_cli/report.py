@@ -97,9 +97,8 @@ def write_report(out: str | Path, summary: dict[str, Any], *, plots: bool = True
              + ", ".join(f"{k} ({took(v)})" for k, v in summary["stages"].items()), ""]
     p = summary.get("plant")
     if p:  # which plant every number below came from
-        floor = "" if p.get("floor") in (None, PINNED) else f", on {p['floor']}"
-        lines += [f"Every number here was simulated on the **{p['name']}** plant, {p['hardware']}{floor}.",
-                  ""]
+        lines += [f"Every number here was simulated on the **{p['name']}** plant, {p['hardware']}"
+                  f"{_floor(p)}.", ""]
     if not plots:
         lines += ["Plots were not drawn (`--no-plots`): this report holds the numbers only.", ""]
     lines += ["## Reproduction" if summary.get("paper_robot", True) else
@@ -150,6 +149,12 @@ def robustness_section(out: Path) -> str:
     return "\n".join(lines + ["", _img(Path(out), "robustness/mfpt.png")])
 
 
+def _floor(plant: dict[str, Any]) -> str:
+    """The floor a summary's plant stood on, as a clause (none for the paper's pinned foot)."""
+    floor = plant.get("floor")
+    return "" if floor in (None, PINNED) else f", on {floor}"
+
+
 def _walked_on(summary: dict[str, Any]) -> str:
     """' on the MuJoCo, computed-torque plant': where the study's numbers were walked ('' for a
     summary written before the study named its plant)."""
@@ -157,8 +162,8 @@ def _walked_on(summary: dict[str, Any]) -> str:
     if not p:
         return ""
     hw = p.get("hardware", "ideal sensing and actuation")
-    floor = "" if p.get("floor") in (None, PINNED) else f", on {p['floor']}"
-    return f" on the **{p['name']}** plant" + ("" if hw.startswith("ideal") else f" (hardware: {hw})") + floor
+    hardware = "" if hw.startswith("ideal") else f" (hardware: {hw})"
+    return f" on the **{p['name']}** plant{hardware}{_floor(p)}"
 
 
 def _push_model(summary: dict[str, Any], disturbance: str) -> str:
