@@ -163,11 +163,11 @@ def _fall(r: Walk, d: Draws) -> dict[str, float | None] | None:
     if r.fall is None:
         return None
     k = r.steps - 1
-    prev = d.pushes[k - 1] if k >= 1 else np.zeros(3)
     speed, a, p = (_finite(float(x)) for x in r.fall)
     return {"speed": speed, "foot_placement": a, "push_off": p, "push": float(d.pushes[k, 0]),
-            "push_time": float(d.pushes[k, 2]), "previous_push": float(prev[0]),
-            "previous_push_time": float(prev[2]) if k >= 1 else None,
+            "push_time": float(d.pushes[k, 2]),
+            "previous_push": float(d.pushes[k - 1, 0]) if k >= 1 else None,  # (none before the first)
+            "previous_push_time": float(d.pushes[k - 1, 2]) if k >= 1 else None,
             "height": None if d.heights is None else float(d.heights[k])}
 
 
