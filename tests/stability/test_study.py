@@ -276,5 +276,7 @@ def test_a_fall_in_push_csv_steps_again_to_the_same_failure(small_model, tmp_pat
         assert FAILURE_NAMES[int(again.failure)] == r["failure"], r
         if int(r["steps"]) >= 2:
             assert r["fall_previous_push"] != "" and r["fall_previous_push_time"] != ""
+        else:  # no step, so no push, before the first
+            assert r["fall_previous_push"] == "" and r["fall_previous_push_time"] == ""
         pushed_only += plant.step(*plant.mid_stance(speed), a, po).ok
     assert pushed_only >= 1  # some fall was the push within the step, not the decision
