@@ -522,9 +522,10 @@ class ScenarioConfig:
 CONTROLLER_NAMES = ("deadbeat", "partial", "exact", "linear", "nominal")
 #: controller.kind's peers (control/peers.py): foot-placement laws without the paper controller's parts
 #: the simulators whose step stops at sections within it for a policy: phase A's
-#: (``controller.sections``) and phase B's recovery (``controller.rescue.sections``; MuJoCo decides
-#: it inside its compiled loop, ``sim.mujoco.loop``)
-SECTION_SIMULATORS = frozenset({"fast"})
+#: (``controller.sections``; MuJoCo runs the step again from a re-plan, ``sim.mujoco.plant``) and
+#: phase B's recovery (``controller.rescue.sections``; MuJoCo decides it inside its compiled loop,
+#: ``sim.mujoco.loop``)
+SECTION_SIMULATORS = frozenset({"fast", "mujoco"})
 RESCUE_SIMULATORS = frozenset({"fast", "mujoco"})
 #: the simulators whose loop puts ``hardware:`` (sensors, latency, motors) between plant and controller
 HARDWARE_SIMULATORS = frozenset({"mujoco", "fast"})

@@ -12,7 +12,6 @@ pytest.importorskip("mujoco")
 
 from deadbeat_cli.config import load_config, replace  # noqa: E402
 from deadbeat_cli.control.reference import phase_b_target  # noqa: E402
-from deadbeat_cli.errors import ConfigError  # noqa: E402
 from deadbeat_cli.learn.rescue import (  # noqa: E402
     Logistic,
     RescueMap,
@@ -112,11 +111,9 @@ def test_the_loop_decides_with_the_policys_rule_on_the_state_it_read(plant, legs
         plant.step(th, thd, *GAIT[1:], b_sections=(0.02,), b_policy=lambda s: legs)
 
 
-def test_the_recovery_is_sampled_and_taken_on_mujoco_and_phase_a_sections_are_refused() -> None:
+def test_the_recovery_is_sampled_and_taken_on_mujoco() -> None:
     on = replace(CFG, **{"controller.rescue.sections": [0.02, 0.04]})
     assert on.controller.rescue.sections == (0.02, 0.04)
-    with pytest.raises(ConfigError, match=r"controller\.sections"):
-        replace(CFG, **{"controller.sections": [0.05]})
 
 
 def test_the_recovery_maps_are_sampled_on_mujoco(plant, legs) -> None:

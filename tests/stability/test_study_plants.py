@@ -113,13 +113,14 @@ def test_a_disturbance_the_plant_cannot_take_is_refused_before_any_walk(fit_yaml
 
 def test_decisions_within_the_step_on_another_plant_are_refused_when_the_config_is_read() -> None:
     cfg = load_config("configs/robust.yaml")
-    # the compiled plant stops at sections under either tracking; MuJoCo's loop does not
+    # the compiled plant stops at sections under either tracking, MuJoCo runs the step again from
+    # a re-plan; the compiled plant's eq.-2 loop under a robot's hardware does neither
     assert replace(cfg, **{"control.tracking": "computed-torque"}).controller.sections
+    assert replace(cfg, **{"control.tracking": "computed-torque", "simulation.simulator": "mujoco",
+                           "controller.rescue.sections": None}).controller.sections
     with pytest.raises(ConfigError, match=r"controller\.sections"):
-        replace(cfg, **{"control.tracking": "computed-torque", "simulation.simulator": "mujoco"})
-    ok = replace(cfg, **{"controller.sections": None, "controller.rescue.sections": None,
-                         "control.tracking": "computed-torque", "simulation.simulator": "mujoco"})
-    assert ok.simulation.simulator == "mujoco"
+        replace(cfg, **{"control.tracking": "computed-torque", "hardware.latency": 0.001,
+                        "controller.rescue.sections": None})
 
 
 @pytest.mark.parametrize(("simulator", "pulse", "said"), [

@@ -21,6 +21,14 @@ the rest of phase B's reference by its legs (``btab``/``blegs``: ``tracking._rep
 the state the controller reads, its rates and the accelerations it expects). ``bmode`` selects what
 the sections do: 0 the maps decide, 1 only record the state at each (``bstate``), 2 take the
 recovery at section ``bmode[1]`` (the maps' sampler).
+
+At the phase-A sections (``atimes``: s after mid-stance, taken at the first control tick at or after
+each) the loop records the controller's reading (``astate``: th, thd, the accelerations it expects,
+1.0) and, where ``aplan`` says so, re-plans the rest of phase A's reference from that reading to a new
+foot placement (``tracking._replan_vector``, the compiled plant's ``sim/fast/sections.py``). The
+decision itself is the caller's (``plant.MujocoPlant.step``): it reads the record of one run and
+runs the step again with the re-plan, which is the same step up to the section's tick. ``astop``:
+the loop returns after the last section's record (a state at a section, not a step).
 """
 
 from __future__ import annotations
@@ -78,6 +86,8 @@ SLIDE_AWAY = 10.0
 UNLOADED_SHARE = 0.5
 #: the failure codes (``sim.step.Failure``); slip's comes in the settings vector
 _F_OK, _F_STUB, _F_SHORT, _F_FELL, _F_HIP, _F_FLIGHT, _F_TIMEOUT = 0, 1, 2, 3, 4, 5, 6
+#: the column of a phase-A section's record (``sim.fast.sections.N_SEC`` wide) that says it was reached
+_A_REACHED = 15
 #: MuJoCo body ids (``mjcf``): torso, calves of legs 0 and 1
 _B_TORSO = 1
 
@@ -200,6 +210,17 @@ def _work(qpos, q0, s, tau, acc):
             acc[2 + i] = abs(tau[i])
 
 
+@_jit_inline
+def _a_record(astate, k, th, thd, tacc):
+    """Row ``k`` of the phase-A sections' record: the controller's reading and expected
+    accelerations, and 1.0 (reached)."""
+    for i in range(5):
+        astate[k, i] = th[i]
+        astate[k, 5 + i] = thd[i]
+        astate[k, 10 + i] = tacc[i]
+    astate[k, _A_REACHED] = 1.0
+
+
 @_jit
 def _section(th, thd, k, btab, bmode, bstate, x, dec):
     """Phase-B section ``k`` with the controller's reading ``th, thd``: records it in ``bstate[k]``
@@ -237,7 +258,8 @@ def _torques(hw, hs, ctrl, s, tab, ph, t, th, thd, kp, kd, lim, tau, tacc):
 
 @_jit
 def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in, thd_in, alpha,
-                push_frac, push, out, rec, nrec, hv, hs, seed, btimes, btab, blegs, bmode, bstate, touch):
+                push_frac, push, out, rec, nrec, hv, hs, seed, btimes, btab, blegs, bmode, bstate, touch,
+                atimes, aplan, astate, astop):
     """One step (eq. 9) from the mid-stance state ``(th_in, thd_in)``; fills ``out`` (N_OUT), the
     recorded rows ``rec`` (2, R, N_REC) and their counts ``nrec`` (2,). ``ma, da``: the addresses of
     MuJoCo's model and data, whose ``qpos, qvel, qacc, qacc_warmstart, ctrl, xfrc_applied`` are the
@@ -247,7 +269,11 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     (module docstring; no sections: ``btimes`` empty); ``bstate`` (sections, 14) gets the state
     read at each section, 1.0 where it was reached, the maps' P(ok) kept and recovered there and
     1.0 where the recovery was taken (``sim.recovery.RECORD_WIDTH``). ``touch``: MuJoCo's
-    ``sensordata``, each foot's normal force (N; ``mjcf``'s touch sensors, leg 0 then 1)."""
+    ``sensordata``, each foot's normal force (N; ``mjcf``'s touch sensors, leg 0 then 1).
+    ``atimes, aplan, astate, astop``: the phase-A sections (module docstring): ``aplan`` (K, 2) the
+    foot placement to re-plan to at each (NaN: keep) and the re-planned reference's shortest
+    duration (s); ``astate`` (K + 1, ``sections.N_SEC``) gets the reading at each section and, in
+    its last row, at mid-stance."""
     for i in range(N_OUT):
         out[i] = np.nan
     nrec[0] = 0
@@ -316,6 +342,12 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
     nb = btimes.shape[0]
     for i in range(nb):
         bstate[i, REC_REACHED] = 0.0
+    na = atimes.shape[0]
+    for i in range(na):
+        astate[i, _A_REACHED] = 0.0
+    if na:
+        _a_record(astate, na, mth, mthd, tacc)
+    ka = 0  # the next phase-A section
     if thd[1] >= 0.0:  # a failure that already holds at the phase start (sim.step.START_GUARDS)
         out[_O_FAIL] = _F_FELL
     elif qpos[1] <= 0.0:
@@ -334,6 +366,14 @@ def step_kernel(ma, da, qpos, qvel, qacc, qws, ctrl, xfrc, cfg, geo, tab, th_in,
         if k % cs == 0:
             if hw:
                 sense(hv, hs, qpos, qvel, t, s, eth, ethd)
+            while ka < na and atimes[ka] <= t + 1e-12:
+                _a_record(astate, ka, mth, mthd, tacc)
+                if not math.isnan(aplan[ka, 0]):
+                    tgt[1] = aplan[ka, 0]
+                    _replan_vector(t, mth, mthd, tacc, tgt, max(cfg[_C_DA] - t, aplan[ka, 1]), kp, kd, ph)
+                ka += 1
+            if astop and ka == na:
+                return
             _torques(hw, hs, ctrl, s, tab, ph, t, mth, mthd, kp, kd, lim, tau, tacc)
         if hw:
             actuate(hv, hs, ctrl, dt, s, tap)

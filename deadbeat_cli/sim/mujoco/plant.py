@@ -16,6 +16,7 @@ loop, so its policy must say what the loop is to do (:func:`_recovery`): ``compi
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -24,9 +25,11 @@ from ...config import MujocoConfig
 from ...model.kinematics import Biped
 from ..fast.hardware import carried_state, control_steps, fresh_state, noise_seed, warm_rows
 from ..fast.hardware import settings_vector as hardware_vector
+from ..fast.sections import N_SEC
 from ..fast.tables import NO_PUSH, model_table
 from ..points import MapValues, check_inputs, heights, map_values, step_inputs
 from ..recovery import MAP_WIDTH, RECORD_WIDTH
+from ..sections import SectionState
 from ..step import Failure, StepResult, StepSettings, Trajectory, mid_stance_state
 from .loop import (
     _C_CS,
@@ -83,6 +86,8 @@ from .mjcf import mjcf_from_biped
 STRIKE_DEPTH = 1e-9
 #: no phase-B sections
 _NO_SECTIONS = (np.zeros(0), np.zeros((0, 2, MAP_WIDTH)), np.zeros((0, 5)), np.zeros(2))
+#: no phase-A sections: times, plan, stop after the last
+_NO_A = (np.zeros(0), np.zeros((0, 2)), False)
 
 
 def _recovery(b_sections, b_policy) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -173,18 +178,23 @@ class MujocoPlant:
 
     def _run(self, th: np.ndarray, thd: np.ndarray, alpha: float, push_off: float,
              push: np.ndarray, carry: np.ndarray | None = None,
-             recovery: tuple = _NO_SECTIONS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             recovery: tuple = _NO_SECTIONS, within_a: tuple = _NO_A
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The step's output row, the hardware layer's state after it (a copy of ``carry``, or
-        a walk's first state) and the phase-B sections' records (``recovery``: :func:`_recovery`)."""
+        a walk's first state) and the phase-B sections' records (``recovery``: :func:`_recovery`).
+        ``within_a``: the phase-A sections' times, plan and whether to stop after the last
+        (``loop`` module docstring); their record is ``self._astate``."""
         d = self.data
         hs = carried_state(self._hv, carry)
         times, table, legs, mode = recovery
         records = np.zeros((len(times), RECORD_WIDTH))
+        atimes, aplan, astop = within_a
+        self._astate = np.zeros((len(atimes) + 1, N_SEC))
         step_kernel(self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl,
                     d.xfrc_applied, self._cfg, self._geo, self._tab, th, thd, float(alpha),
                     float(push_off), push, self._out, self._rec, self._nrec, self._hv, hs,
                     noise_seed(self.settings.hardware, hs) if self._hw else 0, times, table, legs, mode,
-                    records, d.sensordata)
+                    records, d.sensordata, atimes, aplan, self._astate, bool(astop))
         return self._out.copy(), hs, records
 
     def first_carry(self, walk: int) -> np.ndarray | None:
@@ -240,6 +250,8 @@ class MujocoPlant:
     def step(self, th: np.ndarray, thd: np.ndarray, foot_placement: float, push_off: float, *,
              push: np.ndarray | None = None, dense: bool = False,
              samples_per_phase: int = 120, dh: float = 0.0, carry: np.ndarray | None = None,
+             sections: Sequence[float] = (), policy: Callable[[SectionState], tuple[float, float] | None]
+             | None = None, min_remaining: float = 0.05,
              b_sections: tuple[float, ...] | None = None, b_policy=None) -> StepResult:
         """One step (eq. 9) from the full mid-stance state ``(th, thd)`` (stance foot on the floor at
         x = 0, rolling); ``push_off`` is the fraction of M sqrt(g L) of the model (``sim.step``),
@@ -247,19 +259,96 @@ class MujocoPlant:
         mid-stance s) as a ``mujoco.push_pulse`` force pulse on the torso. ``dense``: the
         trajectory at every timestep, thinned to ``samples_per_phase`` per phase. ``carry``: the
         previous step's ``StepResult.carry`` under ``hardware:`` (None: a walk's first step).
-        ``b_sections``, ``b_policy``: the recovery's phase-B sections (s after the strike) and its
-        policy, decided inside the loop (module docstring)."""
+        ``sections`` (s after mid-stance) with a ``policy``: at each the policy sees the
+        controller's reading (:class:`~deadbeat_cli.sim.sections.SectionState`, the start state
+        the reading at mid-stance) and may re-plan the rest of phase A to a new foot placement
+        (from that reading, lasting at least ``min_remaining`` s) and the push-off; the step is run
+        again with the re-plan, the same up to the section (:meth:`_within_a`). While no section
+        re-plans the step is the one without sections, bit for bit. ``b_sections``, ``b_policy``:
+        the recovery's phase-B sections (s after the strike) and its policy, decided inside the
+        loop (module docstring)."""
         th, thd, pu = step_inputs(th, thd, push, foot_placement=foot_placement, push_off=push_off)
         _flat_only(np.array([dh], dtype=float))
         recovery = _recovery(b_sections, b_policy)
-        row, hs, records = self._run(np.ascontiguousarray(th), np.ascontiguousarray(thd), foot_placement,
-                                     push_off, np.ascontiguousarray(pu), carry,
-                                     recovery)
+        args = (np.ascontiguousarray(th), np.ascontiguousarray(thd))
+        if sections and policy is not None:
+            row, hs, records = self._within_a(*args, foot_placement, push_off, np.ascontiguousarray(pu),
+                                              carry, recovery, sections, policy, min_remaining)
+        else:
+            row, hs, records = self._run(*args, foot_placement, push_off, np.ascontiguousarray(pu),
+                                         carry, recovery)
         observed = getattr(b_policy, "observed", None)
         if b_sections and observed is not None:
             observed(recovery[0], records)
         tr = self._trajectory(samples_per_phase) if dense and row[_O_FAIL] == 0 else None
         return self._result(row, tr, hs)
+
+    def _within_a(self, th, thd, alpha, push_off, push, carry, recovery, sections, policy,
+                  min_remaining) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The step under ``policy`` at the phase-A ``sections``: one run records the reading at
+        each; at the first section whose policy answers a new plan the step runs again from the
+        start with it (MuJoCo and the sensors' noise are deterministic, so the run is the same up
+        to that section's tick), and the sections after it are read from the new run."""
+        times = np.array(sorted(float(t) for t in sections))
+        plan = np.full((len(times), 2), np.nan)
+        plan[:, 1] = float(min_remaining)
+        a, p = float(alpha), float(push_off)  # the plan in force
+        result = self._run(th, thd, alpha, p, push, carry, recovery, (times, plan, False))
+        start = self._astate[-1]
+        replanned = False
+        for k, t in enumerate(times):
+            sec = self._astate[k]
+            if sec[N_SEC - 1] != 1.0:
+                break
+            new = policy(SectionState(k, float(t), sec[0:5].copy(), sec[5:10].copy(), a, p, replanned,
+                                      start[0:5].copy(), start[5:10].copy()))
+            if new is None:
+                continue
+            a, p = float(new[0]), float(new[1])
+            plan[k, 0] = a
+            replanned = True
+            result = self._run(th, thd, alpha, p, push, carry, recovery, (times, plan, False))
+        return result
+
+    def _states_at(self, th, thd, alpha, push, t_sec, plan_to=None, push_off=0.0,
+                   min_remaining=0.05, stop=True) -> tuple[np.ndarray, np.ndarray]:
+        """(output row, the reading at phase-A time ``t_sec`` (``N_SEC``)) of the step from (th, thd)
+        to ``alpha``, re-planned there to ``plan_to`` (None: kept); ``stop``: end at the section."""
+        plan = np.array([[np.nan if plan_to is None else float(plan_to), float(min_remaining)]])
+        row, _, _ = self._run(np.ascontiguousarray(th, dtype=float), np.ascontiguousarray(thd, dtype=float),
+                              float(alpha), float(push_off), np.ascontiguousarray(push, dtype=float), None,
+                              _NO_SECTIONS, (np.array([float(t_sec)]), plan, stop))
+        return row, self._astate[0].copy()
+
+    def undisturbed_section(self, th: np.ndarray, thd: np.ndarray, foot_placement: float,
+                            t_sec: float) -> np.ndarray | None:
+        """The reading at section time ``t_sec`` (``N_SEC`` row) of the undisturbed step from the
+        mid-stance state (th, thd) to ``foot_placement`` (a walk's first sensing under
+        ``hardware:``); None where phase A ends first (``sim.fast.CompiledPlant``'s)."""
+        _, sec = self._states_at(th, thd, foot_placement, NO_PUSH, t_sec)
+        return sec if sec[N_SEC - 1] == 1.0 else None
+
+    def section_states(self, inputs: np.ndarray, t_sec: float,
+                       pushes: np.ndarray | None = None) -> np.ndarray:
+        """The reading at section time ``t_sec`` of one step per row of ``inputs`` (N, 2: mid-stance
+        speed, foot placement) from the 1-D map's mid-stance state, with the push of the same row
+        (N, ``N_SEC``; ``sim.fast.CompiledPlant``'s)."""
+        x = np.atleast_2d(np.asarray(inputs, dtype=float))
+        pu = _push_rows(pushes, len(x))
+        return np.array([self._states_at(*self.mid_stance(r[0]), r[1], pu[i], t_sec)[1]
+                         for i, r in enumerate(x)]).reshape(len(x), N_SEC)
+
+    def section_rows(self, inputs: np.ndarray, t_sec: float, pushes: np.ndarray | None = None,
+                     min_remaining: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+        """Steps re-planned at ``t_sec``, one per row of ``inputs`` (N, 4: mid-stance speed, the
+        mid-stance plan's foot placement, the section's foot placement and push-off), with the push
+        of the same row: (output rows (N, N_OUT), readings (N, N_SEC); ``sim.fast.CompiledPlant``'s)."""
+        x = np.atleast_2d(np.asarray(inputs, dtype=float))
+        pu = _push_rows(pushes, len(x))
+        rows = [self._states_at(*self.mid_stance(r[0]), r[1], pu[i], t_sec, plan_to=r[2], push_off=r[3],
+                                min_remaining=min_remaining, stop=False) for i, r in enumerate(x)]
+        return (np.array([o for o, _ in rows]).reshape(len(x), N_OUT),
+                np.array([s for _, s in rows]).reshape(len(x), N_SEC))
 
     def mid_stance(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """The 1-D map's mid-stance state (``sim.step.mid_stance_state``)."""
@@ -282,6 +371,16 @@ class MujocoPlant:
     def evaluate(self, inputs: np.ndarray) -> MapValues:
         """The step-to-step map (eq. 10) at each row of ``inputs`` (N, 3)."""
         return map_values(self.rows(inputs), _O_FAIL, _O_THD, _O_STEP_T, _O_LEN)
+
+
+def _push_rows(pushes: np.ndarray | None, n: int) -> np.ndarray:
+    """``n`` push rows (impulse, height, time): ``pushes`` or none."""
+    if pushes is None:
+        return np.tile(NO_PUSH, (n, 1))
+    pu = np.atleast_2d(np.asarray(pushes, dtype=float))
+    if pu.shape != (n, 3):
+        raise ValueError(f"pushes: shape {pu.shape}, expected ({n}, 3)")
+    return pu
 
 
 def _flat_only(dh: np.ndarray) -> None:
