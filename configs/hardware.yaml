@@ -105,7 +105,9 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
                             #   0.36 scuffs after a forward push; docs/hardware.md, "The swing guard"
   sections: null            # decisions within the step (not in the paper): times after
                             #   mid-stance (s) at which the swing may be re-planned on that section's
-                            #   own map (deadbeat fit fits them); the study's five stay once per step
+                            #   own map (deadbeat fit fits them); the study's five stay once per step;
+                            #   off: on MuJoCo here they saved no fall (docs/hardware.md, "Decisions
+                            #   within phase A on MuJoCo")
   filter_gate: null         # a validation gate (e.g. 3 std: a measurement beyond it is a push, trusted
                             #   alone) measured no better at 16 N s and worse at sensor noise 0.3
   outside_fit: extrapolate  # (robust decides by root finding on the model outside the fit's speeds:

@@ -1,7 +1,8 @@
 # deadbeat: configs/robust.yaml's robot, swing, push-off and study on MuJoCo (issue 30): the same
 # control.phase_a / phase_b design walked by MuJoCo's soft contacts under computed-torque tracking
 # (MuJoCo cannot reproduce ideal tracking's impulsive resets), fitted on MuJoCo's own steps. The
-# phase-A sections (controller.sections) are off: MuJoCo's loop does not stop within phase A. The
+# phase-A sections (controller.sections) are off: MuJoCo takes them, and they changed nothing here
+# (274 against 279 steps per fall at 16 N s, docs/robust-walking.md). The
 # phase-B recovery (controller.rescue) runs inside MuJoCo's compiled loop on maps sampled on MuJoCo,
 # 2,000 steps per section over 16 robots with masses and COM offsets scaled by up to 30 %
 # (rescue.mismatch: sampled on the model's robot alone they took recoveries scaled robots cannot

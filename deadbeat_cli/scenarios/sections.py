@@ -171,7 +171,7 @@ def fit_section_policy(plant, sections: Sequence[float], box_low: np.ndarray, bo
                        samples: int = 2000, tolerance: float = 0.02, speed_tolerance: float = 0.001,
                        valid_probability: Sequence[float] = (0.9, 0.5), min_remaining: float = 0.05,
                        seed: int = 0, jobs: int = 1) -> SectionPolicy:
-    """Sample and fit each section's map (``learn.sections``) on the compiled ``plant`` over the
+    """Sample and fit each section's map (``learn.sections``) on ``plant`` (compiled or MuJoCo) over the
     1-D map's box (``box_low``, ``box_high``: speed, foot placement, push-off); the sections on
     ``jobs`` worker processes (each seeded by its own index: the same maps on any number)."""
     lo, hi = np.asarray(box_low, float), np.asarray(box_high, float)

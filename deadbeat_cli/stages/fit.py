@@ -284,8 +284,8 @@ def _mismatched_robots(cfg: Config, plant, m: float) -> tuple:
 
 
 def _fit_section_policy(cfg: Config, box, progress: Progress, jobs: int):
-    """The section maps of ``controller.sections`` (``scenarios.sections``), sampled on the compiled
-    plant over the fitted box; None when the config has no sections."""
+    """The section maps of ``controller.sections`` (``scenarios.sections``), sampled on the config's
+    plant (compiled or MuJoCo) over the fitted box; None when the config has no sections."""
     sections = cfg.controller.sections
     if not sections:
         return None

@@ -121,6 +121,10 @@ def test_the_section_samplers_read_the_state_the_step_reads(plant) -> None:
                    policy=lambda s: (0.42, 0.25))
     assert out[0, 7] == r.next_speed
     assert plant.section_states(x, 0.6)[0, -1] == 0.0  # past the strike: not reached
+    free = plant.undisturbed_section(*plant.mid_stance(GAIT[0]), GAIT[1], 0.05)
+    np.testing.assert_array_equal(free, plant.section_states(x, 0.05)[0])
+    assert free[6] < sec[6]  # the backward push before the section slowed th1dot (negative: forward)
+    assert plant.undisturbed_section(*plant.mid_stance(GAIT[0]), GAIT[1], 0.6) is None
 
 
 def test_phase_a_sections_are_taken_on_mujoco_and_refused_where_the_loop_cannot_stop() -> None:
