@@ -28,8 +28,8 @@ probability that the study's push (N(0, ``--std``) N s at ``robustness.push_heig
 time over the step) is past the edges is the fall rate of the gait step itself; its inverse bounds
 the steps per fall from the gait state before any step-to-step spread, sensing or soft floor.
 Prints the edges and the bound, draws ``--figure`` (with ``--slide``: docs/push-edges.png, the
-pinned foot's edges of an earlier ``--cone 0`` run beside them), writes ``push_edges_<floor>`` of
-bench/results.json (``pinned``, ``cone1``, ``cone1_slide``).
+pinned foot's edges of an earlier ``--cone 0`` run beside them), writes
+``push_edges_<config>_<floor>`` of bench/results.json (floor ``pinned``, ``cone1``, ``cone1_slide``).
 """
 
 from __future__ import annotations
@@ -63,8 +63,9 @@ class Edges:
                  slide: bool = False):
         cfg = load_config(config)
         slip = cfg.simulation.max_slip if slide else None
-        cfg = replace(cfg, **{"simulation.max_slip": None, "simulation.friction": cone or None,
-                              "controller.sections": None, "controller.rescue.sections": None})
+        cfg = replace(cfg, **{"simulation.simulator": "fast", "simulation.max_slip": None,
+                              "simulation.friction": cone or None, "controller.sections": None,
+                              "controller.rescue.sections": None})
         # ideal sensing: the closed form (or, with the foot sliding, all of eq. 2, which takes no sections)
         cfg = dataclasses.replace(cfg, hardware=HardwareConfig(),
                                   simulation=dataclasses.replace(cfg.simulation, max_slip=slip))
@@ -121,6 +122,12 @@ def _edges_at(args, t: float) -> dict:
     e = Edges(args.config, args.cone, args.speed, args.budget, (args.grid_a, args.grid_p), args.slide)
     return {"time": t, **{f"{side}_{mode}": e.edge(t, sign, mode == "any")
                           for side, sign in (("back", -1.0), ("forward", 1.0)) for mode in ("kept", "any")}}
+
+
+def _key(config: str, cone: float, slide: bool) -> str:
+    """The run's key of bench/results.json: the config's name and the floor."""
+    floor = ("pinned" if not cone else f"cone{cone:g}") + ("_slide" if slide else "")
+    return f"push_edges_{Path(config).stem}_{floor}"
 
 
 def _rate(back: np.ndarray, forward: np.ndarray, std: float) -> float:
@@ -201,11 +208,10 @@ def main() -> None:
           f"{e.step_time:.3f} s")
     figure = a.figure or (str(ROOT / "docs" / "push-edges.png") if a.slide else None)
     if figure:
-        pinned = json.loads(Path(a.results).read_text()).get("push_edges_pinned", {}).get("rows") \
+        pinned = json.loads(Path(a.results).read_text()).get(_key(a.config, 0.0, False), {}).get("rows") \
             if Path(a.results).exists() else None
         _figure(rows, e, a.std, figure, pinned)
-    floor = ("pinned" if not a.cone else f"cone{a.cone:g}") + ("_slide" if a.slide else "")
-    update_results(a.results, f"push_edges_{floor}", {
+    update_results(a.results, _key(a.config, a.cone, a.slide), {
         "config": a.config, "cone": a.cone, "slide": a.slide, "speed": a.speed, "budget": a.budget,
         "std": a.std,
         "grid": [a.grid_a, a.grid_p], "strike": e.strike, "step_time": e.step_time, "rows": rows,
