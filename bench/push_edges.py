@@ -22,8 +22,10 @@ gait step, bisected for the largest backward and forward impulse the walker surv
   found none that survives more on this floor).
 
 A push is survived where the step reaches mid-stance with its peak joint torque within
-``--budget`` and the next step, decided by root finding on the same plant (``outside_fit: exact``'s
-rule) from the state it ends in, walks to a speed in [-1.7, -0.5] rad/s within the budget. The
+``--budget`` and the next step walks from the state it ends in, to a speed in [-1.7, -0.5] rad/s
+within the budget, by some control: root finding on the same plant (``outside_fit: exact``'s
+rule), or else any pair of the grid (a fast start walks only with a few, which root finding
+toward the gait speed may miss). The
 probability that the study's push (N(0, ``--std``) N s at ``robustness.push_height``, uniform in
 time over the step) is past the edges is the fall rate of the gait step itself; its inverse bounds
 the steps per fall from the gait state before any step-to-step spread, sensing or soft floor.
@@ -84,15 +86,19 @@ class Edges:
         self.grid = [(float(a), float(p)) for a in np.linspace(lo[1], hi[1], grid[0])
                      for p in np.linspace(lo[2], hi[2], grid[1])]
 
+    def _walks(self, r) -> bool:
+        return r.ok and max(r.peak_torque) <= self.budget and NEXT_SPEEDS[0] < r.next_speed < NEXT_SPEEDS[1]
+
     def _walks_on(self, r) -> bool:
+        """The pushed step ``r`` walks and so does the next, by some control: root finding toward
+        the gait speed first, else any (foot placement, push-off) of the grid."""
         if not r.ok or max(r.peak_torque) > self.budget:
             return False
         d = self.exact(float(r.thd[1]), self.speed)
-        if not (math.isfinite(d.foot_placement) and math.isfinite(d.push_off)):
-            return False
-        nxt = self.plant.step(r.th, r.thd, d.foot_placement, d.push_off)
-        within = NEXT_SPEEDS[0] < nxt.next_speed < NEXT_SPEEDS[1]
-        return nxt.ok and within and max(nxt.peak_torque) <= self.budget
+        if (math.isfinite(d.foot_placement) and math.isfinite(d.push_off)
+                and self._walks(self.plant.step(r.th, r.thd, d.foot_placement, d.push_off))):
+            return True
+        return any(self._walks(self.plant.step(r.th, r.thd, a, p)) for a, p in self.grid)
 
     def survives(self, impulse: float, t: float, replan: bool) -> bool:
         push = np.array([impulse, self.height, t])
