@@ -286,9 +286,10 @@ class MujocoPlant:
     def _within_a(self, th, thd, alpha, push_off, push, carry, recovery, sections, policy,
                   min_remaining) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The step under ``policy`` at the phase-A ``sections``: one run records the reading at
-        each; at the first section whose policy answers a new plan the step runs again from the
-        start with it (MuJoCo and the sensors' noise are deterministic, so the run is the same up
-        to that section's tick), and the sections after it are read from the new run."""
+        each; wherever the policy answers a new plan the step runs again from the start with the
+        plans so far (MuJoCo and the sensors' noise are deterministic, so the run is the same up
+        to that section's tick), and the sections after it are read from the new run (the section
+        policy of ``scenarios.sections`` re-plans once a step, so at most two runs)."""
         times = np.array(sorted(float(t) for t in sections))
         plan = np.full((len(times), 2), np.nan)
         plan[:, 1] = float(min_remaining)
