@@ -16,8 +16,9 @@ beside it). Each variant is a model file and `robust`'s study on it (20 walks x 
   torque they are 0.01-0.03 rad/s after an ordinary step);
 - ``guard``: the swing guard at the sections instead of maps: the rest of phase A stepped on the
   model's compiled plant from the state read (its reference re-planned from there, as the loop
-  does), and where that scuffs (``swing_too_short``) the foot placed further, 0.005 rad apart,
-  0.01 past the first that walks (``scenarios.controllers.SwingGuard``'s rule);
+  does), and where that scuffs (``swing_too_short``) the foot placed further by
+  ``scenarios.controllers.SwingGuard``'s search (``further_foot_placement``: 0.005 rad apart, 0.01
+  past the first that walks);
 - ``guard-cone``: the same on the model under a friction cone of ``--cone`` (a placement that slips
   there does not count as walking).
 
@@ -40,6 +41,7 @@ from common import RESULTS, finish, print_table, start, update_results
 from deadbeat_cli.config import load_config, replace
 from deadbeat_cli.io.modelfile import read_model_file, write_model_file
 from deadbeat_cli.robustness.study import robustness_stage
+from deadbeat_cli.scenarios.controllers import further_foot_placement
 from deadbeat_cli.scenarios.sections import fit_section_policy
 from deadbeat_cli.sim.build import build, simulated_plant
 from deadbeat_cli.sim.fast import CompiledPlant
@@ -50,8 +52,6 @@ VARIANTS = ("off", "maps", "maps-anystart", "guard", "guard-cone")
 
 class SectionGuard:
     """The swing guard at phase-A sections (module docstring): a section policy without maps."""
-
-    STEP, MARGIN = 0.005, 0.01
 
     def __init__(self, bp, st, sections: tuple[float, ...], high: float, min_remaining: float = 0.05):
         self.bp, self.st, self.high, self.min_remaining = bp, st, float(high), float(min_remaining)
@@ -79,12 +79,9 @@ class SectionGuard:
         kept = self._fails(s.time, s.th, s.thd, s.foot_placement, s.push_off)
         if s.replanned or kept != Failure.SWING_TOO_SHORT:
             return None
-        for a in np.arange(s.foot_placement + self.STEP, self.high + 1e-12, self.STEP):
-            if self._fails(s.time, s.th, s.thd, float(a), s.push_off) == Failure.OK:
-                far = min(float(a) + self.MARGIN, self.high)
-                ok = self._fails(s.time, s.th, s.thd, far, s.push_off) == Failure.OK
-                return (far if ok else float(a)), s.push_off
-        return None
+        a = further_foot_placement(lambda a: self._fails(s.time, s.th, s.thd, a, s.push_off) == Failure.OK,
+                                   s.foot_placement, self.high)
+        return None if a is None else (a, s.push_off)
 
 
 def _cell(c: dict) -> str:

@@ -454,12 +454,20 @@ class SwingGuard(_Wrapper):
         if (not self.model.off_section(th, thd)
                 or self._fails(th, thd, d.foot_placement, p) != Failure.SWING_TOO_SHORT):
             return d
-        for a in np.arange(d.foot_placement + GUARD_STEP, self.high + 1e-12, GUARD_STEP):
-            if self._fails(th, thd, float(a), p) == Failure.OK:
-                far = min(float(a) + GUARD_MARGIN, self.high)
-                a = far if self._fails(th, thd, far, p) == Failure.OK else float(a)
-                return dataclasses.replace(d, foot_placement=a)
-        return d
+        a = further_foot_placement(lambda a: self._fails(th, thd, a, p) == Failure.OK, d.foot_placement,
+                                   self.high)
+        return d if a is None else dataclasses.replace(d, foot_placement=a)
+
+
+def further_foot_placement(walks: Callable[[float], bool], start: float, high: float) -> float | None:
+    """The swing guard's search: :data:`GUARD_MARGIN` past the first foot placement above ``start``,
+    :data:`GUARD_STEP` apart up to ``high``, at which ``walks`` (that one itself where the margin
+    does not walk); None where none does."""
+    for a in np.arange(start + GUARD_STEP, high + 1e-12, GUARD_STEP):
+        if walks(float(a)):
+            far = min(float(a) + GUARD_MARGIN, high)
+            return far if walks(far) else float(a)
+    return None
 
 
 class TwoStepController(_Wrapper):

@@ -50,6 +50,7 @@ from ..fast.hardware import (
     motors_off,
     sense,
 )
+from ..fast.sections import N_SEC
 from ..fast.tables import _N_PH
 from ..fast.tracking import _phase_vector, _replan_vector
 from ..recovery import B_DECIDE, B_FORCE, REC_KEEP, REC_REACHED, REC_RESCUE, REC_TAKEN, recovery_choice
@@ -87,7 +88,7 @@ UNLOADED_SHARE = 0.5
 #: the failure codes (``sim.step.Failure``); slip's comes in the settings vector
 _F_OK, _F_STUB, _F_SHORT, _F_FELL, _F_HIP, _F_FLIGHT, _F_TIMEOUT = 0, 1, 2, 3, 4, 5, 6
 #: the column of a phase-A section's record (``sim.fast.sections.N_SEC`` wide) that says it was reached
-_A_REACHED = 15
+_A_REACHED = N_SEC - 1
 #: MuJoCo body ids (``mjcf``): torso, calves of legs 0 and 1
 _B_TORSO = 1
 
