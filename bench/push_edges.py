@@ -53,6 +53,7 @@ from deadbeat_cli.control.deadbeat import bounds_from_box
 from deadbeat_cli.scenarios.controllers import _exact_controller
 from deadbeat_cli.sim.build import build, simulated_plant
 from deadbeat_cli.sim.fast import CompiledPlant
+from deadbeat_cli.sim.plant import floor_name, plant_name
 
 SECTION = 0.01  # s: re-planned at the first multiple of this after the push
 CAP = 95.0  # N s: the largest push bisected
@@ -206,6 +207,9 @@ def main() -> None:
     phase_b = [r for r in rows if r["time"] >= e.strike]
     after = _rate(np.array([r["back_any"] for r in phase_b]), np.array([r["forward_any"] for r in phase_b]),
                   a.std) * len(phase_b) / len(rows)
+    c = e.cfg
+    print(f"plant: {plant_name(c.simulation.simulator, c.control.tracking)}, ideal sensing, "
+          f"{floor_name(c.simulation, c.mujoco)}")
     for mode, label in (("kept", "the gait's controls kept"), ("any", "any decision")):
         print(f"{label}: the gait step falls under {rate[mode]:.2%} of {a.std:g} N s pushes, "
               f"{1 / rate[mode]:.0f} steps per fall at most")
@@ -218,7 +222,9 @@ def main() -> None:
             if Path(a.results).exists() else None
         _figure(rows, e, a.std, figure, pinned)
     update_results(a.results, _key(a.config, a.cone, a.slide), {
-        "config": a.config, "cone": a.cone, "slide": a.slide, "speed": a.speed, "budget": a.budget,
+        "plant": plant_name(c.simulation.simulator, c.control.tracking),
+        "floor": floor_name(c.simulation, c.mujoco), "config": a.config, "cone": a.cone, "slide": a.slide,
+        "speed": a.speed, "budget": a.budget,
         "std": a.std,
         "grid": [a.grid_a, a.grid_p], "strike": e.strike, "step_time": e.step_time, "rows": rows,
         "fall_rate_kept": rate["kept"], "fall_rate_any": rate["any"], "fall_rate_after_strike": after,
