@@ -99,6 +99,17 @@ def test_paper_and_rabbit_are_among_them():
     assert {"configs/paper.yaml", "configs/robots/rabbit.yaml"} <= names
 
 
+def test_hardware_grip_is_robust_mujoco_with_hardware_yamls_layer():
+    """configs/hardware-grip.yaml asks what the layer costs on a floor with grip: every section but
+    ``hardware`` is robust-mujoco.yaml's, and ``hardware`` is hardware.yaml's."""
+    grip, mujoco, hardware = (load_config(ROOT / "configs" / f"{n}.yaml")
+                              for n in ("hardware-grip", "robust-mujoco", "hardware"))
+    assert grip.hardware == hardware.hardware != mujoco.hardware
+    for field in Config.__dataclass_fields__:
+        if field != "hardware":
+            assert getattr(grip, field) == getattr(mujoco, field), field
+
+
 def test_readme_rabbit_example_is_valid(validator):
     block, where = _readme_rabbit()
     data = yaml.safe_load(block)
