@@ -271,7 +271,8 @@ class HardwareConfig:
 
     Sensing (any field above zero switches the estimator on): joint encoders quantised to
     ``encoder_resolution`` after white noise ``encoder_noise``, angles and rates from an observer
-    of bandwidth ``rate_cutoff`` on the joint's model; the torso's pitch and rate from an IMU with white
+    of bandwidth ``rate_cutoff`` on the joint's model (``push_cutoff`` on a tick whose reading is
+    past a gate: a push); the torso's pitch and rate from an IMU with white
     noise ``imu_noise`` / ``gyro_noise`` and a gyro bias drifting as a random walk of
     ``gyro_bias_drift`` rad/s per sqrt(s), the pitch either as read or from a complementary filter
     of crossover ``pitch_filter`` (Hz). Timing: ``control_rate`` (Hz, zero-order hold; None:
@@ -287,6 +288,13 @@ class HardwareConfig:
     encoder_resolution: float = _num(0.0, ge=0.0, le=0.1)
     encoder_noise: float = _num(0.0, ge=0.0, le=0.1)
     rate_cutoff: float = _num(10.0, gt=0.0, le=10_000.0)
+    #: the observer's bandwidth (Hz) on a tick where a joint's reading is more than ``push_gate``
+    #: standard deviations of the encoder's noise off the prediction (an acceleration the
+    #: controller did not expect: a push; a maneuver detector, Bar-Shalom, Li and Kirubarajan 2001,
+    #: section 11.2); the noise is white and quantisation, ``sqrt(noise^2 + resolution^2 / 12)``;
+    #: 0: ``rate_cutoff`` always
+    push_cutoff: float = _num(0.0, ge=0.0, le=10_000.0)
+    push_gate: float = _num(6.0, gt=0.0, le=1_000.0)
     imu_noise: float = _num(0.0, ge=0.0, le=0.1)
     gyro_noise: float = _num(0.0, ge=0.0, le=1.0)
     gyro_bias_drift: float = _num(0.0, ge=0.0, le=1.0)
@@ -328,6 +336,8 @@ class HardwareConfig:
             parts.append(f"encoders {self.encoder_resolution:g} rad (noise {self.encoder_noise:g}), IMU "
                          f"{self.imu_noise:g} rad, gyro {self.gyro_noise:g} rad/s (drift "
                          f"{self.gyro_bias_drift:g}), observer {self.rate_cutoff:g} Hz"
+                         + (f" ({self.push_cutoff:g} Hz past {self.push_gate:g} std)"
+                            if self.push_cutoff else "")
                          + (f", pitch filter {self.pitch_filter:g} Hz" if self.pitch_filter else ""))
         if self.torque_limit is not None:
             parts.append(f"torque limits {self.torque_limit[0]:g} / {self.torque_limit[1]:g} N m")

@@ -297,3 +297,47 @@ def test_the_pitch_filter_is_complementary() -> None:
     biased = errors(fc, 0.0, 0.01)
     assert np.mean(biased) == pytest.approx(0.01 / (2 * math.pi * fc), rel=0.05)
     assert np.max(np.abs(errors(fc, 0.0, 0.0))) < 1e-5  # the moving pitch followed
+
+
+def _rate_errors(push_cutoff: float, jump: float, n: int = 400, noise: float = 2e-4) -> np.ndarray:
+    """The hip's rate estimate minus the truth, tick by tick at 1 kHz, for a joint moving at 0.5
+    rad/s whose rate jumps by ``jump`` at tick 100 (an acceleration the controller did not
+    expect), read by encoders of 5e-5 rad with ``noise`` rad of white noise."""
+    import numba
+
+    @numba.njit
+    def seed(k):
+        np.random.seed(k)
+
+    hw = HardwareConfig(control_rate=1000.0, encoder_resolution=5e-5, encoder_noise=noise,
+                        push_cutoff=push_cutoff)
+    hv = H.settings_vector(hw, MujocoConfig())
+    hs = H.fresh_state(hv)
+    th, thd = np.empty(5), np.empty(5)
+    seed(11)
+    out, q = np.empty(n), 0.1
+    for k in range(n):
+        v = 0.5 + (jump if k >= 100 else 0.0)
+        q += v * 1e-3
+        qpos, qvel = np.zeros(7), np.zeros(7)
+        qpos[3], qvel[3] = q, v
+        H.sense(hv, hs, qpos, qvel, k * 1e-3, 0, th, thd)
+        out[k] = hs[H._S_EV + 1] - v
+    return out
+
+
+def test_past_its_gate_the_observer_follows_a_push_at_push_cutoff() -> None:
+    """``hardware.push_cutoff``: after a rate jump the controller did not expect (a push), the
+    observer follows at the faster bandwidth once the reading is past the gate (``push_gate``
+    deviations of the encoder's noise off the prediction); on noise alone the gate is not passed
+    and the estimate is as quiet as without it; at ``rate_cutoff`` it is the plain observer."""
+    def settle(err: np.ndarray) -> int:  # ticks after the 0.5 rad/s jump until within 10 % of it
+        big = np.nonzero(np.abs(err[100:]) > 0.05)[0]
+        return int(big[-1]) + 1 if len(big) else 0
+
+    plain, fast = _rate_errors(0.0, 0.5), _rate_errors(40.0, 0.5)
+    assert settle(plain) > 50 and settle(fast) < 25  # 10 Hz: about 60 ms; 40 Hz past the gate
+    assert np.array_equal(_rate_errors(10.0, 0.5), plain)  # at rate_cutoff itself: the plain observer
+    quiet_plain, quiet_fast = _rate_errors(0.0, 0.0, n=20_000), _rate_errors(40.0, 0.0, n=20_000)
+    rms = [float(np.sqrt(np.mean(e[200:] ** 2))) for e in (quiet_plain, quiet_fast)]
+    assert rms[1] < 1.05 * rms[0]

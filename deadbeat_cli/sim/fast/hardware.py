@@ -44,8 +44,8 @@ from .torque import _apply
 
 # ---- layout of the hardware settings vector
 (_H_ON, _H_SENSE, _H_ND, _H_RES, _H_ENC, _H_IMU, _H_GYRO, _H_DRIFT, _H_FC, _H_LIM_HIP, _H_LIM_KNEE,
- _H_TAU, _H_PITCH, _H_PRED) = range(14)
-N_H = 14
+ _H_TAU, _H_PITCH, _H_PRED, _H_FCP, _H_GATE) = range(16)
+N_H = 16
 # ---- layout of the carried state: valid, time of the last sample (s, in the step's clock), gyro
 # bias, the last readings (5), the estimate (angles 5, rates 5), the motors' applied and commanded
 # torques (4 each, actuators [hip0, knee0, hip1, knee1]), the delay line's head, the count of
@@ -72,6 +72,8 @@ def settings_vector(hw: HardwareConfig, ms: MujocoConfig) -> np.ndarray:
     v[_H_RES], v[_H_ENC] = hw.encoder_resolution, hw.encoder_noise
     v[_H_IMU], v[_H_GYRO], v[_H_DRIFT] = hw.imu_noise, hw.gyro_noise, hw.gyro_bias_drift
     v[_H_FC] = hw.rate_cutoff
+    v[_H_FCP] = hw.push_cutoff
+    v[_H_GATE] = hw.push_gate * math.sqrt(hw.encoder_noise ** 2 + hw.encoder_resolution ** 2 / 12.0)
     v[_H_LIM_HIP], v[_H_LIM_KNEE] = hw.torque_limit if hw.torque_limit is not None else (math.inf, math.inf)
     v[_H_TAU] = hw.motor_time_constant
     v[_H_PITCH] = hw.pitch_filter
@@ -211,6 +213,8 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
             wt = 2.0 * math.pi * hv[_H_FC] * ts
             gain_q = min(2.0 * wt, 1.0)  # a critically damped observer of bandwidth rate_cutoff
             gain_v = wt * wt / ts
+            wp = 2.0 * math.pi * hv[_H_FCP] * ts  # and of push_cutoff, past the gate
+            push_q, push_v = min(2.0 * wp, 1.0), wp * wp / ts
             res = hv[_H_RES]
             for c in range(1, 5):
                 q = qpos[2 + c] + hv[_H_ENC] * np.random.standard_normal()
@@ -219,8 +223,11 @@ def sense(hv, hs, qpos, qvel, t, s, th, thd):
                 a = hs[_S_ACC + c]  # predicted on the joint's model, corrected by the reading
                 qh = hs[_S_EQ + c] + ts * (hs[_S_EV + c] + 0.5 * a * ts)
                 vh = hs[_S_EV + c] + a * ts
-                hs[_S_EQ + c] = qh + gain_q * (q - qh)
-                hs[_S_EV + c] = vh + gain_v * (q - qh)
+                gq, gv = gain_q, gain_v
+                if wp > 0.0 and abs(q - qh) > hv[_H_GATE]:
+                    gq, gv = push_q, push_v
+                hs[_S_EQ + c] = qh + gq * (q - qh)
+                hs[_S_EV + c] = vh + gv * (q - qh)
                 hs[_S_QPREV + c] = q
         else:
             for c in range(5):
