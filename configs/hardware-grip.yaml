@@ -168,6 +168,10 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   rate_cutoff: 10.0         # Hz: the joints' observer bandwidth, chosen by measurement: RMS error of
                             #   the estimated mid-stance speed over 12 steps 0.0040 / 0.0021 / 0.0040
                             #   / 0.022 / 0.088 rad/s at 5 / 10 / 20 / 50 / 100 Hz (docs/hardware.md)
+  push_cutoff: 0.0          # Hz: the observer's band on a tick past push_gate std of the encoder's
+  push_gate: 6.0            #   noise (a push); off, as hardware.yaml's: here at 40 Hz the sensors alone
+                            #   took `robust` from 250 to 335 steps per fall at 16 N s, the map's error
+                            #   from 0.47 to 0.62 % (docs/hardware.md, "On a floor with grip")
   imu_noise: 1.0e-3         # rad, torso pitch from the IMU's attitude estimate (assumed: no public
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)
