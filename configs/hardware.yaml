@@ -184,8 +184,8 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
                             #   / 0.022 / 0.088 rad/s at 5 / 10 / 20 / 50 / 100 Hz (docs/hardware.md)
   push_cutoff: 0.0          # Hz: the observer's band on a tick past push_gate std of the encoder's
   push_gate: 6.0            #   noise (a push); off: on this floor it gave nothing, at 40 Hz it took
-                            #   the map past 0.5 %; on friction 10 `robust` 250 -> 335 steps per fall
-                            #   at 16 N s (docs/hardware.md, "On a floor with grip")
+                            #   the map past 0.5 %; on friction 10 the sensors alone took `robust` from
+                            #   250 to 335 steps per fall at 16 N s (docs/hardware.md, "On a floor with grip")
   imu_noise: 1.0e-3         # rad, torso pitch from the IMU's attitude estimate (assumed: no public
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)

@@ -266,12 +266,6 @@ def test_the_pitch_filter_is_complementary() -> None:
     passes as through a first-order low-pass (RMS ``sigma sqrt(pi f_c dt)`` at tick ``dt``, the
     noise-equivalent bandwidth), a constant gyro bias ``b`` leaves ``b / (2 pi f_c)``, and a pitch
     that moves is followed (the gyro carries it between readings); 0 reads the IMU as is."""
-    import numba
-
-    @numba.njit
-    def seed(k):
-        np.random.seed(k)
-
     dt, fc, n, sigma = 1e-3, 1.0, 40_000, 1e-3
 
     def errors(pitch_filter: float, imu: float, bias: float) -> np.ndarray:
@@ -279,7 +273,7 @@ def test_the_pitch_filter_is_complementary() -> None:
         hv = H.settings_vector(hw, MujocoConfig())
         hs = H.fresh_state(hv)
         th, thd = np.empty(5), np.empty(5)
-        seed(7)
+        H.seed_noise(7)
         out = np.empty(n)
         for k in range(n):
             t = k * dt
@@ -303,18 +297,12 @@ def _rate_errors(push_cutoff: float, jump: float, n: int = 400, noise: float = 2
     """The hip's rate estimate minus the truth, tick by tick at 1 kHz, for a joint moving at 0.5
     rad/s whose rate jumps by ``jump`` at tick 100 (an acceleration the controller did not
     expect), read by encoders of 5e-5 rad with ``noise`` rad of white noise."""
-    import numba
-
-    @numba.njit
-    def seed(k):
-        np.random.seed(k)
-
     hw = HardwareConfig(control_rate=1000.0, encoder_resolution=5e-5, encoder_noise=noise,
                         push_cutoff=push_cutoff)
     hv = H.settings_vector(hw, MujocoConfig())
     hs = H.fresh_state(hv)
     th, thd = np.empty(5), np.empty(5)
-    seed(11)
+    H.seed_noise(11)
     out, q = np.empty(n), 0.1
     for k in range(n):
         v = 0.5 + (jump if k >= 100 else 0.0)
