@@ -5,6 +5,7 @@ controller choosing foot placement and push-off can reach from the gait itself (
 
     python bench/push_edges.py --slide      # hardware.yaml's swing, its foot sliding on a cone of 1.0 (5 min)
     python bench/push_edges.py --cone 0     # the foot pinned, unlimited grip (20 s)
+    python bench/push_edges.py --cone 0 --kp 400 --budget 1e9   # another tracking gain, no torque budget
 
 On the compiled plant of ``--config`` (configs/hardware-compiled.yaml: hardware.yaml's robot and
 swing under computed torque) with ideal sensing, the stance foot pinned on a friction cone of
@@ -57,14 +58,17 @@ from deadbeat_cli.sim.plant import floor_name, plant_name
 
 SECTION = 0.01  # s: re-planned at the first multiple of this after the push
 CAP = 95.0  # N s: the largest push bisected
+BUDGET = 933.0  # N m: the peak joint torque allowed by default (1.2x the paper gait's peak)
 NEXT_SPEEDS = (-1.7, -0.5)
 COLUMNS = ("back_kept", "back_any", "forward_kept", "forward_any")
 
 
 class Edges:
     def __init__(self, config: str, cone: float, speed: float, budget: float, grid: tuple[int, int],
-                 slide: bool = False):
+                 slide: bool = False, kp: float | None = None):
         cfg = load_config(config)
+        if kp is not None:  # the tracking gain (eq. 7), critically damped as the config's kd: null is
+            cfg = replace(cfg, **{"control.kp": kp, "control.kd": None})
         slip = cfg.simulation.max_slip if slide else None
         cfg = replace(cfg, **{"simulation.simulator": "fast", "simulation.max_slip": None,
                               "simulation.friction": cone or None, "controller.sections": None,
@@ -126,15 +130,18 @@ class Edges:
 
 
 def _edges_at(args, t: float) -> dict:
-    e = Edges(args.config, args.cone, args.speed, args.budget, (args.grid_a, args.grid_p), args.slide)
+    e = Edges(args.config, args.cone, args.speed, args.budget, (args.grid_a, args.grid_p), args.slide,
+              args.kp)
     return {"time": t, **{f"{side}_{mode}": e.edge(t, sign, mode == "any")
                           for side, sign in (("back", -1.0), ("forward", 1.0)) for mode in ("kept", "any")}}
 
 
-def _key(config: str, cone: float, slide: bool) -> str:
-    """The run's key of bench/results.json: the config's name and the floor."""
+def _key(config: str, cone: float, slide: bool, kp: float | None = None, budget: float = BUDGET) -> str:
+    """The run's key of bench/results.json: the config's name, the floor, and a tracking gain and a
+    torque budget where they are not the default."""
     floor = ("pinned" if not cone else f"cone{cone:g}") + ("_slide" if slide else "")
-    return f"push_edges_{Path(config).stem}_{floor}"
+    return (f"push_edges_{Path(config).stem}_{floor}" + ("" if kp is None else f"_kp{kp:g}")
+            + ("" if budget == BUDGET else f"_budget{budget:g}"))
 
 
 def _rate(back: np.ndarray, forward: np.ndarray, std: float) -> float:
@@ -181,7 +188,7 @@ def main() -> None:
     ap.add_argument("--cone", type=float, default=1.0,
                     help="friction coefficient of the stance foot's cone (0: none, the foot pinned)")
     ap.add_argument("--speed", type=float, default=-1.1148, help="the gait's mid-stance speed (rad/s)")
-    ap.add_argument("--budget", type=float, default=933.0, help="peak joint torque allowed (N m)")
+    ap.add_argument("--budget", type=float, default=BUDGET, help="peak joint torque allowed (N m)")
     ap.add_argument("--std", type=float, default=16.0, help="the study's push std (N s)")
     ap.add_argument("--times", type=int, default=24)
     ap.add_argument("--grid-a", type=int, default=11, help="foot placements of the re-plan grid")
@@ -189,12 +196,14 @@ def main() -> None:
     ap.add_argument("--slide", action="store_true",
                     help="the stance foot slides on the cone (the config's simulation.max_slip; all of "
                          "eq. 2, so no re-plan: the edges are the kept controls')")
+    ap.add_argument("--kp", type=float, default=None,
+                    help="the tracking gain K_p (eq. 7; K_d critical) in place of the config's")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--figure", default=None, help="default: docs/push-edges.png with --slide, else none")
     ap.add_argument("--results", default=str(RESULTS))
     a = ap.parse_args()
     meta = start("push_edges.py")
-    e = Edges(a.config, a.cone, a.speed, a.budget, (a.grid_a, a.grid_p), a.slide)
+    e = Edges(a.config, a.cone, a.speed, a.budget, (a.grid_a, a.grid_p), a.slide, a.kp)
     times = [(i + 0.5) / a.times * e.step_time for i in range(a.times)]
     t0 = time.perf_counter()
     rows = Parallel(n_jobs=a.jobs)(delayed(_edges_at)(a, t) for t in times)
@@ -221,10 +230,10 @@ def main() -> None:
         pinned = json.loads(Path(a.results).read_text()).get(_key(a.config, 0.0, False), {}).get("rows") \
             if Path(a.results).exists() else None
         _figure(rows, e, a.std, figure, pinned)
-    update_results(a.results, _key(a.config, a.cone, a.slide), {
+    update_results(a.results, _key(a.config, a.cone, a.slide, a.kp, a.budget), {
         "plant": plant_name(c.simulation.simulator, c.control.tracking),
         "floor": floor_name(c.simulation, c.mujoco), "config": a.config, "cone": a.cone, "slide": a.slide,
-        "speed": a.speed, "budget": a.budget,
+        "speed": a.speed, "budget": a.budget, "kp": c.control.kp,
         "std": a.std,
         "grid": [a.grid_a, a.grid_p], "strike": e.strike, "step_time": e.step_time, "rows": rows,
         "fall_rate_kept": rate["kept"], "fall_rate_any": rate["any"], "fall_rate_after_strike": after,
