@@ -1,10 +1,12 @@
 # deadbeat: configs/robust-mujoco.yaml (robust.yaml's robot, swing and study on MuJoCo's floor of
-# friction 10, the phase-B recovery on) with configs/hardware.yaml's hardware: section unchanged
-# (1 kHz, 1 ms latency, quantised noisy encoders, an IMU with a drifting gyro, 933 N m limits, motor
-# lag, the Smith predictor). It asks one question: on a floor with grip, what does a robot's sensing
-# and actuation cost `robust` under pushes? (docs/hardware.md, "On a floor with grip"). Everything
-# but hardware: is robust-mujoco.yaml's, line for line (a test). Angles in rad, rates in rad/s,
-# lengths in m, masses in kg, times in s, torques in N m.
+# friction 10, the phase-B recovery on) with configs/hardware.yaml's hardware: section (1 kHz, 1 ms
+# latency, quantised noisy encoders, an IMU with a drifting gyro, 933 N m limits, motor lag, the
+# Smith predictor), the joints' observer opened on a push (push_cutoff, push_gate), which pays on this
+# floor and not on hardware.yaml's. It asks one question: on a floor with grip, what does a robot's
+# sensing and actuation cost `robust` under pushes? (docs/hardware.md, "On a floor with grip").
+# Everything but hardware: is robust-mujoco.yaml's, line for line, and hardware: is hardware.yaml's
+# but for those two (a test). Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s,
+# torques in N m.
 
 model:                      # section 2, Figure 1b
   g: 9.81
@@ -168,10 +170,11 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   rate_cutoff: 10.0         # Hz: the joints' observer bandwidth, chosen by measurement: RMS error of
                             #   the estimated mid-stance speed over 12 steps 0.0040 / 0.0021 / 0.0040
                             #   / 0.022 / 0.088 rad/s at 5 / 10 / 20 / 50 / 100 Hz (docs/hardware.md)
-  push_cutoff: 0.0          # Hz: the observer's band on a tick past push_gate std of the encoder's
-  push_gate: 6.0            #   noise (a push); off, as hardware.yaml's: here at 40 Hz the sensors alone
-                            #   took `robust` from 250 to 335 steps per fall at 16 N s, the map's error
-                            #   from 0.47 to 0.62 % (docs/hardware.md, "On a floor with grip")
+  push_cutoff: 40.0         # Hz: the observer's band on a tick past push_gate std of the encoder's
+  push_gate: 10.0           #   noise (a push; hardware.yaml's is off): `robust` under 16 N s walked 376
+                            #   steps per fall against 264 with it off and 506 with ideal hardware, the
+                            #   scenarios within 0.35 % (0.49 off); past 6 std 405, but 0.64 % (three
+                            #   seeds; docs/hardware.md, "On a floor with grip")
   imu_noise: 1.0e-3         # rad, torso pitch from the IMU's attitude estimate (assumed: no public
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)

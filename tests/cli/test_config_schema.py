@@ -5,6 +5,7 @@ by field (types, ranges, enums, unknown keys) on the shipped configs and the REA
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import json
 import math
@@ -101,10 +102,13 @@ def test_paper_and_rabbit_are_among_them():
 
 def test_hardware_grip_is_robust_mujoco_with_hardware_yamls_layer():
     """configs/hardware-grip.yaml asks what the layer costs on a floor with grip: every section but
-    ``hardware`` is robust-mujoco.yaml's, and ``hardware`` is hardware.yaml's."""
+    ``hardware`` is robust-mujoco.yaml's, and ``hardware`` is hardware.yaml's but for the observer's
+    push band (``push_cutoff``, ``push_gate``), on there and off in hardware.yaml."""
     grip, mujoco, hardware = (load_config(ROOT / "configs" / f"{n}.yaml")
                               for n in ("hardware-grip", "robust-mujoco", "hardware"))
-    assert grip.hardware == hardware.hardware != mujoco.hardware
+    band = {"push_cutoff": grip.hardware.push_cutoff, "push_gate": grip.hardware.push_gate}
+    assert grip.hardware.push_cutoff > 0.0 == hardware.hardware.push_cutoff
+    assert grip.hardware == dataclasses.replace(hardware.hardware, **band) != mujoco.hardware
     for field in Config.__dataclass_fields__:
         if field != "hardware":
             assert getattr(grip, field) == getattr(mujoco, field), field
