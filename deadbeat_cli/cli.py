@@ -505,11 +505,14 @@ def design(
     seed: int = typer.Option(0, "--seed", help="Seed of the scrambled Sobol design."),
     clearance: float = typer.Option(0.0, "--clearance", help="Least swing-foot height (m, >= 0) in "
                                     "phase A before its final descent; a candidate under it is infeasible."),
+    objective: str = typer.Option("margins", "--objective", help="What the search maximises: margins "
+                                  "(the smallest normalised failure margin) or push-rate (the gait "
+                                  "step's steps per fall under 16 N s torso pushes)."),
 ) -> None:
     """A swing reference (control.phase_a, phase_b) searched for the largest margins to the failure
     edges at a gait speed within a torque budget; writes design.yaml (control: and nominal.push_off)
     and design.json."""
-    from .stages.design import design_stage
+    from .stages.design import check_objective, design_stage
 
     def body() -> dict[str, Any]:
         if speed is not None and not (math.isfinite(speed) and -MAX_SPEED <= speed < 0):
@@ -523,23 +526,26 @@ def design(
             raise UserError(f"--refine: {refine} is out of range; allowed: an integer >= 0")
         if not (math.isfinite(clearance) and 0.0 <= clearance < 0.5):
             raise UserError(f"--clearance: {clearance!r} is out of range; allowed: 0 <= clearance < 0.5 m")
+        check_objective(objective)
         cfg = _load(config)
         _start(out, cfg)
         return design_stage(cfg, out, speed=speed, budget=budget_torque, points=points,
-                            refine=refine, seed=seed, clearance=clearance, progress=lambda m: err.log(m))
+                            refine=refine, seed=seed, clearance=clearance, objective=objective,
+                            progress=lambda m: err.log(m))
 
     def table(s: dict[str, Any]) -> None:
         t = Table(title=f"swing references at {s['speed']:.5g} rad/s within {s['budget_torque']:g} N m: "
                         f"{s['evaluations']} evaluated ({s['feasible']} feasible), {s['seconds']:.0f} s")
-        cols = ("", "score", "fast edge", "push +/-", "clear.", "mu", "torque", "m/s", "push-off",
-                "basin")
+        cols = ("", "score", "fast edge", "push +/-", "16 N s", "clear.", "mu", "torque", "m/s",
+                "push-off", "basin")
         for col in cols:
             t.add_column(col, justify="right")
         rows = [("ref", s["reference"])] + [(f"#{i + 1}", c) for i, c in enumerate(s["best"])]
         for name, c in rows:
             basin = c["basin"]
             t.add_row(name, f"{c['score']:.2f}", f"{c['fast_edge']:.3f}",
-                      f"{c['push_forward']:.0f}/{c['push_backward']:.0f}", f"{1e3 * c['clearance']:.1f}",
+                      f"{c['push_forward']:.0f}/{c['push_backward']:.0f}",
+                      f"{c['push_steps_per_fall_16']:.0f}", f"{1e3 * c['clearance']:.1f}",
                       f"{c['friction_needed']:.2f}", f"{c['max_torque']:.0f}",
                       f"{c['walking_speed']:.3f}", f"{c['push_off']:.3f}",
                       "-" if basin is None else f"{basin[1] - basin[0]:.2f}")
@@ -547,7 +553,8 @@ def design(
         chosen = ", ".join(f"{k} {v:.4g}" for k, v in s["chosen"]["params"].items())
         err.print("ref: the config's own reference; fast edge: rad/s from the gait to the first failing "
                   "faster start; push +/-: the smallest failing push (N s, forward/backward) over the "
-                  "step; clear.: swing-foot clearance (mm); mu: the smallest friction coefficient the "
+                  "step; 16 N s: the gait step's own steps per fall under N(0, 16) N s pushes; "
+                  "clear.: swing-foot clearance (mm); mu: the smallest friction coefficient the "
                   "gait step needs; torque: the gait's peak (N m); basin: "
                   "the one-step basin's width on the map (rad/s)", soft_wrap=True)
         err.print(f"chosen (#1): {chosen}", soft_wrap=True)

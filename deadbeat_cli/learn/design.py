@@ -290,10 +290,12 @@ def one_step_basin(cfg: Config, speed: float, *, starts: np.ndarray | None = Non
 
 def evaluate_candidate(cfg: Config, params: dict[str, float], *, speed: float, budget: float,
                        min_walking_speed: float = 0.0, min_phase_slack: float = MIN_PHASE_SLACK,
-                       push_height: float = 0.5, min_clearance: float = 0.0) -> Candidate:
+                       push_height: float = 0.5, min_clearance: float = 0.0,
+                       score: Callable[[Candidate], float] | None = None) -> Candidate:
     """The gait at ``speed`` (push-off solved) of the reference ``params`` and its margins; the
     margins are measured only where the gait meets the constraints (:func:`_constraint`; the swing
-    foot at least ``min_clearance`` m above the ground in phase A before its final descent)."""
+    foot at least ``min_clearance`` m above the ground in phase A before its final descent), and
+    scored by ``score`` (default :func:`objective`)."""
     try:
         c = with_params(cfg, params)
     except ConfigError as exc:
@@ -334,7 +336,7 @@ def evaluate_candidate(cfg: Config, params: dict[str, float], *, speed: float, b
         push_backward=pe["backward"][0], push_backward_time=pe["backward"][1],
         push_backward_failure=FAILURE_NAMES[pe["backward"][2]] if pe["backward"][2] else "none",
         push_profile=pe["profile"], feasible=True)
-    return _replace(cand, score=objective(cand))
+    return _replace(cand, score=(objective if score is None else score)(cand))
 
 
 def _stones(plant: Any, cfg: Config, speed: float, n: int = 5) -> list[float] | None:
@@ -388,6 +390,29 @@ def objective(c: Candidate) -> float:
     return float(-np.log(np.sum(np.exp(-m))))
 
 
+#: the push size (N s, the standard deviation of N(0, sigma)) whose fall rate ``push-rate`` scores:
+#: the robustness study's hard cell (issue 31)
+PUSH_RATE_SIGMA = 16.0
+
+
+def push_rate_objective(c: Candidate) -> float:
+    """``log10`` of the gait step's own steps per fall under the study's :data:`PUSH_RATE_SIGMA`
+    pushes (:func:`push_fall_rate` on its push-edge profile; larger is better): the rate itself
+    rather than the margins' smallest, which the backward push's edge at the foot-strike holds down
+    for most references."""
+    rate = push_fall_rate(c.push_profile, PUSH_RATE_SIGMA)
+    return 6.0 if rate <= 1e-6 else float(-math.log10(rate))
+
+
+#: the design's objectives by name (``deadbeat design --objective``): each maps a feasible
+#: candidate to a score, larger is better, and says what it is
+OBJECTIVES: dict[str, tuple[Callable[[Candidate], float], str]] = {
+    "margins": (objective, "smooth smallest normalised margin, -log sum exp(-m)"),
+    "push-rate": (push_rate_objective, f"log10 of the gait step's steps per fall under "
+                                       f"N(0, {PUSH_RATE_SIGMA:g}) N s torso pushes"),
+}
+
+
 def _unit(params: dict[str, float]) -> np.ndarray:
     return np.array([(params[k] - lo) / (hi - lo) for k, (lo, hi) in PARAMETERS.items()])
 
@@ -411,18 +436,20 @@ class DesignResult:
 def search(cfg: Config, *, speed: float, budget: float, min_walking_speed: float = 0.0,
            min_phase_slack: float = MIN_PHASE_SLACK, sobol: int = 256, refine: int = 3,
            iterations: int = 60, keep: int = 5, seed: int = 0, push_height: float = 0.5,
-           min_clearance: float = 0.0, progress: Callable[[str], None] = lambda m: None) -> DesignResult:
+           min_clearance: float = 0.0, score: str = "margins",
+           progress: Callable[[str], None] = lambda m: None) -> DesignResult:
     """Sobol design over :data:`PARAMETERS` (``sobol`` points, the config's own reference first),
     then Nelder-Mead (at most ``iterations`` evaluations each) from the best ``refine`` feasible
-    ones on the unit cube; returns the ``keep`` best distinct candidates by :func:`objective`, their
-    one-step basins measured."""
+    ones on the unit cube; returns the ``keep`` best distinct candidates by the objective named
+    ``score`` (:data:`OBJECTIVES`), their one-step basins measured."""
+    scorer = OBJECTIVES[score][0]
     t0 = time.perf_counter()
     history: list[Candidate] = []
 
     def ev(params: dict[str, float]) -> Candidate:
         c = evaluate_candidate(cfg, params, speed=speed, budget=budget,
                                min_walking_speed=min_walking_speed, min_phase_slack=min_phase_slack,
-                               push_height=push_height, min_clearance=min_clearance)
+                               push_height=push_height, min_clearance=min_clearance, score=scorer)
         history.append(c)
         return c
 

@@ -16,6 +16,7 @@ from ..io.atomic import atomic_path
 from ..io.jsonsafe import json_safe
 from ..learn.design import (
     NORMALISERS,
+    OBJECTIVES,
     Candidate,
     evaluate_candidate,
     margins,
@@ -52,18 +53,26 @@ def _row(c: Candidate) -> dict[str, Any]:
 def design_yaml(cfg: Config, best: Candidate, speed: float, budget: float) -> str:
     """The chosen ``control:`` section and its solved ``nominal.push_off``, as a partial config."""
     chosen = with_params(cfg, best.params)
-    head = (f"# deadbeat design: the swing reference with the largest failure margins at mid-stance speed "
+    head = (f"# deadbeat design: the swing reference with the largest score at mid-stance speed "
             f"{speed:.6g} rad/s\n# within a peak joint torque of {budget:g} N m (score {best.score:.4g}); "
             "merge into your config (the rest as it was)\n")
     body = {"control": config_to_dict(chosen)["control"], "nominal": {"push_off": round(best.push_off, 8)}}
     return head + yaml.safe_dump(body, sort_keys=False)
 
 
+def check_objective(objective: str) -> None:
+    """Refuse an objective ``learn.design.OBJECTIVES`` does not name (``--objective``)."""
+    if objective not in OBJECTIVES:
+        raise UserError(f"--objective: {objective!r} is not known; allowed: {', '.join(OBJECTIVES)}")
+
+
 def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                  budget: float | None = None, points: int = 256, refine: int = 3, iterations: int = 60,
-                 keep: int = 5, seed: int = 0, clearance: float = 0.0,
+                 keep: int = 5, seed: int = 0, clearance: float = 0.0, objective: str = "margins",
                  progress: Progress = quiet) -> dict[str, Any]:
-    """``deadbeat design``: search (``learn.design.search``), write OUT/design.yaml and design.json."""
+    """``deadbeat design``: search (``learn.design.search``) for the largest ``objective``
+    (``learn.design.OBJECTIVES``), write OUT/design.yaml and design.json."""
+    check_objective(objective)
     cfg = resolve(cfg)
     if not closed_form(cfg.simulation.simulator, cfg.hardware, cfg.simulation.max_slip):
         if cfg.hardware.ideal and cfg.simulation.max_slip is not None:
@@ -92,7 +101,8 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
     progress(f"design: speed {speed:.6g} rad/s, torque budget {budget:g} N m, walking at least "
              f"{slowest:.4g} m/s, swing clearance at least {1e3 * clearance:g} mm, {points} Sobol points")
     res = search(cfg, speed=speed, budget=budget, min_walking_speed=slowest, sobol=points, refine=refine,
-                 iterations=iterations, keep=keep, seed=seed, min_clearance=clearance, progress=progress)
+                 iterations=iterations, keep=keep, seed=seed, min_clearance=clearance, score=objective,
+                 progress=progress)
     if not res.best:
         raise UserError(f"design: no candidate of {res.evaluations} walks at {speed:g} rad/s within "
                         f"{budget:g} N m; allowed: a larger --budget-torque or another --speed")
@@ -104,7 +114,7 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
         "speed": speed, "budget_torque": budget, "min_walking_speed": slowest, "min_clearance": clearance,
         "evaluations": res.evaluations, "seconds": res.seconds,
         "feasible": sum(c.feasible for c in res.history),
-        "objective": "smooth smallest normalised margin, -log sum exp(-m)", "normalisers": NORMALISERS,
+        "objective": objective, "objective_means": OBJECTIVES[objective][1], "normalisers": NORMALISERS,
         "chosen": _row(res.best[0]), "reference": _row(res.reference), "best": [_row(c) for c in res.best],
     }
     record = {**summary, "candidates": [{k: v for k, v in _row(c).items() if k != "push_profile"}

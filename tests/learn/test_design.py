@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from deadbeat_cli.config import load_config, replace
-from deadbeat_cli.learn.design import push_edges, reference_params, search, speed_edge
+from deadbeat_cli.learn.design import (
+    push_edges,
+    push_fall_rate,
+    reference_params,
+    search,
+    speed_edge,
+)
 from deadbeat_cli.robot import resolve
 from deadbeat_cli.sim.build import build
 from deadbeat_cli.sim.gait import find_gait
@@ -76,6 +82,7 @@ def test_edges_agree_with_direct_bracketing_on_the_simulator(paper_cfg):
     (["--budget-torque", "0"], "--budget-torque"),
     (["--points", "0"], "--points"),
     (["--clearance", "-0.01"], "--clearance"),
+    (["--objective", "speed"], "--objective"),
 ])
 def test_bad_flags_one_line_exit_2(tmp_path, flags, says):
     r = run_cli("design", *flags, "--out", str(tmp_path), timeout=120)
@@ -115,3 +122,36 @@ def test_friction_needed_is_the_cone_where_the_rigid_plant_starts_to_slip(tracki
         assert r.ok == walks and (walks or FAILURE_NAMES[int(r.failure)] == "slip"), (factor, r.failure)
     cand = evaluate_candidate(cfg, reference_params(cfg), speed=speed, budget=np.inf)
     assert cand.friction_needed == pytest.approx(mu, rel=1e-3)
+
+
+def test_the_push_fall_rate_is_the_fraction_of_pushed_steps_that_fail():
+    """``push_fall_rate`` (what ``--objective push-rate`` scores) from the push-edge profile against
+    the pushed gait step itself: 4,000 torso pushes N(0, 30) N s at uniform times, each stepped on the
+    compiled plant; the fraction that fails is the profile's rate within sampling error and the
+    profile's 32 times' discretisation."""
+    cfg = resolve(load_config(ROOT / "configs" / "robust.yaml"))
+    plant = make_plant(*build(cfg))
+    p = cfg.nominal.push_off
+    th, thd = plant.mid_stance(SPEED)
+    g = plant.step(th, thd, 0.375, p)
+    state = np.concatenate([th, thd])
+    pe = push_edges(plant, state, 0.375, p, g.step_time, times=32)
+    rng = np.random.default_rng(5)
+    n = 4000
+    pushes = np.column_stack([rng.normal(0.0, 30.0, n), np.full(n, 0.5), rng.uniform(0, g.step_time, n)])
+    failed = plant.state_steps(np.repeat(state[None], n, axis=0), np.tile([0.375, p], (n, 1)),
+                               pushes).failure != 0
+    rate = push_fall_rate(pe["profile"], 30.0)
+    se = np.sqrt(rate * (1 - rate) / n)
+    assert 0.02 < rate < 0.6
+    assert abs(failed.mean() - rate) < 3 * se + 0.02
+
+
+def test_a_push_rate_search_keeps_the_swing_that_walks_pushes_best(paper_cfg):
+    """``--objective push-rate``: the best candidate falls under 16 N s pushes no more often than
+    the config's own reference, and its score says its steps per fall."""
+    res = search(resolve(paper_cfg), speed=SPEED, budget=BUDGET, sobol=2, refine=1, iterations=4, keep=1,
+                 score="push-rate")
+    best, ref = res.best[0].summary(), res.reference.summary()
+    assert best["push_steps_per_fall_16"] >= ref["push_steps_per_fall_16"]
+    assert 10 ** best["score"] == pytest.approx(best["push_steps_per_fall_16"], rel=1e-9)
