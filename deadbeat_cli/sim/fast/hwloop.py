@@ -96,6 +96,13 @@ _X_X, _X_XD, _X_MS, _X_SLIP = range(4)
 _N_X = 4
 #: ``_advance``'s event for a slide's rate through zero (after the guards' indices)
 SLIDE_STOPS = _N_EV
+#: ``_advance``'s event for a timestep whose end state is not finite or has a rate past
+#: ``MAX_RATE``: near a slide's singular mode (Painleve's paradox, ``_slide_start``) eqs. 1-2's
+#: accelerations grow without bound (one timestep from -2.06 rad/s to 9e8 rad/s, measured); the
+#: phase ends there, the foot lost (``slip``), the state the last one within bounds
+DIVERGED = _N_EV + 1
+#: rad/s of a joint, m/s of a slide: no walking step comes within orders of magnitude of it
+MAX_RATE = 1.0e3
 #: a slide past this many times ``simulation.max_slip`` ends the phase at once (MuJoCo's plant's
 #: ``sim.mujoco.loop.SLIDE_AWAY``, the same rule)
 SLIDE_AWAY = 10.0
@@ -106,7 +113,14 @@ MAX_SWITCHES = 16
 @_jit
 def _accelerations(tab, th, thd, tau, ms, thdd):
     """Eq. 2's accelerations under ``tau`` into ``thdd``, the stance foot pinned (``ms`` 0) or
-    sliding (``dynamics.sliding_dynamics``); returns the foot's acceleration (0 when pinned)."""
+    sliding (``dynamics.sliding_dynamics``); returns the foot's acceleration (0 when pinned). At a
+    state or torque that is not finite (an RK4 stage past a diverging slide) every acceleration is
+    NaN, for ``_advance`` to see (``DIVERGED``)."""
+    for i in range(5):
+        if not (math.isfinite(th[i]) and math.isfinite(thd[i]) and (i == 4 or math.isfinite(tau[i]))):
+            for j in range(5):
+                thdd[j] = math.nan
+            return math.nan
     if ms == 0.0:
         forward_dynamics(tab, th, thd, tau, thdd)
         return 0.0
@@ -207,15 +221,21 @@ def _advance(tab, ph, th, thd, tau, h, active, gold, work, fmin, xs):
     """One timestep of length ``h`` from (th, thd) and the foot's slide ``xs``, in place, with the
     active guards checked at its end (``gold``: their values at its start, updated; the cone's
     not while the foot slides) and, while it slides, its coming to rest (event ``SLIDE_STOPS``).
-    Returns (event, time into the timestep): -1 and ``h`` if none fired, else the earliest root
-    (bisection on the RK4 step's length), where the state stops. ``work`` (6): the joints' net
-    and positive work and peak |torque|."""
+    Returns (event, time into the timestep): -1 and ``h`` if none fired, ``DIVERGED`` and 0 (the
+    state unchanged) if the step's end is past ``MAX_RATE`` or not finite, else the earliest root
+    (bisection on the RK4 step's length), where the state stops. ``work`` (6): the joints' net and
+    positive work and peak |torque|."""
     tho = np.empty(5)
     thdo = np.empty(5)
     xo = np.empty(2)
     gnew = np.empty(_N_EV)
     ms = xs[_X_MS]
     _rk4(tab, th, thd, tau, h, tho, thdo, xs, xo)
+    if not (abs(xo[1]) <= MAX_RATE and math.isfinite(xo[0])):
+        return DIVERGED, 0.0
+    for i in range(5):
+        if not (abs(thdo[i]) <= MAX_RATE and math.isfinite(tho[i])):
+            return DIVERGED, 0.0
     _guards(tab, ph, tho, thdo, tau, ms, gnew)
     best = -1
     hbest = h
@@ -297,7 +317,8 @@ def _start_guards(tab, ph, th, thd, tau, active, gold, fmin, xs):
 def _timestep(tab, ph, th, thd, tau, h, active, gold, work, fmin, xs):
     """One timestep of length ``h`` (``_advance``), the stance foot changing mode within it where it
     may slide: off the cone it starts to slide (``_slide_start``), at rest it sticks or slides on
-    (``_at_rest``). Returns (a terminal event or -1, time into the timestep)."""
+    (``_at_rest``); a step that diverges (``DIVERGED``) is the cone's event, ``slip``. Returns (a
+    terminal event or -1, time into the timestep)."""
     slides = tab[_R_SCAL, _T_SLIP] > 0.0
     done = 0.0
     for _ in range(MAX_SWITCHES):
@@ -307,6 +328,8 @@ def _timestep(tab, ph, th, thd, tau, h, active, gold, work, fmin, xs):
             _at_rest(tab, ph, th, thd, tau, xs, gold)
         elif ev == _EV_CONE and slides:
             _begin_slide(tab, ph, th, thd, tau, xs, gold)
+        elif ev == DIVERGED:
+            return _EV_CONE, done
         else:
             return ev, done
         if done >= h:
