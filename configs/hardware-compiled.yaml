@@ -1,4 +1,5 @@
-# deadbeat: configs/hardware.yaml's robot, swing, hardware and fit on the compiled rigid plant instead
+# deadbeat: configs/hardware.yaml's robot, swing (since 2026-12-25 the push-rate design; the numbers
+# below were measured on the one before it), hardware and fit on the compiled rigid plant instead
 # of MuJoCo (issue 31): all of eq. 2 integrated at a fixed timestep (mujoco.timestep, 0.25 ms) under
 # the torques the motors hold (sim/fast/hwloop.py), on a friction cone of 1.0 in place of MuJoCo's
 # floor of the same friction: where the ground force leaves the cone the stance foot slides, and a
@@ -23,20 +24,20 @@ control:                    # sections 3.2 and 4.1
   reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
   torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
   phase_a:                  # mid-stance -> foot-strike; the swing-thigh target is the foot placement
-    duration: 0.2526
-    torso: 0.0736
-    stance_knee: -0.0216
-    swing_knee: -0.0168
+    duration: 0.2152
+    torso: 0.0372
+    stance_knee: -0.1368
+    swing_knee: 0.0698
   phase_b:                  # foot-strike -> mid-stance
-    duration: 0.2257
-    torso: 0.0775
-    swing_thigh: 0.0266
-    stance_knee: 0.0707
-    swing_knee: -0.6297
+    duration: 0.3000
+    torso: 0.0519
+    swing_thigh: 0.3355
+    stance_knee: -0.0949
+    swing_knee: -0.8273
 
 nominal:                    # section 4.1
   foot_placement: 0.375     # alpha_0 (rad)
-  push_off: 0.268225        # I_0 as a fraction of M sqrt(g L): -1.1148 rad/s periodic on the rigid plant
+  push_off: 0.243386        # I_0 as a fraction of M sqrt(g L): -1.1148 rad/s periodic on the rigid plant
   mid_stance_speed: -1.1148 # the gait search's start
 
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)

@@ -1,10 +1,14 @@
 # deadbeat: the paper's robot on MuJoCo, sensed and driven as a robot is (issue 31): the controller
 # reads encoders and an IMU at 1 kHz through an observer and a delay line, its motors saturate and
 # lag, and the floor has rubber's grip (mujoco.friction 1.0 instead of 10). The swing (control.phase_a
-# / phase_b) is the one `deadbeat design` finds under the rigid plant's friction cone at 0.9
-# (configs/robust.yaml with simulation.friction: 0.9 and the stones below; robust.yaml's own swing
-# needs 1.06 and slips): docs/hardware.md. The map, the classifier and the decisions are fitted on
-# MuJoCo's own steps under this hardware, so they learn where the foot slips. Everything else is
+# / phase_b, nominal.push_off) is the one `deadbeat design --objective push-rate` finds under the
+# rigid plant's friction cone at 1.0 (configs/robust.yaml with simulation.friction: 1.0 and the
+# stones below; --speed -1.1148 --budget-torque 933 --points 4096 --refine 6): the swing whose gait
+# step falls least often under 16 N s pushes (once in 298 steps on the rigid plant). It replaced the
+# margins' design under a cone of 0.9 (robust.yaml's own swing needs 1.06 and slips), which walked
+# 2.5x fewer steps per fall under 16 N s here; measurements quoted below without a date were taken on
+# that swing (docs/hardware.md). The map, the classifier and the decisions are fitted on MuJoCo's
+# own steps under this hardware, so they learn where the foot slips. Everything else is
 # robust-mujoco.yaml's. Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s,
 # torques in N m.
 
@@ -21,20 +25,20 @@ control:                    # sections 3.2 and 4.1
   reference_start: matched  # matched: quintics start at the phase-start rates | rest (model notes)
   torque_limit: null        # N m per joint, computed torques saturate (computed-torque + reference sim)
   phase_a:                  # mid-stance -> foot-strike; the swing-thigh target is the foot placement
-    duration: 0.2526
-    torso: 0.0736
-    stance_knee: -0.0216
-    swing_knee: -0.0168
+    duration: 0.2152
+    torso: 0.0372
+    stance_knee: -0.1368
+    swing_knee: 0.0698
   phase_b:                  # foot-strike -> mid-stance
-    duration: 0.2257
-    torso: 0.0775
-    swing_thigh: 0.0266
-    stance_knee: 0.0707
-    swing_knee: -0.6297
+    duration: 0.3000
+    torso: 0.0519
+    swing_thigh: 0.3355
+    stance_knee: -0.0949
+    swing_knee: -0.8273
 
 nominal:                    # section 4.1
   foot_placement: 0.375     # alpha_0 (rad)
-  push_off: 0.268225        # I_0 as a fraction of M sqrt(g L): -1.1148 rad/s periodic on the rigid plant
+  push_off: 0.243386        # I_0 as a fraction of M sqrt(g L): -1.1148 rad/s periodic on the rigid plant
   mid_stance_speed: -1.1148 # the gait search's start
 
 simulation:                 # one step (section 2.3) and failure detection (section 4.2)
@@ -101,7 +105,7 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   two_step: false           # where one step cannot reach the reference, two (not in the paper)
   swing_guard: true         # off the 1-D section, check the decision on the compiled model from the
                             #   state read; a step that would scuff (swing_too_short) is placed
-                            #   further (not in the paper): on this swing a foot placement below
+                            #   further (not in the paper): on the swing before a foot placement below
                             #   0.36 scuffs after a forward push; docs/hardware.md, "The swing guard"
   sections: null            # decisions within the step (not in the paper): times after
                             #   mid-stance (s) at which the swing may be re-planned on that section's

@@ -189,11 +189,11 @@ GAIT = np.array([[-1.08, HW.nominal.foot_placement, HW.nominal.push_off]])
 
 @pytest.mark.parametrize(("friction", "pinned", "sliding", "tight"), [
     (2.0, 0, 0, 0),   # never off the cone
-    (0.8, 7, 0, 7),   # off it: the pinned foot fails, the sliding one walks (its slide under 5 mm)
+    (0.75, 7, 0, 7),  # off it: the pinned foot fails, the sliding one walks (its slide under 5 mm)
 ])
 def test_the_gait_step_slides_where_the_pinned_foot_would_fail(friction, pinned, sliding, tight) -> None:
-    """configs/hardware.yaml's gait step needs a friction of 0.86 under computed torque (the pinned
-    cone's verdict below it is ``slip``); its foot slides at 0.8 and walks on, as MuJoCo's does
+    """configs/hardware.yaml's gait step needs a friction of 0.774 under computed torque (the pinned
+    cone's verdict below it is ``slip``); its foot slides at 0.75 and walks on, as MuJoCo's does
     (next test); with a ``max_slip`` of 0.1 mm the same slide is ``slip``."""
     cone = replace(RIGID, **{"simulation.friction": friction})
     closed = simulated_plant(cone)
@@ -209,10 +209,10 @@ def test_the_gait_step_slides_where_the_pinned_foot_would_fail(friction, pinned,
 
 
 def test_mujoco_at_the_same_friction_walks_and_fails_the_same_gait_steps() -> None:
-    """The independent engine on the same step: at 0.8 both walk (MuJoCo's foot slides 0.5 mm), at
-    0.7 both lose the foot, ``slip`` on both (MuJoCo's slides 23 mm while it carries the robot);
-    where both walk the next speeds agree within 1 %."""
-    for friction, walks in ((0.8, True), (0.7, False)):
+    """The independent engine on the same step: at 0.75 both walk (the rigid foot slides, under the
+    5 mm of ``max_slip``), at 0.7 both lose the foot, ``slip`` on both; where both walk the next
+    speeds agree within 1 %."""
+    for friction, walks in ((0.75, True), (0.7, False)):
         mj = simulated_plant(replace(RIGID, **{"simulation.simulator": "mujoco",
                                                "mujoco.friction": friction}))
         rigid = simulated_plant(replace(RIGID, **{"simulation.friction": friction,
@@ -319,3 +319,16 @@ def test_a_slide_within_the_cone_stops_where_friction_brings_it_to_rest_and_stic
     assert ev == -1 and done == h  # no guard fired: the foot came to rest and stuck
     assert xs[_X_MS] == 0.0 and xs[_X_XD] == 0.0
     assert xs[_X_X] == pytest.approx(0.5 * xd0 * t_stop, rel=0.05)  # the slide's length, xd0^2 / 2|xdd|
+
+
+def test_a_slide_that_diverges_ends_the_step_as_slip_not_as_an_error() -> None:
+    """From -2.09 rad/s (foot placement 0.4375, the gait's push-off) hardware.yaml's step on a cone
+    of 1.0 slides into a singular mode of eqs. 1-2: within one timestep the rates went from -2 to
+    9e8 rad/s and the next solve met NaN (a ``LinAlgError`` out of ``bench/push_edges.py --slide``).
+    The phase ends there as ``slip`` (``hwloop.DIVERGED``); MuJoCo on the same floor loses the foot
+    too."""
+    row = np.array([[-2.08945671, 0.4375, HW.nominal.push_off]])
+    rigid = simulated_plant(replace(RIGID, **{"simulation.friction": 1.0, "simulation.max_slip": 0.005}))
+    assert int(rigid.evaluate(row).failure[0]) == int(Failure.SLIP)
+    mj = simulated_plant(replace(RIGID, **{"simulation.simulator": "mujoco", "mujoco.friction": 1.0}))
+    assert int(mj.evaluate(row).failure[0]) != int(Failure.OK)
