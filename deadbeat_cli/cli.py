@@ -510,8 +510,9 @@ def design(
                                   "step's steps per fall under 16 N s torso pushes)."),
 ) -> None:
     """A swing reference (control.phase_a, phase_b) searched for the largest margins to the failure
-    edges at a gait speed within a torque budget; writes design.yaml (control: and nominal.push_off)
-    and design.json."""
+    edges (--objective push-rate: the fewest falls of its gait step under 16 N s pushes) at a gait
+    speed within a torque budget; writes design.yaml (control: and nominal.push_off) and
+    design.json."""
     from .stages.design import check_objective, design_stage
 
     def body() -> dict[str, Any]:
