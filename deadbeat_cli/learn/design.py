@@ -399,9 +399,8 @@ def push_rate_objective(c: Candidate) -> float:
     """``log10`` of the gait step's own steps per fall under the study's :data:`PUSH_RATE_SIGMA`
     pushes (:func:`push_fall_rate` on its push-edge profile; larger is better): the rate itself
     rather than the margins' smallest, which the backward push's edge at the foot-strike holds down
-    for most references."""
-    rate = push_fall_rate(c.push_profile, PUSH_RATE_SIGMA)
-    return 6.0 if rate <= 1e-6 else float(-math.log10(rate))
+    for most references; at most 6 (a million steps per fall)."""
+    return float(-math.log10(max(push_fall_rate(c.push_profile, PUSH_RATE_SIGMA), 1e-6)))
 
 
 #: the design's objectives by name (``deadbeat design --objective``): each maps a feasible

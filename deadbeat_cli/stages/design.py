@@ -1,4 +1,5 @@
-"""``deadbeat design``: a swing reference searched for the largest failure margins at a gait speed
+"""``deadbeat design``: a swing reference searched for the largest failure margins (or the fewest
+falls under pushes, ``--objective push-rate``) at a gait speed
 and within a torque budget (``learn.design``); writes ``design.yaml`` and ``design.json``."""
 
 from __future__ import annotations
@@ -50,12 +51,14 @@ def _row(c: Candidate) -> dict[str, Any]:
     return d
 
 
-def design_yaml(cfg: Config, best: Candidate, speed: float, budget: float) -> str:
-    """The chosen ``control:`` section and its solved ``nominal.push_off``, as a partial config."""
+def design_yaml(cfg: Config, best: Candidate, speed: float, budget: float,
+                objective: str = "margins") -> str:
+    """The chosen ``control:`` section and its solved ``nominal.push_off``, as a partial config; its
+    header says what ``objective`` (``learn.design.OBJECTIVES``) it maximised."""
     chosen = with_params(cfg, best.params)
-    head = (f"# deadbeat design: the swing reference with the largest score at mid-stance speed "
-            f"{speed:.6g} rad/s\n# within a peak joint torque of {budget:g} N m (score {best.score:.4g}); "
-            "merge into your config (the rest as it was)\n")
+    head = (f"# deadbeat design: the swing reference with the largest {OBJECTIVES[objective][1]} at "
+            f"mid-stance speed {speed:.6g} rad/s\n# within a peak joint torque of {budget:g} N m (score "
+            f"{best.score:.4g}); merge into your config (the rest as it was)\n")
     body = {"control": config_to_dict(chosen)["control"], "nominal": {"push_off": round(best.push_off, 8)}}
     return head + yaml.safe_dump(body, sort_keys=False)
 
@@ -108,7 +111,7 @@ def design_stage(cfg: Config, out: str | Path, *, speed: float | None = None,
                         f"{budget:g} N m; allowed: a larger --budget-torque or another --speed")
     files = []
     with atomic_path(out / "design.yaml") as tmp:
-        tmp.write_text(design_yaml(cfg, res.best[0], speed, budget))
+        tmp.write_text(design_yaml(cfg, res.best[0], speed, budget, objective))
     files.append(str(out / "design.yaml"))
     summary = {
         "speed": speed, "budget_torque": budget, "min_walking_speed": slowest, "min_clearance": clearance,

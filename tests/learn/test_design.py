@@ -148,10 +148,16 @@ def test_the_push_fall_rate_is_the_fraction_of_pushed_steps_that_fail():
 
 
 def test_a_push_rate_search_keeps_the_swing_that_walks_pushes_best(paper_cfg):
-    """``--objective push-rate``: the best candidate falls under 16 N s pushes no more often than
-    the config's own reference, and its score says its steps per fall."""
+    """``--objective push-rate``: every feasible candidate stepped is scored by its fall rate under
+    16 N s pushes, not by the margins; the best falls least often of them, no more often than the
+    config's own reference, and its score says its steps per fall."""
+    from deadbeat_cli.learn.design import objective, push_rate_objective
+
     res = search(resolve(paper_cfg), speed=SPEED, budget=BUDGET, sobol=2, refine=1, iterations=4, keep=1,
                  score="push-rate")
     best, ref = res.best[0].summary(), res.reference.summary()
+    feasible = [c for c in res.history if c.feasible]
+    assert all(c.score == push_rate_objective(c) != objective(c) for c in feasible)
+    assert best["push_steps_per_fall_16"] == max(c.summary()["push_steps_per_fall_16"] for c in feasible)
     assert best["push_steps_per_fall_16"] >= ref["push_steps_per_fall_16"]
     assert 10 ** best["score"] == pytest.approx(best["push_steps_per_fall_16"], rel=1e-9)
