@@ -4,14 +4,16 @@ steps, then ``robust`` and ``deadbeat`` walked under 8 and 16 N s pushes.
 
     python bench/hardware_study.py                      # every item, 10 walks x 200 steps
     python bench/hardware_study.py --items latency,loop --walks 20 --max-steps 500
+    python bench/hardware_study.py --config BASE.yaml --as-configured --seed 52915 \
+        --key hardware_study_pushrate --figure docs/hardware-sensitivity-pushrate.png
 
 Base: configs/robust-mujoco.yaml (the default contact, ideal hardware) with 1 ms pushes and no
 recovery, as docs/hardware.md's table was measured (``--as-configured``: the config's own). Per
 cell: ``deadbeat run`` (gait, 4,096 MuJoCo steps, fit, scenarios) into OUT/<item>-<level>/, then
 ``deadbeat robustness`` on the four cells (controller x push), seed ``--seed``. Prints the counted
-MFPT table and the scenarios' max error per cell, writes the key ``hardware_study`` of
-bench/results.json and the figure docs/hardware-sensitivity.png. A cell that is finished (its
-summary.json) is not re-run.
+MFPT table and the scenarios' max error per cell, writes the key ``hardware_study`` (``--key``) of
+bench/results.json and the figure docs/hardware-sensitivity.png (``--figure``). A cell that is
+finished (its cell.json) is not re-run.
 """
 
 from __future__ import annotations
@@ -93,6 +95,8 @@ def main() -> None:
     ap.add_argument("--as-configured", action="store_true",
                     help="walk the config's own pushes and recovery (default: 1 ms pushes and no "
                          "recovery, the basis docs/hardware.md's table was measured on)")
+    ap.add_argument("--key", default="hardware_study", help="the key of bench/results.json")
+    ap.add_argument("--figure", type=Path, default=ROOT / "docs" / "hardware-sensitivity.png")
     args = ap.parse_args()
     meta = start("hardware_study.py")
     base = load_config(args.config)
@@ -114,9 +118,10 @@ def main() -> None:
                  "scenarios max error %"], rows,
                 title=f"counted MFPT (steps per fall) on MuJoCo, {args.walks} walks x {args.max_steps} "
                       f"steps, seed {args.seed}, {time.perf_counter() - t0:.0f} s")
-    update_results(RESULTS, "hardware_study", {"machine": finish(meta), "walks": args.walks,
-                                               "max_steps": args.max_steps, "seed": args.seed, "cells": cells,
-                                               "table": rows})
+    update_results(RESULTS, args.key, {"machine": finish(meta), "config": str(args.config),
+                                       "as_configured": args.as_configured, "walks": args.walks,
+                                       "max_steps": args.max_steps, "seed": args.seed, "cells": cells,
+                                       "table": rows})
     _figure(cells, args)
 
 
@@ -147,9 +152,8 @@ def _figure(cells: dict, args) -> None:
     axes[0][0].set_ylabel(f"steps per fall ({cap:,} walked)")
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
-    path = ROOT / "docs" / "hardware-sensitivity.png"
-    fig.savefig(path, dpi=110)
-    print(f"wrote {path}")
+    fig.savefig(args.figure, dpi=110)
+    print(f"wrote {args.figure}")
 
 
 if __name__ == "__main__":
