@@ -13,7 +13,7 @@ the landing's impact, the torque-off window, as the slide rule does) where that 
 past ``max_slip``: how far, how high it rose, on what share of the timesteps it moved (more than
 1 um) it carried nothing, and the mean normal force on those timesteps. Grouped by the rigid
 plant's name, MuJoCo's, and the hop's height (below or above 0.1 mm), against the robot's weight.
-Writes ``mujoco_hops_<config stem>[_B]`` of bench/results.json (docs/hardware.md, "A foot that
+Writes ``mujoco_hops_<config stem>[_B]`` of bench/results.json (docs/friction.md, "A foot that
 slides").
 """
 

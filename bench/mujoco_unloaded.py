@@ -10,7 +10,7 @@ robot (its hardware ideal) in the 1-D map's mid-stance state at the gait speed, 
 off, with the stance sphere a depth into the floor, runs ``mj_forward`` and prints the contact's
 normal force (``mj_contactForce``) against the robot's weight, for depths from 2 um to 0.5 mm. It
 is the soft contact's instantaneous force (the robot held by it against gravity), the load a foot
-at that depth carries (docs/hardware.md, "A foot that slides").
+at that depth carries (docs/friction.md, "A foot that slides").
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """A valid-region classifier that knows the pushes: a model file whose SVM says P(a step survives
-its push), for ``deadbeat robustness --model`` (docs/hardware.md, "What is left").
+its push), for ``deadbeat robustness --model`` (docs/hardware-pushes.md, "The targets on the swing before").
 
     python bench/push_aware_classifier.py --config configs/hardware.yaml \
         --model artifacts/hardware/model.joblib --sigma 16 --out /tmp/push16.joblib

@@ -1,7 +1,7 @@
 """The largest push the gait step survives at each time of the step, by any decision of the
 paper's two controls, and what that bounds: the most steps per fall under N(0, std) pushes that a
-controller choosing foot placement and push-off can reach from the gait itself (docs/hardware.md,
-"What is left").
+controller choosing foot placement and push-off can reach from the gait itself (docs/hardware-pushes.md,
+"What bounds 16 N s").
 
     python bench/push_edges.py --slide      # hardware.yaml's swing, its foot sliding on a cone of 1.0 (5 min)
     python bench/push_edges.py --cone 0     # the foot pinned, unlimited grip (20 s)

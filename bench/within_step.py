@@ -1,5 +1,5 @@
 """Decisions within phase A on MuJoCo (``controller.sections``): do they buy `robust` steps under
-pushes on a robot's floor? (docs/hardware.md, "Decisions within phase A")
+pushes on a robot's floor? (docs/hardware-pushes.md, "Decisions within phase A")
 
     python bench/within_step.py --config configs/hardware.yaml --model artifacts/hardware/model.joblib
     python bench/within_step.py ... --seed 24142 --variants off,maps

@@ -115,7 +115,7 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   rescue:                   # after the foot-strike (not in the paper): at these times (s after the
                             #   strike) the rest of phase B may turn into a recovery from a backward
                             #   push, on each section's maps (deadbeat fit fits them)
-    sections: null          # off: on this floor it cost steps (docs/hardware.md, under pushes)
+    sections: null          # off: on this floor it cost steps (docs/hardware-pushes.md)
     torso: 0.248            # the recovery posture: leaning forward, the swing thigh far ahead,
     swing_thigh: 0.818      #   the stance knee bent, the swing calf folded (searched by
     stance_knee: -0.6       #   bench/rescue_design.py for the largest backward push survived
@@ -153,7 +153,7 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
                                     #   max-margin (the controls of the deadbeat family farthest inside the
                                     #   classifier's valid region): on this friction-1 floor the one-sided choice
                                     #   slows a fast step by foot placement alone, to the edge where the foot
-                                    #   slides (8 N s: 92 steps per fall one-sided, 145 max-margin; docs/hardware.md)
+                                    #   slides (8 N s: 92 steps per fall one-sided, 145 max-margin; docs/hardware-pushes.md)
   robust_two_step: true
   markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
   markov_bins: 84
@@ -189,4 +189,4 @@ hardware:                   # sensors, clock and motors between the plant and th
   seed: 31
   predict: true             # the controller's side: its estimate carried over the 2 ms of latency and
                             #   motor lag (a Smith predictor); off, robust fell every 667 steps at
-                            #   8 N s here instead of 4,692 (docs/hardware.md)
+                            #   8 N s here instead of 4,692 (docs/hardware-pushes.md)

@@ -3,7 +3,7 @@
 # latency, quantised noisy encoders, an IMU with a drifting gyro, 933 N m limits, motor lag, the
 # Smith predictor), the joints' observer opened on a push (push_cutoff, push_gate), which pays on this
 # floor and not on hardware.yaml's. It asks one question: on a floor with grip, what does a robot's
-# sensing and actuation cost `robust` under pushes? (docs/hardware.md, "On a floor with grip").
+# sensing and actuation cost `robust` under pushes? (docs/hardware-pushes.md, "On a floor with grip").
 # Everything but hardware: is robust-mujoco.yaml's, line for line, and hardware: is hardware.yaml's
 # but for those two (a test). Angles in rad, rates in rad/s, lengths in m, masses in kg, times in s,
 # torques in N m.
@@ -174,7 +174,7 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   push_gate: 10.0           #   noise (a push; hardware.yaml's is off): `robust` under 16 N s walked 376
                             #   steps per fall against 264 with it off and 506 with ideal hardware, the
                             #   scenarios within 0.35 % (0.49 off); past 6 std 405, but 0.64 % (three
-                            #   seeds; docs/hardware.md, "On a floor with grip")
+                            #   seeds; docs/hardware-pushes.md, "On a floor with grip")
   imu_noise: 1.0e-3         # rad, torso pitch from the IMU's attitude estimate (assumed: no public
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)
@@ -189,4 +189,4 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   seed: 31
   predict: true             # the controller's side: its estimate carried over the 2 ms of latency and
                             #   motor lag (a Smith predictor); off, robust fell every 667 steps at
-                            #   8 N s on hardware.yaml's floor instead of 4,692 (docs/hardware.md)
+                            #   8 N s on hardware.yaml's floor instead of 4,692 (docs/hardware-pushes.md)

@@ -106,11 +106,11 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   swing_guard: true         # off the 1-D section, check the decision on the compiled model from the
                             #   state read; a step that would scuff (swing_too_short) is placed
                             #   further (not in the paper): on the swing before a foot placement below
-                            #   0.36 scuffs after a forward push; docs/hardware.md, "The swing guard"
+                            #   0.36 scuffs after a forward push; docs/hardware-pushes.md, "The swing guard"
   sections: null            # decisions within the step (not in the paper): times after
                             #   mid-stance (s) at which the swing may be re-planned on that section's
                             #   own map (deadbeat fit fits them); the study's five stay once per step;
-                            #   off: on MuJoCo here they saved no fall (docs/hardware.md, "Decisions
+                            #   off: on MuJoCo here they saved no fall (docs/hardware-pushes.md, "Decisions
                             #   within phase A on MuJoCo")
   filter_gate: null         # a validation gate (e.g. 3 std: a measurement beyond it is a push, trusted
                             #   alone) measured no better at 16 N s and worse at sensor noise 0.3
@@ -119,7 +119,7 @@ controller:                 # sections 3.5-3.6, eqs. 12-15
   rescue:                   # after the foot-strike (not in the paper): at these times (s after the
                             #   strike) the rest of phase B may turn into a recovery from a backward
                             #   push, on each section's maps (deadbeat fit fits them)
-    sections: null          # off: on this floor it cost steps (docs/hardware.md, under pushes)
+    sections: null          # off: on this floor it cost steps (docs/hardware-pushes.md)
     torso: 0.248            # the recovery posture: leaning forward, the swing thigh far ahead,
     swing_thigh: 0.818      #   the stance knee bent, the swing calf folded (searched by
     stance_knee: -0.6       #   bench/rescue_design.py for the largest backward push survived
@@ -157,7 +157,7 @@ robustness:                 # deadbeat robustness (not in the paper): walks unde
                                     #   max-margin (the controls of the deadbeat family farthest inside the
                                     #   classifier's valid region): on this friction-1 floor the one-sided choice
                                     #   slows a fast step by foot placement alone, to the edge where the foot
-                                    #   slides (8 N s: 92 steps per fall one-sided, 145 max-margin; docs/hardware.md)
+                                    #   slides (8 N s: 92 steps per fall one-sided, 145 max-margin; docs/hardware-pushes.md)
   robust_two_step: true
   markov_speed: [-2.4, -0.3]        # rad/s, the Markov chain's range (outside it: a fall)
   markov_bins: 84
@@ -189,7 +189,7 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   push_cutoff: 0.0          # Hz: the observer's band on a tick past push_gate std of the encoder's
   push_gate: 6.0            #   noise (a push); off: on this floor it gave nothing, at 40 Hz it took
                             #   the map past 0.5 %; on friction 10 the sensors alone took `robust` from
-                            #   250 to 335 steps per fall at 16 N s (docs/hardware.md, "On a floor with grip")
+                            #   250 to 335 steps per fall at 16 N s (docs/hardware-pushes.md, "On a floor with grip")
   imu_noise: 1.0e-3         # rad, torso pitch from the IMU's attitude estimate (assumed: no public
                             #   value for Cassie's; a 0.06 degree white noise)
   gyro_noise: 5.0e-4        # rad/s: Cassie's gyro (same sources as the encoders)
@@ -204,4 +204,4 @@ hardware:                   # sensors, clock and motors between MuJoCo and the c
   seed: 31
   predict: true             # the controller's side: its estimate carried over the 2 ms of latency and
                             #   motor lag (a Smith predictor); off, robust fell every 667 steps at
-                            #   8 N s here instead of 4,692 (docs/hardware.md)
+                            #   8 N s here instead of 4,692 (docs/hardware-pushes.md)
