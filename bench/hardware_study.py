@@ -48,6 +48,21 @@ ITEMS = {
 CONTROLLERS = ("robust", "deadbeat")
 
 
+def _levels(spec: str) -> dict:
+    """``--levels``: ``ITEM=L1,L2;ITEM=...`` -> {item: (values, labels)}, each level as the item's
+    config value (the torque limit on hips and knees alike; ``none``: no limit)."""
+    out = {}
+    for part in filter(None, (s.strip() for s in spec.split(";"))):
+        item, _, text = part.partition("=")
+        if item not in ITEMS or not text:
+            raise SystemExit(f"--levels: {part!r}: expected ITEM=L1,L2 with ITEM one of {', '.join(ITEMS)}")
+        labels = [s.strip() for s in text.split(",")]
+        values = [None if s == "none" else (float(s), float(s)) if item == "torque" else
+                  (float(s) / 1000.0 if item == "latency" else float(s)) for s in labels]
+        out[item] = (values, labels)
+    return out
+
+
 def _cell(base, key: str, value, out: Path, args) -> dict:
     """One cell: the pipeline and the study on the base config with ``key = value``."""
     done = out / "cell.json"
@@ -95,6 +110,9 @@ def main() -> None:
     ap.add_argument("--as-configured", action="store_true",
                     help="walk the config's own pushes and recovery (default: 1 ms pushes and no "
                          "recovery, the basis docs/hardware.md's table was measured on)")
+    ap.add_argument("--levels", default="",
+                    help="other levels than the issue's, e.g. 'latency=20,50;loop=100,50' (latency in "
+                         "ms, loop in Hz, torque in N m), each walked after the ideal level")
     ap.add_argument("--key", default="hardware_study", help="the key of bench/results.json")
     ap.add_argument("--figure", type=Path, default=ROOT / "docs" / "hardware-sensitivity.png")
     args = ap.parse_args()
@@ -103,8 +121,12 @@ def main() -> None:
     if not args.as_configured:  # robust-mujoco.yaml has since moved to 10 ms pushes and the recovery
         base = replace(base, **{"mujoco.push_pulse": 0.001, "controller.rescue.sections": None})
     rows, cells, t0 = [], {}, time.perf_counter()
-    for item in args.items.split(","):
+    extra = _levels(args.levels)
+    items = list(extra) if extra else args.items.split(",")
+    for item in items:
         label, key, levels, names = ITEMS[item]
+        if item in extra:  # the ideal level first, then the ones asked for
+            levels, names = [levels[0], *extra[item][0]], [names[0], *extra[item][1]]
         for value, name in zip(levels, names, strict=True):
             c = _cell(base, key, value, args.out / f"{item}-{name}", args)
             cells[f"{item}={name}"] = c
@@ -122,10 +144,10 @@ def main() -> None:
                                        "as_configured": args.as_configured, "walks": args.walks,
                                        "max_steps": args.max_steps, "seed": args.seed, "cells": cells,
                                        "table": rows})
-    _figure(cells, args)
+    _figure(cells, args, extra)
 
 
-def _figure(cells: dict, args) -> None:
+def _figure(cells: dict, args, extra: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -136,6 +158,8 @@ def _figure(cells: dict, args) -> None:
     cap = args.walks * args.max_steps
     for ax, item in zip(axes[0], items, strict=True):
         label, _, levels, names = ITEMS[item]
+        if item in extra:
+            names = [names[0], *extra[item][1]]
         for ctl, style in zip(CONTROLLERS, ("o-", "s--"), strict=True):
             for i, push in enumerate((8, 16)):
                 ys = []
