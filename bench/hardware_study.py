@@ -111,8 +111,8 @@ def main() -> None:
                     help="walk the config's own pushes and recovery (default: 1 ms pushes and no "
                          "recovery, the basis docs/hardware.md's table was measured on)")
     ap.add_argument("--levels", default="",
-                    help="other levels than the issue's, e.g. 'latency=20,50;loop=100,50' (latency in "
-                         "ms, loop in Hz, torque in N m), each walked after the ideal level")
+                    help="levels past the issue's, e.g. 'latency=20,50;loop=100,50' (latency in ms, "
+                         "loop in Hz, torque in N m): only these items, the issue's levels and these")
     ap.add_argument("--key", default="hardware_study", help="the key of bench/results.json")
     ap.add_argument("--figure", type=Path, default=ROOT / "docs" / "hardware-sensitivity.png")
     args = ap.parse_args()
@@ -125,8 +125,8 @@ def main() -> None:
     items = list(extra) if extra else args.items.split(",")
     for item in items:
         label, key, levels, names = ITEMS[item]
-        if item in extra:  # the ideal level first, then the ones asked for
-            levels, names = [levels[0], *extra[item][0]], [names[0], *extra[item][1]]
+        if item in extra:  # the levels, then the ones asked for (finished cells are read back)
+            levels, names = [*levels, *extra[item][0]], [*names, *extra[item][1]]
         for value, name in zip(levels, names, strict=True):
             c = _cell(base, key, value, args.out / f"{item}-{name}", args)
             cells[f"{item}={name}"] = c
@@ -159,7 +159,7 @@ def _figure(cells: dict, args, extra: dict) -> None:
     for ax, item in zip(axes[0], items, strict=True):
         label, _, levels, names = ITEMS[item]
         if item in extra:
-            names = [names[0], *extra[item][1]]
+            names = [*names, *extra[item][1]]
         for ctl, style in zip(CONTROLLERS, ("o-", "s--"), strict=True):
             for i, push in enumerate((8, 16)):
                 ys = []
