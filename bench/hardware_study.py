@@ -70,7 +70,14 @@ def _cell(base, key: str, value, out: Path, args) -> dict:
         return json.loads(done.read_text())
     cfg = replace(base, **{key: value})
     t0 = time.perf_counter()
-    run = run_pipeline(cfg, out, jobs=args.jobs, log=lambda _m: None, plots=False)
+    try:
+        run = run_pipeline(cfg, out, jobs=args.jobs, log=lambda _m: None, plots=False)
+    except UserError as e:  # not a step of the box walks: the gait cannot be tracked at all
+        cell = {"key": key, "value": value, "valid_steps": 0, "scenario_max_error_pct": {},
+                "counted_mfpt": {c: [None, None] for c in CONTROLLERS}, "failures": {"error": str(e)},
+                "seconds": time.perf_counter() - t0, "fit_seconds": None}
+        done.write_text(json.dumps(cell, default=str))
+        return cell
     fit_s = time.perf_counter() - t0
     scen = {}
     for name, r in run["stages"].get("scenarios", {}).get("scenarios", {}).items():
