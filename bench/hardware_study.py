@@ -5,6 +5,7 @@ steps, then ``robust`` and ``deadbeat`` walked under 8 and 16 N s pushes.
     python bench/hardware_study.py                      # every item, 10 walks x 200 steps
     python bench/hardware_study.py --items latency,loop --walks 20 --max-steps 500
     python bench/hardware_study.py --config BASE.yaml --as-configured --seed 52915 \
+        --levels 'latency=20,50;loop=100,50;torque=400,300' \
         --key hardware_study_pushrate --figure docs/hardware-sensitivity-pushrate.png
 
 Base: configs/robust-mujoco.yaml (the default contact, ideal hardware) with 1 ms pushes and no
@@ -119,7 +120,7 @@ def main() -> None:
                          "recovery, the basis docs/hardware.md's table was measured on)")
     ap.add_argument("--levels", default="",
                     help="levels past the issue's, e.g. 'latency=20,50;loop=100,50' (latency in ms, "
-                         "loop in Hz, torque in N m): only these items, the issue's levels and these")
+                         "loop in Hz, torque in N m), walked after the issue's levels of these items")
     ap.add_argument("--key", default="hardware_study", help="the key of bench/results.json")
     ap.add_argument("--figure", type=Path, default=ROOT / "docs" / "hardware-sensitivity.png")
     args = ap.parse_args()
@@ -129,7 +130,7 @@ def main() -> None:
         base = replace(base, **{"mujoco.push_pulse": 0.001, "controller.rescue.sections": None})
     rows, cells, t0 = [], {}, time.perf_counter()
     extra = _levels(args.levels)
-    items = list(extra) if extra else args.items.split(",")
+    items = args.items.split(",")
     for item in items:
         label, key, levels, names = ITEMS[item]
         if item in extra:  # the issue's levels, then the ones asked for (finished cells are read back)
@@ -155,32 +156,46 @@ def main() -> None:
 
 
 def _figure(cells: dict, args, extra: dict) -> None:
+    """Per item: steps per fall (top; a walk without a fall at the steps walked, a lower bound) and
+    the scenarios' largest max error (bottom); a level where no gait exists is marked x."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     items = [i for i in ITEMS if any(k.startswith(i + "=") for k in cells)]
-    fig, axes = plt.subplots(1, len(items), figsize=(3.0 * len(items), 3.2), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(2, len(items), figsize=(3.0 * len(items), 5.0), sharey="row", squeeze=False,
+                             gridspec_kw={"height_ratios": [3, 2]})
     cap = args.walks * args.max_steps
-    for ax, item in zip(axes[0], items, strict=True):
+    for col, item in enumerate(items):
+        top, bottom = axes[0][col], axes[1][col]
         label, _, levels, names = ITEMS[item]
         if item in extra:
             names = [*names, *extra[item][1]]
+        x = range(len(names))
         for ctl, style in zip(CONTROLLERS, ("o-", "s--"), strict=True):
             for i, push in enumerate((8, 16)):
                 ys = []
                 for n in names:
                     m = cells.get(f"{item}={n}", {}).get("counted_mfpt", {}).get(ctl, [None, None])[i]
-                    if m is None:  # no gait to walk: nothing walked
-                        ys.append(math.nan)
-                    else:  # no fall: the steps walked, a lower bound
-                        ys.append(cap if m["falls"] == 0 else m["estimate"])
-                ax.plot(range(len(names)), ys, style, label=f"{ctl}, {push} N s", alpha=0.8)
-        ax.set_xticks(range(len(names)), names, fontsize=8)
-        ax.set_xlabel(label, fontsize=9)
-        ax.set_yscale("log")
+                    ys.append(math.nan if m is None else cap if m["falls"] == 0 else m["estimate"])
+                top.plot(x, ys, style, label=f"{ctl}, {push} N s", alpha=0.8,
+                         markersize=7 if i == 0 and ctl == CONTROLLERS[0] else 5)
+        errs = [max((v for v in cells.get(f"{item}={n}", {}).get("scenario_max_error_pct", {}).values()
+                     if v is not None), default=math.nan) for n in names]
+        bottom.plot(x, errs, "k^-")
+        bottom.axhline(0.5, color="0.6", lw=0.8, ls=":")
+        gone = [k for k, n in enumerate(names) if all(
+            m is None for ms in cells.get(f"{item}={n}", {}).get("counted_mfpt", {}).values() for m in ms)]
+        for ax in (top, bottom):
+            ax.set_yscale("log")
+            ax.plot(gone, [ax.get_ylim()[0] * 1.3] * len(gone), "rx", markersize=9, mew=2,
+                    label="no gait" if ax is top else None)
+        bottom.set_xticks(x, names, fontsize=8)
+        top.set_xticks(x, [])
+        bottom.set_xlabel(label, fontsize=9)
     axes[0][0].set_ylabel(f"steps per fall ({cap:,} walked)")
+    axes[1][0].set_ylabel("scenarios' max error (%)")
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(args.figure, dpi=110)
