@@ -4,7 +4,7 @@ steps, then ``robust`` and ``deadbeat`` walked under 8 and 16 N s pushes.
 
     python bench/hardware_study.py                      # every item, 10 walks x 200 steps
     python bench/hardware_study.py --items latency,loop --walks 20 --max-steps 500
-    python bench/hardware_study.py --config BASE.yaml --as-configured --seed 52915 \
+    python bench/hardware_study.py --config configs/hardware.yaml --ideal --as-configured --seed 52915 \
         --levels 'latency=20,50;loop=100,50;torque=400,300' \
         --key hardware_study_pushrate --figure docs/hardware-sensitivity-pushrate.png
 
@@ -118,6 +118,9 @@ def main() -> None:
     ap.add_argument("--as-configured", action="store_true",
                     help="walk the config's own pushes and recovery (default: 1 ms pushes and no "
                          "recovery, the basis docs/hardware.md's table was measured on)")
+    ap.add_argument("--ideal", action="store_true",
+                    help="the config's hardware: ideal and mujoco.friction 10, each item varied from there "
+                         "(hardware.yaml's swing: docs/hardware.md)")
     ap.add_argument("--levels", default="",
                     help="levels past the issue's, e.g. 'latency=20,50;loop=100,50' (latency in ms, "
                          "loop in Hz, torque in N m), walked after the issue's levels of these items")
@@ -126,6 +129,8 @@ def main() -> None:
     args = ap.parse_args()
     meta = start("hardware_study.py")
     base = load_config(args.config)
+    if args.ideal:
+        base = replace(base, hardware={}, **{"mujoco.friction": 10.0})
     if not args.as_configured:  # robust-mujoco.yaml has since moved to 10 ms pushes and the recovery
         base = replace(base, **{"mujoco.push_pulse": 0.001, "controller.rescue.sections": None})
     rows, cells, t0 = [], {}, time.perf_counter()
@@ -149,9 +154,9 @@ def main() -> None:
                 title=f"counted MFPT (steps per fall) on MuJoCo, {args.walks} walks x {args.max_steps} "
                       f"steps, seed {args.seed}, {time.perf_counter() - t0:.0f} s")
     update_results(RESULTS, args.key, {"machine": finish(meta), "config": str(args.config),
-                                       "as_configured": args.as_configured, "walks": args.walks,
-                                       "max_steps": args.max_steps, "seed": args.seed, "cells": cells,
-                                       "table": rows})
+                                       "ideal": args.ideal, "as_configured": args.as_configured,
+                                       "walks": args.walks, "max_steps": args.max_steps, "seed": args.seed,
+                                       "cells": cells, "table": rows})
     _figure(cells, args, extra)
 
 
