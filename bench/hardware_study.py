@@ -109,7 +109,9 @@ def _mfpt_text(m) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "robust-mujoco.yaml")
-    ap.add_argument("--out", type=Path, default=ROOT / "artifacts" / "hardware-study")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="the cells' folder (default artifacts/hardware-study-<config stem>[-ideal]: "
+                         "finished cells are read back, so another base needs another folder)")
     ap.add_argument("--items", default=",".join(ITEMS))
     ap.add_argument("--walks", type=int, default=10)
     ap.add_argument("--max-steps", type=int, default=200)
@@ -127,6 +129,8 @@ def main() -> None:
     ap.add_argument("--key", default="hardware_study", help="the key of bench/results.json")
     ap.add_argument("--figure", type=Path, default=ROOT / "docs" / "hardware-sensitivity.png")
     args = ap.parse_args()
+    if args.out is None:
+        args.out = ROOT / "artifacts" / f"hardware-study-{args.config.stem}{'-ideal' if args.ideal else ''}"
     meta = start("hardware_study.py")
     base = load_config(args.config)
     if args.ideal:
