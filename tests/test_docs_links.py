@@ -28,15 +28,14 @@ def markdown_files(root: Path) -> list[Path]:
     return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
 
 
+def link_targets(text: str) -> list[str]:
+    """The targets of a markdown text's links that are not external, as written (code blocks skipped)."""
+    return [m.group(1) for m in LINK.finditer(FENCE.sub("", text)) if not m.group(1).startswith(EXTERNAL)]
+
+
 def relative_links(text: str) -> list[str]:
     """The file targets of a markdown text's relative links, fragments stripped (code blocks skipped)."""
-    targets = []
-    for match in LINK.finditer(FENCE.sub("", text)):
-        target = match.group(1)
-        if target.startswith(EXTERNAL) or target.startswith("#"):
-            continue
-        targets.append(target.split("#", 1)[0])
-    return targets
+    return [t.split("#", 1)[0] for t in link_targets(text) if not t.startswith("#")]
 
 
 def broken_links(root: Path) -> list[str]:
@@ -69,17 +68,18 @@ def anchors(text: str) -> set[str]:
 def broken_anchors(root: Path) -> list[str]:
     """``FILE: TARGET`` for every link below ``root``'s markdown whose ``#fragment`` names no
     heading of the markdown file it points into (itself for a pure ``#anchor``)."""
-    broken = []
+    broken, headings = [], {}
     for path in markdown_files(root):
-        text = path.read_text(encoding="utf-8")
-        for match in LINK.finditer(FENCE.sub("", text)):
-            target = match.group(1)
-            if target.startswith(EXTERNAL) or "#" not in target:
+        for target in link_targets(path.read_text(encoding="utf-8")):
+            if "#" not in target:
                 continue
             name, fragment = target.split("#", 1)
-            into = path.parent / name if name else path
-            if into.suffix == ".md" and into.exists() and fragment not in anchors(
-                    into.read_text(encoding="utf-8")):
+            into = (path.parent / name if name else path).resolve()
+            if into.suffix != ".md" or not into.exists():
+                continue
+            if into not in headings:
+                headings[into] = anchors(into.read_text(encoding="utf-8"))
+            if fragment not in headings[into]:
                 broken.append(f"{path.relative_to(root)}: {target}")
     return broken
 
