@@ -139,11 +139,12 @@ def main() -> None:
         base = replace(base, **{"mujoco.push_pulse": 0.001, "controller.rescue.sections": None})
     rows, cells, t0 = [], {}, time.perf_counter()
     extra = _levels(args.levels)
-    items = args.items.split(",")
-    for item in items:
+    walked = {}  # item -> level labels, the issue's then --levels' (finished cells are read back)
+    for item in args.items.split(","):
         label, key, levels, names = ITEMS[item]
-        if item in extra:  # the issue's levels, then the ones asked for (finished cells are read back)
-            levels, names = [*levels, *extra[item][0]], [*names, *extra[item][1]]
+        more_values, more_names = extra.get(item, ([], []))
+        levels, names = [*levels, *more_values], [*names, *more_names]
+        walked[item] = names
         for value, name in zip(levels, names, strict=True):
             c = _cell(base, key, value, args.out / f"{item}-{name}", args)
             cells[f"{item}={name}"] = c
@@ -161,10 +162,10 @@ def main() -> None:
                                        "ideal": args.ideal, "as_configured": args.as_configured,
                                        "walks": args.walks, "max_steps": args.max_steps, "seed": args.seed,
                                        "cells": cells, "table": rows})
-    _figure(cells, args, extra)
+    _figure(cells, args, walked)
 
 
-def _figure(cells: dict, args, extra: dict) -> None:
+def _figure(cells: dict, args, walked: dict) -> None:
     """Per item: steps per fall (top; a walk without a fall at the steps walked, a lower bound) and
     the scenarios' largest max error (bottom); a level where no gait exists is marked x."""
     import matplotlib
@@ -172,15 +173,13 @@ def _figure(cells: dict, args, extra: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    items = [i for i in ITEMS if any(k.startswith(i + "=") for k in cells)]
+    items = [i for i in ITEMS if i in walked]
     fig, axes = plt.subplots(2, len(items), figsize=(3.0 * len(items), 5.0), sharey="row", squeeze=False,
                              gridspec_kw={"height_ratios": [3, 2]})
     cap = args.walks * args.max_steps
     for col, item in enumerate(items):
         top, bottom = axes[0][col], axes[1][col]
-        label, _, levels, names = ITEMS[item]
-        if item in extra:
-            names = [*names, *extra[item][1]]
+        label, names = ITEMS[item][0], walked[item]
         x = range(len(names))
         for ctl, style in zip(CONTROLLERS, ("o-", "s--"), strict=True):
             for i, push in enumerate((8, 16)):
